@@ -1,0 +1,222 @@
+//! Central finite differences: the defaults behind every derivative method of
+//! [`Dynamics`](crate::Dynamics), [`ContinuousDynamics`](crate::ContinuousDynamics)
+//! and [`Cost`](crate::Cost). Scratch comes from a per-thread pool, so these
+//! allocate nothing after their first call.
+
+use crate::dynamics::Hessians;
+use crate::error::ModelResult;
+use crate::scratch::with_scratch;
+
+/// Relative step for first derivatives of a function: ε^(1/3).
+const STEP_FIRST: f64 = 6.055_454_452_393_343e-6;
+/// Relative step for second derivatives from function values: ε^(1/4).
+const STEP_SECOND: f64 = 1.220_703_125e-4;
+
+/// Step for component value `v`: `rel · max(1, |v|)`, rounded so that
+/// `v + h` and `v - h` are exactly `2h` apart.
+fn step_for(v: f64, rel: f64) -> f64 {
+    let h = rel * v.abs().max(1.0);
+    (v + h) - v
+}
+
+/// Jacobians of a vector function `g(x, u)` with `n_out` outputs:
+/// `jx = ∂g/∂x` (n_out × n) and `ju = ∂g/∂u` (n_out × m), row-major.
+pub(crate) fn jacobians(
+    n_out: usize,
+    x: &[f64],
+    u: &[f64],
+    mut g: impl FnMut(&[f64], &[f64], &mut [f64]) -> ModelResult<()>,
+    jx: &mut [f64],
+    ju: &mut [f64],
+) -> ModelResult<()> {
+    let (n, m) = (x.len(), u.len());
+    with_scratch(n + m + 2 * n_out, |s| {
+        let (xp, s) = s.split_at_mut(n);
+        let (up, s) = s.split_at_mut(m);
+        let (fp, fm) = s.split_at_mut(n_out);
+        xp.copy_from_slice(x);
+        up.copy_from_slice(u);
+        for j in 0..n {
+            let h = step_for(x[j], STEP_FIRST);
+            xp[j] = x[j] + h;
+            g(xp, up, fp)?;
+            xp[j] = x[j] - h;
+            g(xp, up, fm)?;
+            xp[j] = x[j];
+            for i in 0..n_out {
+                jx[i * n + j] = (fp[i] - fm[i]) / (2.0 * h);
+            }
+        }
+        for j in 0..m {
+            let h = step_for(u[j], STEP_FIRST);
+            up[j] = u[j] + h;
+            g(xp, up, fp)?;
+            up[j] = u[j] - h;
+            g(xp, up, fm)?;
+            up[j] = u[j];
+            for i in 0..n_out {
+                ju[i * m + j] = (fp[i] - fm[i]) / (2.0 * h);
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Second derivatives of `w · g(x, u)` by central differences of the
+/// Jacobians `jac(x, u, A, B)` of `g` (`n_out` outputs).
+pub(crate) fn contracted_second_derivatives(
+    n_out: usize,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    mut jac: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    let (n, m) = (x.len(), u.len());
+    let len = n + m + 2 * n_out * (n + m) + 2 * (n + m);
+    with_scratch(len, |s| {
+        let (xp, s) = s.split_at_mut(n);
+        let (up, s) = s.split_at_mut(m);
+        let (ap, s) = s.split_at_mut(n_out * n);
+        let (bp, s) = s.split_at_mut(n_out * m);
+        let (am, s) = s.split_at_mut(n_out * n);
+        let (bm, s) = s.split_at_mut(n_out * m);
+        let (gp, gm) = s.split_at_mut(n + m);
+        xp.copy_from_slice(x);
+        up.copy_from_slice(u);
+        // ∇(w·g) = [Aᵀw; Bᵀw]; differentiate it along each coordinate.
+        let contract = |a: &[f64], b: &[f64], grad: &mut [f64]| {
+            grad.fill(0.0);
+            for i in 0..n_out {
+                let wi = w[i];
+                for j in 0..n {
+                    grad[j] += a[i * n + j] * wi;
+                }
+                for j in 0..m {
+                    grad[n + j] += b[i * m + j] * wi;
+                }
+            }
+        };
+        for j in 0..n + m {
+            let (v, h) = if j < n {
+                let h = step_for(x[j], STEP_SECOND);
+                xp[j] = x[j] + h;
+                (x[j], h)
+            } else {
+                let h = step_for(u[j - n], STEP_SECOND);
+                up[j - n] = u[j - n] + h;
+                (u[j - n], h)
+            };
+            jac(xp, up, ap, bp)?;
+            if j < n {
+                xp[j] = v - h;
+            } else {
+                up[j - n] = v - h;
+            }
+            jac(xp, up, am, bm)?;
+            if j < n {
+                xp[j] = v;
+            } else {
+                up[j - n] = v;
+            }
+            contract(ap, bp, gp);
+            contract(am, bm, gm);
+            if j < n {
+                for i in 0..n {
+                    out.xx[i * n + j] = (gp[i] - gm[i]) / (2.0 * h);
+                }
+                for i in 0..m {
+                    out.ux[i * n + j] = (gp[n + i] - gm[n + i]) / (2.0 * h);
+                }
+            } else {
+                for i in 0..m {
+                    out.uu[i * m + (j - n)] = (gp[n + i] - gm[n + i]) / (2.0 * h);
+                }
+            }
+        }
+        symmetrize(out.xx, n);
+        symmetrize(out.uu, m);
+        Ok(())
+    })
+}
+
+/// Gradient and Hessian blocks of a scalar function `c(x, u)` from function
+/// values: `gx` (n), `gu` (m) and the three Hessian blocks. `u` may be empty
+/// (a terminal cost), and then `gu` and the `ux`, `uu` blocks are empty too.
+pub(crate) fn gradient_hessian(
+    x: &[f64],
+    u: &[f64],
+    mut c: impl FnMut(&[f64], &[f64]) -> ModelResult<f64>,
+    gx: &mut [f64],
+    gu: &mut [f64],
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    let (n, m) = (x.len(), u.len());
+    let d = n + m;
+    with_scratch(d + d * d, |s| {
+        let (z, hess) = s.split_at_mut(d);
+        z[..n].copy_from_slice(x);
+        z[n..].copy_from_slice(u);
+        let mut eval = |z: &[f64]| c(&z[..n], &z[n..]);
+        // gradient by central differences
+        for j in 0..d {
+            let v = z[j];
+            let h = step_for(v, STEP_FIRST);
+            z[j] = v + h;
+            let fp = eval(z)?;
+            z[j] = v - h;
+            let fm = eval(z)?;
+            z[j] = v;
+            let g = (fp - fm) / (2.0 * h);
+            if j < n {
+                gx[j] = g;
+            } else {
+                gu[j - n] = g;
+            }
+        }
+        // Hessian by the four-point formula
+        for i in 0..d {
+            let vi = z[i];
+            let hi = step_for(vi, STEP_SECOND);
+            for j in i..d {
+                let vj = z[j];
+                let hj = step_for(vj, STEP_SECOND);
+                let mut corner = |si: f64, sj: f64| {
+                    z[i] += si * hi;
+                    z[j] += sj * hj;
+                    let f = eval(z);
+                    z[i] = vi;
+                    z[j] = vj;
+                    f
+                };
+                let fpp = corner(1.0, 1.0)?;
+                let fpm = corner(1.0, -1.0)?;
+                let fmp = corner(-1.0, 1.0)?;
+                let fmm = corner(-1.0, -1.0)?;
+                let h = (fpp - fpm - fmp + fmm) / (4.0 * hi * hj);
+                hess[i * d + j] = h;
+                hess[j * d + i] = h;
+            }
+        }
+        for i in 0..n {
+            out.xx[i * n..(i + 1) * n].copy_from_slice(&hess[i * d..i * d + n]);
+        }
+        for i in 0..m {
+            let row = &hess[(n + i) * d..(n + i + 1) * d];
+            out.ux[i * n..(i + 1) * n].copy_from_slice(&row[..n]);
+            out.uu[i * m..(i + 1) * m].copy_from_slice(&row[n..]);
+        }
+        Ok(())
+    })
+}
+
+/// Replaces a square row-major matrix by its symmetric part.
+pub(crate) fn symmetrize(a: &mut [f64], n: usize) {
+    for i in 0..n {
+        for j in i + 1..n {
+            let s = 0.5 * (a[i * n + j] + a[j * n + i]);
+            a[i * n + j] = s;
+            a[j * n + i] = s;
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! # ilqr-core
+//!
+//! Iterative Linear Quadratic Regulator (ILQR) optimal control of nonlinear
+//! systems, after Li & Todorov, *Iterative Linear Quadratic Regulator Design
+//! for Nonlinear Biological Movement Systems* (ICINCO 2004), with the
+//! refinements practice has added since (Levenberg–Marquardt regularisation,
+//! line search, box-constrained controls by a projected-Newton QP).
+//!
+//! A problem is a [`Dynamics`] `x[k+1] = f(x[k], u[k], k)` (eq. 1) — or a
+//! continuous [`ContinuousDynamics`] `ẋ = F(x, u)` discretised by [`Euler`],
+//! [`Rk4`] or [`SemiImplicitEuler`] — a [`Cost`] (for example the
+//! [`QuadraticCost`] of eq. 2), an initial state, a horizon and optional
+//! [`Bounds`]. [`solve`] returns a [`Solution`] with the trajectory, the
+//! feedback gains, the status and a per-iteration trace.
+//!
+//! Vectors and matrices cross the public interface as plain `&[f64]`;
+//! matrices are dense row-major (see [`dynamics`]).
+//!
+//! ```
+//! use ilqr_core::{solve, ContinuousDynamics, Euler, ModelResult, Options, Problem, QuadraticCost};
+//!
+//! struct DoubleIntegrator;
+//! impl ContinuousDynamics for DoubleIntegrator {
+//!     fn state_dim(&self) -> usize { 2 }
+//!     fn control_dim(&self) -> usize { 1 }
+//!     fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+//!         xd[0] = x[1];
+//!         xd[1] = u[0];
+//!         Ok(())
+//!     }
+//! }
+//! let dt = 0.05;
+//! let cost = QuadraticCost::diagonal(&[0.0; 2], &[1e-3], &[1.0, 1.0], &[1.0, 0.0], dt)?;
+//! let problem = Problem::new(Euler::new(DoubleIntegrator, dt)?, cost, vec![0.0, 0.0], 40)?;
+//! let solution = solve(&problem, None, &Options::default())?;
+//! assert!(solution.status.is_converged());
+//! assert!((solution.final_state()[0] - 1.0).abs() < 1e-2);
+//! # Ok::<(), ilqr_core::Error>(())
+//! ```
+#![warn(missing_docs)]
+
+mod backward_pass;
+mod box_qp;
+pub mod cost;
+mod derivatives;
+mod driver;
+pub mod dynamics;
+pub mod error;
+mod finite_diff;
+mod forward_pass;
+mod ilqr;
+mod ilqr_paper;
+pub mod integrators;
+mod linalg;
+pub mod options;
+pub mod problem;
+mod scratch;
+pub mod solution;
+mod solver;
+mod workspace;
+
+pub use cost::{Cost, QuadraticCost};
+pub use dynamics::{ContinuousDynamics, Dynamics, Hessians};
+pub use error::{Error, ModelError, ModelResult};
+pub use integrators::{Euler, Rk4, SemiImplicitEuler};
+pub use options::{Method, Options};
+pub use problem::{Bounds, Problem, Rollout};
+pub use solution::{
+    Evaluations, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,
+};
+pub use solver::{solve, Solver};

@@ -1,0 +1,146 @@
+//! Small dense kernels on row-major slices, written to allocate nothing.
+//!
+//! Entry `(i, j)` of an `r × c` matrix is at `i * c + j`.
+
+/// `a = I` (n × n).
+pub(crate) fn set_identity(a: &mut [f64], n: usize) {
+    a.fill(0.0);
+    for i in 0..n {
+        a[i * n + i] = 1.0;
+    }
+}
+
+/// `c = a b` with `a` r × k, `b` k × cc.
+pub(crate) fn matmul(c: &mut [f64], a: &[f64], b: &[f64], r: usize, k: usize, cc: usize) {
+    c[..r * cc].fill(0.0);
+    for i in 0..r {
+        let ci = &mut c[i * cc..(i + 1) * cc];
+        for (l, &ail) in a[i * k..(i + 1) * k].iter().enumerate() {
+            if ail != 0.0 {
+                for (cv, bv) in ci.iter_mut().zip(&b[l * cc..(l + 1) * cc]) {
+                    *cv += ail * bv;
+                }
+            }
+        }
+    }
+}
+
+/// `c += aᵀ b` with `a` k × r, `b` k × cc (so `c` is r × cc).
+pub(crate) fn add_matmul_tn(c: &mut [f64], a: &[f64], b: &[f64], k: usize, r: usize, cc: usize) {
+    for l in 0..k {
+        let bl = &b[l * cc..(l + 1) * cc];
+        for (i, &ali) in a[l * r..(l + 1) * r].iter().enumerate() {
+            if ali != 0.0 {
+                for (cv, bv) in c[i * cc..(i + 1) * cc].iter_mut().zip(bl) {
+                    *cv += ali * bv;
+                }
+            }
+        }
+    }
+}
+
+/// `y += aᵀ x` with `a` r × c (so `y` has length c).
+pub(crate) fn add_matvec_t(y: &mut [f64], a: &[f64], x: &[f64], r: usize, c: usize) {
+    for i in 0..r {
+        let xi = x[i];
+        if xi != 0.0 {
+            for (yv, av) in y.iter_mut().zip(&a[i * c..(i + 1) * c]) {
+                *yv += av * xi;
+            }
+        }
+    }
+}
+
+/// `y += a x` with `a` r × c.
+pub(crate) fn add_matvec(y: &mut [f64], a: &[f64], x: &[f64], r: usize, c: usize) {
+    for i in 0..r {
+        y[i] += dot(&a[i * c..(i + 1) * c], x);
+    }
+}
+
+/// Dot product.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// In-place Cholesky factorization `a = L Lᵀ` of a symmetric n × n matrix;
+/// `L` is left in the lower triangle (the upper triangle is not read).
+/// On a non-positive pivot returns its index.
+pub(crate) fn cholesky(a: &mut [f64], n: usize) -> Result<(), usize> {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for l in 0..j {
+            d -= a[j * n + l] * a[j * n + l];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(j);
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for l in 0..j {
+                s -= a[i * n + l] * a[j * n + l];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L Lᵀ y = b` in place, `L` from [`cholesky`].
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for j in 0..i {
+            s -= l[i * n + j] * b[j];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for j in i + 1..n {
+            s -= l[j * n + i] * b[j];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_solves_spd_system_and_reports_pivot() {
+        let a = [4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
+        let mut l = a;
+        cholesky(&mut l, 3).unwrap();
+        let x = [1.0, -2.0, 0.5];
+        let mut b = [0.0; 3];
+        add_matvec(&mut b, &a, &x, 3, 3);
+        cholesky_solve(&l, 3, &mut b);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+        let mut bad = [1.0, 2.0, 2.0, 1.0];
+        assert_eq!(cholesky(&mut bad, 2), Err(1));
+    }
+
+    #[test]
+    fn products_agree() {
+        // a: 2x3, b: 3x2
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let b = [1.0, 0.5, -1.0, 2.0, 0.0, 1.0];
+        let mut c = [0.0; 4];
+        matmul(&mut c, &a, &b, 2, 3, 2);
+        assert_eq!(c, [-1.0, 7.5, -1.0, 18.0]);
+        // aᵀ (3x2) times a 2x1 vector
+        let mut y = [0.0; 3];
+        add_matvec_t(&mut y, &a, &[1.0, -1.0], 2, 3);
+        assert_eq!(y, [-3.0, -3.0, -3.0]);
+        // aᵀ a via add_matmul_tn equals explicit
+        let mut ata = [0.0; 9];
+        add_matmul_tn(&mut ata, &a, &a, 2, 3, 3);
+        assert_eq!(ata[1], 1.0 * 2.0 + 4.0 * 5.0);
+    }
+}

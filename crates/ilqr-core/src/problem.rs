@@ -1,0 +1,220 @@
+//! Problem definition, part 3: dynamics, cost, initial state, horizon and
+//! control bounds together.
+
+use crate::cost::Cost;
+use crate::dynamics::Dynamics;
+use crate::error::{check_finite, check_len, Error, ModelResult};
+
+/// Per-component control box `lower ≤ u ≤ upper`, the same at every step.
+/// Either side may be infinite.
+///
+/// ```
+/// use ilqr_core::Bounds;
+/// let b = Bounds::new(vec![0.0; 6], vec![1.0; 6]).unwrap();
+/// assert_eq!(b.lower(), &[0.0; 6]);
+/// assert!(Bounds::new(vec![1.0], vec![0.0]).is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bounds {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+impl Bounds {
+    /// A box from lower and upper bounds of equal length; `lower[i] ≤ upper[i]`,
+    /// no NaN (infinite values are allowed).
+    pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Result<Self, Error> {
+        check_len("bounds.upper", &upper, lower.len())?;
+        for (what, v) in [("bounds.lower", &lower), ("bounds.upper", &upper)] {
+            if let Some(index) = v.iter().position(|x| x.is_nan()) {
+                return Err(Error::NonFinite {
+                    what,
+                    index,
+                    value: f64::NAN,
+                });
+            }
+        }
+        for (index, (&lo, &hi)) in lower.iter().zip(&upper).enumerate() {
+            if lo > hi {
+                return Err(Error::BoundsInverted {
+                    index,
+                    lower: lo,
+                    upper: hi,
+                });
+            }
+        }
+        Ok(Self { lower, upper })
+    }
+    /// Lower bounds.
+    pub fn lower(&self) -> &[f64] {
+        &self.lower
+    }
+    /// Upper bounds.
+    pub fn upper(&self) -> &[f64] {
+        &self.upper
+    }
+    /// Clamps `u` into the box in place.
+    pub fn clamp(&self, u: &mut [f64]) {
+        for ((v, lo), hi) in u.iter_mut().zip(&self.lower).zip(&self.upper) {
+            *v = v.clamp(*lo, *hi);
+        }
+    }
+}
+
+/// An optimal control problem: minimise `φ(x[N]) + Σ_{k<N} l(x[k], u[k], k)`
+/// subject to `x[k+1] = f(x[k], u[k], k)`, `x[0] = x0` and optional control
+/// bounds.
+///
+/// States are stored flat, `x[k]` at `k * n .. (k + 1) * n`; likewise
+/// controls.
+///
+/// ```
+/// use ilqr_core::{ContinuousDynamics, Euler, ModelResult, Problem, QuadraticCost};
+/// struct DoubleIntegrator;
+/// impl ContinuousDynamics for DoubleIntegrator {
+///     fn state_dim(&self) -> usize { 2 }
+///     fn control_dim(&self) -> usize { 1 }
+///     fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+///         xd[0] = x[1];
+///         xd[1] = u[0];
+///         Ok(())
+///     }
+/// }
+/// let dyn_ = Euler::new(DoubleIntegrator, 0.1).unwrap();
+/// let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1.0], &[1.0, 1.0], &[1.0, 0.0], 0.1).unwrap();
+/// let problem = Problem::new(dyn_, cost, vec![0.0, 0.0], 20).unwrap();
+/// let rollout = problem.rollout(&vec![0.0; 20]).unwrap();
+/// assert!((rollout.cost - 0.5).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Problem<D, C> {
+    /// The discrete dynamics.
+    pub dynamics: D,
+    /// The cost.
+    pub cost: C,
+    /// The initial state `x[0]`.
+    pub x0: Vec<f64>,
+    /// The number of steps N.
+    pub horizon: usize,
+    /// Optional control bounds.
+    pub bounds: Option<Bounds>,
+}
+
+/// States and total cost of an open-loop rollout.
+#[derive(Debug, Clone)]
+pub struct Rollout {
+    /// `x[0..=N]`, flat, `(N + 1) · n` values.
+    pub states: Vec<f64>,
+    /// Total cost.
+    pub cost: f64,
+}
+
+impl<D: Dynamics, C: Cost> Problem<D, C> {
+    /// A problem without bounds; checks every input (see [`Problem::validate`]).
+    pub fn new(dynamics: D, cost: C, x0: Vec<f64>, horizon: usize) -> Result<Self, Error> {
+        let p = Self {
+            dynamics,
+            cost,
+            x0,
+            horizon,
+            bounds: None,
+        };
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// The same problem with control bounds.
+    pub fn with_bounds(mut self, bounds: Bounds) -> Result<Self, Error> {
+        self.bounds = Some(bounds);
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// State dimension n.
+    pub fn state_dim(&self) -> usize {
+        self.dynamics.state_dim()
+    }
+    /// Control dimension m.
+    pub fn control_dim(&self) -> usize {
+        self.dynamics.control_dim()
+    }
+
+    /// Checks dimensions, finiteness of `x0`, a non-zero horizon and the
+    /// bounds' length.
+    pub fn validate(&self) -> Result<(), Error> {
+        if self.horizon == 0 {
+            return Err(Error::ZeroHorizon);
+        }
+        let (n, m) = (self.state_dim(), self.control_dim());
+        if n == 0 {
+            return Err(Error::Invalid {
+                what: "dynamics",
+                reason: "state dimension must be at least 1".into(),
+            });
+        }
+        check_len("x0", &self.x0, n)?;
+        check_finite("x0", &self.x0)?;
+        if let Some(b) = &self.bounds {
+            check_len("bounds.lower", b.lower(), m)?;
+        }
+        Ok(())
+    }
+
+    /// Checks a control sequence: length `N · m`, all finite. (Solvers clamp
+    /// it into the bounds.)
+    pub fn check_controls(&self, us: &[f64]) -> Result<(), Error> {
+        let m = self.control_dim();
+        check_len("u_init", us, self.horizon * m)?;
+        check_finite("u_init", us)?;
+        Ok(())
+    }
+
+    /// Total cost of states `xs` (`(N + 1) · n`) and controls `us` (`N · m`).
+    pub fn total_cost(&self, xs: &[f64], us: &[f64]) -> Result<f64, Error> {
+        let (n, m, big_n) = (self.state_dim(), self.control_dim(), self.horizon);
+        check_len("x", xs, (big_n + 1) * n)?;
+        check_len("u", us, big_n * m)?;
+        Ok(self.cost_of(xs, us)?)
+    }
+
+    pub(crate) fn cost_of(&self, xs: &[f64], us: &[f64]) -> ModelResult<f64> {
+        let (n, m, big_n) = (self.state_dim(), self.control_dim(), self.horizon);
+        let mut j = self.cost.terminal(&xs[big_n * n..(big_n + 1) * n])?;
+        for k in 0..big_n {
+            j += self
+                .cost
+                .running(&xs[k * n..(k + 1) * n], &us[k * m..(k + 1) * m], k)?;
+        }
+        Ok(j)
+    }
+
+    /// Simulates the controls `us` (`N · m`, flat) open loop from `x0` and
+    /// returns the states and the total cost. A rollout that turns non-finite
+    /// is returned as it is (the cost is then not finite).
+    pub fn rollout(&self, us: &[f64]) -> Result<Rollout, Error> {
+        check_len("u", us, self.horizon * self.control_dim())?;
+        let mut states = vec![0.0; (self.horizon + 1) * self.state_dim()];
+        let cost = self.rollout_into(us, &mut states)?;
+        Ok(Rollout { states, cost })
+    }
+
+    /// Rollout into a preallocated buffer; returns the cost (or +∞ if the
+    /// trajectory turned non-finite, stopping there).
+    pub(crate) fn rollout_into(&self, us: &[f64], xs: &mut [f64]) -> ModelResult<f64> {
+        let (n, m) = (self.state_dim(), self.control_dim());
+        xs[..n].copy_from_slice(&self.x0);
+        let mut j = 0.0;
+        for k in 0..self.horizon {
+            let (head, tail) = xs.split_at_mut((k + 1) * n);
+            let x = &head[k * n..];
+            let u = &us[k * m..(k + 1) * m];
+            j += self.cost.running(x, u, k)?;
+            self.dynamics.step(x, u, k, &mut tail[..n])?;
+            if tail[..n].iter().any(|v| !v.is_finite()) {
+                return Ok(f64::INFINITY);
+            }
+        }
+        j += self.cost.terminal(&xs[self.horizon * n..])?;
+        Ok(if j.is_finite() { j } else { f64::INFINITY })
+    }
+}

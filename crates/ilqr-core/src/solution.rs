@@ -1,0 +1,228 @@
+//! What a solve returns: trajectories, gains, status, history and counts.
+
+use crate::options::Method;
+
+/// Why a solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Status {
+    /// An accepted step (or the predicted one) changed the cost by less than
+    /// `cost_tol` relative.
+    ConvergedCost,
+    /// The projected gradient fell below `grad_tol` relative to its initial
+    /// value.
+    ConvergedGradient,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// No step reduced the cost even at the largest regularisation.
+    NoDescent,
+    /// `Q_uu` was not positive definite and the method has no regularisation
+    /// to fix it (the paper's variant).
+    Diverged,
+    /// A rollout or the cost turned non-finite and could not be recovered;
+    /// the best iterate found is returned.
+    NonFinite,
+    /// The observer asked to stop.
+    Stopped,
+}
+
+impl Status {
+    /// Whether a convergence test was met.
+    pub fn is_converged(self) -> bool {
+        matches!(self, Status::ConvergedCost | Status::ConvergedGradient)
+    }
+    /// A one-line explanation.
+    pub fn message(self) -> &'static str {
+        match self {
+            Status::ConvergedCost => "converged: relative cost change below cost_tol",
+            Status::ConvergedGradient => "converged: projected gradient below grad_tol",
+            Status::MaxIterations => "stopped: iteration limit reached",
+            Status::NoDescent => "stopped: no descent step found at the largest regularisation",
+            Status::Diverged => {
+                "diverged: Q_uu not positive definite (no regularisation in this method)"
+            }
+            Status::NonFinite => "stopped: the rollout or cost became non-finite",
+            Status::Stopped => "stopped by the observer",
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.message())
+    }
+}
+
+/// One row of the per-iteration trace.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationRecord {
+    /// Iteration number, from 1.
+    pub iteration: usize,
+    /// Cost after the iteration (of the accepted trajectory).
+    pub cost: f64,
+    /// Reduction the backward pass predicted for the step taken (or for a
+    /// full step if none was accepted).
+    pub expected_reduction: f64,
+    /// Actual cost reduction (0 if the step was rejected).
+    pub actual_reduction: f64,
+    /// Regularisation μ used by the backward pass.
+    pub regularization: f64,
+    /// Line-search step α accepted (0 if rejected).
+    pub step: f64,
+    /// Whether the step was accepted.
+    pub accepted: bool,
+    /// Infinity norm of the projected gradient of the total cost with
+    /// respect to the controls, at the iteration's nominal trajectory.
+    pub gradient_norm: f64,
+    /// Seconds spent evaluating derivatives along the trajectory.
+    pub time_derivatives: f64,
+    /// Seconds in the backward pass (including regularisation retries).
+    pub time_backward: f64,
+    /// Seconds in the forward pass and line search.
+    pub time_forward: f64,
+}
+
+/// Counts of model evaluations during a solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Evaluations {
+    /// Calls of [`Dynamics::step`](crate::Dynamics::step).
+    pub dynamics: usize,
+    /// Calls of [`Dynamics::jacobians`](crate::Dynamics::jacobians).
+    pub jacobians: usize,
+    /// Calls of [`Dynamics::second_derivatives`](crate::Dynamics::second_derivatives).
+    pub second_derivatives: usize,
+    /// Calls of the running or terminal cost.
+    pub cost: usize,
+    /// Calls of the cost derivative methods.
+    pub cost_derivatives: usize,
+}
+
+/// The result of a solve.
+///
+/// Trajectories are flat and row-major: `x[k]` is `states[k*n..(k+1)*n]`,
+/// `u[k]` is `controls[k*m..(k+1)*m]`, `K[k]` (m × n, row-major) is
+/// `gains[k*m*n..(k+1)*m*n]`, `k[k]` is `feedforward[k*m..(k+1)*m]`. The
+/// locally optimal feedback law around the solution is
+/// `u = u[k] + K[k] (x − x[k])`; `feedforward` is the last backward pass's
+/// open-loop correction (≈ 0 at convergence).
+#[derive(Debug, Clone)]
+pub struct Solution {
+    /// Method used.
+    pub method: Method,
+    /// State dimension n.
+    pub n: usize,
+    /// Control dimension m.
+    pub m: usize,
+    /// Horizon N.
+    pub horizon: usize,
+    /// `x[0..=N]`, `(N + 1) · n` values.
+    pub states: Vec<f64>,
+    /// `u[0..N]`, `N · m` values.
+    pub controls: Vec<f64>,
+    /// Feedback gains `K[0..N]`, `N · m · n` values.
+    pub gains: Vec<f64>,
+    /// Feedforward terms `k[0..N]`, `N · m` values.
+    pub feedforward: Vec<f64>,
+    /// Final total cost.
+    pub cost: f64,
+    /// Cost before the first iteration and after each one.
+    pub cost_history: Vec<f64>,
+    /// Number of iterations.
+    pub iterations: usize,
+    /// Why the solve ended.
+    pub status: Status,
+    /// Infinity norm of the projected gradient at the returned controls.
+    pub gradient_norm: f64,
+    /// Per-iteration trace.
+    pub trace: Vec<IterationRecord>,
+    /// Model evaluation counts.
+    pub evaluations: Evaluations,
+    /// Wall-clock seconds of the whole solve.
+    pub time: f64,
+}
+
+impl Solution {
+    /// State `x[k]`.
+    pub fn x(&self, k: usize) -> &[f64] {
+        &self.states[k * self.n..(k + 1) * self.n]
+    }
+    /// Control `u[k]`.
+    pub fn u(&self, k: usize) -> &[f64] {
+        &self.controls[k * self.m..(k + 1) * self.m]
+    }
+    /// Feedback gain `K[k]` (m × n, row-major).
+    pub fn gain(&self, k: usize) -> &[f64] {
+        let mn = self.m * self.n;
+        &self.gains[k * mn..(k + 1) * mn]
+    }
+    /// The final state `x[N]`.
+    pub fn final_state(&self) -> &[f64] {
+        self.x(self.horizon)
+    }
+}
+
+/// What an observer tells the solver after an iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObserverAction {
+    /// Go on.
+    Continue,
+    /// Stop now and return the current iterate with [`Status::Stopped`].
+    Stop,
+}
+
+/// Called after every iteration with its record; can stop the solve.
+/// Any `FnMut(&IterationRecord) -> ObserverAction` is an observer.
+///
+/// ```
+/// use ilqr_core::{IterationRecord, Observer, ObserverAction};
+/// let mut costs = Vec::new();
+/// let mut obs = |r: &IterationRecord| { costs.push(r.cost); ObserverAction::Continue };
+/// # let _ = &mut obs as &mut dyn Observer;
+/// ```
+pub trait Observer {
+    /// Sees one iteration.
+    fn observe(&mut self, record: &IterationRecord) -> ObserverAction;
+}
+
+impl<F: FnMut(&IterationRecord) -> ObserverAction> Observer for F {
+    fn observe(&mut self, record: &IterationRecord) -> ObserverAction {
+        self(record)
+    }
+}
+
+/// An observer that prints one line per iteration (the `verbose` log).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PrintObserver;
+
+impl PrintObserver {
+    /// The header line matching [`PrintObserver::line`].
+    pub fn header() -> String {
+        format!(
+            "{:>5} {:>16} {:>11} {:>11} {:>9} {:>8} {:>11}",
+            "iter", "cost", "reduction", "expected", "mu", "step", "|grad|"
+        )
+    }
+    /// One formatted row.
+    pub fn line(r: &IterationRecord) -> String {
+        format!(
+            "{:>5} {:>16.10e} {:>11.3e} {:>11.3e} {:>9.2e} {:>8.4} {:>11.3e}",
+            r.iteration,
+            r.cost,
+            r.actual_reduction,
+            r.expected_reduction,
+            r.regularization,
+            r.step,
+            r.gradient_norm
+        )
+    }
+}
+
+impl Observer for PrintObserver {
+    fn observe(&mut self, record: &IterationRecord) -> ObserverAction {
+        if record.iteration == 1 {
+            println!("{}", Self::header());
+        }
+        println!("{}", Self::line(record));
+        ObserverAction::Continue
+    }
+}

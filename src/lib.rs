@@ -1,0 +1,14 @@
+//! # ilqr
+//!
+//! Umbrella crate: re-exports [`ilqr_core`] (the solvers) and
+//! [`biomech_models`] (the paper's systems), and hosts the workspace's
+//! examples and benches.
+//!
+//! ```
+//! use ilqr::core::Options;
+//! assert_eq!(Options::default().max_iter, 200);
+//! ```
+#![warn(missing_docs)]
+
+pub use biomech_models as models;
+pub use ilqr_core as core;
