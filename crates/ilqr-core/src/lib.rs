@@ -52,6 +52,7 @@ mod ilqr;
 mod ilqr_paper;
 pub mod integrators;
 mod linalg;
+pub mod linear;
 pub mod options;
 pub mod problem;
 mod scratch;
@@ -63,6 +64,7 @@ pub use cost::{Cost, QuadraticCost};
 pub use dynamics::{ContinuousDynamics, Dynamics, Hessians};
 pub use error::{Error, ModelError, ModelResult};
 pub use integrators::{Euler, Rk4, SemiImplicitEuler};
+pub use linear::LinearDynamics;
 pub use options::{Method, Options};
 pub use problem::{Bounds, Problem, Rollout};
 pub use solution::{
