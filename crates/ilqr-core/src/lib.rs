@@ -38,6 +38,8 @@
 //! # Ok::<(), ilqr_core::Error>(())
 //! ```
 #![warn(missing_docs)]
+// Index loops mirror the matrix formulas they implement.
+#![allow(clippy::needless_range_loop)]
 
 mod backward_pass;
 mod box_qp;

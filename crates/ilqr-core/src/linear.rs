@@ -37,12 +37,14 @@ impl LinearDynamics {
         if n == 0 || m == 0 {
             return Err(Error::Invalid {
                 what: "LinearDynamics",
-                reason: format!("state and control dimensions must be positive, got n = {n}, m = {m}"),
+                reason: format!(
+                    "state and control dimensions must be positive, got n = {n}, m = {m}"
+                ),
             });
         }
         check_finite("A", &a)?;
         check_finite("B", &b)?;
-        if a.is_empty() || a.len() % (n * n) != 0 {
+        if a.is_empty() || !a.len().is_multiple_of(n * n) {
             return Err(Error::Invalid {
                 what: "A",
                 reason: format!("length {} is not a multiple of n² = {}", a.len(), n * n),
@@ -108,7 +110,11 @@ impl Dynamics for LinearDynamics {
         let (a, b) = self.at(k);
         match &self.c {
             Some(c) => {
-                let kc = if c.len() == n { 0 } else { k.min(self.steps - 1) };
+                let kc = if c.len() == n {
+                    0
+                } else {
+                    k.min(self.steps - 1)
+                };
                 x_next.copy_from_slice(&c[kc * n..(kc + 1) * n]);
             }
             None => x_next.fill(0.0),
@@ -117,7 +123,14 @@ impl Dynamics for LinearDynamics {
         linalg::add_matvec(x_next, b, u, n, m);
         Ok(())
     }
-    fn jacobians(&self, _x: &[f64], _u: &[f64], k: usize, a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+    fn jacobians(
+        &self,
+        _x: &[f64],
+        _u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
         let (ak, bk) = self.at(k);
         a.copy_from_slice(ak);
         b.copy_from_slice(bk);

@@ -130,7 +130,7 @@ impl Options {
         if !(self.mu_min.is_finite() && self.mu_min > 0.0) {
             return bad("mu_min", format!("must be positive, got {}", self.mu_min));
         }
-        if !(self.mu_max >= self.mu_min) {
+        if self.mu_max.is_nan() || self.mu_max < self.mu_min {
             return bad(
                 "mu_max",
                 format!("must be at least mu_min, got {}", self.mu_max),

@@ -1,0 +1,108 @@
+#![allow(clippy::needless_range_loop)]
+//! The iteration loop allocates nothing: a counting global allocator sees
+//! the same count after every iteration from the second on, for each
+//! method, with and without bounds, and with finite-difference derivatives.
+
+mod common;
+
+use common::{Pendulum, Wobbly};
+use ilqr_core::{
+    Bounds, Euler, IterationRecord, Method, ObserverAction, Options, Problem, QuadraticCost, Rk4,
+    Solver,
+};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCS.with(|c| c.get())
+}
+
+/// Allocation counts seen by the observer after each iteration.
+fn counts<D: ilqr_core::Dynamics, C: ilqr_core::Cost>(
+    problem: &Problem<D, C>,
+    method: Method,
+) -> Vec<usize> {
+    let mut solver = Solver::new(problem).unwrap();
+    let mut seen = Vec::with_capacity(1000);
+    let options = Options {
+        method,
+        max_iter: 30,
+        ..Options::default()
+    };
+    solver
+        .solve_with_observer(None, &options, &mut |_: &IterationRecord| {
+            seen.push(allocations());
+            ObserverAction::Continue
+        })
+        .unwrap();
+    seen
+}
+
+#[test]
+fn no_allocation_per_iteration_after_the_first() {
+    let dt = 0.01;
+    let pend_cost =
+        QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt).unwrap();
+    let pendulum = Problem::new(
+        Euler::new(Pendulum, dt).unwrap(),
+        pend_cost,
+        vec![std::f64::consts::PI, 0.0],
+        200,
+    )
+    .unwrap();
+    let bounded = pendulum
+        .clone()
+        .with_bounds(Bounds::new(vec![-4.0], vec![4.0]).unwrap())
+        .unwrap();
+    let wob_cost =
+        QuadraticCost::diagonal(&[0.1; 3], &[0.1, 0.1], &[1.0; 3], &[0.5, 0.0, 0.2], dt).unwrap();
+    let wobbly = Problem::new(
+        Rk4::new(Wobbly { exact: false }, dt).unwrap(),
+        wob_cost,
+        vec![0.1, 0.0, 0.0],
+        50,
+    )
+    .unwrap()
+    .with_bounds(Bounds::new(vec![-0.5, f64::NEG_INFINITY], vec![0.5, 1.0]).unwrap())
+    .unwrap();
+    for method in [Method::Ilqr, Method::Ddp, Method::IlqrPaper] {
+        for (name, seen) in [
+            ("pendulum", counts(&pendulum, method)),
+            ("bounded pendulum", counts(&bounded, method)),
+            ("rk4 system, FD derivatives", counts(&wobbly, method)),
+        ] {
+            assert!(
+                seen.len() >= 3,
+                "{name} {method:?}: only {} iterations",
+                seen.len()
+            );
+            assert!(
+                seen[1..].iter().all(|&c| c == seen[1]),
+                "{name} {method:?}: allocation counts {seen:?}"
+            );
+        }
+    }
+}

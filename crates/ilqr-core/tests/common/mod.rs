@@ -1,0 +1,225 @@
+//! Shared test helpers: a seeded generator, test systems, and an
+//! independent dense reference for linear-quadratic problems.
+#![allow(dead_code)]
+
+use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
+use nalgebra::{DMatrix, DVector};
+
+/// SplitMix64: small, seeded, reproducible.
+pub struct Rng(u64);
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed)
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn vec(&mut self, len: usize, lo: f64, hi: f64) -> Vec<f64> {
+        (0..len).map(|_| self.uniform(lo, hi)).collect()
+    }
+}
+
+/// A random symmetric PSD matrix `MᵀM · scale + shift I` (row-major).
+pub fn random_psd(rng: &mut Rng, n: usize, scale: f64, shift: f64) -> Vec<f64> {
+    let m = DMatrix::from_row_slice(n, n, &rng.vec(n * n, -1.0, 1.0));
+    let s = m.transpose() * &m * scale + DMatrix::identity(n, n) * shift;
+    row_major(&s)
+}
+
+pub fn row_major(a: &DMatrix<f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(a.nrows() * a.ncols());
+    for i in 0..a.nrows() {
+        for j in 0..a.ncols() {
+            v.push(a[(i, j)]);
+        }
+    }
+    v
+}
+
+/// A linear-quadratic problem in plain matrices, for an independent dense
+/// solve: `x[k+1] = A[k] x[k] + B[k] u[k]`,
+/// `J = Σ dt ½[(x−x*)ᵀQ(x−x*) + uᵀRu] + ½ (x_N−x*)ᵀQf(x_N−x*)`.
+pub struct Lq {
+    pub n: usize,
+    pub m: usize,
+    pub horizon: usize,
+    pub a: Vec<DMatrix<f64>>,
+    pub b: Vec<DMatrix<f64>>,
+    pub q: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    pub qf: DMatrix<f64>,
+    pub target: DVector<f64>,
+    pub x0: DVector<f64>,
+    pub dt: f64,
+}
+
+/// The condensed QP `J(u) = ½ uᵀ H u + gᵀ u + const` of an [`Lq`], with
+/// the affine map `x = h + G u` of stacked states.
+pub struct Condensed {
+    pub h_mat: DMatrix<f64>,
+    pub g_vec: DVector<f64>,
+    pub big_g: DMatrix<f64>,
+    pub h_off: DVector<f64>,
+}
+
+impl Lq {
+    pub fn condense(&self) -> Condensed {
+        let (n, m, big_n) = (self.n, self.m, self.horizon);
+        let mut big_g = DMatrix::zeros((big_n + 1) * n, big_n * m);
+        let mut h_off = DVector::zeros((big_n + 1) * n);
+        h_off.rows_mut(0, n).copy_from(&self.x0);
+        for k in 0..big_n {
+            let gk = big_g.rows(k * n, n).into_owned();
+            let next = &self.a[k] * gk;
+            big_g.rows_mut((k + 1) * n, n).copy_from(&next);
+            big_g
+                .view_mut(((k + 1) * n, k * m), (n, m))
+                .copy_from(&self.b[k]);
+            let hk = h_off.rows(k * n, n).into_owned();
+            h_off.rows_mut((k + 1) * n, n).copy_from(&(&self.a[k] * hk));
+        }
+        // W = blockdiag(dt Q, ..., dt Q, Qf); R̄ = blockdiag(dt R)
+        let mut wg = DMatrix::zeros((big_n + 1) * n, big_n * m);
+        let mut wr = DVector::zeros((big_n + 1) * n);
+        for k in 0..=big_n {
+            let w = if k < big_n {
+                &self.q * self.dt
+            } else {
+                self.qf.clone()
+            };
+            let gk = big_g.rows(k * n, n).into_owned();
+            wg.rows_mut(k * n, n).copy_from(&(&w * gk));
+            let res = h_off.rows(k * n, n).into_owned() - &self.target;
+            wr.rows_mut(k * n, n).copy_from(&(&w * res));
+        }
+        let mut h_mat = big_g.transpose() * &wg;
+        for k in 0..big_n {
+            let mut blk = h_mat.view_mut((k * m, k * m), (m, m));
+            blk += &self.r * self.dt;
+        }
+        let g_vec = big_g.transpose() * wr;
+        Condensed {
+            h_mat,
+            g_vec,
+            big_g,
+            h_off,
+        }
+    }
+}
+
+/// A nonlinear test system with hand-written first and second derivatives:
+/// ẋ0 = x1, ẋ1 = sin(x0) x2 + u0 x1, ẋ2 = −x2³ + cos(u1) x0 + u0 u1.
+pub struct Wobbly {
+    pub exact: bool,
+}
+
+impl ContinuousDynamics for Wobbly {
+    fn state_dim(&self) -> usize {
+        3
+    }
+    fn control_dim(&self) -> usize {
+        2
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+        xd[0] = x[1];
+        xd[1] = x[0].sin() * x[2] + u[0] * x[1];
+        xd[2] = -x[2].powi(3) + u[1].cos() * x[0] + u[0] * u[1];
+        Ok(())
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        if !self.exact {
+            return ilqr_core::ContinuousDynamics::jacobians(&WobblyFd, x, u, fx, fu);
+        }
+        fx.copy_from_slice(&[
+            0.0,
+            1.0,
+            0.0,
+            x[0].cos() * x[2],
+            u[0],
+            x[0].sin(),
+            u[1].cos(),
+            0.0,
+            -3.0 * x[2] * x[2],
+        ]);
+        fu.copy_from_slice(&[0.0, 0.0, x[1], 0.0, u[1], -u[1].sin() * x[0] + u[0]]);
+        Ok(())
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        if !self.exact {
+            return WobblyFd.second_derivatives(x, u, w, out);
+        }
+        // xx: F1: ∂²/∂x0² = −sin(x0) x2, ∂²/∂x0∂x2 = cos(x0); F2: ∂²/∂x2² = −6 x2
+        out.xx.fill(0.0);
+        out.xx[0] = -w[1] * x[0].sin() * x[2];
+        out.xx[2] = w[1] * x[0].cos();
+        out.xx[6] = w[1] * x[0].cos();
+        out.xx[8] = -6.0 * w[2] * x[2];
+        // ux (2 × 3): F1: ∂²/∂u0∂x1 = 1; F2: ∂²/∂u1∂x0 = −sin(u1)
+        out.ux.fill(0.0);
+        out.ux[1] = w[1];
+        out.ux[3] = -w[2] * u[1].sin();
+        // uu: F2: ∂²/∂u1² = −cos(u1) x0, ∂²/∂u0∂u1 = 1
+        out.uu[0] = 0.0;
+        out.uu[1] = w[2];
+        out.uu[2] = w[2];
+        out.uu[3] = -w[2] * u[1].cos() * x[0];
+        Ok(())
+    }
+}
+
+/// The same system with only `derivative`: every derivative by the
+/// finite-difference defaults.
+pub struct WobblyFd;
+impl ContinuousDynamics for WobblyFd {
+    fn state_dim(&self) -> usize {
+        3
+    }
+    fn control_dim(&self) -> usize {
+        2
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+        Wobbly { exact: true }.derivative(x, u, xd)
+    }
+}
+
+/// The paper's pendulum (eq. 33–34), m = l = 1, g = 9.8, μ = 0.01, with
+/// θ from upright; derivatives by finite differences.
+#[derive(Clone, Debug)]
+pub struct Pendulum;
+impl ContinuousDynamics for Pendulum {
+    fn state_dim(&self) -> usize {
+        2
+    }
+    fn control_dim(&self) -> usize {
+        1
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+        xd[0] = x[1];
+        xd[1] = 9.8 * x[0].sin() - 0.01 * x[1] + u[0];
+        Ok(())
+    }
+}
+
+/// Max-norm of the difference relative to `max(1, |b|∞)`.
+pub fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().fold(1.0f64, |s, v| s.max(v.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |s, (x, y)| s.max((x - y).abs()))
+        / scale
+}
