@@ -1,4 +1,46 @@
 //! # biomech-models
 //!
-//! The paper's systems for [`ilqr_core`]. (Filled in by the models issue.)
+//! The three systems of Li & Todorov, *Iterative Linear Quadratic Regulator
+//! Design for Nonlinear Biological Movement Systems* (ICINCO 2004), section
+//! 3, for [`ilqr_core`]:
+//!
+//! - [`Pendulum`]: the inverted pendulum (eq. 33–34);
+//! - [`TorqueArm`]: the torque-controlled 2-link arm in the horizontal plane
+//!   (eq. 20–27);
+//! - [`MuscleArm`]: the same arm driven by 6 muscle groups with
+//!   length-velocity-tension curves and activation dynamics (eq. 30–31).
+//!
+//! Each is a [`ContinuousDynamics`](ilqr_core::ContinuousDynamics) with exact,
+//! hand-derived Jacobians. Parameters are plain data structs whose defaults
+//! are the values of the project's `MODELS.md`; values that the paper does
+//! not give are marked **[assumed]** in their docs.
+//!
+//! The problems of the paper, with everything `MODELS.md` fixes (time step,
+//! discretizer, cost, start, horizon, bounds, initial controls), are built by
+//! [`PendulumSwingUp`], [`TorqueArmReach`] and [`MuscleArmReach`].
+//!
+//! ```
+//! use biomech_models::TorqueArmReach;
+//! use ilqr_core::{solve, Options};
+//!
+//! let setup = TorqueArmReach::default();
+//! let problem = setup.problem()?;
+//! let sol = solve(&problem, Some(&setup.initial_controls()), &Options::default())?;
+//! assert!(sol.status.is_converged());
+//! let x = sol.final_state();
+//! assert!((x[0] - 1.0).abs() < 1e-2 && (x[1] - 1.5).abs() < 1e-2);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
+
+pub mod arm;
+pub mod error;
+pub mod pendulum;
+pub mod problems;
+
+pub use arm::{ArmParams, ArmPosition, TorqueArm};
+pub use error::BiomechError;
+pub use pendulum::{Pendulum, PendulumParams};
+pub use problems::{
+    Discretized, Integrator, PendulumProblem, PendulumSwingUp, TorqueArmProblem, TorqueArmReach,
+};

@@ -1,0 +1,125 @@
+//! Typed errors of the models.
+
+use ilqr_core::ModelError;
+
+/// Every error this crate returns.
+///
+/// Model evaluation errors (a muscle stretched to a length where the tension
+/// curves are undefined) reach the solver as an [`ilqr_core::ModelError`]
+/// that wraps this type; recover it with [`ModelError::downcast`].
+///
+/// ```
+/// use biomech_models::BiomechError;
+/// let e = BiomechError::NonPositiveLength { muscle: 2, length: -0.1 };
+/// assert!(e.to_string().contains("muscle 2"));
+/// ```
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BiomechError {
+    /// A parameter or setting is out of its valid range.
+    #[error("{what}: {reason}")]
+    InvalidParameter {
+        /// The parameter.
+        what: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A state vector has the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    Dimension {
+        /// The argument.
+        what: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        got: usize,
+    },
+    /// A muscle's normalised length is zero or negative (the joint angles are
+    /// far outside the joint range), where the tension curves are undefined.
+    #[error(
+        "muscle {muscle}: normalised length l = {length} L0 is not positive \
+         (joint angles far outside the joint range); the tension T(a, l, v) is undefined"
+    )]
+    NonPositiveLength {
+        /// Muscle index (0-based, in the order EF, EE, SF, SE, BF, BE).
+        muscle: usize,
+        /// Its normalised length.
+        length: f64,
+    },
+    /// A muscle is stretched so far that the activation-frequency exponent
+    /// `Nf(l) = nf0 + nf1 (1/l − 1)` is not positive and `A(a, l)` is
+    /// undefined for `a > 0`.
+    #[error(
+        "muscle {muscle}: normalised length l = {length} L0 gives Nf(l) = {nf} <= 0; \
+         the activation curve A(a, l) is undefined there"
+    )]
+    ExponentOutOfRange {
+        /// Muscle index (0-based).
+        muscle: usize,
+        /// Its normalised length.
+        length: f64,
+        /// The value of `Nf(l)`.
+        nf: f64,
+    },
+    /// An error of the core library (building a discretizer, cost or problem).
+    #[error(transparent)]
+    Core(#[from] ilqr_core::Error),
+}
+
+impl From<BiomechError> for ModelError {
+    fn from(e: BiomechError) -> Self {
+        ModelError::new(e)
+    }
+}
+
+/// Checks that `v` is finite and positive.
+pub(crate) fn positive(what: &'static str, v: f64) -> Result<(), BiomechError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(BiomechError::InvalidParameter {
+            what,
+            reason: format!("must be positive and finite, got {v}"),
+        })
+    }
+}
+
+/// Checks that `v` is finite and non-negative.
+pub(crate) fn non_negative(what: &'static str, v: f64) -> Result<(), BiomechError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(BiomechError::InvalidParameter {
+            what,
+            reason: format!("must be non-negative and finite, got {v}"),
+        })
+    }
+}
+
+/// Checks that every entry of `v` is finite.
+pub(crate) fn finite(what: &'static str, v: &[f64]) -> Result<(), BiomechError> {
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(BiomechError::InvalidParameter {
+            what,
+            reason: format!("must be finite, got {x}"),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Checks the length of a slice.
+pub(crate) fn check_len(
+    what: &'static str,
+    v: &[f64],
+    expected: usize,
+) -> Result<(), BiomechError> {
+    if v.len() == expected {
+        Ok(())
+    } else {
+        Err(BiomechError::Dimension {
+            what,
+            expected,
+            got: v.len(),
+        })
+    }
+}

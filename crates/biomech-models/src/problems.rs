@@ -1,0 +1,358 @@
+//! The paper's three optimal control problems, fixed as in `MODELS.md`,
+//! as settings structs with plain public fields: change any field, then call
+//! `problem()`.
+
+use ilqr_core::{
+    ContinuousDynamics, Dynamics, Euler, Hessians, ModelResult, Problem, QuadraticCost, Rk4,
+    SemiImplicitEuler,
+};
+
+use crate::arm::{ArmParams, TorqueArm};
+use crate::error::{finite, positive, BiomechError};
+use crate::pendulum::{Pendulum, PendulumParams};
+
+/// How a continuous model is discretized.
+///
+/// ```
+/// use biomech_models::Integrator;
+/// assert_eq!(Integrator::default(), Integrator::Euler);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Explicit Euler `x + dt F(x, u)`, the convention of `MODELS.md`
+    /// (default).
+    #[default]
+    Euler,
+    /// Classic fourth-order Runge–Kutta.
+    Rk4,
+    /// Semi-implicit (symplectic) Euler on the mechanical state, as
+    /// Crocoddyl and MuJoCo integrate; extra states (activations) use
+    /// explicit Euler.
+    SemiImplicitEuler,
+}
+
+impl Integrator {
+    /// Discretizes `system` with time step `dt`; `nq` is the number of
+    /// positions (used by [`Integrator::SemiImplicitEuler`] only).
+    ///
+    /// ```
+    /// use biomech_models::{Integrator, Pendulum, PendulumParams};
+    /// use ilqr_core::Dynamics;
+    /// let f = Integrator::Rk4.discretize(Pendulum::new(PendulumParams::default())?, 0.01, 1)?;
+    /// assert_eq!(f.state_dim(), 2);
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub fn discretize<F: ContinuousDynamics>(
+        self,
+        system: F,
+        dt: f64,
+        nq: usize,
+    ) -> Result<Discretized<F>, BiomechError> {
+        Ok(match self {
+            Integrator::Euler => Discretized::Euler(Euler::new(system, dt)?),
+            Integrator::Rk4 => Discretized::Rk4(Rk4::new(system, dt)?),
+            Integrator::SemiImplicitEuler => {
+                Discretized::SemiImplicitEuler(SemiImplicitEuler::new(system, dt, nq)?)
+            }
+        })
+    }
+}
+
+/// A continuous model discretized by one of the [`Integrator`]s: a concrete
+/// [`Dynamics`] (no dynamic dispatch).
+///
+/// ```
+/// use biomech_models::{Discretized, Integrator, TorqueArm, ArmParams};
+/// let f = Integrator::Euler.discretize(TorqueArm::new(ArmParams::default())?, 0.01, 2)?;
+/// assert!(matches!(f, Discretized::Euler(_)));
+/// assert_eq!(f.system().params().a3(), 0.045);
+/// # Ok::<(), biomech_models::BiomechError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub enum Discretized<F> {
+    /// Explicit Euler.
+    Euler(Euler<F>),
+    /// Runge–Kutta 4.
+    Rk4(Rk4<F>),
+    /// Semi-implicit Euler.
+    SemiImplicitEuler(SemiImplicitEuler<F>),
+}
+
+impl<F> Discretized<F> {
+    /// The continuous-time system.
+    pub fn system(&self) -> &F {
+        match self {
+            Discretized::Euler(d) => &d.system,
+            Discretized::Rk4(d) => &d.system,
+            Discretized::SemiImplicitEuler(d) => &d.system,
+        }
+    }
+}
+
+impl<F: ContinuousDynamics> Discretized<F> {
+    /// The time step.
+    pub fn dt(&self) -> f64 {
+        match self {
+            Discretized::Euler(d) => d.dt(),
+            Discretized::Rk4(d) => d.dt(),
+            Discretized::SemiImplicitEuler(d) => d.dt(),
+        }
+    }
+}
+
+macro_rules! dispatch {
+    ($self:ident, $d:ident => $e:expr) => {
+        match $self {
+            Discretized::Euler($d) => $e,
+            Discretized::Rk4($d) => $e,
+            Discretized::SemiImplicitEuler($d) => $e,
+        }
+    };
+}
+
+impl<F: ContinuousDynamics> Dynamics for Discretized<F> {
+    fn state_dim(&self) -> usize {
+        self.system().state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.system().control_dim()
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        dispatch!(self, d => d.step(x, u, k, x_next))
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        dispatch!(self, d => d.jacobians(x, u, k, a, b))
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        dispatch!(self, d => d.second_derivatives(x, u, k, w, out))
+    }
+}
+
+fn check_common(dt: f64, horizon: usize, r: f64) -> Result<(), BiomechError> {
+    positive("dt", dt)?;
+    positive("r", r)?;
+    if horizon == 0 {
+        return Err(BiomechError::InvalidParameter {
+            what: "horizon",
+            reason: "must be at least 1 step".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The pendulum swing-up of section 3.3 (eq. 35), as `MODELS.md` fixes it.
+///
+/// Cost `½ (w1 x1(T)² + w2 x2(T)²) + ½ Σ dt r u²` around `target`, control
+/// unbounded.
+///
+/// **Assumptions** (not in the paper; `MODELS.md`): `dt = 0.01` s with
+/// explicit Euler, `T = 2` s (`horizon = 200`), start hanging straight down
+/// at rest `x0 = (π, 0)` (the paper's S2). Fig. 2C's other starts are
+/// [`PendulumSwingUp::start_grid`] over `θ ∈ [−π, π]`, `θ̇ ∈ [−4, 4]`
+/// (also an assumption).
+///
+/// ```
+/// use biomech_models::PendulumSwingUp;
+/// let setup = PendulumSwingUp::default();
+/// let problem = setup.problem()?;
+/// let rollout = problem.rollout(&setup.initial_controls())?;
+/// assert!((rollout.cost - std::f64::consts::PI.powi(2) / 2.0).abs() < 1e-9);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct PendulumSwingUp {
+    /// Physical parameters (paper values).
+    pub params: PendulumParams,
+    /// Time step (s), default 0.01 **[assumed]**.
+    pub dt: f64,
+    /// Number of steps N, default 200 (T = 2 s) **[assumed]**.
+    pub horizon: usize,
+    /// Initial state, default `(π, 0)` (hanging down at rest) **[assumed]**.
+    pub x0: [f64; 2],
+    /// Goal state, default `(0, 0)` (upright at rest).
+    pub target: [f64; 2],
+    /// Terminal weights on `(θ, θ̇)`, default `(1, 1)` (eq. 35).
+    pub terminal_weights: [f64; 2],
+    /// Control weight `r`, default 1e-5 (eq. 35).
+    pub r: f64,
+    /// Discretization, default explicit Euler **[assumed]**.
+    pub integrator: Integrator,
+    /// Constant initial control (N m), default 0 (the paper's "u_k = 0").
+    pub initial_control: f64,
+}
+
+impl Default for PendulumSwingUp {
+    fn default() -> Self {
+        Self {
+            params: PendulumParams::default(),
+            dt: 0.01,
+            horizon: 200,
+            x0: [std::f64::consts::PI, 0.0],
+            target: [0.0, 0.0],
+            terminal_weights: [1.0, 1.0],
+            r: 1e-5,
+            integrator: Integrator::Euler,
+            initial_control: 0.0,
+        }
+    }
+}
+
+/// The pendulum problem type.
+pub type PendulumProblem = Problem<Discretized<Pendulum>, QuadraticCost>;
+/// The torque-arm problem type.
+pub type TorqueArmProblem = Problem<Discretized<TorqueArm>, QuadraticCost>;
+
+impl PendulumSwingUp {
+    /// Builds the problem (dynamics with its discretizer and `dt`, cost,
+    /// `x0`, horizon; no bounds).
+    pub fn problem(&self) -> Result<PendulumProblem, BiomechError> {
+        check_common(self.dt, self.horizon, self.r)?;
+        finite("x0", &self.x0)?;
+        let sys = Pendulum::new(self.params)?;
+        let dynamics = self.integrator.discretize(sys, self.dt, 1)?;
+        let cost = QuadraticCost::diagonal(
+            &[0.0, 0.0],
+            &[self.r],
+            &self.terminal_weights,
+            &self.target,
+            self.dt,
+        )?;
+        Ok(Problem::new(
+            dynamics,
+            cost,
+            self.x0.to_vec(),
+            self.horizon,
+        )?)
+    }
+
+    /// The default initial control sequence (`horizon` values).
+    pub fn initial_controls(&self) -> Vec<f64> {
+        vec![self.initial_control; self.horizon]
+    }
+
+    /// A `rows × cols` grid of starting states over `θ ∈ [−π, π]`,
+    /// `θ̇ ∈ [−4, 4]` rad/s **[assumed]** (Fig. 2C), row by row in `θ̇`.
+    ///
+    /// ```
+    /// use biomech_models::PendulumSwingUp;
+    /// let g = PendulumSwingUp::start_grid(3, 5);
+    /// assert_eq!(g.len(), 15);
+    /// assert_eq!(g[0], [-std::f64::consts::PI, -4.0]);
+    /// ```
+    pub fn start_grid(rows: usize, cols: usize) -> Vec<[f64; 2]> {
+        let lin = |i: usize, n: usize, lo: f64, hi: f64| {
+            if n <= 1 {
+                0.5 * (lo + hi)
+            } else {
+                lo + (hi - lo) * i as f64 / (n - 1) as f64
+            }
+        };
+        let pi = std::f64::consts::PI;
+        let mut out = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            for c in 0..cols {
+                out.push([lin(c, cols, -pi, pi), lin(r, rows, -4.0, 4.0)]);
+            }
+        }
+        out
+    }
+}
+
+/// The torque-controlled arm reach of section 3.1 (eq. 29), as `MODELS.md`
+/// fixes it: cost `½ |θ(T) − θ*|² + ½ w_v |θ̇(T)|² + ½ Σ dt r τᵀτ`, torques
+/// unbounded.
+///
+/// **Assumptions** (not in the paper; `MODELS.md`): `dt = 0.01` s with
+/// explicit Euler, `T = 0.5` s (`horizon = 50`), start at rest at
+/// `θ0 = (0.2, 0.5)` rad. The terminal velocity weight `w_v` is an
+/// extension, default 0 (the paper's cost).
+///
+/// ```
+/// use biomech_models::TorqueArmReach;
+/// let setup = TorqueArmReach::default();
+/// let rollout = setup.problem()?.rollout(&setup.initial_controls())?;
+/// assert!((rollout.cost - 0.82).abs() < 1e-12);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueArmReach {
+    /// Arm parameters (paper values).
+    pub arm: ArmParams,
+    /// Time step (s), default 0.01 **[assumed]**.
+    pub dt: f64,
+    /// Number of steps N, default 50 (T = 0.5 s) **[assumed]**.
+    pub horizon: usize,
+    /// Initial state, default `(0.2, 0.5, 0, 0)` **[assumed]**.
+    pub x0: [f64; 4],
+    /// Target posture `θ*`, default `(1, 1.5)` rad (the paper's Fig. 2).
+    pub target: [f64; 2],
+    /// Control weight `r`, default 1e-4 (eq. 29).
+    pub r: f64,
+    /// Terminal weight on the joint velocities, default 0 (not in the paper).
+    pub terminal_velocity_weight: f64,
+    /// Discretization, default explicit Euler **[assumed]**.
+    pub integrator: Integrator,
+    /// Constant initial torques (N m), default `(0, 0)`.
+    pub initial_control: [f64; 2],
+}
+
+impl Default for TorqueArmReach {
+    fn default() -> Self {
+        Self {
+            arm: ArmParams::default(),
+            dt: 0.01,
+            horizon: 50,
+            x0: [0.2, 0.5, 0.0, 0.0],
+            target: [1.0, 1.5],
+            r: 1e-4,
+            terminal_velocity_weight: 0.0,
+            integrator: Integrator::Euler,
+            initial_control: [0.0, 0.0],
+        }
+    }
+}
+
+impl TorqueArmReach {
+    /// Builds the problem (no bounds).
+    pub fn problem(&self) -> Result<TorqueArmProblem, BiomechError> {
+        check_common(self.dt, self.horizon, self.r)?;
+        finite("x0", &self.x0)?;
+        finite("target", &self.target)?;
+        crate::error::non_negative("terminal_velocity_weight", self.terminal_velocity_weight)?;
+        let sys = TorqueArm::new(self.arm)?;
+        let dynamics = self.integrator.discretize(sys, self.dt, 2)?;
+        let wv = self.terminal_velocity_weight;
+        let cost = QuadraticCost::diagonal(
+            &[0.0; 4],
+            &[self.r, self.r],
+            &[1.0, 1.0, wv, wv],
+            &[self.target[0], self.target[1], 0.0, 0.0],
+            self.dt,
+        )?;
+        Ok(Problem::new(
+            dynamics,
+            cost,
+            self.x0.to_vec(),
+            self.horizon,
+        )?)
+    }
+
+    /// The default initial control sequence (`2 · horizon` values).
+    pub fn initial_controls(&self) -> Vec<f64> {
+        self.initial_control.repeat(self.horizon)
+    }
+}
