@@ -12,3 +12,8 @@
 
 pub use biomech_models as models;
 pub use ilqr_core as core;
+
+/// The README's Rust example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
