@@ -35,12 +35,17 @@
 
 pub mod arm;
 pub mod error;
+pub mod muscle;
 pub mod pendulum;
 pub mod problems;
 
 pub use arm::{ArmParams, ArmPosition, TorqueArm};
 pub use error::BiomechError;
+pub use muscle::{
+    MomentArm, MuscleArm, MuscleParams, MuscleState, TensionDerivatives, TensionParams, MUSCLES,
+};
 pub use pendulum::{Pendulum, PendulumParams};
 pub use problems::{
-    Discretized, Integrator, PendulumProblem, PendulumSwingUp, TorqueArmProblem, TorqueArmReach,
+    Discretized, Integrator, MuscleArmProblem, MuscleArmReach, PendulumProblem, PendulumSwingUp,
+    TorqueArmProblem, TorqueArmReach,
 };

@@ -3,12 +3,13 @@
 //! `problem()`.
 
 use ilqr_core::{
-    ContinuousDynamics, Dynamics, Euler, Hessians, ModelResult, Problem, QuadraticCost, Rk4,
-    SemiImplicitEuler,
+    Bounds, ContinuousDynamics, Dynamics, Euler, Hessians, ModelResult, Problem, QuadraticCost,
+    Rk4, SemiImplicitEuler,
 };
 
 use crate::arm::{ArmParams, TorqueArm};
-use crate::error::{finite, positive, BiomechError};
+use crate::error::{finite, non_negative, positive, BiomechError};
+use crate::muscle::{MuscleArm, MuscleParams, MUSCLES};
 use crate::pendulum::{Pendulum, PendulumParams};
 
 /// How a continuous model is discretized.
@@ -215,6 +216,8 @@ impl Default for PendulumSwingUp {
 pub type PendulumProblem = Problem<Discretized<Pendulum>, QuadraticCost>;
 /// The torque-arm problem type.
 pub type TorqueArmProblem = Problem<Discretized<TorqueArm>, QuadraticCost>;
+/// The muscle-arm problem type.
+pub type MuscleArmProblem = Problem<Discretized<MuscleArm>, QuadraticCost>;
 
 impl PendulumSwingUp {
     /// Builds the problem (dynamics with its discretizer and `dt`, cost,
@@ -332,7 +335,7 @@ impl TorqueArmReach {
         check_common(self.dt, self.horizon, self.r)?;
         finite("x0", &self.x0)?;
         finite("target", &self.target)?;
-        crate::error::non_negative("terminal_velocity_weight", self.terminal_velocity_weight)?;
+        non_negative("terminal_velocity_weight", self.terminal_velocity_weight)?;
         let sys = TorqueArm::new(self.arm)?;
         let dynamics = self.integrator.discretize(sys, self.dt, 2)?;
         let wv = self.terminal_velocity_weight;
@@ -354,5 +357,146 @@ impl TorqueArmReach {
     /// The default initial control sequence (`2 · horizon` values).
     pub fn initial_controls(&self) -> Vec<f64> {
         self.initial_control.repeat(self.horizon)
+    }
+}
+
+/// The muscle-arm reach of section 3.2 (eq. 32), as `MODELS.md` fixes it:
+/// cost `½ |θ(T) − θ*|² + ½ w_v |θ̇(T)|² + ½ Σ dt r uᵀu`, controls bounded
+/// in `[u_min, u_max]^6`.
+///
+/// **Assumptions** (not in the paper; `MODELS.md`): `dt = 0.01` s with
+/// explicit Euler, `T = 0.5` s (`horizon = 50`), start at rest with zero
+/// activation at `θ0 = (0.2, 0.5)` rad, controls bounded in `[0, 1]^6`
+/// (`A(a, l)` is undefined for `a < 0`, and neural input is non-negative).
+/// The terminal velocity weight `w_v` is an extension, default 0.
+///
+/// The default initial control is the paper's "poor initial control" of
+/// Fig. 3, constant `u = 0.1`, not `u = 0`: from `a = 0` with `u = 0` the
+/// activation curve `A(a, l)` is flat (`∂A/∂a = 0` at `a = 0`), so `u = 0`
+/// is a stationary point where the gradient of the cost vanishes exactly
+/// and no gradient-based method can leave it. Fig. 4/5's random starts are
+/// [`MuscleArmReach::random_initial_controls`].
+///
+/// ```
+/// use biomech_models::MuscleArmReach;
+/// let setup = MuscleArmReach::default();
+/// let rollout = setup.problem()?.rollout(&setup.initial_controls())?;
+/// assert!((rollout.cost - 1.023968282).abs() < 1e-6);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleArmReach {
+    /// Arm parameters (paper values).
+    pub arm: ArmParams,
+    /// Muscle parameters (see [`MuscleParams`] for its assumptions).
+    pub muscles: MuscleParams,
+    /// Time step (s), default 0.01 **[assumed]**.
+    pub dt: f64,
+    /// Number of steps N, default 50 (T = 0.5 s) **[assumed]**.
+    pub horizon: usize,
+    /// Initial state `(θ, θ̇, a)`, default `(0.2, 0.5, 0, 0, 0, …, 0)`
+    /// **[assumed]**.
+    pub x0: [f64; 10],
+    /// Target posture `θ*`, default `(1, 1.5)` rad.
+    pub target: [f64; 2],
+    /// Control weight `r`, default 1e-4 (eq. 32).
+    pub r: f64,
+    /// Terminal weight on the joint velocities, default 0 (not in the paper).
+    pub terminal_velocity_weight: f64,
+    /// Lower control bound, default 0 **[assumed]**.
+    pub u_min: f64,
+    /// Upper control bound, default 1 **[assumed]**.
+    pub u_max: f64,
+    /// Discretization, default explicit Euler **[assumed]**.
+    pub integrator: Integrator,
+    /// Constant initial control, default 0.1 (Fig. 3's "poor initial
+    /// control"; see the type docs for why not 0).
+    pub initial_control: f64,
+}
+
+impl Default for MuscleArmReach {
+    fn default() -> Self {
+        let mut x0 = [0.0; 10];
+        x0[0] = 0.2;
+        x0[1] = 0.5;
+        Self {
+            arm: ArmParams::default(),
+            muscles: MuscleParams::default(),
+            dt: 0.01,
+            horizon: 50,
+            x0,
+            target: [1.0, 1.5],
+            r: 1e-4,
+            terminal_velocity_weight: 0.0,
+            u_min: 0.0,
+            u_max: 1.0,
+            integrator: Integrator::Euler,
+            initial_control: 0.1,
+        }
+    }
+}
+
+impl MuscleArmReach {
+    /// The muscle arm of these settings.
+    ///
+    /// ```
+    /// use biomech_models::MuscleArmReach;
+    /// let arm = MuscleArmReach::default().model()?;
+    /// assert!((arm.length_scales()[5] + 1.8264).abs() < 1e-4);
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub fn model(&self) -> Result<MuscleArm, BiomechError> {
+        MuscleArm::new(self.arm, self.muscles)
+    }
+
+    /// Builds the problem, with bounds `[u_min, u_max]^6`.
+    pub fn problem(&self) -> Result<MuscleArmProblem, BiomechError> {
+        check_common(self.dt, self.horizon, self.r)?;
+        finite("x0", &self.x0)?;
+        finite("target", &self.target)?;
+        non_negative("terminal_velocity_weight", self.terminal_velocity_weight)?;
+        let dynamics = self.integrator.discretize(self.model()?, self.dt, 2)?;
+        let wv = self.terminal_velocity_weight;
+        let mut qf = [0.0; 10];
+        qf[..4].copy_from_slice(&[1.0, 1.0, wv, wv]);
+        let mut xt = [0.0; 10];
+        xt[..2].copy_from_slice(&self.target);
+        let cost = QuadraticCost::diagonal(&[0.0; 10], &[self.r; MUSCLES], &qf, &xt, self.dt)?;
+        let bounds = Bounds::new(vec![self.u_min; MUSCLES], vec![self.u_max; MUSCLES])?;
+        Ok(Problem::new(dynamics, cost, self.x0.to_vec(), self.horizon)?.with_bounds(bounds)?)
+    }
+
+    /// The default initial control sequence (`6 · horizon` values, all
+    /// `initial_control`).
+    pub fn initial_controls(&self) -> Vec<f64> {
+        vec![self.initial_control; MUSCLES * self.horizon]
+    }
+
+    /// Initial controls drawn i.i.d. uniform in `[u_min, u_max]` per muscle
+    /// and time step from a generator seeded with `seed` (splitmix64), for
+    /// the random starts of Fig. 4 and 5 **[assumed]**. The same seed gives
+    /// the same sequence on every platform.
+    ///
+    /// ```
+    /// use biomech_models::MuscleArmReach;
+    /// let s = MuscleArmReach::default();
+    /// let u = s.random_initial_controls(7);
+    /// assert_eq!(u.len(), 300);
+    /// assert!(u.iter().all(|v| (0.0..=1.0).contains(v)));
+    /// assert_eq!(u, s.random_initial_controls(7));
+    /// ```
+    pub fn random_initial_controls(&self, seed: u64) -> Vec<f64> {
+        let mut state = seed;
+        (0..MUSCLES * self.horizon)
+            .map(|_| {
+                state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+                z ^= z >> 31;
+                let unit = (z >> 11) as f64 / (1u64 << 53) as f64;
+                self.u_min + (self.u_max - self.u_min) * unit
+            })
+            .collect()
     }
 }

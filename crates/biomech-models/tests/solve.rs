@@ -81,3 +81,20 @@ fn torque_arm_reach_is_solved() {
     let sol = solve(&p, Some(&u0), &Options::default()).unwrap();
     check_solution("torque arm", &p, &u0, &sol, &[1.0, 1.5]);
 }
+
+#[test]
+fn muscle_arm_reach_is_solved() {
+    use biomech_models::MuscleArmReach;
+    let s = MuscleArmReach::default();
+    let p = s.problem().unwrap();
+    let u0 = s.initial_controls();
+    let sol = solve(&p, Some(&u0), &Options::default()).unwrap();
+    for (i, r) in sol.trace.iter().enumerate() {
+        println!(
+            "  it {i}: cost {:.10} |g| {:e} mu {:e} step {}",
+            r.cost, r.gradient_norm, r.regularization, r.step
+        );
+    }
+    assert!(sol.controls.iter().all(|u| (0.0..=1.0).contains(u)));
+    check_solution("muscle arm", &p, &u0, &sol, &[1.0, 1.5]);
+}

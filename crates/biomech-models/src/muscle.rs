@@ -1,0 +1,800 @@
+//! The 2-link arm driven by 6 muscle groups (section 3.2, eq. 30–31).
+//!
+//! Muscle groups, in this order everywhere (index 0–5): elbow flexors (EF),
+//! elbow extensors (EE), shoulder flexors (SF), shoulder extensors (SE),
+//! biarticulate flexors (BF), biarticulate extensors (BE).
+
+use ilqr_core::{ContinuousDynamics, ModelResult};
+
+use crate::arm::{ArmCore, ArmParams};
+use crate::error::{check_len, finite, non_negative, positive, BiomechError};
+
+/// Number of muscle groups.
+pub const MUSCLES: usize = 6;
+
+/// A moment arm `r(θ) = a + b cos(c θ)` (m) of one muscle at one joint;
+/// positive = flexor. A constant arm has `b = 0`.
+///
+/// ```
+/// use biomech_models::MomentArm;
+/// let r = MomentArm { a: 0.030, b: -0.011, c: 1.9 };
+/// assert!((r.value(0.0) - 0.019).abs() < 1e-15);
+/// // the excursion is the integral of the arm: a θ + (b / c) sin(c θ)
+/// assert!((r.excursion(1.0) - (0.030 - 0.011 / 1.9 * 1.9f64.sin())).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MomentArm {
+    /// Constant part `a` (m).
+    pub a: f64,
+    /// Amplitude `b` of the cosine part (m).
+    pub b: f64,
+    /// Angular frequency `c` of the cosine part (1/rad).
+    pub c: f64,
+}
+
+impl MomentArm {
+    /// A constant moment arm.
+    ///
+    /// ```
+    /// use biomech_models::MomentArm;
+    /// assert_eq!(MomentArm::constant(-0.019).value(2.0), -0.019);
+    /// ```
+    pub const fn constant(a: f64) -> Self {
+        Self { a, b: 0.0, c: 0.0 }
+    }
+    /// `r(θ) = a + b cos(c θ)`.
+    pub fn value(&self, theta: f64) -> f64 {
+        self.a + self.b * (self.c * theta).cos()
+    }
+    /// `dr/dθ = −b c sin(c θ)`.
+    ///
+    /// ```
+    /// use biomech_models::MomentArm;
+    /// assert_eq!(MomentArm::constant(0.04).slope(1.0), 0.0);
+    /// ```
+    pub fn slope(&self, theta: f64) -> f64 {
+        -self.b * self.c * (self.c * theta).sin()
+    }
+    /// The integral `∫₀^θ r = a θ + (b / c) sin(c θ)` (`(a + b) θ` if
+    /// `c = 0`), in metres.
+    pub fn excursion(&self, theta: f64) -> f64 {
+        if self.c == 0.0 {
+            (self.a + self.b) * theta
+        } else {
+            self.a * theta + self.b / self.c * (self.c * theta).sin()
+        }
+    }
+    /// `(r(θ), dr/dθ, ∫₀^θ r)` with one `sin_cos`.
+    #[inline]
+    fn eval(&self, theta: f64) -> (f64, f64, f64) {
+        if self.c == 0.0 {
+            return (self.a + self.b, 0.0, (self.a + self.b) * theta);
+        }
+        let (s, c) = (self.c * theta).sin_cos();
+        (
+            self.a + self.b * c,
+            -self.b * self.c * s,
+            self.a * theta + self.b / self.c * s,
+        )
+    }
+}
+
+/// Constants of the tension curves (Brown, Cheng & Loeb 1999 "Virtual
+/// Muscle", as written in the paper):
+///
+/// - `T(a, l, v) = A(a, l) (FL(l) FV(l, v) + FP(l))`;
+/// - `A = 1 − exp(−(a / (af Nf))^Nf)`, `Nf = nf0 + nf1 (1/l − 1)`;
+/// - `FL = exp(−|(l^β − 1) / ω|^ρ)`;
+/// - `FV = (vmax − v) / (vmax + (cv0 + cv1 l) v)` for `v ≤ 0` (shortening),
+///   `FV = (bv − (av0 + av1 l + av2 l²) v) / (bv + v)` for `v > 0`;
+/// - `FP = fp_scale · exp(fp_offset − fp_slope · l)` (inside the `A`
+///   bracket, as the paper writes it).
+///
+/// Lengths are in units of `L0`, velocities in `L0/s`. Defaults are the
+/// paper's numbers.
+///
+/// ```
+/// use biomech_models::TensionParams;
+/// let t = TensionParams::default();
+/// assert!((t.fv(1.0, -1.0) - 0.514).abs() < 5e-4);
+/// assert!((t.fv(1.0, 1.0) - 1.358).abs() < 5e-4);
+/// assert_eq!(t.fv(0.8, 0.0), 1.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TensionParams {
+    /// `af` of `A(a, l)`, default 0.56.
+    pub af: f64,
+    /// `nf0` of `Nf(l)`, default 2.11.
+    pub nf0: f64,
+    /// `nf1` of `Nf(l)`, default 4.16.
+    pub nf1: f64,
+    /// Exponent `β` of `FL`, default 1.93.
+    pub fl_beta: f64,
+    /// Width `ω` of `FL`, default 1.03.
+    pub fl_omega: f64,
+    /// Exponent `ρ` of `FL`, default 1.87.
+    pub fl_rho: f64,
+    /// `vmax` of the shortening `FV`, default −5.72.
+    pub vmax: f64,
+    /// `cv0` of the shortening `FV`, default 1.38.
+    pub cv0: f64,
+    /// `cv1` of the shortening `FV`, default 2.09.
+    pub cv1: f64,
+    /// `bv` of the lengthening `FV`, default 0.62.
+    pub bv: f64,
+    /// `av0` of the lengthening `FV`, default −3.12.
+    pub av0: f64,
+    /// `av1` of the lengthening `FV`, default 4.21.
+    pub av1: f64,
+    /// `av2` of the lengthening `FV`, default −2.67.
+    pub av2: f64,
+    /// Scale of `FP`, default −0.02.
+    pub fp_scale: f64,
+    /// Offset of `FP`'s exponent, default 13.8.
+    pub fp_offset: f64,
+    /// Slope of `FP`'s exponent, default 18.7.
+    pub fp_slope: f64,
+}
+
+impl Default for TensionParams {
+    fn default() -> Self {
+        Self {
+            af: 0.56,
+            nf0: 2.11,
+            nf1: 4.16,
+            fl_beta: 1.93,
+            fl_omega: 1.03,
+            fl_rho: 1.87,
+            vmax: -5.72,
+            cv0: 1.38,
+            cv1: 2.09,
+            bv: 0.62,
+            av0: -3.12,
+            av1: 4.21,
+            av2: -2.67,
+            fp_scale: -0.02,
+            fp_offset: 13.8,
+            fp_slope: 18.7,
+        }
+    }
+}
+
+/// Value and partial derivatives of the unitless tension `T(a, l, v)`.
+///
+/// ```
+/// use biomech_models::TensionParams;
+/// let d = TensionParams::default().tension_derivatives(0.0, 1.0, 0.0)?;
+/// assert_eq!((d.t, d.t_a, d.t_l, d.t_v), (0.0, 0.0, 0.0, 0.0));
+/// # Ok::<(), biomech_models::BiomechError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TensionDerivatives {
+    /// `T`.
+    pub t: f64,
+    /// `∂T/∂a`.
+    pub t_a: f64,
+    /// `∂T/∂l`.
+    pub t_l: f64,
+    /// `∂T/∂v`.
+    pub t_v: f64,
+}
+
+impl TensionParams {
+    /// Checks that every constant is finite and `af`, `fl_omega`, `bv` are
+    /// positive and `vmax` negative.
+    pub fn validate(&self) -> Result<(), BiomechError> {
+        finite(
+            "tension",
+            &[
+                self.nf0,
+                self.nf1,
+                self.fl_beta,
+                self.fl_rho,
+                self.cv0,
+                self.cv1,
+                self.av0,
+                self.av1,
+                self.av2,
+                self.fp_scale,
+                self.fp_offset,
+                self.fp_slope,
+            ],
+        )?;
+        positive("tension.af", self.af)?;
+        positive("tension.fl_omega", self.fl_omega)?;
+        positive("tension.bv", self.bv)?;
+        positive("tension.fl_rho", self.fl_rho)?;
+        positive("tension.-vmax", -self.vmax)
+    }
+
+    /// `Nf(l) = nf0 + nf1 (1/l − 1)`.
+    ///
+    /// ```
+    /// use biomech_models::TensionParams;
+    /// assert_eq!(TensionParams::default().nf(1.0), 2.11);
+    /// ```
+    pub fn nf(&self, l: f64) -> f64 {
+        self.nf0 + self.nf1 * (1.0 / l - 1.0)
+    }
+
+    /// Force-length curve `FL(l)`.
+    ///
+    /// ```
+    /// use biomech_models::TensionParams;
+    /// assert_eq!(TensionParams::default().fl(1.0), 1.0);
+    /// ```
+    pub fn fl(&self, l: f64) -> f64 {
+        (-((l.powf(self.fl_beta) - 1.0) / self.fl_omega)
+            .abs()
+            .powf(self.fl_rho))
+        .exp()
+    }
+
+    /// Force-velocity curve `FV(l, v)` (continuous at `v = 0`, where it is 1;
+    /// its slope jumps there).
+    pub fn fv(&self, l: f64, v: f64) -> f64 {
+        self.fv_derivatives(l, v).0
+    }
+
+    /// Passive curve `FP(l)`.
+    ///
+    /// ```
+    /// use biomech_models::TensionParams;
+    /// assert!(TensionParams::default().fp(1.0) < 0.0);
+    /// ```
+    pub fn fp(&self, l: f64) -> f64 {
+        self.fp_scale * (self.fp_offset - self.fp_slope * l).exp()
+    }
+
+    /// `(FV, ∂FV/∂l, ∂FV/∂v)`; at `v = 0` the shortening branch is used.
+    fn fv_derivatives(&self, l: f64, v: f64) -> (f64, f64, f64) {
+        if v <= 0.0 {
+            let c = self.cv0 + self.cv1 * l;
+            let num = self.vmax - v;
+            let den = self.vmax + c * v;
+            let fv = num / den;
+            (
+                fv,
+                -num * self.cv1 * v / (den * den),
+                (-den - num * c) / (den * den),
+            )
+        } else {
+            let d = self.av0 + self.av1 * l + self.av2 * l * l;
+            let num = self.bv - d * v;
+            let den = self.bv + v;
+            (
+                num / den,
+                -(self.av1 + 2.0 * self.av2 * l) * v / den,
+                (-d * den - num) / (den * den),
+            )
+        }
+    }
+
+    /// The unitless tension `T(a, l, v)`.
+    ///
+    /// ```
+    /// use biomech_models::TensionParams;
+    /// let t = TensionParams::default();
+    /// assert!((t.tension(1.0, 1.0, 0.0)? - 0.505).abs() < 1e-3); // A(1, 1) ≈ 0.505
+    /// assert!(t.tension(-1.0, 0.0, 0.0).is_err()); // l <= 0
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub fn tension(&self, a: f64, l: f64, v: f64) -> Result<f64, BiomechError> {
+        Ok(self.eval(a, l, v, 0)?.t)
+    }
+
+    /// `T` and its partial derivatives. Conventions where the formula has
+    /// no derivative:
+    ///
+    /// - `a ≤ 0` gives `A = 0` with zero derivatives. At `a = 0` these are the
+    ///   exact limits (`a^Nf` and `a^Nf ln a` → 0) whenever `Nf(l) > 1`, that
+    ///   is `l < 1.36 L0` with the default constants — beyond every muscle's
+    ///   operating range. (`a < 0` is outside the model: activations stay in
+    ///   `[0, 1]` when the controls do.)
+    /// - At `v = 0` the derivatives of the shortening branch of `FV` are
+    ///   used.
+    ///
+    /// Errors: `l ≤ 0` ([`BiomechError::NonPositiveLength`]) and `Nf(l) ≤ 0`
+    /// ([`BiomechError::ExponentOutOfRange`]), where `A` is undefined.
+    pub fn tension_derivatives(
+        &self,
+        a: f64,
+        l: f64,
+        v: f64,
+    ) -> Result<TensionDerivatives, BiomechError> {
+        self.eval(a, l, v, 0)
+    }
+
+    #[inline]
+    pub(crate) fn eval(
+        &self,
+        a: f64,
+        l: f64,
+        v: f64,
+        muscle: usize,
+    ) -> Result<TensionDerivatives, BiomechError> {
+        if l.is_nan() || l <= 0.0 {
+            return Err(BiomechError::NonPositiveLength { muscle, length: l });
+        }
+        let nf = self.nf(l);
+        if nf.is_nan() || nf <= 0.0 {
+            return Err(BiomechError::ExponentOutOfRange {
+                muscle,
+                length: l,
+                nf,
+            });
+        }
+        // activation-frequency curve A(a, l)
+        let (act, act_a, act_l) = if a > 0.0 {
+            let ln_s = (a / (self.af * nf)).ln();
+            let p = (nf * ln_s).exp();
+            let e = (-p).exp();
+            let dnf_dl = -self.nf1 / (l * l);
+            (1.0 - e, e * p * nf / a, e * p * (ln_s - 1.0) * dnf_dl)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        // force-length
+        let lb = l.powf(self.fl_beta);
+        let q = (lb - 1.0) / self.fl_omega;
+        let qa = q.abs();
+        let qr1 = if qa > 0.0 {
+            qa.powf(self.fl_rho - 1.0)
+        } else {
+            0.0
+        };
+        let fl = (-(qa * qr1)).exp();
+        let fl_l = -fl * self.fl_rho * qr1 * q.signum() * self.fl_beta * lb / l / self.fl_omega;
+        let (fv, fv_l, fv_v) = self.fv_derivatives(l, v);
+        let fp = self.fp(l);
+        let fp_l = -self.fp_slope * fp;
+        let g = fl * fv + fp;
+        Ok(TensionDerivatives {
+            t: act * g,
+            t_a: act_a * g,
+            t_l: act_l * g + act * (fl_l * fv + fl * fv_l + fp_l),
+            t_v: act * fl * fv_v,
+        })
+    }
+}
+
+/// Muscle data of the 6-muscle arm: geometry, strength, operating ranges,
+/// tension curves and activation dynamics. Defaults are `MODELS.md`'s.
+///
+/// **Assumptions** (documented in `MODELS.md`, not in the paper):
+/// - the moment-arm constants `(a, b, c)` are the fit by Van Wouwe, Ting &
+///   De Groote (2022, PLoS Comput Biol 18(6): e1009338) to the Todorov & Li
+///   moment-arm figure — **[assumed, best available]**;
+/// - muscle lengths map the excursion `L_i(θ) = Σ_j ∫ r_ij` linearly onto
+///   the paper's operating ranges, assuming both joints span `[0, π]`
+///   (`joint_min`, `joint_max`) **[assumed]**: `l_i = length_at_min_i +
+///   k_i (L_i(θ) − L_i(joint_min))`, `k_i = (length_at_max_i −
+///   length_at_min_i) / (L_i(joint_max) − L_i(joint_min))`.
+///
+/// ```
+/// use biomech_models::MuscleParams;
+/// let p = MuscleParams::default();
+/// let k = p.length_scales()?;
+/// assert!((k[0] + 5.2063).abs() < 1e-4);
+/// # Ok::<(), biomech_models::BiomechError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MuscleParams {
+    /// Moment arms `[muscle][joint]` (joint 0 shoulder, 1 elbow), in metres
+    /// **[assumed]** (see the type docs).
+    pub moment_arms: [[MomentArm; 2]; MUSCLES],
+    /// Physiological cross-sectional areas (cm²), default
+    /// (18, 14, 22, 12, 5, 10) (paper).
+    pub pcsa: [f64; MUSCLES],
+    /// Force per unit PCSA (N/cm²), default 31.8 (paper).
+    pub specific_tension: f64,
+    /// Normalised muscle length (L0) at `θ = joint_min`, default
+    /// (1.1, 0.8, 1.2, 0.7, 1.1, 0.85) (the paper's operating ranges; which
+    /// end of each range is at `θ = 0` follows from flexor/extensor).
+    pub length_at_min: [f64; MUSCLES],
+    /// Normalised muscle length (L0) at `θ = joint_max`, default
+    /// (0.6, 1.25, 0.7, 1.1, 0.6, 1.2).
+    pub length_at_max: [f64; MUSCLES],
+    /// Lower end of the joint range used for the length mapping (rad),
+    /// default (0, 0) **[assumed]**.
+    pub joint_min: [f64; 2],
+    /// Upper end of the joint range used for the length mapping (rad),
+    /// default (π, π) **[assumed]**.
+    pub joint_max: [f64; 2],
+    /// Tension curve constants (paper).
+    pub tension: TensionParams,
+    /// Activation time constant `t_act` (s), default 0.050 (paper).
+    pub t_act: f64,
+    /// Deactivation time constant `t_deact` (s), default 0.066 (paper).
+    pub t_deact: f64,
+}
+
+impl Default for MuscleParams {
+    fn default() -> Self {
+        let z = MomentArm::constant(0.0);
+        let flex = |a, b| MomentArm { a, b, c: 1.9 };
+        let pi = std::f64::consts::PI;
+        Self {
+            moment_arms: [
+                [z, flex(0.030, -0.011)],
+                [z, MomentArm::constant(-0.019)],
+                [flex(0.040, -0.008), z],
+                [MomentArm::constant(-0.042), z],
+                [flex(0.030, -0.011), flex(0.032, -0.010)],
+                [MomentArm::constant(-0.039), MomentArm::constant(-0.022)],
+            ],
+            pcsa: [18.0, 14.0, 22.0, 12.0, 5.0, 10.0],
+            specific_tension: 31.8,
+            length_at_min: [1.1, 0.8, 1.2, 0.7, 1.1, 0.85],
+            length_at_max: [0.6, 1.25, 0.7, 1.1, 0.6, 1.2],
+            joint_min: [0.0, 0.0],
+            joint_max: [pi, pi],
+            tension: TensionParams::default(),
+            t_act: 0.050,
+            t_deact: 0.066,
+        }
+    }
+}
+
+impl MuscleParams {
+    /// Total excursion `L_i(θ) = Σ_j ∫₀^θj r_ij` (m) of every muscle.
+    ///
+    /// ```
+    /// use biomech_models::MuscleParams;
+    /// assert_eq!(MuscleParams::default().excursions([0.0, 0.0]), [0.0; 6]);
+    /// ```
+    pub fn excursions(&self, theta: [f64; 2]) -> [f64; MUSCLES] {
+        let mut out = [0.0; MUSCLES];
+        for (o, arms) in out.iter_mut().zip(&self.moment_arms) {
+            *o = arms[0].excursion(theta[0]) + arms[1].excursion(theta[1]);
+        }
+        out
+    }
+
+    /// The scales `k_i` (1/m) mapping excursion to normalised length.
+    /// Fails if a muscle has the same excursion at both ends of the joint
+    /// range.
+    pub fn length_scales(&self) -> Result<[f64; MUSCLES], BiomechError> {
+        let lo = self.excursions(self.joint_min);
+        let hi = self.excursions(self.joint_max);
+        let mut k = [0.0; MUSCLES];
+        for i in 0..MUSCLES {
+            let span = hi[i] - lo[i];
+            k[i] = (self.length_at_max[i] - self.length_at_min[i]) / span;
+            if !k[i].is_finite() {
+                return Err(BiomechError::InvalidParameter {
+                    what: "muscles.moment_arms",
+                    reason: format!(
+                        "muscle {i} has excursion {span} m over the joint range; \
+                         its length cannot be mapped onto its operating range"
+                    ),
+                });
+            }
+        }
+        Ok(k)
+    }
+
+    /// Checks every value.
+    pub fn validate(&self) -> Result<(), BiomechError> {
+        for arms in &self.moment_arms {
+            for r in arms {
+                finite("muscles.moment_arms", &[r.a, r.b, r.c])?;
+            }
+        }
+        for i in 0..MUSCLES {
+            non_negative("muscles.pcsa", self.pcsa[i])?;
+            positive("muscles.length_at_min", self.length_at_min[i])?;
+            positive("muscles.length_at_max", self.length_at_max[i])?;
+        }
+        finite("muscles.joint_min", &self.joint_min)?;
+        finite("muscles.joint_max", &self.joint_max)?;
+        non_negative("muscles.specific_tension", self.specific_tension)?;
+        positive("muscles.t_act", self.t_act)?;
+        positive("muscles.t_deact", self.t_deact)?;
+        self.tension.validate()?;
+        self.length_scales().map(|_| ())
+    }
+}
+
+/// Muscle quantities at one state of the muscle arm.
+///
+/// ```
+/// use biomech_models::{ArmParams, MuscleArm, MuscleParams};
+/// let arm = MuscleArm::new(ArmParams::default(), MuscleParams::default())?;
+/// let mut x = [0.0; 10];
+/// x[0] = 1.0;
+/// x[1] = 1.5;
+/// let s = arm.muscle_state(&x)?;
+/// assert!((s.length[0] - 0.874).abs() < 1e-3);
+/// assert_eq!(s.force, [0.0; 6]); // zero activation
+/// # Ok::<(), biomech_models::BiomechError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MuscleState {
+    /// Normalised lengths `l` (L0).
+    pub length: [f64; MUSCLES],
+    /// Normalised velocities `v` (L0/s; negative = shortening).
+    pub velocity: [f64; MUSCLES],
+    /// Activations `a`.
+    pub activation: [f64; MUSCLES],
+    /// Unitless tensions `T(a, l, v)`.
+    pub tension: [f64; MUSCLES],
+    /// Forces `F = specific_tension · PCSA · T` (N).
+    pub force: [f64; MUSCLES],
+    /// Moment arms `[muscle][joint]` (m).
+    pub moment_arm: [[f64; 2]; MUSCLES],
+    /// Joint torques `τ = M(θ) F` (N m).
+    pub torque: [f64; 2],
+}
+
+/// The 2-link arm with 6 muscle actuators: state
+/// `x = (θ1, θ2, θ̇1, θ̇2, a1..a6)` (10), control the neural inputs `u`
+/// (6), dynamics eq. (27) with `τ = M(θ) T(a, l(θ), v(θ, θ̇))` (eq. 31) and
+/// activation dynamics `ȧ = (u − a) / t(u, a)` (eq. 30),
+/// `t = t_deact + u (t_act − t_deact)` if `u > a`, else `t_deact`.
+///
+/// Jacobians are exact and hand-derived (faster than forward-mode dual
+/// numbers; see the crate README). At the switch `u = a` the deactivation
+/// formula is the one evaluated (`u > a` is strict) and its derivative is
+/// used; at `a = u = 0`, where every reach starts, both branches have the
+/// same derivatives. See [`TensionParams::tension_derivatives`] for the
+/// conventions at `a = 0` and `v = 0`. A state whose joint angles stretch a
+/// muscle to `l ≤ 0` or `Nf(l) ≤ 0` is an error ([`BiomechError`]), passed
+/// to the solver as a [`ilqr_core::ModelError`].
+///
+/// Second derivatives use the core's default (finite differences of these
+/// exact Jacobians).
+///
+/// ```
+/// use biomech_models::{ArmParams, MuscleArm, MuscleParams};
+/// use ilqr_core::ContinuousDynamics;
+/// let arm = MuscleArm::new(ArmParams::default(), MuscleParams::default())?;
+/// let mut x = [0.0; 10];
+/// x[0] = 0.2;
+/// x[1] = 0.5;
+/// let (mut fx, mut fu) = (vec![0.0; 100], vec![0.0; 60]);
+/// arm.jacobians(&x, &[0.0; 6], &mut fx, &mut fu)?; // finite at a = 0
+/// assert!(fx.iter().chain(&fu).all(|v| v.is_finite()));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct MuscleArm {
+    arm: ArmParams,
+    muscles: MuscleParams,
+    core: ArmCore,
+    /// Length scales k_i.
+    k: [f64; MUSCLES],
+    /// length_at_min_i − k_i L_i(joint_min): l_i = offset_i + k_i L_i(θ).
+    offset: [f64; MUSCLES],
+    /// Maximal forces specific_tension · PCSA_i.
+    f0: [f64; MUSCLES],
+}
+
+/// Per-muscle intermediate values at one state.
+struct Muscles {
+    r: [[f64; 2]; MUSCLES],
+    dr: [[f64; 2]; MUSCLES],
+    t: [TensionDerivatives; MUSCLES],
+    length: [f64; MUSCLES],
+    velocity: [f64; MUSCLES],
+    force: [f64; MUSCLES],
+    torque: [f64; 2],
+}
+
+impl MuscleArm {
+    /// The muscle arm from validated parameters.
+    pub fn new(arm: ArmParams, muscles: MuscleParams) -> Result<Self, BiomechError> {
+        arm.validate()?;
+        muscles.validate()?;
+        let k = muscles.length_scales()?;
+        let lo = muscles.excursions(muscles.joint_min);
+        let mut offset = [0.0; MUSCLES];
+        let mut f0 = [0.0; MUSCLES];
+        for i in 0..MUSCLES {
+            offset[i] = muscles.length_at_min[i] - k[i] * lo[i];
+            f0[i] = muscles.specific_tension * muscles.pcsa[i];
+        }
+        Ok(Self {
+            arm,
+            muscles,
+            core: ArmCore::new(&arm),
+            k,
+            offset,
+            f0,
+        })
+    }
+
+    /// The arm parameters.
+    pub fn arm_params(&self) -> &ArmParams {
+        &self.arm
+    }
+    /// The muscle parameters.
+    pub fn muscle_params(&self) -> &MuscleParams {
+        &self.muscles
+    }
+    /// The length scales `k_i` (1/m).
+    pub fn length_scales(&self) -> [f64; MUSCLES] {
+        self.k
+    }
+
+    /// Normalised muscle lengths `l_i(θ)` (L0).
+    ///
+    /// ```
+    /// use biomech_models::{ArmParams, MuscleArm, MuscleParams};
+    /// let arm = MuscleArm::new(ArmParams::default(), MuscleParams::default())?;
+    /// let l = arm.lengths([0.0, 0.0]);
+    /// assert!((l[3] - 0.7).abs() < 1e-12);
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub fn lengths(&self, theta: [f64; 2]) -> [f64; MUSCLES] {
+        let e = self.muscles.excursions(theta);
+        let mut l = [0.0; MUSCLES];
+        for i in 0..MUSCLES {
+            l[i] = self.offset[i] + self.k[i] * e[i];
+        }
+        l
+    }
+
+    #[inline]
+    fn muscles(&self, x: &[f64]) -> Result<Muscles, BiomechError> {
+        let mut m = Muscles {
+            r: [[0.0; 2]; MUSCLES],
+            dr: [[0.0; 2]; MUSCLES],
+            t: [TensionDerivatives {
+                t: 0.0,
+                t_a: 0.0,
+                t_l: 0.0,
+                t_v: 0.0,
+            }; MUSCLES],
+            length: [0.0; MUSCLES],
+            velocity: [0.0; MUSCLES],
+            force: [0.0; MUSCLES],
+            torque: [0.0; 2],
+        };
+        for i in 0..MUSCLES {
+            let mut exc = 0.0;
+            let mut vel = 0.0;
+            for j in 0..2 {
+                let (r, dr, e) = self.muscles.moment_arms[i][j].eval(x[j]);
+                m.r[i][j] = r;
+                m.dr[i][j] = dr;
+                exc += e;
+                vel += r * x[2 + j];
+            }
+            let l = self.offset[i] + self.k[i] * exc;
+            let v = self.k[i] * vel;
+            m.length[i] = l;
+            m.velocity[i] = v;
+            m.t[i] = self.muscles.tension.eval(x[4 + i], l, v, i)?;
+            m.force[i] = self.f0[i] * m.t[i].t;
+            m.torque[0] += m.r[i][0] * m.force[i];
+            m.torque[1] += m.r[i][1] * m.force[i];
+        }
+        Ok(m)
+    }
+
+    /// Muscle lengths, velocities, tensions, forces and torques at a state.
+    pub fn muscle_state(&self, x: &[f64]) -> Result<MuscleState, BiomechError> {
+        check_len("x", x, 10)?;
+        let m = self.muscles(x)?;
+        let mut activation = [0.0; MUSCLES];
+        let mut tension = [0.0; MUSCLES];
+        for i in 0..MUSCLES {
+            activation[i] = x[4 + i];
+            tension[i] = m.t[i].t;
+        }
+        Ok(MuscleState {
+            length: m.length,
+            velocity: m.velocity,
+            activation,
+            tension,
+            force: m.force,
+            moment_arm: m.r,
+            torque: m.torque,
+        })
+    }
+
+    /// [`MuscleArm::muscle_state`] along a flat trajectory of states (for
+    /// example [`ilqr_core::Solution::states`]).
+    ///
+    /// ```
+    /// use biomech_models::{ArmParams, MuscleArm, MuscleParams};
+    /// let arm = MuscleArm::new(ArmParams::default(), MuscleParams::default())?;
+    /// let traj = arm.muscle_trajectory(&[0.5; 30])?;
+    /// assert_eq!(traj.len(), 3);
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub fn muscle_trajectory(&self, states: &[f64]) -> Result<Vec<MuscleState>, BiomechError> {
+        if !states.len().is_multiple_of(10) {
+            return Err(BiomechError::InvalidParameter {
+                what: "states",
+                reason: format!(
+                    "must hold whole states of dimension 10, got {} values",
+                    states.len()
+                ),
+            });
+        }
+        states
+            .chunks_exact(10)
+            .map(|x| self.muscle_state(x))
+            .collect()
+    }
+
+    /// `(ȧ, ∂ȧ/∂a, ∂ȧ/∂u)` of eq. (30) for one muscle.
+    #[inline]
+    fn activation(&self, a: f64, u: f64) -> (f64, f64, f64) {
+        let (ta, td) = (self.muscles.t_act, self.muscles.t_deact);
+        if u > a {
+            let t = td + u * (ta - td);
+            let adot = (u - a) / t;
+            (adot, -1.0 / t, (t - (u - a) * (ta - td)) / (t * t))
+        } else {
+            ((u - a) / td, -1.0 / td, 1.0 / td)
+        }
+    }
+}
+
+impl ContinuousDynamics for MuscleArm {
+    fn state_dim(&self) -> usize {
+        10
+    }
+    fn control_dim(&self) -> usize {
+        MUSCLES
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        let m = self.muscles(x)?;
+        let e = self.core.eval(x, m.torque);
+        xdot[0] = x[2];
+        xdot[1] = x[3];
+        xdot[2] = e.acc[0];
+        xdot[3] = e.acc[1];
+        for i in 0..MUSCLES {
+            xdot[4 + i] = self.activation(x[4 + i], u[i]).0;
+        }
+        Ok(())
+    }
+
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        const N: usize = 10;
+        const M: usize = MUSCLES;
+        let m = self.muscles(x)?;
+        let e = self.core.eval(x, m.torque);
+        fx.fill(0.0);
+        fu.fill(0.0);
+        self.core.jacobian_rows(x, &e, fx, N);
+        // ∂τ/∂z for z = (θ1, θ2, θ̇1, θ̇2, a1..a6): 2 × 10
+        let mut dtau = [[0.0; N]; 2];
+        for i in 0..M {
+            let ti = &m.t[i];
+            let fk = self.f0[i] * self.k[i];
+            // ∂F_i/∂θ_k and ∂F_i/∂θ̇_k
+            let mut df = [0.0; 4];
+            for kk in 0..2 {
+                df[kk] = fk * (ti.t_l * m.r[i][kk] + ti.t_v * m.dr[i][kk] * x[2 + kk]);
+                df[2 + kk] = fk * ti.t_v * m.r[i][kk];
+            }
+            let df_a = self.f0[i] * ti.t_a;
+            for (j, row) in dtau.iter_mut().enumerate() {
+                let rij = m.r[i][j];
+                for (d, f) in row.iter_mut().zip(&df) {
+                    *d += rij * f;
+                }
+                row[j] += m.dr[i][j] * m.force[i];
+                row[4 + i] += rij * df_a;
+            }
+        }
+        for r in 0..2 {
+            let (m0, m1) = (e.minv[2 * r], e.minv[2 * r + 1]);
+            let row = &mut fx[(2 + r) * N..(3 + r) * N];
+            for c in 0..N {
+                row[c] += m0 * dtau[0][c] + m1 * dtau[1][c];
+            }
+        }
+        for i in 0..M {
+            let (_, d_a, d_u) = self.activation(x[4 + i], u[i]);
+            fx[(4 + i) * N + 4 + i] = d_a;
+            fu[(4 + i) * M + i] = d_u;
+        }
+        Ok(())
+    }
+}
