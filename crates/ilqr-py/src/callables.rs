@@ -1,0 +1,191 @@
+//! Adapters that make Python callables a core `Dynamics`, `ContinuousDynamics`
+//! or `Cost`. Each call attaches to the interpreter for its duration; a
+//! Python exception travels through the core inside `ModelError` and is
+//! re-raised unchanged by [`crate::convert::core_err`].
+
+use ilqr_core::{ContinuousDynamics, Cost, Dynamics, ModelError, ModelResult};
+use numpy::PyArray1;
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+
+use crate::convert::{shaped, vector};
+use crate::type_name;
+
+/// Calls `f(x, u)` (or `f(x)` when `u` is `None`).
+fn call<'py>(
+    py: Python<'py>,
+    f: &Py<PyAny>,
+    x: &[f64],
+    u: Option<&[f64]>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let xa = PyArray1::from_slice(py, x);
+    match u {
+        Some(u) => f.bind(py).call1((xa, PyArray1::from_slice(py, u))),
+        None => f.bind(py).call1((xa,)),
+    }
+}
+
+/// `f(x, u)` → a vector of length `out.len()` written into `out`.
+fn call_vector(
+    f: &Py<PyAny>,
+    what: &str,
+    x: &[f64],
+    u: &[f64],
+    out: &mut [f64],
+) -> ModelResult<()> {
+    Python::attach(|py| {
+        let r = call(py, f, x, Some(u))?;
+        let v = vector(&r, what, Some(out.len()))?;
+        out.copy_from_slice(&v);
+        Ok::<(), PyErr>(())
+    })
+    .map_err(ModelError::new)
+}
+
+/// `jac(x, u)` → `(A, B)` with shapes (n, n) and (n, m), written row-major.
+fn call_jacobian(
+    jac: &Py<PyAny>,
+    what: &str,
+    x: &[f64],
+    u: &[f64],
+    a: &mut [f64],
+    b: &mut [f64],
+) -> ModelResult<()> {
+    let (n, m) = (x.len(), u.len());
+    Python::attach(|py| {
+        let r = call(py, jac, x, Some(u))?;
+        let (ra, rb): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{what} must return a pair (A, B) of arrays, got {}",
+                type_name(&r)
+            ))
+        })?;
+        a.copy_from_slice(&shaped(&ra, &format!("{what}[0] (A = df/dx)"), &[n, n])?);
+        b.copy_from_slice(&shaped(&rb, &format!("{what}[1] (B = df/du)"), &[n, m])?);
+        Ok::<(), PyErr>(())
+    })
+    .map_err(ModelError::new)
+}
+
+/// `f(x, u) -> x_next`, Jacobians by finite differences.
+pub(crate) struct PyDiscrete {
+    pub f: Py<PyAny>,
+    pub n: usize,
+    pub m: usize,
+}
+
+impl Dynamics for PyDiscrete {
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        call_vector(&self.f, "dynamics f(x, u)", x, u, x_next)
+    }
+}
+
+/// `f(x, u) -> x_next` with `jacobian(x, u) -> (A, B)`.
+pub(crate) struct PyDiscreteJac {
+    pub base: PyDiscrete,
+    pub jac: Py<PyAny>,
+}
+
+impl Dynamics for PyDiscreteJac {
+    fn state_dim(&self) -> usize {
+        self.base.n
+    }
+    fn control_dim(&self) -> usize {
+        self.base.m
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        self.base.step(x, u, k, x_next)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        _k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        call_jacobian(&self.jac, "jacobian(x, u)", x, u, a, b)
+    }
+}
+
+/// `f(x, u) -> xdot`, Jacobians by finite differences.
+pub(crate) struct PyContinuous {
+    pub f: Py<PyAny>,
+    pub n: usize,
+    pub m: usize,
+}
+
+impl ContinuousDynamics for PyContinuous {
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        call_vector(&self.f, "dynamics f(x, u)", x, u, xdot)
+    }
+}
+
+/// `f(x, u) -> xdot` with `jacobian(x, u) -> (dF/dx, dF/du)`.
+pub(crate) struct PyContinuousJac {
+    pub base: PyContinuous,
+    pub jac: Py<PyAny>,
+}
+
+impl ContinuousDynamics for PyContinuousJac {
+    fn state_dim(&self) -> usize {
+        self.base.n
+    }
+    fn control_dim(&self) -> usize {
+        self.base.m
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        self.base.derivative(x, u, xdot)
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        call_jacobian(&self.jac, "jacobian(x, u)", x, u, fx, fu)
+    }
+}
+
+/// `running(x, u) -> float` and `terminal(x) -> float`; derivatives by
+/// finite differences.
+pub(crate) struct PyCallableCost {
+    pub running: Py<PyAny>,
+    pub terminal: Py<PyAny>,
+}
+
+impl PyCallableCost {
+    /// A second handle on the same callables.
+    pub fn clone_ref(&self, py: Python<'_>) -> Self {
+        Self {
+            running: self.running.clone_ref(py),
+            terminal: self.terminal.clone_ref(py),
+        }
+    }
+}
+
+fn call_scalar(f: &Py<PyAny>, what: &str, x: &[f64], u: Option<&[f64]>) -> ModelResult<f64> {
+    Python::attach(|py| {
+        let r = call(py, f, x, u)?;
+        r.extract::<f64>().map_err(|_| {
+            PyTypeError::new_err(format!("{what} must return a float, got {}", type_name(&r)))
+        })
+    })
+    .map_err(ModelError::new)
+}
+
+impl Cost for PyCallableCost {
+    fn running(&self, x: &[f64], u: &[f64], _k: usize) -> ModelResult<f64> {
+        call_scalar(&self.running, "cost running(x, u)", x, Some(u))
+    }
+    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+        call_scalar(&self.terminal, "cost terminal(x)", x, None)
+    }
+}

@@ -1,0 +1,429 @@
+//! The problem parts as frozen Python classes: immutable values, shared by
+//! `Arc`, turned into core objects when a problem is solved.
+
+use std::sync::Arc;
+
+use ilqr_core::{ContinuousDynamics, Dynamics, LinearDynamics, QuadraticCost};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::callables::{PyCallableCost, PyContinuous, PyContinuousJac, PyDiscrete, PyDiscreteJac};
+use crate::convert::{count, dense, fmt_shape, vector, CoreResultExt};
+use crate::type_name;
+
+/// Shared core dynamics.
+pub(crate) type SharedDynamics = Arc<dyn Dynamics + Send + Sync>;
+/// Shared core continuous dynamics.
+pub(crate) type SharedContinuous = Arc<dyn ContinuousDynamics + Send + Sync>;
+
+fn matrix_out<'py>(
+    py: Python<'py>,
+    v: &[f64],
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_slice(py, v).reshape([rows, cols])
+}
+
+fn check_callable(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<()> {
+    if obj.is_callable() {
+        Ok(())
+    } else {
+        Err(PyTypeError::new_err(format!(
+            "{what}: expected a callable, got {}",
+            type_name(obj)
+        )))
+    }
+}
+
+fn dim(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+    let d = count(obj, what)?;
+    if d == 0 {
+        return Err(PyValueError::new_err(format!(
+            "{what}: must be at least 1, got 0"
+        )));
+    }
+    Ok(d)
+}
+
+/// Linear dynamics `x[k+1] = A[k] x[k] + B[k] u[k] + c[k]`, time-invariant
+/// (`A` of shape (n, n), `B` (n, m), `c` (n,)) or time-varying (`A` (N, n, n),
+/// `B` (N, n, m), `c` (N, n)), with exact derivatives and no Python calls.
+#[pyclass(frozen, name = "LinearDynamics", module = "ilqr._ilqr")]
+pub struct PyLinearDynamics {
+    pub(crate) inner: Arc<LinearDynamics>,
+    n: usize,
+    m: usize,
+}
+
+#[pymethods]
+impl PyLinearDynamics {
+    #[new]
+    #[pyo3(signature = (A, B, c=None))]
+    #[allow(non_snake_case)]
+    fn new(
+        A: &Bound<'_, PyAny>,
+        B: &Bound<'_, PyAny>,
+        c: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let a = dense(A, "A")?;
+        let b = dense(B, "B")?;
+        let (n, steps) = match a.shape.as_slice() {
+            [r, c] if r == c => (*r, None),
+            [s, r, c] if r == c => (*r, Some(*s)),
+            s => {
+                return Err(PyValueError::new_err(format!(
+                    "A: expected shape (n, n) or (N, n, n), got shape {}",
+                    fmt_shape(s)
+                )))
+            }
+        };
+        let m = match (b.shape.as_slice(), steps) {
+            ([r, m], None) if *r == n => *m,
+            ([s, r, m], Some(steps)) if *r == n && *s == steps => *m,
+            (s, None) => {
+                return Err(PyValueError::new_err(format!(
+                    "B: expected shape ({n}, m) to match A, got shape {}",
+                    fmt_shape(s)
+                )))
+            }
+            (s, Some(steps)) => {
+                return Err(PyValueError::new_err(format!(
+                    "B: expected shape ({steps}, {n}, m) to match A, got shape {}",
+                    fmt_shape(s)
+                )))
+            }
+        };
+        let mut sys = LinearDynamics::new(a.data, b.data, n, m).py()?;
+        if let Some(c) = c {
+            let cd = dense(c, "c")?;
+            let ok = match (cd.shape.as_slice(), steps) {
+                ([l], _) => *l == n,
+                ([s, l], Some(steps)) => *l == n && *s == steps,
+                _ => false,
+            };
+            if !ok {
+                return Err(PyValueError::new_err(format!(
+                    "c: expected shape ({n},){}, got shape {}",
+                    steps.map(|s| format!(" or ({s}, {n})")).unwrap_or_default(),
+                    fmt_shape(&cd.shape)
+                )));
+            }
+            sys = sys.with_offset(cd.data).py()?;
+        }
+        Ok(Self {
+            inner: Arc::new(sys),
+            n,
+            m,
+        })
+    }
+
+    /// State dimension n.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    /// Control dimension m.
+    #[getter]
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    /// Number of stored steps (1 if time-invariant).
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.steps()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "LinearDynamics(n={}, m={}, steps={})",
+            self.n,
+            self.m,
+            self.inner.steps()
+        )
+    }
+}
+
+/// Discrete dynamics `x_next = f(x, u)` given by a Python callable, with an
+/// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
+#[pyclass(frozen, name = "DiscreteDynamics", module = "ilqr._ilqr")]
+pub struct PyDiscreteDynamics {
+    pub(crate) inner: SharedDynamics,
+    n: usize,
+    m: usize,
+}
+
+#[pymethods]
+impl PyDiscreteDynamics {
+    #[new]
+    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None))]
+    fn new(
+        f: &Bound<'_, PyAny>,
+        state_dim: &Bound<'_, PyAny>,
+        control_dim: &Bound<'_, PyAny>,
+        jacobian: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        check_callable(f, "f")?;
+        let (n, m) = (
+            dim(state_dim, "state_dim")?,
+            dim(control_dim, "control_dim")?,
+        );
+        let base = PyDiscrete {
+            f: f.clone().unbind(),
+            n,
+            m,
+        };
+        let inner: SharedDynamics = match jacobian {
+            Some(j) => {
+                check_callable(j, "jacobian")?;
+                Arc::new(PyDiscreteJac {
+                    base,
+                    jac: j.clone().unbind(),
+                })
+            }
+            None => Arc::new(base),
+        };
+        Ok(Self { inner, n, m })
+    }
+    /// State dimension n.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    /// Control dimension m.
+    #[getter]
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn __repr__(&self) -> String {
+        format!("DiscreteDynamics(n={}, m={})", self.n, self.m)
+    }
+}
+
+/// Continuous dynamics `xdot = f(x, u)` given by a Python callable, with an
+/// optional `jacobian(x, u) -> (dF/dx, dF/du)` (finite differences
+/// otherwise); the problem's `dt` and `integrator` discretise it. `nq` (the
+/// number of positions) is needed only by the semi-implicit Euler integrator.
+#[pyclass(frozen, name = "ContinuousDynamics", module = "ilqr._ilqr")]
+pub struct PyContinuousDynamics {
+    pub(crate) inner: SharedContinuous,
+    pub(crate) nq: Option<usize>,
+    n: usize,
+    m: usize,
+}
+
+#[pymethods]
+impl PyContinuousDynamics {
+    #[new]
+    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, nq=None))]
+    fn new(
+        f: &Bound<'_, PyAny>,
+        state_dim: &Bound<'_, PyAny>,
+        control_dim: &Bound<'_, PyAny>,
+        jacobian: Option<&Bound<'_, PyAny>>,
+        nq: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        check_callable(f, "f")?;
+        let (n, m) = (
+            dim(state_dim, "state_dim")?,
+            dim(control_dim, "control_dim")?,
+        );
+        let nq = nq.map(|q| dim(q, "nq")).transpose()?;
+        let base = PyContinuous {
+            f: f.clone().unbind(),
+            n,
+            m,
+        };
+        let inner: SharedContinuous = match jacobian {
+            Some(j) => {
+                check_callable(j, "jacobian")?;
+                Arc::new(PyContinuousJac {
+                    base,
+                    jac: j.clone().unbind(),
+                })
+            }
+            None => Arc::new(base),
+        };
+        Ok(Self { inner, nq, n, m })
+    }
+    /// State dimension n.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    /// Control dimension m.
+    #[getter]
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn __repr__(&self) -> String {
+        format!("ContinuousDynamics(n={}, m={})", self.n, self.m)
+    }
+}
+
+/// The quadratic cost
+/// `½ (x[N] − x*)ᵀ Qf (x[N] − x*) + Σ dt · ½ [(x − x*)ᵀ Q (x − x*) + uᵀ R u]`.
+///
+/// Each weight is a matrix or a 1-D diagonal. `dt=None` takes the problem's
+/// time step (1 for a discrete problem without one).
+#[pyclass(frozen, name = "QuadraticCost", module = "ilqr._ilqr")]
+pub struct PyQuadraticCost {
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    q: Vec<f64>,
+    r: Vec<f64>,
+    qf: Vec<f64>,
+    x_target: Vec<f64>,
+    pub(crate) dt: Option<f64>,
+}
+
+/// A square weight: (k, k), or a 1-D diagonal (k,), or a scalar when `k` is 1.
+fn weight(obj: &Bound<'_, PyAny>, what: &str, k: Option<usize>) -> PyResult<(usize, Vec<f64>)> {
+    let d = dense(obj, what)?;
+    let side = match d.shape.as_slice() {
+        [r, c] if r == c => *r,
+        [l] => *l,
+        [] => 1,
+        s => {
+            return Err(PyValueError::new_err(format!(
+                "{what}: expected a square matrix or a 1-D diagonal, got shape {}",
+                fmt_shape(s)
+            )))
+        }
+    };
+    if let Some(k) = k {
+        if side != k {
+            return Err(PyValueError::new_err(format!(
+                "{what}: expected shape ({k}, {k}) or ({k},), got shape {}",
+                fmt_shape(&d.shape)
+            )));
+        }
+    }
+    let full = if d.shape.len() == 1 {
+        let mut a = vec![0.0; side * side];
+        for (i, v) in d.data.iter().enumerate() {
+            a[i * side + i] = *v;
+        }
+        a
+    } else {
+        d.data
+    };
+    Ok((side, full))
+}
+
+impl PyQuadraticCost {
+    /// The core cost with running weight `dt`.
+    pub(crate) fn build(&self, dt: f64) -> PyResult<QuadraticCost> {
+        QuadraticCost::new(
+            self.q.clone(),
+            self.r.clone(),
+            self.qf.clone(),
+            self.x_target.clone(),
+            dt,
+        )
+        .py()
+    }
+}
+
+#[pymethods]
+impl PyQuadraticCost {
+    #[new]
+    #[pyo3(signature = (Q, R, Qf, x_target=None, dt=None))]
+    #[allow(non_snake_case)]
+    fn new(
+        Q: &Bound<'_, PyAny>,
+        R: &Bound<'_, PyAny>,
+        Qf: &Bound<'_, PyAny>,
+        x_target: Option<&Bound<'_, PyAny>>,
+        dt: Option<f64>,
+    ) -> PyResult<Self> {
+        let x_target = x_target.map(|t| vector(t, "x_target", None)).transpose()?;
+        let (n, q) = weight(Q, "Q", x_target.as_ref().map(Vec::len))?;
+        let (_, qf) = weight(Qf, "Qf", Some(n))?;
+        let (m, r) = weight(R, "R", None)?;
+        let cost = Self {
+            n,
+            m,
+            q,
+            r,
+            qf,
+            x_target: x_target.unwrap_or_else(|| vec![0.0; n]),
+            dt,
+        };
+        cost.build(dt.unwrap_or(1.0))?; // validates symmetry, definiteness, dt
+        Ok(cost)
+    }
+
+    /// Running state weight Q (n, n).
+    #[getter(Q)]
+    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_out(py, &self.q, self.n, self.n)
+    }
+    /// Control weight R (m, m).
+    #[getter(R)]
+    fn r<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_out(py, &self.r, self.m, self.m)
+    }
+    /// Terminal weight Qf (n, n).
+    #[getter(Qf)]
+    fn qf<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        matrix_out(py, &self.qf, self.n, self.n)
+    }
+    /// Target state x* (n,).
+    #[getter]
+    fn x_target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.x_target.clone().into_pyarray(py)
+    }
+    /// Time step weighting the running part, or None (the problem's).
+    #[getter]
+    fn dt(&self) -> Option<f64> {
+        self.dt
+    }
+    /// State dimension n.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    /// Control dimension m.
+    #[getter]
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "QuadraticCost(n={}, m={}, x_target={:?}, dt={})",
+            self.n,
+            self.m,
+            self.x_target,
+            self.dt
+                .map(|d| d.to_string())
+                .unwrap_or_else(|| "None".into())
+        )
+    }
+}
+
+/// A cost given by Python callables `running(x, u) -> float` (the whole
+/// running term of one step, including any dt weight) and
+/// `terminal(x) -> float`; derivatives by finite differences.
+#[pyclass(frozen, name = "Cost", module = "ilqr._ilqr")]
+pub struct PyCost {
+    pub(crate) inner: PyCallableCost,
+}
+
+#[pymethods]
+impl PyCost {
+    #[new]
+    fn new(running: &Bound<'_, PyAny>, terminal: &Bound<'_, PyAny>) -> PyResult<Self> {
+        check_callable(running, "running")?;
+        check_callable(terminal, "terminal")?;
+        Ok(Self {
+            inner: PyCallableCost {
+                running: running.clone().unbind(),
+                terminal: terminal.clone().unbind(),
+            },
+        })
+    }
+    fn __repr__(&self) -> String {
+        "Cost(running=..., terminal=...)".into()
+    }
+}

@@ -1,0 +1,68 @@
+//! Python bindings of `ilqr`: the compiled module `ilqr._ilqr`, re-exported by
+//! the pure-Python package `ilqr` (`python/ilqr/`).
+//!
+//! This crate only converts and maps errors; every number is computed by
+//! `ilqr-core` and `biomech-models`.
+//!
+//! # Rules
+//! - **Arrays.** Every array argument goes through [`convert`]: anything
+//!   numpy can turn into float64 is accepted (lists, other dtypes,
+//!   transposed or strided views). It is read in logical (C) order through
+//!   an ndarray view, never through `as_slice`, so column-major inputs are
+//!   not misread. Shapes are checked here, values (NaN, bounds, definiteness)
+//!   by the core, and both name the argument.
+//! - **Errors.** A core `Error::Model` wrapping a `PyErr` (raised by a Python
+//!   callable) is re-raised unchanged; every other core error becomes a
+//!   `ValueError`, bad types a `TypeError`. Nothing here panics on user data.
+//! - **The GIL.** Every solve and rollout runs inside `Python::detach`, so other
+//!   Python threads run meanwhile. Python callables attach for the duration
+//!   of one call. After every iteration the observer attaches briefly to
+//!   check for signals (Ctrl-C), to print the verbose line and to call the
+//!   user's callback; a pending `KeyboardInterrupt` stops the solve and is
+//!   raised.
+//! - **Classes** are frozen: a problem's parts are immutable values shared
+//!   by `Arc`, so several threads may solve with them at once.
+
+mod callables;
+mod classes;
+mod convert;
+mod solve;
+
+use pyo3::prelude::*;
+
+/// The compiled part of the `ilqr` package.
+#[pymodule]
+mod _ilqr {
+    use pyo3::prelude::*;
+
+    #[pymodule_export]
+    use crate::classes::{
+        PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
+    };
+    #[pymodule_export]
+    use crate::solve::{rollout, solve, total_cost};
+
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("build_profile", super::build_profile())?;
+        Ok(())
+    }
+}
+
+/// `"debug"` or `"release"`, so a user can tell a slow debug build.
+fn build_profile() -> &'static str {
+    if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    }
+}
+
+/// Python's name of an object's type, for error messages.
+pub(crate) fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}

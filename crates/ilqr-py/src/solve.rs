@@ -1,0 +1,482 @@
+//! `solve`, `rollout` and `total_cost`: build a core problem from its
+//! Python parts, run the core without the GIL, convert the result.
+
+use std::str::FromStr;
+
+use ilqr_core::{
+    Bounds, Cost, Dynamics, Euler, IterationRecord, Method, Observer, ObserverAction, Options,
+    PrintObserver, Problem, Rk4, SemiImplicitEuler, Solution, Solver, Status,
+};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::classes::{
+    PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
+    SharedContinuous, SharedDynamics,
+};
+use crate::convert::{count, dense, fmt_shape, shaped, vector, vector_or_scalar, CoreResultExt};
+use crate::type_name;
+
+/// The core problem every Python problem becomes.
+pub(crate) type CoreProblem = Problem<Box<dyn Dynamics + Send + Sync>, Box<dyn Cost + Send + Sync>>;
+
+/// A problem's dynamics before discretisation.
+pub(crate) enum Kind {
+    Discrete(SharedDynamics),
+    /// A continuous system and its number of positions (for semi-implicit Euler).
+    Continuous(SharedContinuous, Option<usize>),
+}
+
+fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
+    if let Ok(d) = obj.cast::<PyLinearDynamics>() {
+        return Ok(Kind::Discrete(d.get().inner.clone()));
+    }
+    if let Ok(d) = obj.cast::<PyDiscreteDynamics>() {
+        return Ok(Kind::Discrete(d.get().inner.clone()));
+    }
+    if let Ok(d) = obj.cast::<PyContinuousDynamics>() {
+        let d = d.get();
+        return Ok(Kind::Continuous(d.inner.clone(), d.nq));
+    }
+    Err(PyTypeError::new_err(format!(
+        "dynamics: expected LinearDynamics, DiscreteDynamics, ContinuousDynamics or a model \
+         from ilqr.models, got {}",
+        type_name(obj)
+    )))
+}
+
+const INTEGRATORS: &str = "\"euler\", \"rk4\", \"semi-implicit-euler\"";
+
+fn discretize(
+    sys: SharedContinuous,
+    nq: Option<usize>,
+    dt: Option<f64>,
+    integrator: Option<&str>,
+) -> PyResult<Box<dyn Dynamics + Send + Sync>> {
+    let dt = dt.ok_or_else(|| {
+        PyValueError::new_err("dt: continuous-time dynamics need a time step dt, got None")
+    })?;
+    let name = integrator.unwrap_or("euler").to_ascii_lowercase();
+    Ok(match name.as_str() {
+        "euler" => Box::new(Euler::new(sys, dt).py()?),
+        "rk4" => Box::new(Rk4::new(sys, dt).py()?),
+        "semi-implicit-euler" | "semi_implicit_euler" => {
+            let nq = nq.ok_or_else(|| {
+                PyValueError::new_err(
+                    "integrator: \"semi-implicit-euler\" needs the number of positions; \
+                     pass nq= to ContinuousDynamics",
+                )
+            })?;
+            Box::new(SemiImplicitEuler::new(sys, dt, nq).py()?)
+        }
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "integrator: unknown integrator {name:?}; expected one of {INTEGRATORS}"
+            )))
+        }
+    })
+}
+
+fn bound_side(obj: &Bound<'_, PyAny>, what: &str, m: usize, inf: f64) -> PyResult<Vec<f64>> {
+    if obj.is_none() {
+        Ok(vec![inf; m])
+    } else {
+        vector_or_scalar(obj, what, m)
+    }
+}
+
+/// Builds the core problem from its Python parts.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn build_problem(
+    py: Python<'_>,
+    dynamics: &Bound<'_, PyAny>,
+    objective: &Bound<'_, PyAny>,
+    x0: &Bound<'_, PyAny>,
+    horizon: &Bound<'_, PyAny>,
+    dt: Option<f64>,
+    integrator: Option<&str>,
+    bounds: Option<&Bound<'_, PyAny>>,
+) -> PyResult<CoreProblem> {
+    let dynamics: Box<dyn Dynamics + Send + Sync> = match dynamics_kind(dynamics)? {
+        Kind::Discrete(d) => {
+            if let Some(i) = integrator {
+                return Err(PyValueError::new_err(format!(
+                    "integrator: discrete-time dynamics are not integrated, got integrator={i:?}"
+                )));
+            }
+            Box::new(d)
+        }
+        Kind::Continuous(c, nq) => discretize(c, nq, dt, integrator)?,
+    };
+    let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
+    let cost: Box<dyn Cost + Send + Sync> = if let Ok(q) = objective.cast::<PyQuadraticCost>() {
+        let q = q.get();
+        if (q.n, q.m) != (n, m) {
+            return Err(PyValueError::new_err(format!(
+                "objective: the QuadraticCost is for n = {}, m = {}, but the dynamics have n = {n}, m = {m}",
+                q.n, q.m
+            )));
+        }
+        Box::new(q.build(q.dt.or(dt).unwrap_or(1.0))?)
+    } else if let Ok(c) = objective.cast::<PyCost>() {
+        Box::new(c.get().inner.clone_ref(py))
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "objective: expected QuadraticCost or Cost, got {}",
+            type_name(objective)
+        )));
+    };
+    let x0 = vector(x0, "x0", Some(n))?;
+    let horizon = count(horizon, "horizon")?;
+    let problem = Problem::new(dynamics, cost, x0, horizon).py()?;
+    match bounds {
+        None => Ok(problem),
+        Some(b) if b.is_none() => Ok(problem),
+        Some(b) => {
+            let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = b.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "bounds: expected a pair (lower, upper), got {}",
+                    type_name(b)
+                ))
+            })?;
+            let lower = bound_side(&lo, "bounds.lower", m, f64::NEG_INFINITY)?;
+            let upper = bound_side(&hi, "bounds.upper", m, f64::INFINITY)?;
+            problem.with_bounds(Bounds::new(lower, upper).py()?).py()
+        }
+    }
+}
+
+/// A control sequence of shape (N, m), or (N,) when m is 1, flattened.
+fn controls(obj: &Bound<'_, PyAny>, what: &str, horizon: usize, m: usize) -> PyResult<Vec<f64>> {
+    let d = dense(obj, what)?;
+    match d.shape.as_slice() {
+        [r, c] if *r == horizon && *c == m => Ok(d.data),
+        [r] if *r == horizon && m == 1 => Ok(d.data),
+        s => Err(PyValueError::new_err(format!(
+            "{what}: expected shape ({horizon}, {m}), got shape {}",
+            fmt_shape(s)
+        ))),
+    }
+}
+
+const OPTION_NAMES: [&str; 9] = [
+    "cost_tol",
+    "grad_tol",
+    "mu_init",
+    "mu_min",
+    "mu_max",
+    "mu_factor",
+    "alpha_factor",
+    "alpha_min",
+    "accept_ratio",
+];
+
+fn options(
+    method: &str,
+    max_iter: Option<&Bound<'_, PyAny>>,
+    tol: Option<f64>,
+    extra: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Options> {
+    let mut o = Options {
+        method: Method::from_str(method).py()?,
+        ..Options::default()
+    };
+    if let Some(mi) = max_iter {
+        o.max_iter = count(mi, "max_iter")?;
+    }
+    if let Some(t) = tol {
+        o.cost_tol = t;
+    }
+    for (key, value) in extra.into_iter().flat_map(|d| d.iter()) {
+        let key: String = key.extract()?;
+        let v: f64 = value.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{key}: expected a number, got {}",
+                type_name(&value)
+            ))
+        })?;
+        let slot = match key.as_str() {
+            "cost_tol" => &mut o.cost_tol,
+            "grad_tol" => &mut o.grad_tol,
+            "mu_init" => &mut o.mu_init,
+            "mu_min" => &mut o.mu_min,
+            "mu_max" => &mut o.mu_max,
+            "mu_factor" => &mut o.mu_factor,
+            "alpha_factor" => &mut o.alpha_factor,
+            "alpha_min" => &mut o.alpha_min,
+            "accept_ratio" => &mut o.accept_ratio,
+            _ => {
+                return Err(PyTypeError::new_err(format!(
+                    "solve() got an unexpected keyword argument {key:?}; the solver options are {}",
+                    OPTION_NAMES.join(", ")
+                )))
+            }
+        };
+        *slot = v;
+    }
+    Ok(o)
+}
+
+/// Checks for Ctrl-C, prints the verbose log and calls the user's callback,
+/// each time attaching to the interpreter briefly. A Python error stops the
+/// solve and is kept to be raised afterwards.
+struct PyObserver {
+    callback: Option<Py<PyAny>>,
+    verbose: bool,
+    error: Option<PyErr>,
+}
+
+impl PyObserver {
+    fn observe_py(&self, py: Python<'_>, r: &IterationRecord) -> PyResult<ObserverAction> {
+        py.check_signals()?;
+        if self.verbose {
+            let print = py.import("builtins")?.getattr("print")?;
+            if r.iteration == 1 {
+                print.call1((PrintObserver::header(),))?;
+            }
+            print.call1((PrintObserver::line(r),))?;
+        }
+        if let Some(cb) = &self.callback {
+            if cb.bind(py).call1((record_dict(py, r)?,))?.is_truthy()? {
+                return Ok(ObserverAction::Stop);
+            }
+        }
+        Ok(ObserverAction::Continue)
+    }
+}
+
+impl Observer for PyObserver {
+    fn observe(&mut self, r: &IterationRecord) -> ObserverAction {
+        match Python::attach(|py| self.observe_py(py, r)) {
+            Ok(action) => action,
+            Err(e) => {
+                self.error = Some(e);
+                ObserverAction::Stop
+            }
+        }
+    }
+}
+
+fn record_dict<'py>(py: Python<'py>, r: &IterationRecord) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("iteration", r.iteration)?;
+    d.set_item("cost", r.cost)?;
+    d.set_item("expected_reduction", r.expected_reduction)?;
+    d.set_item("actual_reduction", r.actual_reduction)?;
+    d.set_item("regularization", r.regularization)?;
+    d.set_item("step", r.step)?;
+    d.set_item("accepted", r.accepted)?;
+    d.set_item("gradient_norm", r.gradient_norm)?;
+    Ok(d)
+}
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::ConvergedCost => "converged_cost",
+        Status::ConvergedGradient => "converged_gradient",
+        Status::MaxIterations => "max_iterations",
+        Status::NoDescent => "no_descent",
+        Status::Diverged => "diverged",
+        Status::NonFinite => "non_finite",
+        Status::Stopped => "stopped",
+        _ => "other",
+    }
+}
+
+fn trace_dict<'py>(py: Python<'py>, trace: &[IterationRecord]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let col = |f: fn(&IterationRecord) -> f64| -> Vec<f64> { trace.iter().map(f).collect() };
+    d.set_item(
+        "iteration",
+        PyArray1::from_vec(py, trace.iter().map(|r| r.iteration as i64).collect()),
+    )?;
+    d.set_item("cost", PyArray1::from_vec(py, col(|r| r.cost)))?;
+    d.set_item(
+        "expected_reduction",
+        PyArray1::from_vec(py, col(|r| r.expected_reduction)),
+    )?;
+    d.set_item(
+        "actual_reduction",
+        PyArray1::from_vec(py, col(|r| r.actual_reduction)),
+    )?;
+    d.set_item(
+        "regularization",
+        PyArray1::from_vec(py, col(|r| r.regularization)),
+    )?;
+    d.set_item("step", PyArray1::from_vec(py, col(|r| r.step)))?;
+    d.set_item(
+        "accepted",
+        PyArray1::from_vec(py, trace.iter().map(|r| r.accepted).collect()),
+    )?;
+    d.set_item(
+        "gradient_norm",
+        PyArray1::from_vec(py, col(|r| r.gradient_norm)),
+    )?;
+    d.set_item(
+        "time_derivatives",
+        PyArray1::from_vec(py, col(|r| r.time_derivatives)),
+    )?;
+    d.set_item(
+        "time_backward",
+        PyArray1::from_vec(py, col(|r| r.time_backward)),
+    )?;
+    d.set_item(
+        "time_forward",
+        PyArray1::from_vec(py, col(|r| r.time_forward)),
+    )?;
+    Ok(d)
+}
+
+pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Bound<'py, PyDict>> {
+    let (n, m, big_n) = (s.n, s.m, s.horizon);
+    let d = PyDict::new(py);
+    d.set_item(
+        "x",
+        PyArray1::from_slice(py, &s.states).reshape([big_n + 1, n])?,
+    )?;
+    d.set_item(
+        "u",
+        PyArray1::from_slice(py, &s.controls).reshape([big_n, m])?,
+    )?;
+    d.set_item(
+        "K",
+        PyArray1::from_slice(py, &s.gains).reshape([big_n, m, n])?,
+    )?;
+    d.set_item(
+        "k",
+        PyArray1::from_slice(py, &s.feedforward).reshape([big_n, m])?,
+    )?;
+    d.set_item("cost", s.cost)?;
+    d.set_item("cost_history", PyArray1::from_slice(py, &s.cost_history))?;
+    d.set_item("nit", s.iterations)?;
+    d.set_item("success", s.status.is_converged())?;
+    d.set_item("status", status_name(s.status))?;
+    d.set_item("message", s.status.message())?;
+    d.set_item("method", s.method.name())?;
+    d.set_item("gradient_norm", s.gradient_norm)?;
+    d.set_item("time", s.time)?;
+    let e = &s.evaluations;
+    d.set_item("nfev", e.dynamics)?;
+    d.set_item("njev", e.jacobians)?;
+    d.set_item("nhev", e.second_derivatives)?;
+    let ev = PyDict::new(py);
+    ev.set_item("dynamics", e.dynamics)?;
+    ev.set_item("jacobians", e.jacobians)?;
+    ev.set_item("second_derivatives", e.second_derivatives)?;
+    ev.set_item("cost", e.cost)?;
+    ev.set_item("cost_derivatives", e.cost_derivatives)?;
+    d.set_item("evaluations", ev)?;
+    d.set_item("trace", trace_dict(py, &s.trace)?)?;
+    Ok(d)
+}
+
+/// Solves a problem; returns the result as a dict (wrapped by
+/// `ilqr.OptimizeResult` on the Python side).
+#[pyfunction]
+#[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
+                    u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
+                    verbose=false, options=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn solve<'py>(
+    py: Python<'py>,
+    dynamics: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    horizon: &Bound<'py, PyAny>,
+    dt: Option<f64>,
+    integrator: Option<&str>,
+    bounds: Option<&Bound<'py, PyAny>>,
+    u_init: Option<&Bound<'py, PyAny>>,
+    method: &str,
+    max_iter: Option<&Bound<'py, PyAny>>,
+    tol: Option<f64>,
+    callback: Option<&Bound<'py, PyAny>>,
+    verbose: bool,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let u0 = match u_init {
+        Some(u) if !u.is_none() => Some(controls(
+            u,
+            "u_init",
+            problem.horizon,
+            problem.control_dim(),
+        )?),
+        _ => None,
+    };
+    let opts = self::options(method, max_iter, tol, options)?;
+    let callback = match callback {
+        Some(cb) if !cb.is_none() => {
+            if !cb.is_callable() {
+                return Err(PyTypeError::new_err(format!(
+                    "callback: expected a callable, got {}",
+                    type_name(cb)
+                )));
+            }
+            Some(cb.clone().unbind())
+        }
+        _ => None,
+    };
+    let mut observer = PyObserver {
+        callback,
+        verbose,
+        error: None,
+    };
+    let result = py
+        .detach(|| Solver::new(&problem)?.solve_with_observer(u0.as_deref(), &opts, &mut observer));
+    if let Some(e) = observer.error.take() {
+        return Err(e);
+    }
+    solution_dict(py, &result.py()?)
+}
+
+/// Simulates the controls `u` open loop; returns the states (N + 1, n) and
+/// the total cost.
+#[pyfunction]
+#[pyo3(signature = (u, dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn rollout<'py>(
+    py: Python<'py>,
+    u: &Bound<'py, PyAny>,
+    dynamics: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    horizon: &Bound<'py, PyAny>,
+    dt: Option<f64>,
+    integrator: Option<&str>,
+    bounds: Option<&Bound<'py, PyAny>>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, f64)> {
+    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
+    let us = controls(u, "u", big_n, m)?;
+    let r = py.detach(|| problem.rollout(&us)).py()?;
+    Ok((
+        PyArray1::from_vec(py, r.states).reshape([big_n + 1, n])?,
+        r.cost,
+    ))
+}
+
+/// The total cost of states `x` (N + 1, n) and controls `u` (N, m).
+#[pyfunction]
+#[pyo3(signature = (x, u, dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn total_cost<'py>(
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    u: &Bound<'py, PyAny>,
+    dynamics: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    horizon: &Bound<'py, PyAny>,
+    dt: Option<f64>,
+    integrator: Option<&str>,
+    bounds: Option<&Bound<'py, PyAny>>,
+) -> PyResult<f64> {
+    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
+    let xs = shaped(x, "x", &[big_n + 1, n])?;
+    let us = controls(u, "u", big_n, m)?;
+    py.detach(|| problem.total_cost(&xs, &us)).py()
+}

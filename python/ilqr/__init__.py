@@ -1,0 +1,43 @@
+"""Iterative LQR optimal control (Li & Todorov, ICINCO 2004), from Rust.
+
+A problem is dynamics + an objective + an initial state + a horizon::
+
+    import numpy as np, ilqr
+    A = np.array([[1.0, 0.1], [0.0, 1.0]]); B = np.array([[0.0], [0.1]])
+    problem = ilqr.Problem(ilqr.LinearDynamics(A, B),
+                           ilqr.QuadraticCost(Q=[0, 0], R=[1e-2], Qf=[1, 1], x_target=[1, 0]),
+                           x0=[0, 0], horizon=50)
+    result = ilqr.solve(problem)
+    result.x, result.u, result.K          # (N+1, n), (N, m), (N, m, n)
+
+The numerics run in the compiled module ``ilqr._ilqr`` (Rust crates ``ilqr-core``
+and ``biomech-models``); this package only arranges the arguments.
+"""
+
+from ._ilqr import (
+    ContinuousDynamics,
+    Cost,
+    DiscreteDynamics,
+    LinearDynamics,
+    QuadraticCost,
+    __version__,
+    build_profile,
+)
+from ._problem import Problem, Rollout
+from ._result import OptimizeResult
+from ._solve import METHODS, solve
+
+__all__ = [
+    "METHODS",
+    "ContinuousDynamics",
+    "Cost",
+    "DiscreteDynamics",
+    "LinearDynamics",
+    "OptimizeResult",
+    "Problem",
+    "QuadraticCost",
+    "Rollout",
+    "__version__",
+    "build_profile",
+    "solve",
+]

@@ -1,0 +1,154 @@
+"""The problem object: a plain container of settings, checked and turned into
+the Rust problem by every call that uses it."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from . import _ilqr
+
+
+class Rollout(NamedTuple):
+    """States ``x`` (N + 1, n) of an open-loop rollout and its total ``cost``."""
+
+    x: np.ndarray
+    cost: float
+
+
+class Problem:
+    """Minimise ``objective`` over ``horizon`` steps of ``dynamics`` from ``x0``.
+
+    Parameters
+    ----------
+    dynamics
+        ``LinearDynamics``, ``DiscreteDynamics``, ``ContinuousDynamics`` or a
+        model from :mod:`ilqr.models`.
+    objective
+        ``QuadraticCost`` or ``Cost``.
+    x0
+        Initial state, shape (n,).
+    horizon
+        Number of steps N.
+    dt
+        Time step: discretises continuous dynamics and weights the running
+        part of a ``QuadraticCost`` whose own ``dt`` is None (1 if both are None).
+    integrator
+        ``"euler"`` (default for continuous dynamics), ``"rk4"`` or
+        ``"semi-implicit-euler"``; must be None for discrete dynamics.
+    bounds
+        ``(lower, upper)`` control bounds, each a scalar, an array (m,) or None
+        (unbounded on that side).
+
+    Every setting is a plain attribute and may be changed between solves; for a
+    ``QuadraticCost`` objective, ``target``, ``Q``, ``R`` and ``Qf`` replace the
+    corresponding part of it.
+    """
+
+    def __init__(
+        self,
+        dynamics: Any,
+        objective: Any,
+        x0: Any,
+        horizon: int,
+        *,
+        dt: float | None = None,
+        integrator: str | None = None,
+        bounds: tuple[Any, Any] | None = None,
+    ) -> None:
+        self.dynamics = dynamics
+        self.objective = objective
+        self.x0 = x0
+        self.horizon = horizon
+        self.dt = dt
+        self.integrator = integrator
+        self.bounds = bounds
+
+    def _args(self) -> tuple[Any, ...]:
+        return (
+            self.dynamics,
+            self.objective,
+            self.x0,
+            self.horizon,
+            self.dt,
+            self.integrator,
+            self.bounds,
+        )
+
+    @property
+    def state_dim(self) -> int:
+        """State dimension n."""
+        return int(self.dynamics.state_dim)
+
+    @property
+    def control_dim(self) -> int:
+        """Control dimension m."""
+        return int(self.dynamics.control_dim)
+
+    def rollout(self, u: Any) -> Rollout:
+        """Simulate the controls ``u`` (N, m) open loop from ``x0``: states and
+        total cost. Bounds are not applied."""
+        x, cost = _ilqr.rollout(u, *self._args())
+        return Rollout(x, cost)
+
+    def cost(self, x: Any, u: Any) -> float:
+        """Total cost of states ``x`` (N + 1, n) and controls ``u`` (N, m)."""
+        return _ilqr.total_cost(x, u, *self._args())
+
+    def _quadratic(self) -> _ilqr.QuadraticCost:
+        if not isinstance(self.objective, _ilqr.QuadraticCost):
+            raise TypeError(
+                "objective: this setting exists only for a QuadraticCost objective, "
+                f"got {type(self.objective).__name__}"
+            )
+        return self.objective
+
+    def _replace(self, **changes: Any) -> None:
+        c = self._quadratic()
+        parts = {"Q": c.Q, "R": c.R, "Qf": c.Qf, "x_target": c.x_target, "dt": c.dt}
+        parts.update(changes)
+        self.objective = _ilqr.QuadraticCost(**parts)
+
+    @property
+    def target(self) -> np.ndarray:
+        """Target state x* of the quadratic objective."""
+        return self._quadratic().x_target
+
+    @target.setter
+    def target(self, value: Any) -> None:
+        self._replace(x_target=value)
+
+    @property
+    def Q(self) -> np.ndarray:  # noqa: N802
+        """Running state weight of the quadratic objective."""
+        return self._quadratic().Q
+
+    @Q.setter
+    def Q(self, value: Any) -> None:  # noqa: N802
+        self._replace(Q=value)
+
+    @property
+    def R(self) -> np.ndarray:  # noqa: N802
+        """Control weight of the quadratic objective."""
+        return self._quadratic().R
+
+    @R.setter
+    def R(self, value: Any) -> None:  # noqa: N802
+        self._replace(R=value)
+
+    @property
+    def Qf(self) -> np.ndarray:  # noqa: N802
+        """Terminal weight of the quadratic objective."""
+        return self._quadratic().Qf
+
+    @Qf.setter
+    def Qf(self, value: Any) -> None:  # noqa: N802
+        self._replace(Qf=value)
+
+    def __repr__(self) -> str:
+        return (
+            f"Problem(dynamics={self.dynamics!r}, objective={self.objective!r}, "
+            f"x0={np.asarray(self.x0).tolist()!r}, horizon={self.horizon!r}, dt={self.dt!r}, "
+            f"integrator={self.integrator!r}, bounds={self.bounds!r})"
+        )

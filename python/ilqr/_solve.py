@@ -1,0 +1,58 @@
+"""``ilqr.solve``."""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from . import _ilqr
+from ._problem import Problem
+from ._result import OptimizeResult
+
+#: Method names ``solve`` knows about. "cgd" and "ode" (the paper's baselines)
+#: are not implemented yet and raise ValueError.
+METHODS = ("ilqr", "ilqr-paper", "ddp")
+
+
+def solve(
+    problem: Problem,
+    u_init: Any = None,
+    method: str = "ilqr",
+    max_iter: int | None = None,
+    tol: float | None = None,
+    callback: Callable[[dict], Any] | None = None,
+    verbose: bool = False,
+    **options: float,
+) -> OptimizeResult:
+    """Solve ``problem`` from the initial controls ``u_init`` (N, m) (zeros if None;
+    clamped into the bounds).
+
+    ``method`` is ``"ilqr"`` (default), ``"ilqr-paper"`` (section 2 of the paper,
+    no regularisation or line search) or ``"ddp"``. ``max_iter`` defaults to 200;
+    ``tol`` is the relative cost-change tolerance ``cost_tol`` (default 1e-12).
+    Other solver options as keywords: ``grad_tol``, ``mu_init``, ``mu_min``,
+    ``mu_max``, ``mu_factor``, ``alpha_factor``, ``alpha_min``, ``accept_ratio``.
+
+    ``callback(record)`` is called after every iteration with a dict (``iteration``,
+    ``cost``, ``expected_reduction``, ``actual_reduction``, ``regularization``,
+    ``step``, ``accepted``, ``gradient_norm``); returning True stops the solve
+    (status ``"stopped"``). ``verbose=True`` prints one line per iteration.
+
+    The GIL is released while the solver runs; Ctrl-C stops it within one
+    iteration and raises KeyboardInterrupt. An exception raised by a callable
+    of the problem or by ``callback`` propagates unchanged.
+    """
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem: expected ilqr.Problem, got {type(problem).__name__}")
+    if not isinstance(method, str):
+        raise TypeError(f"method: expected a string, got {type(method).__name__}")
+    raw = _ilqr.solve(
+        *problem._args(),
+        u_init=u_init,
+        method=method,
+        max_iter=max_iter,
+        tol=tol,
+        callback=callback,
+        verbose=bool(verbose),
+        options=options,
+    )
+    return OptimizeResult(raw)
