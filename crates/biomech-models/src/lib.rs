@@ -49,3 +49,8 @@ pub use problems::{
     Discretized, Integrator, MuscleArmProblem, MuscleArmReach, PendulumProblem, PendulumSwingUp,
     TorqueArmProblem, TorqueArmReach,
 };
+
+/// The README's example runs as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,0 +1,217 @@
+//! An independent forward-mode dual-number implementation of the muscle arm
+//! (written from MODELS.md, generic over `num_dual::DualNum`): its Jacobian
+//! must equal the library's hand-derived one to rounding, and the two are
+//! timed against each other (`cargo test --release -- --ignored --nocapture`).
+mod common;
+
+use biomech_models::{ArmParams, MuscleArm, MuscleParams};
+use common::Rng;
+use ilqr_core::ContinuousDynamics;
+use num_dual::{DualNum, DualSVec64};
+
+type D16 = DualSVec64<16>;
+
+struct Generic {
+    arm: ArmParams,
+    mp: MuscleParams,
+    k: [f64; 6],
+    offset: [f64; 6],
+}
+
+impl Generic {
+    fn new() -> Self {
+        let (arm, mp) = (ArmParams::default(), MuscleParams::default());
+        let m = MuscleArm::new(arm, mp).unwrap();
+        Self {
+            arm,
+            mp,
+            k: m.length_scales(),
+            offset: m.lengths([0.0, 0.0]),
+        }
+    }
+
+    fn f<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D; 10], u: &[D; 6]) -> [D; 10] {
+        let t = &self.mp.tension;
+        let mut tau = [D::from(0.0); 2];
+        for i in 0..6 {
+            let mut exc = D::from(0.0);
+            let mut vel = D::from(0.0);
+            let mut r = [D::from(0.0); 2];
+            for j in 0..2 {
+                let ma = self.mp.moment_arms[i][j];
+                let ct = x[j] * ma.c;
+                r[j] = ct.cos() * ma.b + ma.a;
+                exc += if ma.c == 0.0 {
+                    x[j] * (ma.a + ma.b)
+                } else {
+                    x[j] * ma.a + ct.sin() * (ma.b / ma.c)
+                };
+                vel += r[j] * x[2 + j];
+            }
+            let l = exc * self.k[i] + self.offset[i];
+            let v = vel * self.k[i];
+            let a = x[4 + i];
+            let nf = (l.recip() - 1.0) * t.nf1 + t.nf0;
+            let act = if a.re() > 0.0 {
+                // 1 - exp(-(a / (af nf))^nf)
+                -(-((a / (nf * t.af)).ln() * nf).exp()).exp() + 1.0
+            } else {
+                D::from(0.0)
+            };
+            let q = (l.powf(t.fl_beta) - 1.0) / t.fl_omega;
+            let fl = (-(q.abs().powf(t.fl_rho))).exp();
+            let fv = if v.re() <= 0.0 {
+                (-v + t.vmax) / (v * (l * t.cv1 + t.cv0) + t.vmax)
+            } else {
+                (-(v * (l * l * t.av2 + l * t.av1 + t.av0)) + t.bv) / (v + t.bv)
+            };
+            let fp = (l * (-t.fp_slope) + t.fp_offset).exp() * t.fp_scale;
+            let force = act * (fl * fv + fp) * (self.mp.specific_tension * self.mp.pcsa[i]);
+            tau[0] += r[0] * force;
+            tau[1] += r[1] * force;
+        }
+        let (a1, a2, a3) = (self.arm.a1(), self.arm.a2(), self.arm.a3());
+        let b = self.arm.friction;
+        let (c2, s2) = (x[1].cos(), x[1].sin());
+        let (w1, w2) = (x[2], x[3]);
+        let m11 = c2 * (2.0 * a2) + a1;
+        let m12 = c2 * a2 + a3;
+        let m22 = D::from(a3);
+        let h1 = tau[0] + w2 * (w1 * 2.0 + w2) * s2 * a2 - w1 * b[0] - w2 * b[1];
+        let h2 = tau[1] - w1 * w1 * s2 * a2 - w1 * b[2] - w2 * b[3];
+        let det = m11 * m22 - m12 * m12;
+        let mut out = [D::from(0.0); 10];
+        out[0] = w1;
+        out[1] = w2;
+        out[2] = (m22 * h1 - m12 * h2) / det;
+        out[3] = (m11 * h2 - m12 * h1) / det;
+        let (ta, td) = (self.mp.t_act, self.mp.t_deact);
+        for i in 0..6 {
+            let (ui, ai) = (u[i], x[4 + i]);
+            let tc = if ui.re() > ai.re() {
+                ui * (ta - td) + td
+            } else {
+                D::from(td)
+            };
+            out[4 + i] = (ui - ai) / tc;
+        }
+        out
+    }
+
+    /// Jacobians (row-major 10 × 10 and 10 × 6) by one pass of 16-wide duals.
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) {
+        let xd: [D16; 10] = std::array::from_fn(|j| D16::from_re(x[j]).derivative(j));
+        let ud: [D16; 6] = std::array::from_fn(|j| D16::from_re(u[j]).derivative(10 + j));
+        let out = self.f(&xd, &ud);
+        for (i, o) in out.iter().enumerate() {
+            match &o.eps.0 {
+                Some(e) => {
+                    for j in 0..10 {
+                        fx[i * 10 + j] = e[j];
+                    }
+                    for j in 0..6 {
+                        fu[i * 6 + j] = e[10 + j];
+                    }
+                }
+                None => {
+                    fx[i * 10..(i + 1) * 10].fill(0.0);
+                    fu[i * 6..(i + 1) * 6].fill(0.0);
+                }
+            }
+        }
+    }
+}
+
+fn random_point(rng: &mut Rng) -> ([f64; 10], [f64; 6]) {
+    let mut x = [0.0; 10];
+    x[0] = rng.uniform(0.0, 3.0);
+    x[1] = rng.uniform(0.0, 3.0);
+    x[2] = rng.uniform(-5.0, 5.0);
+    x[3] = rng.uniform(-5.0, 5.0);
+    for a in &mut x[4..] {
+        *a = rng.uniform(0.0, 1.0);
+    }
+    let u = std::array::from_fn(|_| rng.uniform(0.0, 1.0));
+    (x, u)
+}
+
+#[test]
+fn dual_number_jacobians_equal_the_hand_derived_ones() {
+    let g = Generic::new();
+    let sys = MuscleArm::new(ArmParams::default(), MuscleParams::default()).unwrap();
+    let mut rng = Rng(11);
+    let mut points: Vec<_> = (0..200).map(|_| random_point(&mut rng)).collect();
+    // a = 0 (u = 0 and u > 0) and resting joints (v = 0)
+    let mut x0 = [0.0; 10];
+    x0[0] = 0.2;
+    x0[1] = 0.5;
+    points.push((x0, [0.0; 6]));
+    points.push((x0, [0.4; 6]));
+    for (x, u) in points {
+        let (mut ax, mut au) = (vec![0.0; 100], vec![0.0; 60]);
+        let (mut bx, mut bu) = (vec![0.0; 100], vec![0.0; 60]);
+        sys.jacobians(&x, &u, &mut ax, &mut au).unwrap();
+        g.jacobians(&x, &u, &mut bx, &mut bu);
+        // values agree too
+        let mut f = [0.0; 10];
+        sys.derivative(&x, &u, &mut f).unwrap();
+        let fd = g.f(&x, &u);
+        for (a, b) in f.iter().zip(fd) {
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0));
+        }
+        for (a, b) in ax.iter().chain(&au).zip(bx.iter().chain(&bu)) {
+            assert!(b.is_finite());
+            assert!(
+                (a - b).abs() <= 1e-10 * a.abs().max(1.0),
+                "x = {x:?}, u = {u:?}: {a} vs {b}"
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore = "timing; run with --release --ignored --nocapture"]
+fn time_hand_derived_vs_dual_jacobians() {
+    use std::time::Instant;
+    let g = Generic::new();
+    let sys = MuscleArm::new(ArmParams::default(), MuscleParams::default()).unwrap();
+    let mut rng = Rng(12);
+    let points: Vec<_> = (0..1000).map(|_| random_point(&mut rng)).collect();
+    let (mut fx, mut fu) = (vec![0.0; 100], vec![0.0; 60]);
+    let reps = 200;
+    let mut best = [f64::INFINITY; 3];
+    for _ in 0..5 {
+        let t = Instant::now();
+        for _ in 0..reps {
+            for (x, u) in &points {
+                sys.jacobians(x, u, &mut fx, &mut fu).unwrap();
+                std::hint::black_box((&fx, &fu));
+            }
+        }
+        best[0] = best[0].min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        for _ in 0..reps {
+            for (x, u) in &points {
+                g.jacobians(x, u, &mut fx, &mut fu);
+                std::hint::black_box((&fx, &fu));
+            }
+        }
+        best[1] = best[1].min(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let mut xd = [0.0; 10];
+        for _ in 0..reps {
+            for (x, u) in &points {
+                sys.derivative(x, u, &mut xd).unwrap();
+                std::hint::black_box(&xd);
+            }
+        }
+        best[2] = best[2].min(t.elapsed().as_secs_f64());
+    }
+    let per = |s: f64| s / (reps * points.len()) as f64 * 1e9;
+    println!(
+        "muscle arm, ns per call (min of 5): F {:.0}, hand-derived Jacobians {:.0}, dual-number Jacobians {:.0}",
+        per(best[2]),
+        per(best[0]),
+        per(best[1])
+    );
+}
