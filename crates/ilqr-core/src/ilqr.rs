@@ -146,3 +146,21 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         gradient_norm: gnorm,
     })
 }
+
+/// Feedback gains for methods that produce none (CGD, ODE): one ILQR
+/// backward pass at the returned trajectory (zeros if it cannot be
+/// regularised).
+pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
+    p: &Problem<D, C>,
+    ws: &mut Workspace,
+    drv: &mut Driver<'_>,
+) -> Result<(), Error> {
+    linearize(p, ws, &mut drv.evals)?;
+    ws.ff.fill(0.0);
+    let mut reg = Regularization::new(drv.opts);
+    if regularized_backward_pass(p, ws, &mut reg, false, drv)?.is_none() {
+        ws.gains.fill(0.0);
+        ws.ff.fill(0.0);
+    }
+    Ok(())
+}

@@ -42,7 +42,9 @@
 #![allow(clippy::needless_range_loop)]
 
 mod backward_pass;
+mod banded;
 mod box_qp;
+mod cgd;
 pub mod cost;
 mod derivatives;
 mod driver;
@@ -55,6 +57,7 @@ mod ilqr_paper;
 pub mod integrators;
 mod linalg;
 pub mod linear;
+mod ode;
 pub mod options;
 pub mod problem;
 mod scratch;

@@ -17,12 +17,22 @@ pub enum Method {
     /// applied to the linearised system (19), then the new nominal trajectory
     /// by open-loop rollout of `u + δu` (clipped to the bounds). No
     /// regularisation, no line search: kept for fidelity to Table 1; it may
-    /// diverge, and then its status says so.
+    /// diverge, and then its status says so. With active bounds the clipped
+    /// update can stall short of the constrained optimum (its cost then stops
+    /// changing); use [`Method::Ilqr`] for bounded problems.
     IlqrPaper,
     /// Differential dynamic programming (Jacobson & Mayne 1970): the ILQR
     /// backward pass plus the second-order dynamics terms `V_x · f_xx`,
     /// `V_x · f_ux`, `V_x · f_uu`.
     Ddp,
+    /// Nonlinear conjugate gradient (Polak–Ribière+, strong Wolfe line
+    /// search) on the control sequence, with the gradient from the adjoint
+    /// recursion of the Maximum Principle; bounds by projection.
+    Cgd,
+    /// The Maximum Principle as a two-point boundary-value problem in
+    /// states and costates, the controls eliminated by pointwise
+    /// minimisation of the Hamiltonian, solved by a damped Newton method.
+    Ode,
 }
 
 impl Method {
@@ -32,6 +42,8 @@ impl Method {
             Method::Ilqr => "ilqr",
             Method::IlqrPaper => "ilqr-paper",
             Method::Ddp => "ddp",
+            Method::Cgd => "cgd",
+            Method::Ode => "ode",
         }
     }
 }

@@ -198,6 +198,40 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
         Ok(Rollout { states, cost })
     }
 
+    /// Gradient of the total cost with respect to every control (`N · m`,
+    /// flat), by the adjoint recursion of the Maximum Principle
+    /// (`λ_N = φ_x`, `g_k = l_u + B_kᵀ λ_{k+1}`, `λ_k = l_x + A_kᵀ λ_{k+1}`):
+    /// what CGD descends along.
+    ///
+    /// ```
+    /// use ilqr_core::{LinearDynamics, Problem, QuadraticCost};
+    /// let sys = LinearDynamics::new(vec![1.0], vec![1.0], 1, 1).unwrap();
+    /// let cost = QuadraticCost::diagonal(&[0.0], &[1.0], &[1.0], &[0.0], 1.0).unwrap();
+    /// let p = Problem::new(sys, cost, vec![1.0], 1).unwrap();
+    /// // J(u) = ½u² + ½(1 + u)²  ⇒  J'(0.5) = 0.5 + 1.5
+    /// assert!((p.gradient(&[0.5]).unwrap()[0] - 2.0).abs() < 1e-12);
+    /// ```
+    pub fn gradient(&self, us: &[f64]) -> Result<Vec<f64>, Error> {
+        self.check_controls(us)?;
+        let mut ws = crate::workspace::Workspace::new(
+            self.state_dim(),
+            self.control_dim(),
+            self.horizon,
+            None,
+        );
+        ws.us.copy_from_slice(us);
+        let cost = self.rollout_into(us, &mut ws.xs)?;
+        if !cost.is_finite() {
+            return Err(Error::Invalid {
+                what: "u",
+                reason: "the rollout of these controls is not finite".into(),
+            });
+        }
+        crate::derivatives::linearize(self, &mut ws, &mut crate::Evaluations::default())?;
+        crate::derivatives::adjoint_gradient(&mut ws);
+        Ok(ws.grad)
+    }
+
     /// Rollout into a preallocated buffer; returns the cost (or +∞ if the
     /// trajectory turned non-finite, stopping there).
     pub(crate) fn rollout_into(&self, us: &[f64], xs: &mut [f64]) -> ModelResult<f64> {

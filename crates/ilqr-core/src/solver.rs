@@ -11,7 +11,7 @@ use crate::options::{Method, Options};
 use crate::problem::Problem;
 use crate::solution::{IterationRecord, Observer, ObserverAction, Solution, Status};
 use crate::workspace::Workspace;
-use crate::{ilqr, ilqr_paper};
+use crate::{cgd, ilqr, ilqr_paper, ode};
 
 /// Solves `problem` from the initial controls `u_init` (`N · m`, flat; zeros
 /// if `None`; clamped into the bounds) with `options`.
@@ -146,6 +146,16 @@ impl<'p, D: Dynamics, C: Cost> Solver<'p, D, C> {
                 Method::Ilqr => ilqr::run(p, ws, &mut drv, cost, false)?,
                 Method::Ddp => ilqr::run(p, ws, &mut drv, cost, true)?,
                 Method::IlqrPaper => ilqr_paper::run(p, ws, &mut drv, cost)?,
+                Method::Cgd => {
+                    let out = cgd::run(p, ws, &mut drv, cost)?;
+                    ilqr::feedback_gains(p, ws, &mut drv)?;
+                    out
+                }
+                Method::Ode => {
+                    let out = ode::run(p, ws, &mut drv)?;
+                    ilqr::feedback_gains(p, ws, &mut drv)?;
+                    out
+                }
             }
         };
         Ok(Solution {

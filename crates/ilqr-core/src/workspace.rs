@@ -62,6 +62,12 @@ pub(crate) struct Workspace {
     pub bounded: bool,
     pub du_lo: Vec<f64>,
     pub du_hi: Vec<f64>,
+    /// Gradient-method buffers (N m): search direction, gradient at the
+    /// current iterate, previous projected gradient, blocked components.
+    pub dir: Vec<f64>,
+    pub grad_cur: Vec<f64>,
+    pub grad_old: Vec<f64>,
+    pub blocked: Vec<bool>,
 }
 
 impl Workspace {
@@ -118,6 +124,10 @@ impl Workspace {
             bounded,
             du_lo: z(m),
             du_hi: z(m),
+            dir: z(big_n * m),
+            grad_cur: z(big_n * m),
+            grad_old: z(big_n * m),
+            blocked: vec![false; big_n * m],
         }
     }
 

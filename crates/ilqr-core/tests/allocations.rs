@@ -88,7 +88,13 @@ fn no_allocation_per_iteration_after_the_first() {
     .unwrap()
     .with_bounds(Bounds::new(vec![-0.5, f64::NEG_INFINITY], vec![0.5, 1.0]).unwrap())
     .unwrap();
-    for method in [Method::Ilqr, Method::Ddp, Method::IlqrPaper] {
+    for method in [
+        Method::Ilqr,
+        Method::Ddp,
+        Method::IlqrPaper,
+        Method::Cgd,
+        Method::Ode,
+    ] {
         for (name, seen) in [
             ("pendulum", counts(&pendulum, method)),
             ("bounded pendulum", counts(&bounded, method)),

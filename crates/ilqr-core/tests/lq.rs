@@ -284,6 +284,27 @@ fn box_bounds_hold_exactly_and_match_reference() {
             }
         }
     }
+    // the gradient baselines keep the bounds exactly and find the same QP
+    // optimum
+    for method in [Method::Cgd, Method::Ode] {
+        let sol = solve(
+            &problem,
+            None,
+            &Options {
+                method,
+                max_iter: 2000,
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            sol.controls.iter().all(|u| (lo..=hi).contains(u)),
+            "{method:?}"
+        );
+        assert!(sol.status.is_converged(), "{method:?}: {:?}", sol.status);
+        let e = rel_err(&sol.controls, &u_ref);
+        assert!(e < 1e-5, "{method:?}: {e:e}");
+    }
     // the paper's variant clips u + δu: bounds hold too
     let paper = solve(
         &problem,
