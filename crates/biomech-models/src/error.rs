@@ -67,8 +67,15 @@ pub enum BiomechError {
 }
 
 impl From<BiomechError> for ModelError {
+    /// Lengths outside the tension curves' domain become domain errors, which
+    /// solvers step back from; every other error ends the solve.
     fn from(e: BiomechError) -> Self {
-        ModelError::new(e)
+        match e {
+            BiomechError::NonPositiveLength { .. } | BiomechError::ExponentOutOfRange { .. } => {
+                ModelError::domain(e)
+            }
+            other => ModelError::new(other),
+        }
     }
 }
 

@@ -14,45 +14,91 @@ use std::fmt;
 /// let e = ModelError::msg("link length must be positive");
 /// assert_eq!(e.to_string(), "link length must be positive");
 /// ```
-pub struct ModelError(Box<dyn std::error::Error + Send + Sync + 'static>);
+///
+/// A *domain* error ([`ModelError::domain`]) says that the model is not
+/// defined at the point asked for (a muscle length ≤ 0, say). Solvers treat
+/// it like a non-finite result — the trial step is rejected and a smaller
+/// one tried — instead of ending the solve; any other error ends the solve
+/// and reaches the caller unchanged.
+pub struct ModelError {
+    inner: Box<dyn std::error::Error + Send + Sync + 'static>,
+    domain: bool,
+}
 
 impl ModelError {
-    /// Wraps any error.
+    /// Wraps any error; the solve that meets it ends with it.
     pub fn new(err: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>) -> Self {
-        Self(err.into())
+        Self {
+            inner: err.into(),
+            domain: false,
+        }
+    }
+
+    /// Wraps an error saying the model is undefined at this point, which a
+    /// solver may step back from (see the type's docs).
+    ///
+    /// ```
+    /// use ilqr_core::ModelError;
+    /// assert!(ModelError::domain("muscle length must be positive").is_domain());
+    /// assert!(!ModelError::msg("bad").is_domain());
+    /// ```
+    pub fn domain(err: impl Into<Box<dyn std::error::Error + Send + Sync + 'static>>) -> Self {
+        Self {
+            inner: err.into(),
+            domain: true,
+        }
     }
 
     /// An error made of a message.
     pub fn msg(message: impl fmt::Display) -> Self {
-        Self(message.to_string().into())
+        Self::new(message.to_string())
+    }
+
+    /// Whether this is a domain error.
+    pub fn is_domain(&self) -> bool {
+        self.domain
     }
 
     /// Recovers the wrapped error if it has type `E`, or gives `self` back.
     pub fn downcast<E: std::error::Error + Send + Sync + 'static>(self) -> Result<E, Self> {
-        self.0.downcast::<E>().map(|b| *b).map_err(Self)
+        let domain = self.domain;
+        self.inner
+            .downcast::<E>()
+            .map(|b| *b)
+            .map_err(|inner| Self { inner, domain })
     }
 
     /// The wrapped error.
     pub fn inner(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
-        &*self.0
+        &*self.inner
+    }
+}
+
+/// Maps a domain error to `None` (the point is outside the model's domain)
+/// and passes every other result through.
+pub(crate) fn outside_domain<T>(r: ModelResult<T>) -> ModelResult<Option<T>> {
+    match r {
+        Ok(v) => Ok(Some(v)),
+        Err(e) if e.is_domain() => Ok(None),
+        Err(e) => Err(e),
     }
 }
 
 impl fmt::Debug for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fmt::Debug::fmt(&self.0, f)
+        fmt::Debug::fmt(&self.inner, f)
     }
 }
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fmt::Display::fmt(&self.0, f)
+        fmt::Display::fmt(&self.inner, f)
     }
 }
 
 impl std::error::Error for ModelError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.0.source()
+        self.inner.source()
     }
 }
 

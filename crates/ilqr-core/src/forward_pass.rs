@@ -3,7 +3,7 @@
 use crate::backward_pass::Expected;
 use crate::cost::Cost;
 use crate::dynamics::Dynamics;
-use crate::error::ModelResult;
+use crate::error::{outside_domain, ModelResult};
 use crate::linalg;
 use crate::options::Options;
 use crate::problem::Problem;
@@ -37,16 +37,22 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
                 u[i] = u[i].clamp(ws.lower[i], ws.upper[i]);
             }
         }
-        cost += p.cost.running(x, u, k)?;
+        let Some(l) = outside_domain(p.cost.running(x, u, k))? else {
+            return Ok(f64::INFINITY);
+        };
+        cost += l;
         let (head, tail) = ws.xs_new.split_at_mut((k + 1) * n);
-        p.dynamics.step(&head[k * n..], u, k, &mut tail[..n])?;
+        let stepped = outside_domain(p.dynamics.step(&head[k * n..], u, k, &mut tail[..n]))?;
         evals.dynamics += 1;
         evals.cost += 1;
-        if tail[..n].iter().any(|v| !v.is_finite()) {
+        if stepped.is_none() || tail[..n].iter().any(|v| !v.is_finite()) {
             return Ok(f64::INFINITY);
         }
     }
-    cost += p.cost.terminal(&ws.xs_new[big_n * n..])?;
+    let Some(phi) = outside_domain(p.cost.terminal(&ws.xs_new[big_n * n..]))? else {
+        return Ok(f64::INFINITY);
+    };
+    cost += phi;
     evals.cost += 1;
     Ok(if cost.is_finite() {
         cost

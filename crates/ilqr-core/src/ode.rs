@@ -51,8 +51,9 @@ struct Bvp {
     y_trial: Vec<f64>,
     res: Vec<f64>,
     res_trial: Vec<f64>,
-    /// Newton step.
+    /// Newton step and simplified Newton step.
     delta: Vec<f64>,
+    simplified: Vec<f64>,
     /// Controls of the current unknowns, N m.
     u: Vec<f64>,
     /// Per step: `A_k`, `B_k`, `H_xx`, `H_ux`, `∂u/∂x_k`, `∂u/∂λ_{k+1}`.
@@ -99,6 +100,7 @@ impl Bvp {
             res: z(size),
             res_trial: z(size),
             delta: z(size),
+            simplified: z(size),
             u: z(horizon * m),
             a: z(horizon * n * n),
             b: z(horizon * n * m),
@@ -137,10 +139,25 @@ fn lcol(n: usize, k: usize) -> usize {
     2 * n * (k - 1) + n
 }
 
+/// Evaluates the residual norm of `bvp.y` (or `bvp.y_trial`); +∞ where the
+/// unknowns leave the model's domain.
+fn evaluate<D: Dynamics, C: Cost>(
+    p: &Problem<D, C>,
+    bvp: &mut Bvp,
+    ws: &Workspace,
+    drv: &mut Driver<'_>,
+    trial: bool,
+) -> ModelResult<f64> {
+    Ok(
+        crate::error::outside_domain(evaluate_residual(p, bvp, ws, drv, trial))?
+            .unwrap_or(f64::INFINITY),
+    )
+}
+
 /// Evaluates the residual of the unknowns `y` (`bvp.y` or `bvp.y_trial`,
 /// chosen by `trial`) into the matching residual buffer, updating the
 /// controls (warm-started) and the derivative blocks for the Jacobian.
-fn evaluate<D: Dynamics, C: Cost>(
+fn evaluate_residual<D: Dynamics, C: Cost>(
     p: &Problem<D, C>,
     bvp: &mut Bvp,
     ws: &Workspace,
@@ -330,6 +347,10 @@ fn evaluate<D: Dynamics, C: Cost>(
     })
 }
 
+fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 fn ws_clamp(u: &mut [f64], lo: &[f64], hi: &[f64]) {
     for i in 0..u.len() {
         u[i] = u[i].clamp(lo[i], hi[i]);
@@ -423,7 +444,13 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     let opts = drv.opts;
     let (n, m, big_n) = (ws.n, ws.m, ws.horizon);
     let mut bvp = Bvp::new(n, m, big_n);
-    // initial guess: x from the rollout of u_init, λ from its adjoint
+    // Initial guess: x from the rollout of u_init, and of two costate
+    // guesses the one with the smaller residual — the adjoint of that
+    // rollout (consistent with the cost's gradient at u_init), or λ = 0 (the
+    // first Newton step then solves the LQ problem of the linearisation, as
+    // ILQR's first iteration does; with the paper's small r the adjoint
+    // guess can put u = argmin H far from anything reasonable).
+    let t = Instant::now();
     linearize(p, ws, &mut drv.evals)?;
     ws.lam.copy_from_slice(&ws.lx[big_n * n..]);
     for k in (1..=big_n).rev() {
@@ -440,19 +467,36 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         std::mem::swap(&mut ws.lam, &mut ws.lam2);
     }
     bvp.u.copy_from_slice(&ws.us);
-    let t = Instant::now();
-    let mut rnorm = evaluate(p, &mut bvp, ws, drv, false)?;
+    let r_adjoint = evaluate(p, &mut bvp, ws, drv, false)?;
+    bvp.y_trial.copy_from_slice(&bvp.y);
+    for k in 1..=big_n {
+        bvp.y_trial[lcol(n, k)..lcol(n, k) + n].fill(0.0);
+    }
+    bvp.u.copy_from_slice(&ws.us);
+    let r_zero = evaluate(p, &mut bvp, ws, drv, true)?;
+    let mut rnorm = if r_zero < r_adjoint {
+        std::mem::swap(&mut bvp.y, &mut bvp.y_trial);
+        std::mem::swap(&mut bvp.res, &mut bvp.res_trial);
+        r_zero
+    } else {
+        bvp.u.copy_from_slice(&ws.us);
+        evaluate(p, &mut bvp, ws, drv, false)?
+    };
     let (mut cost, mut gnorm) = monitor(p, ws, &bvp, drv)?;
     let mut t_deriv = t.elapsed().as_secs_f64();
+
     ws.us_best.copy_from_slice(&bvp.u);
     let mut iterations = 0;
     let mut pending = None;
     let status = loop {
         let mut stop = pending.take();
-        if !rnorm.is_finite() || !cost.is_finite() {
+        if !rnorm.is_finite() {
             stop = Some(Status::NonFinite);
         }
-        if stop.is_none() && drv.gradient_converged(gnorm) {
+        // (the gradient test counts only once a Newton step was taken: the
+        // initial controls u(x, λ = 0) may be a stationary point of the
+        // cost while the boundary-value residual is not small)
+        if stop.is_none() && gnorm.is_finite() && drv.gradient_converged(gnorm) && iterations > 0 {
             stop = Some(Status::ConvergedGradient);
         }
         if stop.is_none() && iterations >= opts.max_iter {
@@ -471,8 +515,11 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         }
         bvp.jac.solve(&mut bvp.delta);
         let t_back = t.elapsed().as_secs_f64();
-        // damped Newton on ‖R‖₂
+        // damped Newton with Deuflhard's natural monotonicity test: the
+        // simplified step J⁻¹ R(y + α δ) must shrink, which is invariant to
+        // the scaling of the equations and unknowns
         let t = Instant::now();
+        let step_norm = norm2(&bvp.delta);
         let mut alpha = 1.0;
         let mut accepted = None;
         while alpha >= MIN_STEP {
@@ -480,9 +527,13 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
                 bvp.y_trial[i] = bvp.y[i] + alpha * bvp.delta[i];
             }
             let r = evaluate(p, &mut bvp, ws, drv, true)?;
-            if r <= (1.0 - 1e-4 * alpha) * rnorm {
-                accepted = Some(r);
-                break;
+            if r.is_finite() {
+                bvp.simplified.copy_from_slice(&bvp.res_trial);
+                bvp.jac.solve(&mut bvp.simplified);
+                if norm2(&bvp.simplified) <= (1.0 - 0.25 * alpha) * step_norm {
+                    accepted = Some(r);
+                    break;
+                }
             }
             alpha *= 0.5;
         }

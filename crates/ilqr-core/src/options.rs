@@ -55,10 +55,12 @@ impl std::str::FromStr for Method {
             "ilqr" => Ok(Method::Ilqr),
             "ilqr-paper" | "ilqr_paper" | "paper" => Ok(Method::IlqrPaper),
             "ddp" => Ok(Method::Ddp),
+            "cgd" => Ok(Method::Cgd),
+            "ode" => Ok(Method::Ode),
             other => Err(Error::Invalid {
                 what: "method",
                 reason: format!(
-                    "unknown method {other:?}; expected one of \"ilqr\", \"ilqr-paper\", \"ddp\""
+                    "unknown method {other:?}; expected one of \"ilqr\", \"ilqr-paper\", \"ddp\", \"cgd\", \"ode\""
                 ),
             }),
         }

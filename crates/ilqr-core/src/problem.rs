@@ -3,7 +3,7 @@
 
 use crate::cost::Cost;
 use crate::dynamics::Dynamics;
-use crate::error::{check_finite, check_len, Error, ModelResult};
+use crate::error::{check_finite, check_len, outside_domain, Error, ModelResult};
 
 /// Per-component control box `lower ≤ u ≤ upper`, the same at every step.
 /// Either side may be infinite.
@@ -190,7 +190,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
 
     /// Simulates the controls `us` (`N · m`, flat) open loop from `x0` and
     /// returns the states and the total cost. A rollout that turns non-finite
-    /// is returned as it is (the cost is then not finite).
+    /// (or leaves the model's domain) stops there, with an infinite cost.
     pub fn rollout(&self, us: &[f64]) -> Result<Rollout, Error> {
         check_len("u", us, self.horizon * self.control_dim())?;
         let mut states = vec![0.0; (self.horizon + 1) * self.state_dim()];
@@ -242,13 +242,20 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             let (head, tail) = xs.split_at_mut((k + 1) * n);
             let x = &head[k * n..];
             let u = &us[k * m..(k + 1) * m];
-            j += self.cost.running(x, u, k)?;
-            self.dynamics.step(x, u, k, &mut tail[..n])?;
-            if tail[..n].iter().any(|v| !v.is_finite()) {
+            let Some(l) = outside_domain(self.cost.running(x, u, k))? else {
+                return Ok(f64::INFINITY);
+            };
+            j += l;
+            if outside_domain(self.dynamics.step(x, u, k, &mut tail[..n]))?.is_none()
+                || tail[..n].iter().any(|v| !v.is_finite())
+            {
                 return Ok(f64::INFINITY);
             }
         }
-        j += self.cost.terminal(&xs[self.horizon * n..])?;
+        let Some(phi) = outside_domain(self.cost.terminal(&xs[self.horizon * n..]))? else {
+            return Ok(f64::INFINITY);
+        };
+        j += phi;
         Ok(if j.is_finite() { j } else { f64::INFINITY })
     }
 }
