@@ -14,6 +14,7 @@ The numerics run in the compiled module ``ilqr._ilqr`` (Rust crates ``ilqr-core`
 and ``biomech-models``); this package only arranges the arguments.
 """
 
+from . import models, problems
 from ._ilqr import (
     ContinuousDynamics,
     Cost,
@@ -39,5 +40,7 @@ __all__ = [
     "Rollout",
     "__version__",
     "build_profile",
+    "models",
+    "problems",
     "solve",
 ]

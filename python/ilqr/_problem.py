@@ -40,6 +40,9 @@ class Problem:
     bounds
         ``(lower, upper)`` control bounds, each a scalar, an array (m,) or None
         (unbounded on that side).
+    initial_control
+        The constant control (scalar or (m,)) that ``solve`` starts from when
+        given no ``u_init``; None means zeros.
 
     Every setting is a plain attribute and may be changed between solves; for a
     ``QuadraticCost`` objective, ``target``, ``Q``, ``R`` and ``Qf`` replace the
@@ -56,6 +59,7 @@ class Problem:
         dt: float | None = None,
         integrator: str | None = None,
         bounds: tuple[Any, Any] | None = None,
+        initial_control: Any = None,
     ) -> None:
         self.dynamics = dynamics
         self.objective = objective
@@ -64,6 +68,19 @@ class Problem:
         self.dt = dt
         self.integrator = integrator
         self.bounds = bounds
+        self.initial_control = initial_control
+
+    def _u_init(self, u_init: Any) -> Any:
+        if u_init is not None or self.initial_control is None:
+            return u_init
+        c = np.asarray(self.initial_control, dtype=float)
+        shape = (int(self.horizon), self.control_dim)
+        try:
+            return np.broadcast_to(c, shape)
+        except ValueError:
+            raise ValueError(
+                f"initial_control: expected a scalar or shape ({shape[1]},), got shape {c.shape}"
+            ) from None
 
     def _args(self) -> tuple[Any, ...]:
         return (
@@ -150,5 +167,6 @@ class Problem:
         return (
             f"Problem(dynamics={self.dynamics!r}, objective={self.objective!r}, "
             f"x0={np.asarray(self.x0).tolist()!r}, horizon={self.horizon!r}, dt={self.dt!r}, "
-            f"integrator={self.integrator!r}, bounds={self.bounds!r})"
+            f"integrator={self.integrator!r}, bounds={self.bounds!r}, "
+            f"initial_control={self.initial_control!r})"
         )

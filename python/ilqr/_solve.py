@@ -23,8 +23,8 @@ def solve(
     verbose: bool = False,
     **options: float,
 ) -> OptimizeResult:
-    """Solve ``problem`` from the initial controls ``u_init`` (N, m) (zeros if None;
-    clamped into the bounds).
+    """Solve ``problem`` from the initial controls ``u_init`` (N, m) (if None, the
+    problem's ``initial_control`` at every step, or zeros; clamped into the bounds).
 
     ``method`` is ``"ilqr"`` (default), ``"ilqr-paper"`` (section 2 of the paper,
     no regularisation or line search) or ``"ddp"``. ``max_iter`` defaults to 200;
@@ -47,7 +47,7 @@ def solve(
         raise TypeError(f"method: expected a string, got {type(method).__name__}")
     raw = _ilqr.solve(
         *problem._args(),
-        u_init=u_init,
+        u_init=problem._u_init(u_init),
         method=method,
         max_iter=max_iter,
         tol=tol,

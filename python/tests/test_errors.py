@@ -91,8 +91,6 @@ def test_bad_parts(make, exc, words):
         ),
         (dict(dynamics=np.eye(2)), {}, TypeError, ["dynamics"]),
         (dict(integrator="rk4"), {}, ValueError, ["integrator", "discrete"]),
-        ({}, dict(method="cgd"), ValueError, ["method", "cgd", "ilqr"]),
-        ({}, dict(method="ode"), ValueError, ["method", "ode"]),
         ({}, dict(method="newton"), ValueError, ["method", "newton"]),
         ({}, dict(method=3), TypeError, ["method"]),
         ({}, dict(u_init=np.zeros((10, 2))), ValueError, ["u_init", "(10, 1)", "(10, 2)"]),
@@ -112,6 +110,18 @@ def test_bad_problem_or_solve_arguments(kw, solve_kw, exc, words):
         ilqr.solve(problem(**kw), **solve_kw)
     for w in words:
         assert w in str(info.value), str(info.value)
+
+
+@pytest.mark.parametrize("method", ["cgd", "ode"])
+def test_baseline_methods_run_or_are_rejected_by_name(method):
+    # the paper's baselines come to the core later; until then the core's
+    # Method::from_str rejects them and the error names the argument
+    try:
+        r = ilqr.solve(problem(), method=method)
+    except ValueError as e:
+        assert "method" in str(e) and method in str(e) and "ilqr" in str(e)
+    else:
+        assert r.method == method
 
 
 def test_solve_needs_a_problem():

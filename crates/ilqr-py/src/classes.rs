@@ -278,7 +278,11 @@ pub struct PyQuadraticCost {
 }
 
 /// A square weight: (k, k), or a 1-D diagonal (k,), or a scalar when `k` is 1.
-fn weight(obj: &Bound<'_, PyAny>, what: &str, k: Option<usize>) -> PyResult<(usize, Vec<f64>)> {
+fn weight(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    k: Option<(usize, &str)>,
+) -> PyResult<(usize, Vec<f64>)> {
     let d = dense(obj, what)?;
     let side = match d.shape.as_slice() {
         [r, c] if r == c => *r,
@@ -291,10 +295,10 @@ fn weight(obj: &Bound<'_, PyAny>, what: &str, k: Option<usize>) -> PyResult<(usi
             )))
         }
     };
-    if let Some(k) = k {
+    if let Some((k, against)) = k {
         if side != k {
             return Err(PyValueError::new_err(format!(
-                "{what}: expected shape ({k}, {k}) or ({k},), got shape {}",
+                "{what}: expected shape ({k}, {k}) or ({k},) to match {against}, got shape {}",
                 fmt_shape(&d.shape)
             )));
         }
@@ -338,8 +342,8 @@ impl PyQuadraticCost {
         dt: Option<f64>,
     ) -> PyResult<Self> {
         let x_target = x_target.map(|t| vector(t, "x_target", None)).transpose()?;
-        let (n, q) = weight(Q, "Q", x_target.as_ref().map(Vec::len))?;
-        let (_, qf) = weight(Qf, "Qf", Some(n))?;
+        let (n, q) = weight(Q, "Q", x_target.as_ref().map(|t| (t.len(), "x_target")))?;
+        let (_, qf) = weight(Qf, "Qf", Some((n, "Q")))?;
         let (m, r) = weight(R, "R", None)?;
         let cost = Self {
             n,

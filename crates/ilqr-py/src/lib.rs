@@ -26,6 +26,7 @@
 mod callables;
 mod classes;
 mod convert;
+mod models;
 mod solve;
 
 use pyo3::prelude::*;
@@ -39,6 +40,8 @@ mod _ilqr {
     use crate::classes::{
         PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     };
+    #[pymodule_export]
+    use crate::models::{paper_problem, reference_solve, PyMuscleArm, PyPendulum, PyTorqueArm};
     #[pymodule_export]
     use crate::solve::{rollout, solve, total_cost};
 

@@ -36,6 +36,9 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
     if let Ok(d) = obj.cast::<PyDiscreteDynamics>() {
         return Ok(Kind::Discrete(d.get().inner.clone()));
     }
+    if let Some((model, nq)) = crate::models::continuous(obj) {
+        return Ok(Kind::Continuous(model, Some(nq)));
+    }
     if let Ok(d) = obj.cast::<PyContinuousDynamics>() {
         let d = d.get();
         return Ok(Kind::Continuous(d.inner.clone(), d.nq));
