@@ -10,6 +10,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod bench_problems;
 pub use biomech_models as models;
 pub use ilqr_core as core;
 

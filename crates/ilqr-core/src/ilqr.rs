@@ -13,7 +13,7 @@ use crate::dynamics::Dynamics;
 use crate::error::Error;
 use crate::forward_pass::line_search;
 use crate::problem::Problem;
-use crate::solution::{IterationRecord, ObserverAction, Status};
+use crate::solution::{Evaluations, IterationRecord, ObserverAction, Status};
 use crate::workspace::Workspace;
 
 /// Backward pass with regularisation retries: raises μ until `Q_uu + μI`
@@ -23,7 +23,7 @@ pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
     ws: &mut Workspace,
     reg: &mut Regularization,
     second_order: bool,
-    drv: &mut Driver<'_>,
+    evals: &mut Evaluations,
 ) -> Result<Option<Expected>, Error> {
     loop {
         let cfg = BackwardConfig {
@@ -31,7 +31,7 @@ pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
             second_order,
             use_bounds: true,
         };
-        match backward_pass(p, ws, cfg, &mut drv.evals) {
+        match backward_pass(p, ws, cfg, evals) {
             Ok(e) => return Ok(Some(e)),
             Err(BackwardFailure::Model(e)) => return Err(e.into()),
             Err(BackwardFailure::NotPositiveDefinite) => {
@@ -77,7 +77,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         // the backward pass also runs on the final trajectory, so that the
         // returned gains belong to it
         let t = Instant::now();
-        let expected = regularized_backward_pass(p, ws, &mut reg, second_order, drv)?;
+        let expected = regularized_backward_pass(p, ws, &mut reg, second_order, &mut drv.evals)?;
         let t_back = t.elapsed().as_secs_f64();
         let mu_used = reg.mu;
         let Some(expected) = expected else {
@@ -134,7 +134,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
             if need_linearize {
                 linearize(p, ws, &mut drv.evals)?;
                 gnorm = adjoint_gradient(ws);
-                regularized_backward_pass(p, ws, &mut reg, second_order, drv)?;
+                regularized_backward_pass(p, ws, &mut reg, second_order, &mut drv.evals)?;
             }
             break Status::Stopped;
         }
@@ -158,7 +158,7 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
     linearize(p, ws, &mut drv.evals)?;
     ws.ff.fill(0.0);
     let mut reg = Regularization::new(drv.opts);
-    if regularized_backward_pass(p, ws, &mut reg, false, drv)?.is_none() {
+    if regularized_backward_pass(p, ws, &mut reg, false, &mut drv.evals)?.is_none() {
         ws.gains.fill(0.0);
         ws.ff.fill(0.0);
     }

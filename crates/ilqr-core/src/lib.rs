@@ -63,6 +63,7 @@ pub mod problem;
 mod scratch;
 pub mod solution;
 mod solver;
+pub mod stages;
 mod workspace;
 
 pub use cost::{Cost, QuadraticCost};

@@ -1,0 +1,114 @@
+//! The stages of one ILQR iteration, callable one at a time — for
+//! benchmarking and profiling (what the `benches/` of this repository time).
+
+use crate::backward_pass::Expected;
+use crate::cost::Cost;
+use crate::driver::Regularization;
+use crate::dynamics::Dynamics;
+use crate::error::Error;
+use crate::options::Options;
+use crate::problem::Problem;
+use crate::solution::Evaluations;
+use crate::workspace::Workspace;
+use crate::{derivatives, forward_pass, ilqr};
+
+/// One ILQR iteration split into its stages, around a fixed nominal
+/// trajectory: [`linearize`](Self::linearize) (derivatives along the
+/// trajectory, eq. 3), [`backward_pass`](Self::backward_pass) (eq. 13–18)
+/// and [`line_search`](Self::line_search) (forward passes on the nonlinear
+/// system). The nominal is never replaced, so each stage can be repeated.
+///
+/// ```
+/// use ilqr_core::{stages::IterationStages, LinearDynamics, Options, Problem, QuadraticCost};
+/// let sys = LinearDynamics::new(vec![1.0, 0.1, 0.0, 1.0], vec![0.0, 0.1], 2, 1).unwrap();
+/// let cost = QuadraticCost::diagonal(&[0.0; 2], &[0.1], &[1.0; 2], &[1.0, 0.0], 0.1).unwrap();
+/// let problem = Problem::new(sys, cost, vec![0.0; 2], 50).unwrap();
+/// let mut st = IterationStages::new(&problem, &vec![0.0; 50], Options::default()).unwrap();
+/// st.linearize().unwrap();
+/// let predicted = st.backward_pass().unwrap();
+/// let new_cost = st.line_search().unwrap();
+/// assert!(predicted > 0.0 && new_cost < st.cost());
+/// ```
+pub struct IterationStages<'p, D, C> {
+    problem: &'p Problem<D, C>,
+    ws: Workspace,
+    options: Options,
+    cost: f64,
+    expected: Expected,
+}
+
+impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
+    /// Rolls out `u` (`N · m`) as the nominal trajectory.
+    pub fn new(problem: &'p Problem<D, C>, u: &[f64], options: Options) -> Result<Self, Error> {
+        problem.validate()?;
+        problem.check_controls(u)?;
+        options.validate()?;
+        let mut ws = Workspace::new(
+            problem.state_dim(),
+            problem.control_dim(),
+            problem.horizon,
+            problem.bounds.as_ref(),
+        );
+        ws.us.copy_from_slice(u);
+        let mut us = std::mem::take(&mut ws.us);
+        ws.clamp_controls(&mut us);
+        ws.us = us;
+        let cost = problem.rollout_into(&ws.us, &mut ws.xs)?;
+        Ok(Self {
+            problem,
+            ws,
+            options,
+            cost,
+            expected: Expected { dv1: 0.0, dv2: 0.0 },
+        })
+    }
+
+    /// Cost of the nominal trajectory.
+    pub fn cost(&self) -> f64 {
+        self.cost
+    }
+
+    /// Dynamics Jacobians and cost derivatives at every knot.
+    pub fn linearize(&mut self) -> Result<(), Error> {
+        derivatives::linearize(self.problem, &mut self.ws, &mut Evaluations::default())?;
+        Ok(())
+    }
+
+    /// The backward pass (with regularisation retries); returns the
+    /// predicted reduction of a full step.
+    pub fn backward_pass(&mut self) -> Result<f64, Error> {
+        let mut reg = Regularization::new(&self.options);
+        let second_order = self.options.method == crate::Method::Ddp;
+        let mut evals = Evaluations::default();
+        match ilqr::regularized_backward_pass(
+            self.problem,
+            &mut self.ws,
+            &mut reg,
+            second_order,
+            &mut evals,
+        )? {
+            Some(e) => {
+                self.expected = e;
+                Ok(e.reduction(1.0))
+            }
+            None => Err(Error::Invalid {
+                what: "backward_pass",
+                reason: "Q_uu could not be regularised to positive definite".into(),
+            }),
+        }
+    }
+
+    /// The forward passes of the line search; returns the cost of the step
+    /// it accepts (the nominal's cost if none).
+    pub fn line_search(&mut self) -> Result<f64, Error> {
+        let step = forward_pass::line_search(
+            self.problem,
+            &mut self.ws,
+            self.cost,
+            self.expected,
+            &self.options,
+            &mut Evaluations::default(),
+        )?;
+        Ok(step.cost)
+    }
+}

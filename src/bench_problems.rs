@@ -1,0 +1,58 @@
+//! Problems shared by the benches and the peer comparison
+//! (`benches/peers/`), defined once so that every solver solves the same one.
+
+use crate::core::{Error, LinearDynamics, Problem, QuadraticCost};
+
+/// Seeded, reproducible values in [-1, 1): SplitMix64 from `seed`, the top
+/// 53 bits of each output `z` mapped to `2 z / 2⁵³ − 1`.
+///
+/// ```
+/// let v = ilqr::bench_problems::values(1, 3);
+/// assert!(v.iter().all(|x| (-1.0..1.0).contains(x)));
+/// ```
+pub fn values(seed: u64, len: usize) -> Vec<f64> {
+    let mut s = seed;
+    (0..len)
+        .map(|_| {
+            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = s;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^= z >> 31;
+            2.0 * (z >> 11) as f64 / (1u64 << 53) as f64 - 1.0
+        })
+        .collect()
+}
+
+/// A stable random LQ problem of size (n, m, N), the one the benches and
+/// the peer comparison solve: `A = I + 0.1/√n · V₁` (row-major), `B = 0.1 ·
+/// V₂`, `x0 = V₃`, where `Vₛ` are [`values`]`(s, ·)`; `Q = I`, `R = 0.1 I`,
+/// `Q_f = 10 I`, target 0, running cost weighted by dt = 0.01.
+///
+/// ```
+/// let p = ilqr::bench_problems::lq_problem(4, 2, 100).unwrap();
+/// assert_eq!((p.state_dim(), p.control_dim(), p.horizon), (4, 2, 100));
+/// ```
+pub fn lq_problem(
+    n: usize,
+    m: usize,
+    horizon: usize,
+) -> Result<Problem<LinearDynamics, QuadraticCost>, Error> {
+    let mut a = values(1, n * n);
+    for (i, v) in a.iter_mut().enumerate() {
+        *v *= 0.1 / (n as f64).sqrt();
+        if i % (n + 1) == 0 {
+            *v += 1.0;
+        }
+    }
+    let b = values(2, n * m).iter().map(|v| 0.1 * v).collect();
+    let dynamics = LinearDynamics::new(a, b, n, m)?;
+    let cost = QuadraticCost::diagonal(
+        &vec![1.0; n],
+        &vec![0.1; m],
+        &vec![10.0; n],
+        &vec![0.0; n],
+        0.01,
+    )?;
+    Problem::new(dynamics, cost, values(3, n), horizon)
+}
