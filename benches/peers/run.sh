@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Peer comparison: ilqr vs Crocoddyl 3.2.1 (FDDP/DDP) and CasADi (IPOPT, fatrop),
+# all in one sitting. Writes benches/peers/RESULTS.md.
+#
+#   benches/peers/run.sh [--repeats R] [--only PROBLEM ...] [--no-write]
+#
+# Environment: PYTHON (default python3.11, else python3), JOBS (cargo -j, default 2).
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+venv="$here/.venv"
+python="${PYTHON:-$(command -v python3.11 || command -v python3)}"
+
+# pip's default pairing crocoddyl 3.2.1 + pin/libpinocchio 4.1.0 silently returns wrong
+# forward dynamics for models with gravity: pin 4.0.0 explicitly.
+packages=(crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 casadi numpy ruff)
+
+if [[ ! -x "$venv/bin/python" ]]; then
+    "$python" -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "${packages[@]}"
+"$venv/bin/python" -c 'import crocoddyl, pinocchio, casadi
+print("crocoddyl", crocoddyl.__version__, "pinocchio", pinocchio.__version__,
+      "casadi", casadi.__version__, "fatrop:", casadi.has_nlpsol("fatrop"))'
+"$venv/bin/ruff" check "$here"
+
+(cd "$root" && cargo build --release -j"${JOBS:-2}" --example peer_timings)
+
+# Single-threaded peers, as ilqr is (MUMPS/BLAS/OpenMP).
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+exec "$venv/bin/python" "$here/peers.py" "$@"
