@@ -146,14 +146,19 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
             gain.fill(0.0);
             let qp = &ws.box_qp;
             let nf = qp.n_free;
-            for j in 0..n {
-                for a_ in 0..nf {
-                    ws.tm2[a_] = ws.qux[qp.free_idx[a_] * n + j];
+            for a_ in 0..nf {
+                let i = qp.free_idx[a_];
+                for (w, q) in ws.wmn[a_ * n..(a_ + 1) * n]
+                    .iter_mut()
+                    .zip(&ws.qux[i * n..(i + 1) * n])
+                {
+                    *w = -q;
                 }
-                linalg::cholesky_solve(&qp.chol[..nf * nf], nf, &mut ws.tm2[..nf]);
-                for a_ in 0..nf {
-                    gain[qp.free_idx[a_] * n + j] = -ws.tm2[a_];
-                }
+            }
+            linalg::cholesky_solve_rows(&qp.chol[..nf * nf], nf, &mut ws.wmn[..nf * n], n);
+            for a_ in 0..nf {
+                let i = qp.free_idx[a_];
+                gain[i * n..(i + 1) * n].copy_from_slice(&ws.wmn[a_ * n..(a_ + 1) * n]);
             }
         } else {
             linalg::cholesky(&mut ws.quu_reg, m)
@@ -162,15 +167,10 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
                 kk[i] = -ws.qu[i];
             }
             linalg::cholesky_solve(&ws.quu_reg, m, kk);
-            for j in 0..n {
-                for i in 0..m {
-                    ws.tm2[i] = -ws.qux[i * n + j];
-                }
-                linalg::cholesky_solve(&ws.quu_reg, m, &mut ws.tm2);
-                for i in 0..m {
-                    gain[i * n + j] = ws.tm2[i];
-                }
+            for (g, q) in gain.iter_mut().zip(&ws.qux) {
+                *g = -q;
             }
+            linalg::cholesky_solve_rows(&ws.quu_reg, m, gain, n);
         }
         // expected reduction terms
         let kk = &ws.ff[k * m..(k + 1) * m];

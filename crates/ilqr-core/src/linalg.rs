@@ -1,6 +1,16 @@
 //! Small dense kernels on row-major slices, written to allocate nothing.
 //!
 //! Entry `(i, j)` of an `r × c` matrix is at `i * c + j`.
+//!
+//! Products at least [`FAER_MIN_WORK`] multiply–adds go to faer's
+//! allocation-free `matmul` (views over the same slices, sequential); below
+//! that, faer's fixed cost per call (≈ 100 ns) exceeds the work and plain
+//! loops are faster (see BENCHMARKS.md and `../shared/ENGINEERING.md`).
+
+use faer::{Accum, MatMut, MatRef, Par};
+
+/// Smallest product (in multiply–adds) handed to faer.
+pub(crate) const FAER_MIN_WORK: usize = 256;
 
 /// `a = I` (n × n).
 pub(crate) fn set_identity(a: &mut [f64], n: usize) {
@@ -12,6 +22,17 @@ pub(crate) fn set_identity(a: &mut [f64], n: usize) {
 
 /// `c = a b` with `a` r × k, `b` k × cc.
 pub(crate) fn matmul(c: &mut [f64], a: &[f64], b: &[f64], r: usize, k: usize, cc: usize) {
+    if r * k * cc >= FAER_MIN_WORK {
+        faer::linalg::matmul::matmul(
+            MatMut::from_row_major_slice_mut(&mut c[..r * cc], r, cc),
+            Accum::Replace,
+            MatRef::from_row_major_slice(&a[..r * k], r, k),
+            MatRef::from_row_major_slice(&b[..k * cc], k, cc),
+            1.0,
+            Par::Seq,
+        );
+        return;
+    }
     c[..r * cc].fill(0.0);
     for i in 0..r {
         let ci = &mut c[i * cc..(i + 1) * cc];
@@ -27,6 +48,17 @@ pub(crate) fn matmul(c: &mut [f64], a: &[f64], b: &[f64], r: usize, k: usize, cc
 
 /// `c += aᵀ b` with `a` k × r, `b` k × cc (so `c` is r × cc).
 pub(crate) fn add_matmul_tn(c: &mut [f64], a: &[f64], b: &[f64], k: usize, r: usize, cc: usize) {
+    if r * k * cc >= FAER_MIN_WORK {
+        faer::linalg::matmul::matmul(
+            MatMut::from_row_major_slice_mut(&mut c[..r * cc], r, cc),
+            Accum::Add,
+            MatRef::from_row_major_slice(&a[..k * r], k, r).transpose(),
+            MatRef::from_row_major_slice(&b[..k * cc], k, cc),
+            1.0,
+            Par::Seq,
+        );
+        return;
+    }
     for l in 0..k {
         let bl = &b[l * cc..(l + 1) * cc];
         for (i, &ali) in a[l * r..(l + 1) * r].iter().enumerate() {
@@ -90,19 +122,40 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> Result<(), usize> {
 
 /// Solves `L Lᵀ y = b` in place, `L` from [`cholesky`].
 pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
+    cholesky_solve_rows(l, n, &mut b[..n], 1);
+}
+
+/// Solves `L Lᵀ X = B` in place for `B` of `m` rows and `ncols` columns
+/// (row-major), `L` from [`cholesky`]; row operations, so it vectorises.
+pub(crate) fn cholesky_solve_rows(l: &[f64], m: usize, b: &mut [f64], ncols: usize) {
+    for i in 0..m {
+        let (done, rest) = b.split_at_mut(i * ncols);
+        let row = &mut rest[..ncols];
         for j in 0..i {
-            s -= l[i * n + j] * b[j];
+            let f = l[i * m + j];
+            if f != 0.0 {
+                for (r, d) in row.iter_mut().zip(&done[j * ncols..(j + 1) * ncols]) {
+                    *r -= f * d;
+                }
+            }
         }
-        b[i] = s / l[i * n + i];
+        let d = 1.0 / l[i * m + i];
+        row.iter_mut().for_each(|r| *r *= d);
     }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for j in i + 1..n {
-            s -= l[j * n + i] * b[j];
+    for i in (0..m).rev() {
+        let (head, done) = b.split_at_mut((i + 1) * ncols);
+        let row = &mut head[i * ncols..];
+        for j in i + 1..m {
+            let f = l[j * m + i];
+            if f != 0.0 {
+                let dj = &done[(j - i - 1) * ncols..(j - i) * ncols];
+                for (r, d) in row.iter_mut().zip(dj) {
+                    *r -= f * d;
+                }
+            }
         }
-        b[i] = s / l[i * n + i];
+        let d = 1.0 / l[i * m + i];
+        row.iter_mut().for_each(|r| *r *= d);
     }
 }
 
@@ -121,6 +174,20 @@ mod tests {
         cholesky_solve(&l, 3, &mut b);
         for i in 0..3 {
             assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+        // several right-hand sides as rows: the same as column by column
+        let mut rows = [0.0; 6]; // X is 3 × 2
+        let x2 = [[1.0, 0.5], [-2.0, 1.5], [0.5, -1.0]];
+        for i in 0..3 {
+            for c in 0..2 {
+                rows[i * 2 + c] = (0..3).map(|j| a[i * 3 + j] * x2[j][c]).sum();
+            }
+        }
+        cholesky_solve_rows(&l, 3, &mut rows, 2);
+        for i in 0..3 {
+            for c in 0..2 {
+                assert!((rows[i * 2 + c] - x2[i][c]).abs() < 1e-14);
+            }
         }
         let mut bad = [1.0, 2.0, 2.0, 1.0];
         assert_eq!(cholesky(&mut bad, 2), Err(1));
