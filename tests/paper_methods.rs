@@ -50,7 +50,13 @@ fn muscle_arm_methods_reach_local_optima_within_bounds() {
     let u0 = s.initial_controls();
     let ilqr = run(&p, &u0, Method::Ilqr);
     assert!(ilqr.status.is_converged(), "{:?}", ilqr.status);
-    for method in [Method::Ilqr, Method::Ddp, Method::Cgd, Method::IlqrPaper, Method::Ode] {
+    for method in [
+        Method::Ilqr,
+        Method::Ddp,
+        Method::Cgd,
+        Method::IlqrPaper,
+        Method::Ode,
+    ] {
         let sol = run(&p, &u0, method);
         // bounds hold exactly for every method, converged or not
         assert!(
@@ -68,8 +74,16 @@ fn muscle_arm_methods_reach_local_optima_within_bounds() {
         }
         assert!(sol.status.is_converged(), "{method:?}: {:?}", sol.status);
         // a true local optimum: projected gradient below 1e-6 of its start
-        let g0 = sol.trace.first().map(|r| r.gradient_norm).unwrap_or(f64::NAN);
-        assert!(sol.gradient_norm <= 1e-6 * g0, "{method:?}: {} vs {g0}", sol.gradient_norm);
+        let g0 = sol
+            .trace
+            .first()
+            .map(|r| r.gradient_norm)
+            .unwrap_or(f64::NAN);
+        assert!(
+            sol.gradient_norm <= 1e-6 * g0,
+            "{method:?}: {} vs {g0}",
+            sol.gradient_norm
+        );
         // Either ILQR's optimum, or the neighbouring local minimum DDP, CGD
         // and the paper's variant settle in from u = 0.1 (measured 3.58285e-6
         // against ILQR's 3.58128e-6): within 0.1%, and never below ILQR's.
@@ -81,6 +95,9 @@ fn muscle_arm_methods_reach_local_optima_within_bounds() {
             ilqr.cost
         );
         let t = sol.final_state();
-        assert!((t[0] - 1.0).abs() < 1e-2 && (t[1] - 1.5).abs() < 1e-2, "{method:?}: {t:?}");
+        assert!(
+            (t[0] - 1.0).abs() < 1e-2 && (t[1] - 1.5).abs() < 1e-2,
+            "{method:?}: {t:?}"
+        );
     }
 }

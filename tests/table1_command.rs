@@ -13,7 +13,11 @@ fn table1_prints_every_problem_and_method() {
         .args(["--repeats", "1"])
         .output()
         .expect("table1 runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     for problem in ["torque arm", "muscle arm", "pendulum"] {
         for method in ["ode", "cgd", "ddp", "ilqr", "ilqr-paper"] {
@@ -34,7 +38,10 @@ fn table1_prints_every_problem_and_method() {
         })
         .collect();
     assert_eq!(ilqr_rows.len(), 3);
-    assert!(ilqr_rows.iter().all(|l| l.contains("conv(")), "{ilqr_rows:?}");
+    assert!(
+        ilqr_rows.iter().all(|l| l.contains("conv(")),
+        "{ilqr_rows:?}"
+    );
     let bad = Command::new(env!("CARGO_BIN_EXE_table1"))
         .args(["--repeats", "zero"])
         .output()
