@@ -164,7 +164,10 @@ fn main() -> Result<()> {
         ..PendulumSwingUp::default()
     };
     if wanted("pendulum_sie") {
-        println!("{}", run("pendulum_sie", &pendulum_sie.problem()?, repeats)?);
+        println!(
+            "{}",
+            run("pendulum_sie", &pendulum_sie.problem()?, repeats)?
+        );
     }
     Ok(())
 }

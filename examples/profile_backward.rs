@@ -7,7 +7,11 @@ use ilqr::bench_problems::lq_problem;
 use ilqr::core::{stages::IterationStages, Options};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let reps: usize = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(2000);
+    let reps: usize = std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(2000);
     let problem = lq_problem(10, 6, 100)?;
     let mut st = IterationStages::new(&problem, &vec![0.0; 600], Options::default())?;
     st.linearize()?;
@@ -17,6 +21,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         acc += st.backward_pass()?;
     }
     let per = t.elapsed().as_secs_f64() / reps as f64;
-    println!("backward pass: {:.2} µs per call, {:.3} µs per knot ({acc:e})", per * 1e6, per * 1e6 / 100.0);
+    println!(
+        "backward pass: {:.2} µs per call, {:.3} µs per knot ({acc:e})",
+        per * 1e6,
+        per * 1e6 / 100.0
+    );
     Ok(())
 }
