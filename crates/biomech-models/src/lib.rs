@@ -13,7 +13,7 @@
 //! Each is a [`ContinuousDynamics`](ilqr_core::ContinuousDynamics) with exact,
 //! hand-derived Jacobians. Parameters are plain data structs whose defaults
 //! are the values of the project's `MODELS.md`; values that the paper does
-//! not give are marked **[assumed]** in their docs.
+//! not give are marked **\[assumed\]** in their docs.
 //!
 //! The problems of the paper, with everything `MODELS.md` fixes (time step,
 //! discretizer, cost, start, horizon, bounds, initial controls), are built by

@@ -364,10 +364,10 @@ impl TensionParams {
 /// **Assumptions** (documented in `MODELS.md`, not in the paper):
 /// - the moment-arm constants `(a, b, c)` are the fit by Van Wouwe, Ting &
 ///   De Groote (2022, PLoS Comput Biol 18(6): e1009338) to the Todorov & Li
-///   moment-arm figure — **[assumed, best available]**;
+///   moment-arm figure — **\[assumed, best available\]**;
 /// - muscle lengths map the excursion `L_i(θ) = Σ_j ∫ r_ij` linearly onto
 ///   the paper's operating ranges, assuming both joints span `[0, π]`
-///   (`joint_min`, `joint_max`) **[assumed]**: `l_i = length_at_min_i +
+///   (`joint_min`, `joint_max`) **\[assumed\]**: `l_i = length_at_min_i +
 ///   k_i (L_i(θ) − L_i(joint_min))`, `k_i = (length_at_max_i −
 ///   length_at_min_i) / (L_i(joint_max) − L_i(joint_min))`.
 ///
@@ -381,7 +381,7 @@ impl TensionParams {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MuscleParams {
     /// Moment arms `[muscle][joint]` (joint 0 shoulder, 1 elbow), in metres
-    /// **[assumed]** (see the type docs).
+    /// **\[assumed\]** (see the type docs).
     pub moment_arms: [[MomentArm; 2]; MUSCLES],
     /// Physiological cross-sectional areas (cm²), default
     /// (18, 14, 22, 12, 5, 10) (paper).
@@ -396,10 +396,10 @@ pub struct MuscleParams {
     /// (0.6, 1.25, 0.7, 1.1, 0.6, 1.2).
     pub length_at_max: [f64; MUSCLES],
     /// Lower end of the joint range used for the length mapping (rad),
-    /// default (0, 0) **[assumed]**.
+    /// default (0, 0) **\[assumed\]**.
     pub joint_min: [f64; 2],
     /// Upper end of the joint range used for the length mapping (rad),
-    /// default (π, π) **[assumed]**.
+    /// default (π, π) **\[assumed\]**.
     pub joint_max: [f64; 2],
     /// Tension curve constants (paper).
     pub tension: TensionParams,

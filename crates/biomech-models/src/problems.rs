@@ -178,11 +178,11 @@ fn check_common(dt: f64, horizon: usize, r: f64) -> Result<(), BiomechError> {
 pub struct PendulumSwingUp {
     /// Physical parameters (paper values).
     pub params: PendulumParams,
-    /// Time step (s), default 0.01 **[assumed]**.
+    /// Time step (s), default 0.01 **\[assumed\]**.
     pub dt: f64,
-    /// Number of steps N, default 200 (T = 2 s) **[assumed]**.
+    /// Number of steps N, default 200 (T = 2 s) **\[assumed\]**.
     pub horizon: usize,
-    /// Initial state, default `(π, 0)` (hanging down at rest) **[assumed]**.
+    /// Initial state, default `(π, 0)` (hanging down at rest) **\[assumed\]**.
     pub x0: [f64; 2],
     /// Goal state, default `(0, 0)` (upright at rest).
     pub target: [f64; 2],
@@ -190,7 +190,7 @@ pub struct PendulumSwingUp {
     pub terminal_weights: [f64; 2],
     /// Control weight `r`, default 1e-5 (eq. 35).
     pub r: f64,
-    /// Discretization, default explicit Euler **[assumed]**.
+    /// Discretization, default explicit Euler **\[assumed\]**.
     pub integrator: Integrator,
     /// Constant initial control (N m), default 0 (the paper's "u_k = 0").
     pub initial_control: f64,
@@ -248,7 +248,7 @@ impl PendulumSwingUp {
     }
 
     /// A `rows × cols` grid of starting states over `θ ∈ [−π, π]`,
-    /// `θ̇ ∈ [−4, 4]` rad/s **[assumed]** (Fig. 2C), row by row in `θ̇`.
+    /// `θ̇ ∈ [−4, 4]` rad/s **\[assumed\]** (Fig. 2C), row by row in `θ̇`.
     ///
     /// ```
     /// use biomech_models::PendulumSwingUp;
@@ -295,11 +295,11 @@ impl PendulumSwingUp {
 pub struct TorqueArmReach {
     /// Arm parameters (paper values).
     pub arm: ArmParams,
-    /// Time step (s), default 0.01 **[assumed]**.
+    /// Time step (s), default 0.01 **\[assumed\]**.
     pub dt: f64,
-    /// Number of steps N, default 50 (T = 0.5 s) **[assumed]**.
+    /// Number of steps N, default 50 (T = 0.5 s) **\[assumed\]**.
     pub horizon: usize,
-    /// Initial state, default `(0.2, 0.5, 0, 0)` **[assumed]**.
+    /// Initial state, default `(0.2, 0.5, 0, 0)` **\[assumed\]**.
     pub x0: [f64; 4],
     /// Target posture `θ*`, default `(1, 1.5)` rad (the paper's Fig. 2).
     pub target: [f64; 2],
@@ -307,7 +307,7 @@ pub struct TorqueArmReach {
     pub r: f64,
     /// Terminal weight on the joint velocities, default 0 (not in the paper).
     pub terminal_velocity_weight: f64,
-    /// Discretization, default explicit Euler **[assumed]**.
+    /// Discretization, default explicit Euler **\[assumed\]**.
     pub integrator: Integrator,
     /// Constant initial torques (N m), default `(0, 0)`.
     pub initial_control: [f64; 2],
@@ -390,12 +390,12 @@ pub struct MuscleArmReach {
     pub arm: ArmParams,
     /// Muscle parameters (see [`MuscleParams`] for its assumptions).
     pub muscles: MuscleParams,
-    /// Time step (s), default 0.01 **[assumed]**.
+    /// Time step (s), default 0.01 **\[assumed\]**.
     pub dt: f64,
-    /// Number of steps N, default 50 (T = 0.5 s) **[assumed]**.
+    /// Number of steps N, default 50 (T = 0.5 s) **\[assumed\]**.
     pub horizon: usize,
     /// Initial state `(θ, θ̇, a)`, default `(0.2, 0.5, 0, 0, 0, …, 0)`
-    /// **[assumed]**.
+    /// **\[assumed\]**.
     pub x0: [f64; 10],
     /// Target posture `θ*`, default `(1, 1.5)` rad.
     pub target: [f64; 2],
@@ -403,11 +403,11 @@ pub struct MuscleArmReach {
     pub r: f64,
     /// Terminal weight on the joint velocities, default 0 (not in the paper).
     pub terminal_velocity_weight: f64,
-    /// Lower control bound, default 0 **[assumed]**.
+    /// Lower control bound, default 0 **\[assumed\]**.
     pub u_min: f64,
-    /// Upper control bound, default 1 **[assumed]**.
+    /// Upper control bound, default 1 **\[assumed\]**.
     pub u_max: f64,
-    /// Discretization, default explicit Euler **[assumed]**.
+    /// Discretization, default explicit Euler **\[assumed\]**.
     pub integrator: Integrator,
     /// Constant initial control, default 0.1 (Fig. 3's "poor initial
     /// control"; see the type docs for why not 0).
@@ -474,7 +474,7 @@ impl MuscleArmReach {
 
     /// Initial controls drawn i.i.d. uniform in `[u_min, u_max]` per muscle
     /// and time step from a generator seeded with `seed` (splitmix64), for
-    /// the random starts of Fig. 4 and 5 **[assumed]**. The same seed gives
+    /// the random starts of Fig. 4 and 5 **\[assumed\]**. The same seed gives
     /// the same sequence on every platform.
     ///
     /// ```

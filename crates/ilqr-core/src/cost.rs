@@ -62,51 +62,33 @@ pub trait Cost {
     }
 }
 
-impl<T: Cost + ?Sized> Cost for &T {
-    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
-        (**self).running(x, u, k)
-    }
-    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        (**self).terminal(x)
-    }
-    fn running_derivatives(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        lx: &mut [f64],
-        lu: &mut [f64],
-        hess: Hessians<'_>,
-    ) -> ModelResult<()> {
-        (**self).running_derivatives(x, u, k, lx, lu, hess)
-    }
-    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
-        (**self).terminal_derivatives(x, vx, vxx)
-    }
+macro_rules! forward_cost {
+    ($($ptr:ty),*) => {$(
+        impl<T: Cost + ?Sized> Cost for $ptr {
+            fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+                (**self).running(x, u, k)
+            }
+            fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+                (**self).terminal(x)
+            }
+            fn running_derivatives(
+                &self,
+                x: &[f64],
+                u: &[f64],
+                k: usize,
+                lx: &mut [f64],
+                lu: &mut [f64],
+                hess: Hessians<'_>,
+            ) -> ModelResult<()> {
+                (**self).running_derivatives(x, u, k, lx, lu, hess)
+            }
+            fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
+                (**self).terminal_derivatives(x, vx, vxx)
+            }
+        }
+    )*};
 }
-
-impl<T: Cost + ?Sized> Cost for Box<T> {
-    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
-        (**self).running(x, u, k)
-    }
-    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        (**self).terminal(x)
-    }
-    fn running_derivatives(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        lx: &mut [f64],
-        lu: &mut [f64],
-        hess: Hessians<'_>,
-    ) -> ModelResult<()> {
-        (**self).running_derivatives(x, u, k, lx, lu, hess)
-    }
-    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
-        (**self).terminal_derivatives(x, vx, vxx)
-    }
-}
+forward_cost!(&T, Box<T>, std::sync::Arc<T>);
 
 /// The quadratic cost of eq. (2)/(29)/(32)/(35), with the running part
 /// weighted by `dt` (the integral becomes a dt-weighted sum):

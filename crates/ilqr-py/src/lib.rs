@@ -5,7 +5,7 @@
 //! `ilqr-core` and `biomech-models`.
 //!
 //! # Rules
-//! - **Arrays.** Every array argument goes through [`convert`]: anything
+//! - **Arrays.** Every array argument goes through the `convert` module: anything
 //!   numpy can turn into float64 is accepted (lists, other dtypes,
 //!   transposed or strided views). It is read in logical (C) order through
 //!   an ndarray view, never through `as_slice`, so column-major inputs are
