@@ -202,14 +202,30 @@ class Result:
     rollout_check: float = float("nan")
     note: str = ""
 
+    round_medians: list[float] = field(default_factory=list)
+
     @property
     def median(self) -> float:
+        """The reported time: the smallest over the rounds of the median of
+        the round's timed solves (robust to load bursts from other jobs)."""
+        if self.round_medians:
+            return min(self.round_medians)
         return statistics.median(self.times)
+
+    def merge(self, other: Result) -> None:
+        """Adds another round's median."""
+        if not self.round_medians:
+            self.round_medians.append(statistics.median(self.times))
+        self.round_medians.append(statistics.median(other.times))
 
 
 def time_solves(solve: Callable[[], tuple[int, float, str]], repeats: int):
-    """One warm-up solve, then ``repeats`` timed ones; returns the last result."""
+    """One warm-up solve, then ``repeats`` timed ones (at most 3 when the
+    warm-up took over a second); returns the times and the last result."""
+    t0 = time.perf_counter()
     solve()
+    if time.perf_counter() - t0 > 1.0:
+        repeats = min(repeats, 3)
     times = []
     out = None
     for _ in range(repeats):
@@ -446,14 +462,16 @@ def casadi_check(p: Problem, step, run, term) -> float:
     return total + float(term(xs[p.horizon]))
 
 
-def run_casadi(p: Problem, repeats: int, plugin: str) -> Result | None:
+def run_casadi(
+    p: Problem, repeats: int, plugin: str, ipopt_options: dict | None = None
+) -> Result | None:
     nlp, step, run, term = casadi_nlp(p)
     ng = nlp["g"].shape[0]
     if plugin == "ipopt":
         opts = {
             "expand": True,
             "print_time": False,
-            "ipopt": {"print_level": 0, "sb": "yes"},
+            "ipopt": {"print_level": 0, "sb": "yes", **(ipopt_options or {})},
         }
     else:
         if not ca.has_nlpsol("fatrop"):
@@ -523,6 +541,41 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def git_state() -> str:
+    """Commit of the measured tree, and any uncommitted changes to the Rust sources."""
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            [
+                "git",
+                "-C",
+                str(ROOT),
+                "status",
+                "--porcelain",
+                "--",
+                "crates",
+                "src",
+                "Cargo.toml",
+                "Cargo.lock",
+                "examples/peer_timings.rs",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.split("\n")
+    except (OSError, subprocess.CalledProcessError):
+        return "git state unknown"
+    changed = [line[3:] for line in dirty if line.strip()]
+    if changed:
+        return f"ilqr at {head} plus uncommitted changes to {', '.join(changed)}"
+    return f"ilqr at {head}"
+
+
 def versions() -> str:
     parts = [
         f"Python {platform.python_version()}",
@@ -589,11 +642,14 @@ def tables(rows: list[tuple[Problem, Result, list[Result]]], peers: list[str]) -
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=20, help="timed solves per problem and solver")
+    ap.add_argument(
+        "--rounds", type=int, default=3, help="sweeps over all problems and solvers (default 3)"
+    )
     ap.add_argument("--only", action="append", help="problem name (repeatable)")
     ap.add_argument("--no-write", action="store_true", help="do not write RESULTS.md")
     args = ap.parse_args()
-    if args.repeats < 1:
-        ap.error("--repeats must be at least 1")
+    if args.repeats < 1 or args.rounds < 1:
+        ap.error("--repeats and --rounds must be at least 1")
     if not RUST_EXAMPLE.exists():
         hint = "cargo build --release --example peer_timings"
         print(f"{RUST_EXAMPLE} missing: {hint}", file=sys.stderr)
@@ -601,28 +657,62 @@ def main() -> int:
 
     peers = ["croc-fddp", "croc-ddp", "ipopt"] + (["fatrop"] if ca.has_nlpsol("fatrop") else [])
     problems = [p for p in all_problems() if not args.only or p.name in args.only]
-    rows = []
-    for p in problems:
-        print(f"== {p.name}", file=sys.stderr, flush=True)
-        ours = run_ours(p, args.repeats)
-        res = []
-        for s in peers:
-            if s.startswith("croc-"):
-                r = run_crocoddyl(p, args.repeats, s.removeprefix("croc-"))
-            else:
-                r = run_casadi(p, args.repeats, s)
-            if r is not None:
-                res.append(r)
+    load_start = os.getloadavg()[0]
+    # best[problem][solver]: per problem, ours then each peer, round after round,
+    # so that the machine's drift hits every solver alike.
+    best: dict[str, dict[str, Result]] = {p.name: {} for p in problems}
+    for rnd in range(args.rounds):
+        for p in problems:
+            print(f"== round {rnd + 1}/{args.rounds}: {p.name}", file=sys.stderr, flush=True)
+            for s in ["ilqr", *peers]:
+                prev = best[p.name].get(s)
+                if prev is not None and prev.median > 1.0:
+                    continue  # a second per solve: one round is enough
+                if s == "ilqr":
+                    r = run_ours(p, args.repeats)
+                elif s.startswith("croc-"):
+                    r = run_crocoddyl(p, args.repeats, s.removeprefix("croc-"))
+                else:
+                    r = run_casadi(p, args.repeats, s)
+                if r is None:
+                    continue
+                if prev is None:
+                    best[p.name][s] = r
+                else:
+                    prev.merge(r)
                 print(
-                    f"   {s:10s} {fmt_ms(r.median):>8s} ms  it {r.iterations:3d}"
-                    f"  cost {r.cost:.12g}  (ilqr {fmt_ms(ours.median)} ms,"
-                    f" it {ours.iterations}, cost {ours.cost:.12g})",
+                    f"   {s:10s} {fmt_ms(statistics.median(r.times)):>8s} ms"
+                    f"  it {r.iterations:3d}  cost {r.cost:.12g}",
                     file=sys.stderr,
                     flush=True,
                 )
-        rows.append((p, ours, res))
+    rows = []
+    for p in problems:
+        res = best[p.name]
+        rows.append((p, res["ilqr"], [res[s] for s in peers if s in res]))
 
     timing, checks = tables(rows, peers)
+    # IPOPT's default gradient-based NLP scaling meets the huge gradient of an
+    # unstable open-loop start (lq_10_6_500: states ~1e8, cost ~2e17), scales the
+    # objective by ~1e-7 and MUMPS then spends seconds on fill-in; re-time such
+    # cases without scaling, as a note (the table keeps the defaults).
+    slow = []
+    for p, _, res in rows:
+        r = next((r for r in res if r.solver == "ipopt"), None)
+        if r is not None and r.median > 1.0:
+            r2 = run_casadi(p, args.repeats, "ipopt", {"nlp_scaling_method": "none"})
+            if r2 is not None:
+                slow.append(
+                    f"{p.name}: IPOPT {fmt_ms(r.median)} ms (median of {len(r.times)}) "
+                    "with default options, "
+                    f"{fmt_ms(r2.median)} ms ({r2.iterations} it, cost {r2.cost:.12g}) "
+                    "with nlp_scaling_method=none"
+                )
+    if slow:
+        checks += "\n\n" + "\n".join(
+            ["IPOPT's default NLP scaling and an unstable open-loop start:", ""]
+            + [f"- {line}" for line in slow]
+        )
     arm = [p for p in problems if p.kind == "arm"]
     arm_note = ""
     if arm:
@@ -632,9 +722,14 @@ def main() -> int:
             f"{arm_dynamics_check(arm[0]):.1e}."
         )
     stamp = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    load_end = os.getloadavg()[0]
     header = (
         f"Measured {stamp} on {cpu_model()} ({os.cpu_count()} logical CPUs, shared), "
-        f"{args.repeats} timed solves per problem and solver (median), {versions()}."
+        f"time = best of {args.rounds} rounds of the median of {args.repeats} timed solves "
+        f"(after one warm-up solve), {git_state()}, "
+        f"{versions()}. "
+        f"1-min load average {load_start:.2f} at the start, {load_end:.2f} at the end "
+        "(other jobs share the machine: expect run-to-run noise of tens of percent)."
     )
     print(header)
     print()
@@ -665,7 +760,7 @@ controls, the same feasible start). ilqr: default `Options` (ILQR). Crocoddyl:
 one thread. CasADi: SX NLP (multiple shooting, `expand`), IPOPT with default options
 (MUMPS); fatrop with `structure_detection="auto"`. Times are wall-clock per solve call
 (Python-side for the peers, one call into C++ each); ratio = peer time / ilqr time
-(above 1: ilqr is faster). µs/(it·knot) = median time / (iterations · N).
+(above 1: ilqr is faster). µs/(it·knot) = time / (iterations · N).
 
 ## Times
 

@@ -2,7 +2,7 @@
 # Peer comparison: ilqr vs Crocoddyl 3.2.1 (FDDP/DDP) and CasADi (IPOPT, fatrop),
 # all in one sitting. Writes benches/peers/RESULTS.md.
 #
-#   benches/peers/run.sh [--repeats R] [--only PROBLEM ...] [--no-write]
+#   benches/peers/run.sh [--repeats R] [--rounds K] [--only PROBLEM ...] [--no-write]
 #
 # Environment: PYTHON (default python3.11, else python3), JOBS (cargo -j, default 2).
 set -euo pipefail
