@@ -3,20 +3,12 @@
 //! throughput is in knots, so time per iteration per knot = 1 / throughput.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use ilqr::bench_problems::lq_problem;
+use ilqr::bench_problems::{lq_problem, LQ_SIZES};
 use ilqr::core::{stages::IterationStages, Options};
 
 fn scaling(c: &mut Criterion) {
     let mut group = c.benchmark_group("lq_iteration");
-    for (n, m, horizon) in [
-        (2, 1, 100),
-        (4, 2, 100),
-        (10, 6, 50),
-        (10, 6, 100),
-        (10, 6, 500),
-        (20, 10, 100),
-        (50, 20, 100),
-    ] {
+    for (n, m, horizon) in LQ_SIZES {
         let problem = lq_problem(n, m, horizon).unwrap();
         let u0 = vec![0.0; horizon * m];
         let mut st = IterationStages::new(&problem, &u0, Options::default()).unwrap();

@@ -12,24 +12,13 @@
 //! can check its dynamics and cost against ours independently of
 //! convergence.
 
-use ilqr::bench_problems::{lq_problem, values};
+use ilqr::bench_problems::{lq_problem, values, LQ_SIZES};
 use ilqr::core::{Cost, Dynamics, Options, Problem, Solver};
 use ilqr::models::{Integrator, PendulumSwingUp, TorqueArmReach};
 use std::error::Error;
 use std::time::Instant;
 
 type Result<T> = std::result::Result<T, Box<dyn Error>>;
-
-/// The LQ sizes (n, m, N) of the comparison.
-const LQ_SIZES: [(usize, usize, usize); 7] = [
-    (2, 1, 100),
-    (4, 2, 100),
-    (10, 6, 50),
-    (10, 6, 100),
-    (10, 6, 500),
-    (20, 10, 100),
-    (50, 20, 100),
-];
 
 fn median(sorted: &[f64]) -> f64 {
     let k = sorted.len();

@@ -3,6 +3,17 @@
 
 use crate::core::{Error, LinearDynamics, Problem, QuadraticCost};
 
+/// The LQ sizes (n, m, N) of the scaling bench and the peer comparison.
+pub const LQ_SIZES: [(usize, usize, usize); 7] = [
+    (2, 1, 100),
+    (4, 2, 100),
+    (10, 6, 50),
+    (10, 6, 100),
+    (10, 6, 500),
+    (20, 10, 100),
+    (50, 20, 100),
+];
+
 /// Seeded, reproducible values in [-1, 1): SplitMix64 from `seed`, the top
 /// 53 bits of each output `z` mapped to `2 z / 2⁵³ − 1`.
 ///

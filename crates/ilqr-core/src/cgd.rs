@@ -222,13 +222,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     let mut prev_step: Option<(f64, f64)> = None; // (α, φ'(0)) of the last search
     let mut steepest = true;
     let status = loop {
-        let mut stop = pending.take();
-        if drv.gradient_converged(gnorm) && stop.is_none() {
-            stop = Some(Status::ConvergedGradient);
-        }
-        if stop.is_none() && iterations >= opts.max_iter {
-            stop = Some(Status::MaxIterations);
-        }
+        let stop = drv.stop_test(pending.take(), gnorm, true, iterations);
         if let Some(s) = stop {
             break s;
         }
@@ -263,17 +257,9 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
             ws.us.copy_from_slice(&ws.us_best);
             ws.xs.copy_from_slice(&ws.xs_best);
             drv.record(IterationRecord {
-                iteration: iterations,
-                cost,
-                expected_reduction: 0.0,
-                actual_reduction: 0.0,
-                regularization: 0.0,
-                step: 0.0,
-                accepted: false,
-                gradient_norm: gnorm,
                 time_derivatives: t_deriv,
-                time_backward: 0.0,
                 time_forward: t_fwd,
+                ..Driver::rejected(iterations, cost, gnorm)
             });
             break Status::NoDescent;
         };

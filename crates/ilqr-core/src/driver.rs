@@ -50,6 +50,40 @@ impl<'o> Driver<'o> {
         gnorm <= self.opts.grad_tol * g0 || gnorm == 0.0
     }
 
+    /// The stopping tests every method shares, in order: a convergence
+    /// found by the previous step (`pending`), the gradient test (counted
+    /// only when `test_gradient`; the first finite `gnorm` is recorded as the
+    /// reference either way), the iteration limit.
+    pub(crate) fn stop_test(
+        &mut self,
+        pending: Option<Status>,
+        gnorm: f64,
+        test_gradient: bool,
+        iterations: usize,
+    ) -> Option<Status> {
+        let converged = gnorm.is_finite() && self.gradient_converged(gnorm);
+        pending
+            .or((test_gradient && converged).then_some(Status::ConvergedGradient))
+            .or((iterations >= self.opts.max_iter).then_some(Status::MaxIterations))
+    }
+
+    /// A rejected iteration (no step found), for the trace.
+    pub(crate) fn rejected(iteration: usize, cost: f64, gradient_norm: f64) -> IterationRecord {
+        IterationRecord {
+            iteration,
+            cost,
+            expected_reduction: 0.0,
+            actual_reduction: 0.0,
+            regularization: 0.0,
+            step: 0.0,
+            accepted: false,
+            gradient_norm,
+            time_derivatives: 0.0,
+            time_backward: 0.0,
+            time_forward: 0.0,
+        }
+    }
+
     /// Appends an iteration to the trace and history and asks the observer.
     pub(crate) fn record(&mut self, rec: IterationRecord) -> ObserverAction {
         self.history.push(rec.cost);

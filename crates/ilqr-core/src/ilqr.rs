@@ -67,13 +67,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
             t_deriv = t.elapsed().as_secs_f64();
             need_linearize = false;
         }
-        let mut stop = pending.take();
-        if drv.gradient_converged(gnorm) && stop.is_none() {
-            stop = Some(Status::ConvergedGradient);
-        }
-        if stop.is_none() && iterations >= opts.max_iter {
-            stop = Some(Status::MaxIterations);
-        }
+        let stop = drv.stop_test(pending.take(), gnorm, true, iterations);
         // the backward pass also runs on the final trajectory, so that the
         // returned gains belong to it
         let t = Instant::now();

@@ -86,13 +86,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         linearize(p, ws, &mut drv.evals)?;
         let gnorm = adjoint_gradient(ws);
         let t_deriv = t.elapsed().as_secs_f64();
-        let mut stop = pending.take();
-        if drv.gradient_converged(gnorm) && stop.is_none() {
-            stop = Some(Status::ConvergedGradient);
-        }
-        if stop.is_none() && iterations >= opts.max_iter {
-            stop = Some(Status::MaxIterations);
-        }
+        let stop = drv.stop_test(pending.take(), gnorm, true, iterations);
         let t = Instant::now();
         let expected = match backward_pass(p, ws, cfg, &mut drv.evals) {
             Ok(e) => e,

@@ -489,19 +489,14 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     let mut iterations = 0;
     let mut pending = None;
     let status = loop {
-        let mut stop = pending.take();
-        if !rnorm.is_finite() {
-            stop = Some(Status::NonFinite);
-        }
         // (the gradient test counts only once a Newton step was taken: the
         // initial controls u(x, λ = 0) may be a stationary point of the
         // cost while the boundary-value residual is not small)
-        if stop.is_none() && gnorm.is_finite() && drv.gradient_converged(gnorm) && iterations > 0 {
-            stop = Some(Status::ConvergedGradient);
-        }
-        if stop.is_none() && iterations >= opts.max_iter {
-            stop = Some(Status::MaxIterations);
-        }
+        let stop = if rnorm.is_finite() {
+            drv.stop_test(pending.take(), gnorm, iterations > 0, iterations)
+        } else {
+            Some(Status::NonFinite)
+        };
         if let Some(s) = stop {
             break s;
         }
@@ -541,17 +536,10 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         let Some(r) = accepted else {
             bvp.u.copy_from_slice(&ws.us_best);
             drv.record(IterationRecord {
-                iteration: iterations,
-                cost,
-                expected_reduction: 0.0,
-                actual_reduction: 0.0,
-                regularization: 0.0,
-                step: 0.0,
-                accepted: false,
-                gradient_norm: gnorm,
                 time_derivatives: t_deriv,
                 time_backward: t_back,
                 time_forward: t_fwd,
+                ..Driver::rejected(iterations, cost, gnorm)
             });
             break Status::NoDescent;
         };
