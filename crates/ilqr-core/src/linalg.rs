@@ -36,11 +36,9 @@ pub(crate) fn matmul(c: &mut [f64], a: &[f64], b: &[f64], r: usize, k: usize, cc
     c[..r * cc].fill(0.0);
     for i in 0..r {
         let ci = &mut c[i * cc..(i + 1) * cc];
-        for (l, &ail) in a[i * k..(i + 1) * k].iter().enumerate() {
-            if ail != 0.0 {
-                for (cv, bv) in ci.iter_mut().zip(&b[l * cc..(l + 1) * cc]) {
-                    *cv += ail * bv;
-                }
+        for (&ail, bl) in a[i * k..(i + 1) * k].iter().zip(b.chunks_exact(cc)) {
+            for (cv, bv) in ci.iter_mut().zip(bl) {
+                *cv += ail * bv;
             }
         }
     }
@@ -59,13 +57,10 @@ pub(crate) fn add_matmul_tn(c: &mut [f64], a: &[f64], b: &[f64], k: usize, r: us
         );
         return;
     }
-    for l in 0..k {
-        let bl = &b[l * cc..(l + 1) * cc];
-        for (i, &ali) in a[l * r..(l + 1) * r].iter().enumerate() {
-            if ali != 0.0 {
-                for (cv, bv) in c[i * cc..(i + 1) * cc].iter_mut().zip(bl) {
-                    *cv += ali * bv;
-                }
+    for (al, bl) in a.chunks_exact(r).zip(b.chunks_exact(cc)).take(k) {
+        for (&ali, ci) in al.iter().zip(c.chunks_exact_mut(cc)) {
+            for (cv, bv) in ci.iter_mut().zip(bl) {
+                *cv += ali * bv;
             }
         }
     }
