@@ -146,10 +146,12 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             return Err(Error::ZeroHorizon);
         }
         let (n, m) = (self.state_dim(), self.control_dim());
-        if n == 0 {
+        if n == 0 || m == 0 {
             return Err(Error::Invalid {
                 what: "dynamics",
-                reason: "state dimension must be at least 1".into(),
+                reason: format!(
+                    "state and control dimensions must be at least 1, got n = {n}, m = {m}"
+                ),
             });
         }
         check_len("x0", &self.x0, n)?;

@@ -313,3 +313,33 @@ fn non_finite_rollouts_end_with_a_status_or_are_recovered() {
     assert!(!make().rollout(&[100.0; 100]).unwrap().cost.is_finite());
     assert_eq!(make().state_dim(), 2);
 }
+
+#[test]
+fn empty_state_or_control_is_rejected() {
+    #[derive(Debug)]
+    struct Empty(usize, usize);
+    impl ilqr_core::Dynamics for Empty {
+        fn state_dim(&self) -> usize {
+            self.0
+        }
+        fn control_dim(&self) -> usize {
+            self.1
+        }
+        fn step(&self, _: &[f64], _: &[f64], _: usize, _: &mut [f64]) -> ModelResult<()> {
+            Ok(())
+        }
+    }
+    let cost = QuadraticCost::diagonal(&[1.0], &[], &[1.0], &[0.0], 0.1).unwrap();
+    let e = Problem::new(Empty(1, 0), cost, vec![0.0], 5).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Invalid {
+                what: "dynamics",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("m = 0"));
+}
