@@ -17,6 +17,7 @@
 //! For a quadratic cost (eq. 2) and μ = 0 this is exactly the paper's
 //! recursion: `K` of eq. (13), and `k = −K_v v_{k+1} − K_u u_k`.
 
+use crate::backward_fixed::backward_pass_fixed;
 use crate::box_qp::box_qp;
 use crate::cost::Cost;
 use crate::dynamics::{Dynamics, Hessians};
@@ -71,6 +72,14 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
 ) -> Result<Expected, BackwardFailure> {
     let (n, m, big_n) = (ws.n, ws.m, ws.horizon);
     let boxed = cfg.use_bounds && ws.bounded;
+    if !boxed && !cfg.second_order {
+        // fixed-size fast paths for the smallest systems (pendulum, arm)
+        match (n, m) {
+            (2, 1) => return backward_pass_fixed::<2, 1>(ws, cfg.mu),
+            (4, 2) => return backward_pass_fixed::<4, 2>(ws, cfg.mu),
+            _ => {}
+        }
+    }
     ws.vx.copy_from_slice(&ws.lx[big_n * n..]);
     ws.vxx.copy_from_slice(&ws.lxx[big_n * n * n..]);
     let mut exp = Expected { dv1: 0.0, dv2: 0.0 };

@@ -41,6 +41,7 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod backward_fixed;
 mod backward_pass;
 mod banded;
 mod box_qp;
