@@ -17,9 +17,10 @@ use crate::derivatives::{adjoint_gradient, linearize};
 use crate::driver::{Driver, Outcome};
 use crate::dynamics::Dynamics;
 use crate::error::{Error, ModelResult};
+use crate::linalg::dot;
 use crate::problem::Problem;
 use crate::solution::{IterationRecord, ObserverAction, Status};
-use crate::workspace::Workspace;
+use crate::workspace::{clamp_controls, Workspace};
 
 /// Sufficient-decrease and curvature constants of the strong Wolfe test.
 const C1: f64 = 1e-4;
@@ -36,14 +37,11 @@ fn trial<D: Dynamics, C: Cost>(
     alpha: f64,
 ) -> ModelResult<(f64, f64)> {
     let m = ws.m;
-    for i in 0..ws.us.len() {
-        let v = ws.us_best[i] + alpha * ws.dir[i];
-        let j = i % m;
-        ws.us[i] = if ws.bounded {
-            v.clamp(ws.lower[j], ws.upper[j])
-        } else {
-            v
-        };
+    for ((u, b), d) in ws.us.iter_mut().zip(&ws.us_best).zip(&ws.dir) {
+        *u = b + alpha * d;
+    }
+    if ws.bounded {
+        clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
     }
     let phi = p.rollout_into(&ws.us, &mut ws.xs)?;
     drv.evals.dynamics += ws.horizon;
@@ -191,10 +189,6 @@ fn project_gradient(ws: &mut Workspace) -> (bool, f64) {
         }
     }
     (changed, norm)
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Runs CGD from the nominal trajectory in `ws` (rolled out, cost `cost`).

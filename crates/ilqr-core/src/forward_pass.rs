@@ -8,7 +8,7 @@ use crate::linalg;
 use crate::options::Options;
 use crate::problem::Problem;
 use crate::solution::Evaluations;
-use crate::workspace::Workspace;
+use crate::workspace::{clamp_controls, Workspace};
 
 /// Rolls out `u = ū + α k + K (x − x̄)` (clamped to the bounds) on the
 /// nonlinear system into `ws.xs_new`, `ws.us_new`; returns the total cost,
@@ -33,9 +33,7 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
         }
         linalg::add_matvec(u, &ws.gains[k * m * n..(k + 1) * m * n], &ws.dx, m, n);
         if ws.bounded {
-            for i in 0..m {
-                u[i] = u[i].clamp(ws.lower[i], ws.upper[i]);
-            }
+            clamp_controls(&ws.lower, &ws.upper, u);
         }
         let Some(l) = outside_domain(p.cost.running(x, u, k))? else {
             return Ok(f64::INFINITY);

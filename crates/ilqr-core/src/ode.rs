@@ -36,7 +36,7 @@ use crate::error::{Error, ModelResult};
 use crate::linalg;
 use crate::problem::Problem;
 use crate::solution::{IterationRecord, ObserverAction, Status};
-use crate::workspace::Workspace;
+use crate::workspace::{clamp_controls, Workspace};
 
 const MAX_INNER: usize = 30;
 const MIN_STEP: f64 = 1.0 / 1024.0;
@@ -182,7 +182,7 @@ fn evaluate_residual<D: Dynamics, C: Cost>(
         let b = &mut bvp.b[k * n * m..(k + 1) * n * m];
         // u_k = argmin H_k(x_k, u, λ_{k+1}) by projected Newton steps
         if ws.bounded {
-            ws_clamp(u, &ws.lower, &ws.upper);
+            clamp_controls(&ws.lower, &ws.upper, u);
         }
         let mut mu = 0.0;
         let mut inner = 0;
@@ -251,7 +251,7 @@ fn evaluate_residual<D: Dynamics, C: Cost>(
                 u[i] += bvp.qp.x[i];
             }
             if ws.bounded {
-                ws_clamp(u, &ws.lower, &ws.upper);
+                clamp_controls(&ws.lower, &ws.upper, u);
             }
             mu = 0.0;
         }
@@ -349,12 +349,6 @@ fn evaluate_residual<D: Dynamics, C: Cost>(
 
 fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
-}
-
-fn ws_clamp(u: &mut [f64], lo: &[f64], hi: &[f64]) {
-    for i in 0..u.len() {
-        u[i] = u[i].clamp(lo[i], hi[i]);
-    }
 }
 
 /// Assembles and factors the Newton matrix at the blocks in `bvp`.

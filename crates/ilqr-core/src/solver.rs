@@ -125,9 +125,7 @@ impl<'p, D: Dynamics, C: Cost> Solver<'p, D, C> {
             }
             None => ws.us.fill(0.0),
         }
-        let mut us = std::mem::take(&mut ws.us);
-        ws.clamp_controls(&mut us);
-        ws.us = us;
+        crate::workspace::clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
         ws.gains.fill(0.0);
         ws.ff.fill(0.0);
         let cost = p.rollout_into(&ws.us, &mut ws.xs)?;

@@ -50,9 +50,7 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
             problem.bounds.as_ref(),
         );
         ws.us.copy_from_slice(u);
-        let mut us = std::mem::take(&mut ws.us);
-        ws.clamp_controls(&mut us);
-        ws.us = us;
+        crate::workspace::clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
         let cost = problem.rollout_into(&ws.us, &mut ws.xs)?;
         Ok(Self {
             problem,

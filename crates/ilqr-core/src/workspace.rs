@@ -128,16 +128,15 @@ impl Workspace {
             blocked: vec![false; big_n * m],
         }
     }
+}
 
-    /// Clamps a flat control sequence into the bounds.
-    pub(crate) fn clamp_controls(&self, us: &mut [f64]) {
-        if !self.bounded {
-            return;
-        }
-        for u in us.chunks_exact_mut(self.m) {
-            for ((v, lo), hi) in u.iter_mut().zip(&self.lower).zip(&self.upper) {
-                *v = v.clamp(*lo, *hi);
-            }
+/// Clamps one control, or a flat sequence of them, into `[lower, upper]`
+/// (the bounds of one control). A free function so that callers can clamp a
+/// workspace buffer while borrowing the workspace's bounds.
+pub(crate) fn clamp_controls(lower: &[f64], upper: &[f64], us: &mut [f64]) {
+    for u in us.chunks_mut(lower.len()) {
+        for ((v, lo), hi) in u.iter_mut().zip(lower).zip(upper) {
+            *v = v.clamp(*lo, *hi);
         }
     }
 }
