@@ -41,13 +41,15 @@ pub mod problems;
 
 pub use arm::{ArmParams, ArmPosition, TorqueArm};
 pub use error::BiomechError;
+/// How the problems are discretized (defined in `ilqr-core`, re-exported here).
+pub use ilqr_core::{Discretized, Integrator};
 pub use muscle::{
     MomentArm, MuscleArm, MuscleParams, MuscleState, TensionDerivatives, TensionParams, MUSCLES,
 };
 pub use pendulum::{Pendulum, PendulumParams};
 pub use problems::{
-    Discretized, Integrator, MuscleArmProblem, MuscleArmReach, PendulumProblem, PendulumSwingUp,
-    TorqueArmProblem, TorqueArmReach,
+    MuscleArmProblem, MuscleArmReach, PendulumProblem, PendulumSwingUp, TorqueArmProblem,
+    TorqueArmReach,
 };
 
 /// The README's example runs as a doctest.

@@ -1,130 +1,321 @@
-//! What every method's loop shares: the options, evaluation counts, the
-//! trace and cost history, the observer, and the gradient stopping test.
+//! The loop every method runs in: one stopping rule, the iteration records
+//! and their stage timers, the cost history and the observer — all in this
+//! file, so that a method's own file holds only its mathematics (the
+//! executor of argmin, the `solve` of Crocoddyl's solver base).
+//!
+//! Each iteration is two calls into the method
+//! ([`Algorithm`](crate::methods::Algorithm)):
+//!
+//! 1. `direction` — at the current iterate: derivatives if they are stale,
+//!    then the search direction (ILQR's backward pass, CGD's conjugate
+//!    direction, ODE's Newton system), reporting the projected gradient
+//!    norm and, if the method has one, the reduction it predicts;
+//! 2. the [`StoppingRule`] decides whether to stop here;
+//! 3. `step` — the line search along the direction, moving to the new
+//!    iterate if a step is accepted;
+//!
+//! then the record of the iteration goes to the trace and the observer.
 
+use std::time::Instant;
+
+use crate::error::{Error, ModelResult};
 use crate::options::Options;
-use crate::solution::{Evaluations, IterationRecord, Observer, ObserverAction, Status};
+use crate::problem::counted::Counted;
+use crate::problem::{Cost, Dynamics};
+use crate::solution::{IterationRecord, Observer, ObserverAction, Status};
+use crate::stages::linearize::{adjoint_gradient, linearize};
+use crate::workspace::Workspace;
 
-/// State shared by a method's iteration loop and the solver.
-pub(crate) struct Driver<'o> {
-    pub opts: &'o Options,
-    pub evals: Evaluations,
-    pub trace: Vec<IterationRecord>,
-    pub history: Vec<f64>,
-    pub observer: &'o mut dyn Observer,
-    /// Projected-gradient norm at the initial controls.
-    pub g0: Option<f64>,
+/// What a method works with: the counted problem, the shared workspace,
+/// the options, and the clock of the derivative stage.
+pub(crate) struct Context<'a, 'p, D, C> {
+    /// The problem, every call counted.
+    pub p: &'a Counted<'p, D, C>,
+    /// The shared buffers; `xs`, `us` hold the current iterate.
+    pub ws: &'a mut Workspace,
+    /// The options of this solve.
+    pub opts: &'a Options,
+    /// Seconds spent in [`Context::linearize`] since the last record.
+    derivative_time: f64,
 }
 
-/// How a method's loop ended.
+impl<'a, 'p, D: Dynamics, C: Cost> Context<'a, 'p, D, C> {
+    pub(crate) fn new(p: &'a Counted<'p, D, C>, ws: &'a mut Workspace, opts: &'a Options) -> Self {
+        Self {
+            p,
+            ws,
+            opts,
+            derivative_time: 0.0,
+        }
+    }
+
+    /// Linearises the dynamics and expands the cost along the nominal
+    /// `ws.xs`, `ws.us` (eq. 3), then the adjoint gradient; returns the
+    /// projected gradient norm. Timed as the iteration's derivatives.
+    pub(crate) fn linearize(&mut self) -> ModelResult<f64> {
+        let t = Instant::now();
+        linearize(self.p, self.ws)?;
+        let gnorm = adjoint_gradient(self.ws);
+        self.derivative_time += t.elapsed().as_secs_f64();
+        Ok(gnorm)
+    }
+
+    /// Runs `phase`, returning its result and its wall time without the
+    /// derivative time inside it.
+    fn timed<T>(&mut self, phase: impl FnOnce(&mut Self) -> T) -> (T, f64) {
+        let d0 = self.derivative_time;
+        let t = Instant::now();
+        let out = phase(self);
+        let wall = t.elapsed().as_secs_f64();
+        (out, (wall - (self.derivative_time - d0)).max(0.0))
+    }
+}
+
+/// What a method's `direction` found at the current iterate.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Outcome {
-    pub status: Status,
+pub(crate) struct Direction {
+    /// Infinity norm of the projected gradient at the current iterate.
+    pub gradient_norm: f64,
+    /// Whether the gradient test may stop the solve here.
+    pub test_gradient: bool,
+    /// The cost reduction a full step is predicted to bring, for methods
+    /// with a model the stopping rule may trust (ILQR, DDP).
+    pub predicted: Option<f64>,
+    /// The regularisation μ the direction was computed with.
+    pub regularization: f64,
+    /// Why no direction exists, if none does.
+    pub failure: Option<Status>,
+}
+
+impl Direction {
+    /// A direction at an iterate with projected gradient norm `gradient_norm`.
+    pub(crate) fn at(gradient_norm: f64) -> Self {
+        Self {
+            gradient_norm,
+            test_gradient: true,
+            predicted: None,
+            regularization: 0.0,
+            failure: None,
+        }
+    }
+}
+
+/// What a method's `step` did.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Step {
+    /// Whether the iterate moved.
+    pub accepted: bool,
+    /// Cost after the step (the unchanged cost if rejected, +∞ if the
+    /// step's trajectory was not finite).
     pub cost: f64,
-    pub iterations: usize,
+    /// Step length α taken (0 if none).
+    pub alpha: f64,
+    /// Reduction predicted for the step taken (NaN if the method has no
+    /// prediction).
+    pub expected_reduction: f64,
+    /// Why the method cannot go on after this step, if it cannot.
+    pub failure: Option<Status>,
+    /// Whether the stopping rule's cost-change test applies to this step:
+    /// true for methods whose steps are chosen by the cost; ODE's damped
+    /// Newton steps are chosen by the boundary-value residual, and a damped
+    /// one can leave the controls, and so the cost, unchanged far from the
+    /// optimum (it counts only at full steps).
+    pub cost_test: bool,
+}
+
+impl Step {
+    /// An accepted step of length `alpha` to cost `cost`.
+    pub(crate) fn accepted(cost: f64, alpha: f64, expected_reduction: f64) -> Self {
+        Self {
+            accepted: true,
+            cost,
+            alpha,
+            expected_reduction,
+            failure: None,
+            cost_test: true,
+        }
+    }
+    /// A rejected step: the iterate (of cost `cost`) stays.
+    pub(crate) fn rejected(cost: f64, expected_reduction: f64, failure: Option<Status>) -> Self {
+        Self {
+            accepted: false,
+            cost,
+            alpha: 0.0,
+            expected_reduction,
+            failure,
+            cost_test: false,
+        }
+    }
+}
+
+/// Where the loop ended: the returned iterate's cost and gradient norm.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct End {
+    /// Why the solve ended.
+    pub status: Status,
+    /// Cost of the returned iterate.
+    pub cost: f64,
+    /// Projected gradient norm at the returned iterate.
     pub gradient_norm: f64,
 }
 
-impl<'o> Driver<'o> {
-    pub(crate) fn new(
-        opts: &'o Options,
-        observer: &'o mut dyn Observer,
-        initial_cost: f64,
-    ) -> Self {
-        let cap = opts.max_iter.min(10_000) + 1;
-        let mut history = Vec::with_capacity(cap + 1);
-        history.push(initial_cost);
+/// The one stopping rule of every method. Its tests, in order:
+///
+/// 1. **cost**: the last accepted step changed the cost by at most
+///    `cost_tol · |J|` → [`Status::ConvergedCost`] (for steps with
+///    [`Step::cost_test`]);
+/// 2. **gradient**: the projected gradient's ∞-norm is at most `grad_tol`
+///    times its value at the start (or exactly 0) →
+///    [`Status::ConvergedGradient`];
+/// 3. **iterations**: `max_iter` iterations done → [`Status::MaxIterations`];
+/// 4. **failure**: the method found no direction → its status;
+/// 5. **prediction**: the direction predicts a reduction of at most
+///    `cost_tol · |J|` → [`Status::ConvergedCost`].
+///
+/// After a step, the method's failure and then the observer's stop end the
+/// loop ([`run`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StoppingRule {
+    cost_tol: f64,
+    grad_tol: f64,
+    max_iter: usize,
+    /// The first finite projected gradient norm: the reference of test 2.
+    g0: Option<f64>,
+}
+
+/// What the stopping rule looks at.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Progress {
+    /// Iterations done.
+    pub iterations: usize,
+    /// Current cost.
+    pub cost: f64,
+    /// `(cost before, cost after)` of the last step, if it was accepted.
+    pub last_change: Option<(f64, f64)>,
+    /// The direction at the current iterate.
+    pub direction: Direction,
+}
+
+impl StoppingRule {
+    pub(crate) fn new(opts: &Options) -> Self {
         Self {
-            opts,
-            evals: Evaluations::default(),
-            trace: Vec::with_capacity(cap),
-            history,
-            observer,
+            cost_tol: opts.cost_tol,
+            grad_tol: opts.grad_tol,
+            max_iter: opts.max_iter,
             g0: None,
         }
     }
 
-    /// Records the projected gradient norm and says whether it meets the
-    /// relative gradient test.
-    pub(crate) fn gradient_converged(&mut self, gnorm: f64) -> bool {
-        let g0 = *self.g0.get_or_insert(gnorm);
-        gnorm <= self.opts.grad_tol * g0 || gnorm == 0.0
-    }
-
-    /// The stopping tests every method shares, in order: a convergence
-    /// found by the previous step (`pending`), the gradient test (counted
-    /// only when `test_gradient`; the first finite `gnorm` is recorded as the
-    /// reference either way), the iteration limit.
-    pub(crate) fn stop_test(
-        &mut self,
-        pending: Option<Status>,
-        gnorm: f64,
-        test_gradient: bool,
-        iterations: usize,
-    ) -> Option<Status> {
-        let converged = gnorm.is_finite() && self.gradient_converged(gnorm);
-        pending
-            .or((test_gradient && converged).then_some(Status::ConvergedGradient))
-            .or((iterations >= self.opts.max_iter).then_some(Status::MaxIterations))
-    }
-
-    /// A rejected iteration (no step found), for the trace.
-    pub(crate) fn rejected(iteration: usize, cost: f64, gradient_norm: f64) -> IterationRecord {
-        IterationRecord {
-            iteration,
-            cost,
-            expected_reduction: 0.0,
-            actual_reduction: 0.0,
-            regularization: 0.0,
-            step: 0.0,
-            accepted: false,
-            gradient_norm,
-            time_derivatives: 0.0,
-            time_backward: 0.0,
-            time_forward: 0.0,
+    /// Whether to stop, and why.
+    pub(crate) fn check(&mut self, at: &Progress) -> Option<Status> {
+        let dir = &at.direction;
+        let gnorm = dir.gradient_norm;
+        let small_change = |change: f64, cost: f64| change <= self.cost_tol * cost.abs();
+        if let Some((before, after)) = at.last_change {
+            if small_change((before - after).abs(), before) {
+                return Some(Status::ConvergedCost);
+            }
+        }
+        if gnorm.is_finite() {
+            let g0 = *self.g0.get_or_insert(gnorm);
+            if dir.test_gradient && (gnorm <= self.grad_tol * g0 || gnorm == 0.0) {
+                return Some(Status::ConvergedGradient);
+            }
+        }
+        if at.iterations >= self.max_iter {
+            return Some(Status::MaxIterations);
+        }
+        if let Some(failure) = dir.failure {
+            return Some(failure);
+        }
+        match dir.predicted {
+            Some(p) if small_change(p, at.cost) => Some(Status::ConvergedCost),
+            _ => None,
         }
     }
-
-    /// Appends an iteration to the trace and history and asks the observer.
-    pub(crate) fn record(&mut self, rec: IterationRecord) -> ObserverAction {
-        self.history.push(rec.cost);
-        self.trace.push(rec);
-        self.observer.observe(&rec)
-    }
 }
 
-/// Levenberg–Marquardt schedule of Tassa, Erez & Todorov (2012): μ grows
-/// and shrinks geometrically with an accelerating factor δ.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Regularization {
-    pub mu: f64,
-    delta: f64,
-    factor: f64,
-    min: f64,
-    max: f64,
+/// The trace and cost history of a solve.
+pub(crate) struct Log {
+    pub trace: Vec<IterationRecord>,
+    pub history: Vec<f64>,
 }
 
-impl Regularization {
-    pub(crate) fn new(opts: &Options) -> Self {
+impl Log {
+    pub(crate) fn new(opts: &Options, initial_cost: f64) -> Self {
+        let cap = opts.max_iter.min(10_000) + 1;
+        let mut history = Vec::with_capacity(cap + 1);
+        history.push(initial_cost);
         Self {
-            mu: opts.mu_init,
-            delta: 1.0,
-            factor: opts.mu_factor,
-            min: opts.mu_min,
-            max: opts.mu_max,
+            trace: Vec::with_capacity(cap),
+            history,
         }
     }
-    /// Increases μ; returns false once it exceeds its maximum.
-    pub(crate) fn increase(&mut self) -> bool {
-        self.delta = self.factor.max(self.delta * self.factor);
-        self.mu = self.min.max(self.mu * self.delta);
-        self.mu <= self.max
-    }
-    /// Decreases μ (to 0 below its minimum).
-    pub(crate) fn decrease(&mut self) {
-        self.delta = (1.0 / self.factor).min(self.delta / self.factor);
-        self.mu *= self.delta;
-        if self.mu < self.min {
-            self.mu = 0.0;
+}
+
+/// Runs `method` from the nominal trajectory in `cx.ws` (rolled out, of
+/// cost `cost`) until the stopping rule, a failure or the observer ends
+/// it; leaves the returned iterate and its gains in `cx.ws`.
+pub(crate) fn run<D: Dynamics, C: Cost>(
+    method: &mut dyn crate::methods::Algorithm<D, C>,
+    cx: &mut Context<'_, '_, D, C>,
+    cost: f64,
+    keep_regularization: bool,
+    log: &mut Log,
+    observer: &mut dyn Observer,
+) -> Result<(End, usize), Error> {
+    let mut rule = StoppingRule::new(cx.opts);
+    let mut cost = method.start(cx, cost, keep_regularization)?;
+    let mut iterations = 0;
+    let mut last_change = None;
+    let mut gradient_norm;
+    let status = loop {
+        let (direction, t_direction) = cx.timed(|cx| method.direction(cx, cost));
+        let direction = direction?;
+        gradient_norm = direction.gradient_norm;
+        let progress = Progress {
+            iterations,
+            cost,
+            last_change,
+            direction,
+        };
+        if let Some(status) = rule.check(&progress) {
+            break status;
         }
-    }
+        iterations += 1;
+        let (step, t_step) = cx.timed(|cx| method.step(cx, cost));
+        let step = step?;
+        let record = IterationRecord {
+            iteration: iterations,
+            cost: step.cost,
+            expected_reduction: step.expected_reduction,
+            actual_reduction: if step.accepted { cost - step.cost } else { 0.0 },
+            regularization: direction.regularization,
+            step: step.alpha,
+            accepted: step.accepted,
+            gradient_norm,
+            time_derivatives: std::mem::take(&mut cx.derivative_time),
+            time_backward: t_direction,
+            time_forward: t_step,
+        };
+        log.history.push(record.cost);
+        log.trace.push(record);
+        let action = observer.observe(&record);
+        last_change = (step.accepted && step.cost_test).then_some((cost, step.cost));
+        if step.accepted {
+            cost = step.cost;
+        }
+        if let Some(failure) = step.failure {
+            break failure;
+        }
+        if action == ObserverAction::Stop {
+            break Status::Stopped;
+        }
+    };
+    let end = End {
+        status,
+        cost,
+        gradient_norm,
+    };
+    Ok((method.finish(cx, end)?, iterations))
 }

@@ -194,3 +194,11 @@ pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<(), Error> {
         None => Ok(()),
     }
 }
+
+/// `"a", "b", "c"`: the names a parser accepts, for its error message.
+pub(crate) fn quoted_list<'a>(names: impl Iterator<Item = &'a str>) -> String {
+    names
+        .map(|n| format!("{n:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

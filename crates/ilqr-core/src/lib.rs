@@ -14,7 +14,7 @@
 //! feedback gains, the status and a per-iteration trace.
 //!
 //! Vectors and matrices cross the public interface as plain `&[f64]`;
-//! matrices are dense row-major (see [`dynamics`]).
+//! matrices are dense row-major (see [`problem::dynamics`]).
 //!
 //! ```
 //! use ilqr_core::{solve, ContinuousDynamics, Euler, ModelResult, Options, Problem, QuadraticCost};
@@ -41,24 +41,10 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-mod backward_fixed;
-mod backward_pass;
-mod banded;
-mod box_qp;
-mod cgd;
-pub mod cost;
-mod derivatives;
 mod driver;
-pub mod dynamics;
 pub mod error;
-mod finite_diff;
-mod forward_pass;
-mod ilqr;
-mod ilqr_paper;
-pub mod integrators;
 mod linalg;
-pub mod linear;
-mod ode;
+mod methods;
 pub mod options;
 pub mod problem;
 mod scratch;
@@ -67,14 +53,13 @@ mod solver;
 pub mod stages;
 mod workspace;
 
-pub use cost::{Cost, QuadraticCost};
-pub use dynamics::{ContinuousDynamics, Dynamics, Hessians};
 pub use error::{Error, ModelError, ModelResult};
-pub use integrators::{Euler, Rk4, SemiImplicitEuler};
-pub use linear::LinearDynamics;
 pub use options::{Method, Options};
-pub use problem::{Bounds, Problem, Rollout};
-pub use solution::{
-    Evaluations, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,
+pub use problem::{
+    Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians, Integrator,
+    LinearDynamics, Problem, QuadraticCost, Rk4, Rollout, SemiImplicitEuler,
 };
-pub use solver::{solve, Solver};
+pub use solution::{
+    Evaluations, Field, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,
+};
+pub use solver::{solve, Solver, WarmStart};

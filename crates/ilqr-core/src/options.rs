@@ -2,70 +2,7 @@
 
 use crate::error::Error;
 
-/// The optimisation method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[non_exhaustive]
-pub enum Method {
-    /// Iterative LQR (the default): the Gauss–Newton backward pass — the
-    /// Riccati recursion of eq. (13)–(18) generalised to any cost through its
-    /// quadratic expansion — with Levenberg–Marquardt regularisation, a
-    /// box-QP for bounded controls, and a line-searched forward pass on the
-    /// nonlinear system.
-    #[default]
-    Ilqr,
-    /// ILQR exactly as written in section 2 of the paper: `δu` from eq. (12)
-    /// applied to the linearised system (19), then the new nominal trajectory
-    /// by open-loop rollout of `u + δu` (clipped to the bounds). No
-    /// regularisation, no line search: kept for fidelity to Table 1; it may
-    /// diverge, and then its status says so. With active bounds the clipped
-    /// update can stall short of the constrained optimum (its cost then stops
-    /// changing); use [`Method::Ilqr`] for bounded problems.
-    IlqrPaper,
-    /// Differential dynamic programming (Jacobson & Mayne 1970): the ILQR
-    /// backward pass plus the second-order dynamics terms `V_x · f_xx`,
-    /// `V_x · f_ux`, `V_x · f_uu`.
-    Ddp,
-    /// Nonlinear conjugate gradient (Polak–Ribière+, strong Wolfe line
-    /// search) on the control sequence, with the gradient from the adjoint
-    /// recursion of the Maximum Principle; bounds by projection.
-    Cgd,
-    /// The Maximum Principle as a two-point boundary-value problem in
-    /// states and costates, the controls eliminated by pointwise
-    /// minimisation of the Hamiltonian, solved by a damped Newton method.
-    Ode,
-}
-
-impl Method {
-    /// The method's name as used in logs and the Python API.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Ilqr => "ilqr",
-            Method::IlqrPaper => "ilqr-paper",
-            Method::Ddp => "ddp",
-            Method::Cgd => "cgd",
-            Method::Ode => "ode",
-        }
-    }
-}
-
-impl std::str::FromStr for Method {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self, Error> {
-        match s.to_ascii_lowercase().as_str() {
-            "ilqr" => Ok(Method::Ilqr),
-            "ilqr-paper" | "ilqr_paper" | "paper" => Ok(Method::IlqrPaper),
-            "ddp" => Ok(Method::Ddp),
-            "cgd" => Ok(Method::Cgd),
-            "ode" => Ok(Method::Ode),
-            other => Err(Error::Invalid {
-                what: "method",
-                reason: format!(
-                    "unknown method {other:?}; expected one of \"ilqr\", \"ilqr-paper\", \"ddp\", \"cgd\", \"ode\""
-                ),
-            }),
-        }
-    }
-}
+pub use crate::methods::Method;
 
 /// Options of a solve. Every field has a documented default
 /// ([`Options::default`]).
@@ -168,6 +105,94 @@ impl Options {
                 format!("must be in (0, 1], got {}", self.alpha_min),
             );
         }
+        Ok(())
+    }
+}
+
+/// The numeric options by name, each with a reader and a writer: the one
+/// table [`Options::get`], [`Options::set`] and the bindings use.
+type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
+
+const FIELDS: [Field; 10] = [
+    (
+        "max_iter",
+        |o| o.max_iter as f64,
+        |o, v| o.max_iter = v as usize,
+    ),
+    ("cost_tol", |o| o.cost_tol, |o, v| o.cost_tol = v),
+    ("grad_tol", |o| o.grad_tol, |o, v| o.grad_tol = v),
+    ("mu_init", |o| o.mu_init, |o, v| o.mu_init = v),
+    ("mu_min", |o| o.mu_min, |o, v| o.mu_min = v),
+    ("mu_max", |o| o.mu_max, |o, v| o.mu_max = v),
+    ("mu_factor", |o| o.mu_factor, |o, v| o.mu_factor = v),
+    (
+        "alpha_factor",
+        |o| o.alpha_factor,
+        |o, v| o.alpha_factor = v,
+    ),
+    ("alpha_min", |o| o.alpha_min, |o, v| o.alpha_min = v),
+    (
+        "accept_ratio",
+        |o| o.accept_ratio,
+        |o, v| o.accept_ratio = v,
+    ),
+];
+
+impl Options {
+    /// The names of the numeric options, in the order of the fields.
+    ///
+    /// ```
+    /// use ilqr_core::Options;
+    /// assert!(Options::names().any(|n| n == "mu_init"));
+    /// ```
+    pub fn names() -> impl Iterator<Item = &'static str> {
+        FIELDS.iter().map(|f| f.0)
+    }
+
+    /// The value of the numeric option `name` (`max_iter` as a float), or
+    /// `None` for an unknown name.
+    ///
+    /// ```
+    /// use ilqr_core::Options;
+    /// assert_eq!(Options::default().get("max_iter"), Some(200.0));
+    /// assert_eq!(Options::default().get("speed"), None);
+    /// ```
+    pub fn get(&self, name: &str) -> Option<f64> {
+        FIELDS.iter().find(|f| f.0 == name).map(|f| (f.1)(self))
+    }
+
+    /// Sets the numeric option `name` to `value`. The name must be one of
+    /// [`Options::names`]; `max_iter` takes a whole number `0 ≤ v < 2⁵³`;
+    /// the ranges of the others are checked by [`Options::validate`].
+    ///
+    /// ```
+    /// use ilqr_core::Options;
+    /// let mut o = Options::default();
+    /// o.set("mu_init", 1e-6).unwrap();
+    /// o.set("max_iter", 50.0).unwrap();
+    /// assert_eq!((o.mu_init, o.max_iter), (1e-6, 50));
+    /// assert!(o.set("max_iter", 2.5).is_err());
+    /// assert!(o.set("speed", 1.0).is_err());
+    /// ```
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), Error> {
+        let Some(field) = FIELDS.iter().find(|f| f.0 == name) else {
+            return Err(Error::Invalid {
+                what: "options",
+                reason: format!(
+                    "unknown option {name:?}; the options are {}",
+                    crate::error::quoted_list(Self::names())
+                ),
+            });
+        };
+        if field.0 == "max_iter"
+            && !((0.0..9.007_199_254_740_992e15).contains(&value) && value.fract() == 0.0)
+        {
+            return Err(Error::Invalid {
+                what: "max_iter",
+                reason: format!("must be a whole number from 0 to 2^53, got {value}"),
+            });
+        }
+        (field.2)(self, value);
         Ok(())
     }
 }

@@ -27,6 +27,39 @@ pub enum Status {
 }
 
 impl Status {
+    /// Every status.
+    pub const ALL: [Status; 7] = [
+        Status::ConvergedCost,
+        Status::ConvergedGradient,
+        Status::MaxIterations,
+        Status::NoDescent,
+        Status::Diverged,
+        Status::NonFinite,
+        Status::Stopped,
+    ];
+
+    /// A short name: `"converged_cost"`, `"converged_gradient"`,
+    /// `"max_iterations"`, `"no_descent"`, `"diverged"`, `"non_finite"`,
+    /// `"stopped"` (the Python `status` field).
+    ///
+    /// ```
+    /// use ilqr_core::Status;
+    /// for s in Status::ALL {
+    ///     assert_eq!(s.name().parse::<Status>().unwrap(), s);
+    /// }
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::ConvergedCost => "converged_cost",
+            Status::ConvergedGradient => "converged_gradient",
+            Status::MaxIterations => "max_iterations",
+            Status::NoDescent => "no_descent",
+            Status::Diverged => "diverged",
+            Status::NonFinite => "non_finite",
+            Status::Stopped => "stopped",
+        }
+    }
+
     /// Whether a convergence test was met.
     pub fn is_converged(self) -> bool {
         matches!(self, Status::ConvergedCost | Status::ConvergedGradient)
@@ -44,6 +77,23 @@ impl Status {
             Status::NonFinite => "stopped: the rollout or cost became non-finite",
             Status::Stopped => "stopped by the observer",
         }
+    }
+}
+
+impl std::str::FromStr for Status {
+    type Err = crate::Error;
+    /// Parses a [`Status::name`].
+    fn from_str(s: &str) -> Result<Self, crate::Error> {
+        Status::ALL
+            .into_iter()
+            .find(|st| st.name() == s)
+            .ok_or_else(|| crate::Error::Invalid {
+                what: "status",
+                reason: format!(
+                    "unknown status {s:?}; expected one of {}",
+                    crate::error::quoted_list(Status::ALL.iter().map(|st| st.name()))
+                ),
+            })
     }
 }
 
@@ -80,6 +130,65 @@ pub struct IterationRecord {
     pub time_backward: f64,
     /// Seconds in the forward pass and line search.
     pub time_forward: f64,
+}
+
+/// The value of one field of an [`IterationRecord`], as
+/// [`IterationRecord::fields`] lists them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Field {
+    /// A count (the iteration number).
+    Count(usize),
+    /// A real number.
+    Real(f64),
+    /// A yes/no.
+    Flag(bool),
+}
+
+impl IterationRecord {
+    /// The names of the fields, in the order of [`IterationRecord::fields`].
+    pub const FIELD_NAMES: [&'static str; 11] = [
+        "iteration",
+        "cost",
+        "expected_reduction",
+        "actual_reduction",
+        "regularization",
+        "step",
+        "accepted",
+        "gradient_norm",
+        "time_derivatives",
+        "time_backward",
+        "time_forward",
+    ];
+
+    /// Every field by name (the names of [`IterationRecord::FIELD_NAMES`]):
+    /// what the bindings turn into a dict or a table.
+    ///
+    /// ```
+    /// use ilqr_core::{Field, IterationRecord};
+    /// let r = IterationRecord { iteration: 3, cost: 1.5, expected_reduction: 0.1,
+    ///     actual_reduction: 0.1, regularization: 0.0, step: 1.0, accepted: true,
+    ///     gradient_norm: 1e-3, time_derivatives: 0.0, time_backward: 0.0,
+    ///     time_forward: 0.0 };
+    /// let f = r.fields();
+    /// assert_eq!(f[0], ("iteration", Field::Count(3)));
+    /// assert_eq!(f[6], ("accepted", Field::Flag(true)));
+    /// ```
+    pub fn fields(&self) -> [(&'static str, Field); 11] {
+        let n = Self::FIELD_NAMES;
+        [
+            (n[0], Field::Count(self.iteration)),
+            (n[1], Field::Real(self.cost)),
+            (n[2], Field::Real(self.expected_reduction)),
+            (n[3], Field::Real(self.actual_reduction)),
+            (n[4], Field::Real(self.regularization)),
+            (n[5], Field::Real(self.step)),
+            (n[6], Field::Flag(self.accepted)),
+            (n[7], Field::Real(self.gradient_norm)),
+            (n[8], Field::Real(self.time_derivatives)),
+            (n[9], Field::Real(self.time_backward)),
+            (n[10], Field::Real(self.time_forward)),
+        ]
+    }
 }
 
 /// Counts of model evaluations during a solve.

@@ -1,17 +1,19 @@
 //! The entry points: [`solve`], and [`Solver`] for repeated solves of one
-//! problem with one workspace.
+//! problem with one workspace — restarts, warm starts from a previous
+//! solution, receding horizon.
 
 use std::time::Instant;
 
-use crate::cost::Cost;
-use crate::driver::{Driver, Outcome};
-use crate::dynamics::Dynamics;
-use crate::error::Error;
-use crate::options::{Method, Options};
-use crate::problem::Problem;
+use crate::driver::{run, Context, End, Log};
+use crate::error::{check_finite, check_len, Error};
+use crate::methods::{build, Boxed, Method};
+use crate::options::Options;
+use crate::problem::bounds::clamp_controls;
+use crate::problem::counted::Counted;
+use crate::problem::{Cost, Dynamics, Problem};
 use crate::solution::{IterationRecord, Observer, ObserverAction, Solution, Status};
+use crate::stages::forward_pass::{forward_pass, rollout};
 use crate::workspace::Workspace;
-use crate::{cgd, ilqr, ilqr_paper, ode};
 
 /// Solves `problem` from the initial controls `u_init` (`N · m`, flat; zeros
 /// if `None`; clamped into the bounds) with `options`.
@@ -46,9 +48,34 @@ pub fn solve<D: Dynamics, C: Cost>(
     Solver::new(problem)?.solve(u_init, options)
 }
 
-/// A solver bound to one problem, owning a workspace sized for it, so
-/// repeated solves (benchmarks, restarts, receding horizon) allocate
-/// only their results.
+/// What a warm start ([`Solver::solve_from`]) keeps of the solver's
+/// previous solve.
+///
+/// ```
+/// use ilqr_core::WarmStart;
+/// let keep_all = WarmStart { gains: true, regularization: true };
+/// assert_eq!(WarmStart::default(), WarmStart { gains: false, regularization: false });
+/// # let _ = keep_all;
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WarmStart {
+    /// Start from the closed-loop rollout `u = ū + K (x − x̄)` with the
+    /// feedback gains `K` (and feedforward, which warm-starts the box QP) of
+    /// the previous solve, instead of the open-loop rollout of `ū`.
+    pub gains: bool,
+    /// Start the regularisation μ where the previous solve of the same
+    /// method ended, instead of at `mu_init`.
+    pub regularization: bool,
+}
+
+/// A solver that owns its problem and a workspace sized for it, so that
+/// repeated solves — benchmarks, restarts, warm starts, receding horizon —
+/// allocate only their results.
+///
+/// Build it from a problem (taking it) or from `&problem` (borrowing its
+/// dynamics and cost). Its initial state can be changed between solves
+/// ([`Solver::set_initial_state`]), and a solve can start from a previous
+/// solution ([`Solver::solve_from`]).
 ///
 /// ```
 /// use ilqr_core::{ContinuousDynamics, Euler, ModelResult, ObserverAction, Options, Problem,
@@ -76,10 +103,22 @@ pub fn solve<D: Dynamics, C: Cost>(
 /// assert_eq!(seen, sol.iterations);
 /// assert_eq!(sol.iterations, 1); // linear-quadratic: one iteration
 /// ```
-#[derive(Debug)]
-pub struct Solver<'p, D, C> {
-    problem: &'p Problem<D, C>,
+pub struct Solver<D, C> {
+    problem: Problem<D, C>,
     ws: Workspace,
+    /// Each method's state, made on its first solve.
+    methods: Vec<(Method, Boxed<D, C>)>,
+}
+
+impl<D, C> std::fmt::Debug for Solver<D, C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Solver")
+            .field("n", &self.ws.n)
+            .field("m", &self.ws.m)
+            .field("horizon", &self.ws.horizon)
+            .field("x0", &self.problem.x0)
+            .finish_non_exhaustive()
+    }
 }
 
 struct NoObserver;
@@ -89,9 +128,18 @@ impl Observer for NoObserver {
     }
 }
 
-impl<'p, D: Dynamics, C: Cost> Solver<'p, D, C> {
+/// Where a solve starts.
+enum Init<'a> {
+    /// Controls (zeros if `None`), rolled out open loop.
+    Controls(Option<&'a [f64]>),
+    /// A previous trajectory, and what to keep.
+    Warm(&'a [f64], &'a [f64], WarmStart),
+}
+
+impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// Validates `problem` and sizes the workspace.
-    pub fn new(problem: &'p Problem<D, C>) -> Result<Self, Error> {
+    pub fn new(problem: impl Into<Problem<D, C>>) -> Result<Self, Error> {
+        let problem = problem.into();
         problem.validate()?;
         let ws = Workspace::new(
             problem.state_dim(),
@@ -99,12 +147,41 @@ impl<'p, D: Dynamics, C: Cost> Solver<'p, D, C> {
             problem.horizon,
             problem.bounds.as_ref(),
         );
-        Ok(Self { problem, ws })
+        Ok(Self {
+            problem,
+            ws,
+            methods: Vec::new(),
+        })
+    }
+
+    /// The problem.
+    pub fn problem(&self) -> &Problem<D, C> {
+        &self.problem
+    }
+
+    /// Sets the initial state `x[0]` of the next solves (length n, finite).
+    ///
+    /// ```
+    /// use ilqr_core::{LinearDynamics, Options, Problem, QuadraticCost, Solver};
+    /// let sys = LinearDynamics::new(vec![1.0], vec![1.0], 1, 1).unwrap();
+    /// let cost = QuadraticCost::diagonal(&[0.0], &[1.0], &[1.0], &[0.0], 1.0).unwrap();
+    /// let mut solver = Solver::new(Problem::new(sys, cost, vec![1.0], 5).unwrap()).unwrap();
+    /// solver.set_initial_state(&[2.0]).unwrap();
+    /// assert_eq!(solver.problem().x0, [2.0]);
+    /// let sol = solver.solve(None, &Options::default()).unwrap();
+    /// assert_eq!(sol.x(0), [2.0]);
+    /// assert!(solver.set_initial_state(&[f64::NAN]).is_err());
+    /// ```
+    pub fn set_initial_state(&mut self, x0: &[f64]) -> Result<(), Error> {
+        check_len("x0", x0, self.ws.n)?;
+        check_finite("x0", x0)?;
+        self.problem.x0.copy_from_slice(x0);
+        Ok(())
     }
 
     /// Solves from `u_init` (zeros if `None`).
     pub fn solve(&mut self, u_init: Option<&[f64]>, options: &Options) -> Result<Solution, Error> {
-        self.solve_with_observer(u_init, options, &mut NoObserver)
+        self.run(Init::Controls(u_init), options, &mut NoObserver)
     }
 
     /// Solves from `u_init`, calling `observer` after every iteration.
@@ -114,47 +191,106 @@ impl<'p, D: Dynamics, C: Cost> Solver<'p, D, C> {
         options: &Options,
         observer: &mut dyn Observer,
     ) -> Result<Solution, Error> {
+        self.run(Init::Controls(u_init), options, observer)
+    }
+
+    /// Solves from a previous trajectory: states `xs` (`(N + 1) · n`) and
+    /// controls `us` (`N · m`), for example a previous [`Solution`] shifted
+    /// by one step. The first nominal is the rollout from the solver's
+    /// initial state of `u = ū + K (x − x̄)` (clamped into the bounds), with
+    /// `K` the gains of the previous solve if `warm.gains`, else `K = 0`
+    /// (the open-loop rollout of `us`; `xs` is then not used). With
+    /// `warm.regularization` the previous solve's μ is kept.
+    ///
+    /// ```
+    /// use ilqr_core::{LinearDynamics, Options, Problem, QuadraticCost, Solver, WarmStart};
+    /// let sys = LinearDynamics::new(vec![1.0, 0.1, 0.0, 1.0], vec![0.0, 0.1], 2, 1).unwrap();
+    /// let cost = QuadraticCost::diagonal(&[1.0; 2], &[0.1], &[1.0; 2], &[1.0, 0.0], 0.1).unwrap();
+    /// let mut solver = Solver::new(Problem::new(sys, cost, vec![0.0; 2], 20).unwrap()).unwrap();
+    /// let first = solver.solve(None, &Options::default()).unwrap();
+    /// // from the optimum, with its gains: nothing left to do
+    /// let warm = WarmStart { gains: true, regularization: true };
+    /// let again = solver.solve_from(&first.states, &first.controls, warm, &Options::default()).unwrap();
+    /// assert!(again.iterations <= 1);
+    /// assert!((again.cost - first.cost).abs() <= 1e-12 * first.cost);
+    /// ```
+    pub fn solve_from(
+        &mut self,
+        xs: &[f64],
+        us: &[f64],
+        warm: WarmStart,
+        options: &Options,
+    ) -> Result<Solution, Error> {
+        self.run(Init::Warm(xs, us, warm), options, &mut NoObserver)
+    }
+
+    fn run(
+        &mut self,
+        init: Init<'_>,
+        options: &Options,
+        observer: &mut dyn Observer,
+    ) -> Result<Solution, Error> {
         let start = Instant::now();
         options.validate()?;
-        let p = self.problem;
+        let p = Counted::new(&self.problem);
         let ws = &mut self.ws;
-        match u_init {
-            Some(u) => {
-                p.check_controls(u)?;
-                ws.us.copy_from_slice(u);
+        let (cost, keep_regularization) = match init {
+            Init::Controls(u_init) => {
+                match u_init {
+                    Some(u) => {
+                        self.problem.check_controls(u)?;
+                        ws.us.copy_from_slice(u);
+                    }
+                    None => ws.us.fill(0.0),
+                }
+                clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
+                ws.gains.fill(0.0);
+                ws.ff.fill(0.0);
+                (rollout(&p, &mut ws.us, &mut ws.xs)?, false)
             }
-            None => ws.us.fill(0.0),
-        }
-        crate::workspace::clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
-        ws.gains.fill(0.0);
-        ws.ff.fill(0.0);
-        let cost = p.rollout_into(&ws.us, &mut ws.xs)?;
-        let mut drv = Driver::new(options, observer, cost);
-        drv.evals.dynamics += p.horizon;
-        drv.evals.cost += p.horizon + 1;
-        let outcome = if !cost.is_finite() {
-            Outcome {
+            Init::Warm(xs, us, warm) => {
+                check_len("xs", xs, ws.xs.len())?;
+                check_finite("xs", xs)?;
+                self.problem.check_controls(us)?;
+                ws.xs.copy_from_slice(xs);
+                ws.us.copy_from_slice(us);
+                if !warm.gains {
+                    ws.gains.fill(0.0);
+                    ws.ff.fill(0.0);
+                }
+                let cost = forward_pass(&p, ws, 0.0)?;
+                std::mem::swap(&mut ws.xs, &mut ws.xs_new);
+                std::mem::swap(&mut ws.us, &mut ws.us_new);
+                (cost, warm.regularization)
+            }
+        };
+        let mut log = Log::new(options, cost);
+        let (end, iterations) = if !cost.is_finite() {
+            let end = End {
                 status: Status::NonFinite,
                 cost,
-                iterations: 0,
                 gradient_norm: f64::NAN,
-            }
+            };
+            (end, 0)
         } else {
-            match options.method {
-                Method::Ilqr => ilqr::run(p, ws, &mut drv, cost, false)?,
-                Method::Ddp => ilqr::run(p, ws, &mut drv, cost, true)?,
-                Method::IlqrPaper => ilqr_paper::run(p, ws, &mut drv, cost)?,
-                Method::Cgd => {
-                    let out = cgd::run(p, ws, &mut drv, cost)?;
-                    ilqr::feedback_gains(p, ws, &mut drv)?;
-                    out
+            let at = match self.methods.iter().position(|(m, _)| *m == options.method) {
+                Some(at) => at,
+                None => {
+                    self.methods
+                        .push((options.method, build(options.method, ws)));
+                    self.methods.len() - 1
                 }
-                Method::Ode => {
-                    let out = ode::run(p, ws, &mut drv)?;
-                    ilqr::feedback_gains(p, ws, &mut drv)?;
-                    out
-                }
-            }
+            };
+            let method = &mut *self.methods[at].1;
+            let mut cx = Context::new(&p, ws, options);
+            run(
+                method,
+                &mut cx,
+                cost,
+                keep_regularization,
+                &mut log,
+                observer,
+            )?
         };
         Ok(Solution {
             method: options.method,
@@ -165,13 +301,13 @@ impl<'p, D: Dynamics, C: Cost> Solver<'p, D, C> {
             controls: ws.us.clone(),
             gains: ws.gains.clone(),
             feedforward: ws.ff.clone(),
-            cost: outcome.cost,
-            cost_history: drv.history,
-            iterations: outcome.iterations,
-            status: outcome.status,
-            gradient_norm: outcome.gradient_norm,
-            trace: drv.trace,
-            evaluations: drv.evals,
+            cost: end.cost,
+            cost_history: log.history,
+            iterations,
+            status: end.status,
+            gradient_norm: end.gradient_norm,
+            trace: log.trace,
+            evaluations: p.evaluations(),
             time: start.elapsed().as_secs_f64(),
         })
     }

@@ -1,12 +1,13 @@
-//! All memory a solve needs, sized once per problem so that the iteration
-//! loop allocates nothing.
+//! The memory every method shares, sized once per problem so that the
+//! iteration loop allocates nothing. (A method's own buffers live in its
+//! struct, made once per solver.)
 
-use crate::box_qp::BoxQp;
 use crate::problem::Bounds;
+use crate::stages::box_qp::BoxQp;
 
 /// Trajectory buffers, derivatives along the trajectory, gains and the
 /// backward pass's temporaries. Matrices are row-major (see
-/// [`crate::dynamics`]).
+/// [`crate::problem::dynamics`]).
 #[derive(Debug, Clone)]
 pub(crate) struct Workspace {
     pub n: usize,
@@ -18,9 +19,6 @@ pub(crate) struct Workspace {
     /// Candidate trajectory of the forward pass.
     pub xs_new: Vec<f64>,
     pub us_new: Vec<f64>,
-    /// Best trajectory seen (for methods without monotone descent).
-    pub xs_best: Vec<f64>,
-    pub us_best: Vec<f64>,
     /// Dynamics Jacobians A[k] (n × n) and B[k] (n × m) along the nominal.
     pub a: Vec<f64>,
     pub b: Vec<f64>,
@@ -33,9 +31,10 @@ pub(crate) struct Workspace {
     /// Feedback gains K[k] (m × n) and feedforward k[k] (m).
     pub gains: Vec<f64>,
     pub ff: Vec<f64>,
-    /// Gradient of the total cost with respect to the controls.
+    /// Gradient of the total cost with respect to the controls (N m).
     pub grad: Vec<f64>,
-    /// Backward-pass temporaries.
+    /// Backward pass: the value function's expansion `V_x`, `V_xx` at the
+    /// next step, the Q-function's blocks, `Q_uu + μI`, and products.
     pub vx: Vec<f64>,
     pub vxx: Vec<f64>,
     pub qx: Vec<f64>,
@@ -44,13 +43,20 @@ pub(crate) struct Workspace {
     pub quu: Vec<f64>,
     pub quu_reg: Vec<f64>,
     pub qux: Vec<f64>,
-    pub va: Vec<f64>,
-    pub vb: Vec<f64>,
-    pub wmn: Vec<f64>,
-    pub tm: Vec<f64>,
-    pub lam: Vec<f64>,
-    pub lam2: Vec<f64>,
+    /// `V_xx A` (n × n) and `V_xx B` (n × m).
+    pub vxx_a: Vec<f64>,
+    pub vxx_b: Vec<f64>,
+    /// An m × n temporary (gain rows, `Q_uu K + Q_ux`).
+    pub tmp_mn: Vec<f64>,
+    /// An m-vector temporary (`Q_uu k + Q_u`, a control step).
+    pub tmp_m: Vec<f64>,
+    /// Costates `λ_{k+1}` and `λ_k` of the adjoint recursion.
+    pub costate: Vec<f64>,
+    pub costate_prev: Vec<f64>,
+    /// A state deviation `δx` (forward passes), and an n-vector temporary.
     pub dx: Vec<f64>,
+    pub tmp_n: Vec<f64>,
+    /// DDP's contracted second derivatives of the dynamics.
     pub fxx: Vec<f64>,
     pub fux: Vec<f64>,
     pub fuu: Vec<f64>,
@@ -59,45 +65,38 @@ pub(crate) struct Workspace {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub bounded: bool,
+    /// The box of the control step `δu` at one knot.
     pub du_lo: Vec<f64>,
     pub du_hi: Vec<f64>,
-    /// Gradient-method buffers (N m): search direction, gradient at the
-    /// current iterate, previous projected gradient, blocked components.
-    pub dir: Vec<f64>,
-    pub grad_cur: Vec<f64>,
-    pub grad_old: Vec<f64>,
-    pub blocked: Vec<bool>,
 }
 
 impl Workspace {
     pub(crate) fn new(n: usize, m: usize, horizon: usize, bounds: Option<&Bounds>) -> Self {
         let z = |len: usize| vec![0.0; len];
-        let big_n = horizon;
         let (lower, upper) = match bounds {
             Some(b) => (b.lower().to_vec(), b.upper().to_vec()),
             None => (vec![f64::NEG_INFINITY; m], vec![f64::INFINITY; m]),
         };
         let bounded = lower.iter().chain(&upper).any(|v| v.is_finite());
+        let knots = horizon;
         Self {
             n,
             m,
             horizon,
-            xs: z((big_n + 1) * n),
-            us: z(big_n * m),
-            xs_new: z((big_n + 1) * n),
-            us_new: z(big_n * m),
-            xs_best: z((big_n + 1) * n),
-            us_best: z(big_n * m),
-            a: z(big_n * n * n),
-            b: z(big_n * n * m),
-            lx: z((big_n + 1) * n),
-            lu: z(big_n * m),
-            lxx: z((big_n + 1) * n * n),
-            luu: z(big_n * m * m),
-            lux: z(big_n * m * n),
-            gains: z(big_n * m * n),
-            ff: z(big_n * m),
-            grad: z(big_n * m),
+            xs: z((knots + 1) * n),
+            us: z(knots * m),
+            xs_new: z((knots + 1) * n),
+            us_new: z(knots * m),
+            a: z(knots * n * n),
+            b: z(knots * n * m),
+            lx: z((knots + 1) * n),
+            lu: z(knots * m),
+            lxx: z((knots + 1) * n * n),
+            luu: z(knots * m * m),
+            lux: z(knots * m * n),
+            gains: z(knots * m * n),
+            ff: z(knots * m),
+            grad: z(knots * m),
             vx: z(n),
             vxx: z(n * n),
             qx: z(n),
@@ -106,13 +105,14 @@ impl Workspace {
             quu: z(m * m),
             quu_reg: z(m * m),
             qux: z(m * n),
-            va: z(n * n),
-            vb: z(n * m),
-            wmn: z(m * n),
-            tm: z(m),
-            lam: z(n),
-            lam2: z(n),
+            vxx_a: z(n * n),
+            vxx_b: z(n * m),
+            tmp_mn: z(m * n),
+            tmp_m: z(m),
+            costate: z(n),
+            costate_prev: z(n),
             dx: z(n),
+            tmp_n: z(n),
             fxx: z(n * n),
             fux: z(m * n),
             fuu: z(m * m),
@@ -122,21 +122,6 @@ impl Workspace {
             bounded,
             du_lo: z(m),
             du_hi: z(m),
-            dir: z(big_n * m),
-            grad_cur: z(big_n * m),
-            grad_old: z(big_n * m),
-            blocked: vec![false; big_n * m],
-        }
-    }
-}
-
-/// Clamps one control, or a flat sequence of them, into `[lower, upper]`
-/// (the bounds of one control). A free function so that callers can clamp a
-/// workspace buffer while borrowing the workspace's bounds.
-pub(crate) fn clamp_controls(lower: &[f64], upper: &[f64], us: &mut [f64]) {
-    for u in us.chunks_mut(lower.len()) {
-        for ((v, lo), hi) in u.iter_mut().zip(lower).zip(upper) {
-            *v = v.clamp(*lo, *hi);
         }
     }
 }

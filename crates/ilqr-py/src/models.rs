@@ -337,14 +337,6 @@ pub(crate) fn continuous(obj: &Bound<'_, PyAny>) -> Option<(SharedContinuous, us
     None
 }
 
-fn integrator_name(i: Integrator) -> &'static str {
-    match i {
-        Integrator::Euler => "euler",
-        Integrator::Rk4 => "rk4",
-        Integrator::SemiImplicitEuler => "semi-implicit-euler",
-    }
-}
-
 /// The parts of a built Rust problem, for the Python problem helpers.
 fn parts<'py, D: Dynamics>(
     py: Python<'py>,
@@ -364,7 +356,7 @@ fn parts<'py, D: Dynamics>(
     d.set_item("dt", c.dt())?;
     d.set_item("x0", PyArray1::from_slice(py, &problem.x0))?;
     d.set_item("horizon", problem.horizon)?;
-    d.set_item("integrator", integrator_name(integrator))?;
+    d.set_item("integrator", integrator.name())?;
     d.set_item("initial_control", PyArray1::from_vec(py, initial_control))?;
     match &problem.bounds {
         Some(b) => d.set_item(

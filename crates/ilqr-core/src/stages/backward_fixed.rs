@@ -1,5 +1,5 @@
 //! The unconstrained Gauss–Newton backward pass (eq. 13–18, as in
-//! [`crate::backward_pass`]) with nalgebra's fixed-size matrices, for the
+//! [`super::backward_pass`]) with nalgebra's fixed-size matrices, for the
 //! small systems where dynamically sized loops are dominated by overhead:
 //! measured 6.5× faster at (n, m) = (2, 1) and 2.5× at (4, 2) over a
 //! 100-knot sweep (`benches/backward_kernels.rs`, BENCHMARKS.md), while at
@@ -7,7 +7,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::backward_pass::{BackwardFailure, Expected};
+use crate::stages::backward_pass::{BackwardFailure, Expected};
 use crate::workspace::Workspace;
 
 /// Runs the backward pass for `NX` states and `NU` controls, regularising
@@ -16,12 +16,12 @@ pub(crate) fn backward_pass_fixed<const NX: usize, const NU: usize>(
     ws: &mut Workspace,
     mu: f64,
 ) -> Result<Expected, BackwardFailure> {
-    let big_n = ws.horizon;
+    let knots = ws.horizon;
     let (nn, nm, mm) = (NX * NX, NX * NU, NU * NU);
-    let mut vx = SVector::<f64, NX>::from_column_slice(&ws.lx[big_n * NX..(big_n + 1) * NX]);
-    let mut vxx = SMatrix::<f64, NX, NX>::from_row_slice(&ws.lxx[big_n * nn..(big_n + 1) * nn]);
+    let mut vx = SVector::<f64, NX>::from_column_slice(&ws.lx[knots * NX..(knots + 1) * NX]);
+    let mut vxx = SMatrix::<f64, NX, NX>::from_row_slice(&ws.lxx[knots * nn..(knots + 1) * nn]);
     let mut exp = Expected { dv1: 0.0, dv2: 0.0 };
-    for k in (0..big_n).rev() {
+    for k in (0..knots).rev() {
         let a = SMatrix::<f64, NX, NX>::from_row_slice(&ws.a[k * nn..(k + 1) * nn]);
         let b = SMatrix::<f64, NX, NU>::from_row_slice(&ws.b[k * nm..(k + 1) * nm]);
         let lx = SVector::<f64, NX>::from_column_slice(&ws.lx[k * NX..(k + 1) * NX]);

@@ -1,65 +1,25 @@
-//! Problem definition, part 3: dynamics, cost, initial state, horizon and
-//! control bounds together.
+//! Problem definition: the system ([`dynamics`], discretised by
+//! [`integrators`], or [`linear`]), the [`cost`], control [`bounds`], and
+//! [`Problem`], which holds them together with the initial state and the
+//! horizon.
 
-use crate::cost::Cost;
-use crate::dynamics::Dynamics;
-use crate::error::{check_finite, check_len, outside_domain, Error, ModelResult};
+pub mod bounds;
+pub mod cost;
+pub(crate) mod counted;
+pub mod dynamics;
+pub(crate) mod finite_diff;
+pub mod integrators;
+pub mod linear;
 
-/// Per-component control box `lower ≤ u ≤ upper`, the same at every step.
-/// Either side may be infinite.
-///
-/// ```
-/// use ilqr_core::Bounds;
-/// let b = Bounds::new(vec![0.0; 6], vec![1.0; 6]).unwrap();
-/// assert_eq!(b.lower(), &[0.0; 6]);
-/// assert!(Bounds::new(vec![1.0], vec![0.0]).is_err());
-/// ```
-#[derive(Debug, Clone, PartialEq)]
-pub struct Bounds {
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-}
+pub use bounds::Bounds;
+pub use cost::{Cost, QuadraticCost};
+pub use dynamics::{ContinuousDynamics, Dynamics, Hessians};
+pub use integrators::{Discretized, Euler, Integrator, Rk4, SemiImplicitEuler};
+pub use linear::LinearDynamics;
 
-impl Bounds {
-    /// A box from lower and upper bounds of equal length; `lower[i] ≤ upper[i]`,
-    /// no NaN (infinite values are allowed).
-    pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Result<Self, Error> {
-        check_len("bounds.upper", &upper, lower.len())?;
-        for (what, v) in [("bounds.lower", &lower), ("bounds.upper", &upper)] {
-            if let Some(index) = v.iter().position(|x| x.is_nan()) {
-                return Err(Error::NonFinite {
-                    what,
-                    index,
-                    value: f64::NAN,
-                });
-            }
-        }
-        for (index, (&lo, &hi)) in lower.iter().zip(&upper).enumerate() {
-            if lo > hi {
-                return Err(Error::BoundsInverted {
-                    index,
-                    lower: lo,
-                    upper: hi,
-                });
-            }
-        }
-        Ok(Self { lower, upper })
-    }
-    /// Lower bounds.
-    pub fn lower(&self) -> &[f64] {
-        &self.lower
-    }
-    /// Upper bounds.
-    pub fn upper(&self) -> &[f64] {
-        &self.upper
-    }
-    /// Clamps `u` into the box in place.
-    pub fn clamp(&self, u: &mut [f64]) {
-        for ((v, lo), hi) in u.iter_mut().zip(&self.lower).zip(&self.upper) {
-            *v = v.clamp(*lo, *hi);
-        }
-    }
-}
+use crate::error::{check_finite, check_len, Error};
+use crate::stages::forward_pass::rollout;
+use counted::Counted;
 
 /// An optimal control problem: minimise `φ(x[N]) + Σ_{k<N} l(x[k], u[k], k)`
 /// subject to `x[k+1] = f(x[k], u[k], k)`, `x[0] = x0` and optional control
@@ -176,11 +136,6 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
         let (n, m, big_n) = (self.state_dim(), self.control_dim(), self.horizon);
         check_len("x", xs, (big_n + 1) * n)?;
         check_len("u", us, big_n * m)?;
-        Ok(self.cost_of(xs, us)?)
-    }
-
-    pub(crate) fn cost_of(&self, xs: &[f64], us: &[f64]) -> ModelResult<f64> {
-        let (n, m, big_n) = (self.state_dim(), self.control_dim(), self.horizon);
         let mut j = self.cost.terminal(&xs[big_n * n..(big_n + 1) * n])?;
         for k in 0..big_n {
             j += self
@@ -196,7 +151,8 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     pub fn rollout(&self, us: &[f64]) -> Result<Rollout, Error> {
         check_len("u", us, self.horizon * self.control_dim())?;
         let mut states = vec![0.0; (self.horizon + 1) * self.state_dim()];
-        let cost = self.rollout_into(us, &mut states)?;
+        let mut controls = us.to_vec();
+        let cost = rollout(&Counted::new(self), &mut controls, &mut states)?;
         Ok(Rollout { states, cost })
     }
 
@@ -222,42 +178,31 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             None,
         );
         ws.us.copy_from_slice(us);
-        let cost = self.rollout_into(us, &mut ws.xs)?;
+        let counted = Counted::new(self);
+        let cost = rollout(&counted, &mut ws.us, &mut ws.xs)?;
         if !cost.is_finite() {
             return Err(Error::Invalid {
                 what: "u",
                 reason: "the rollout of these controls is not finite".into(),
             });
         }
-        crate::derivatives::linearize(self, &mut ws, &mut crate::Evaluations::default())?;
-        crate::derivatives::adjoint_gradient(&mut ws);
+        crate::stages::linearize::linearize(&counted, &mut ws)?;
+        crate::stages::linearize::adjoint_gradient(&mut ws);
         Ok(ws.grad)
     }
+}
 
-    /// Rollout into a preallocated buffer; returns the cost (or +∞ if the
-    /// trajectory turned non-finite, stopping there).
-    pub(crate) fn rollout_into(&self, us: &[f64], xs: &mut [f64]) -> ModelResult<f64> {
-        let (n, m) = (self.state_dim(), self.control_dim());
-        xs[..n].copy_from_slice(&self.x0);
-        let mut j = 0.0;
-        for k in 0..self.horizon {
-            let (head, tail) = xs.split_at_mut((k + 1) * n);
-            let x = &head[k * n..];
-            let u = &us[k * m..(k + 1) * m];
-            let Some(l) = outside_domain(self.cost.running(x, u, k))? else {
-                return Ok(f64::INFINITY);
-            };
-            j += l;
-            if outside_domain(self.dynamics.step(x, u, k, &mut tail[..n]))?.is_none()
-                || tail[..n].iter().any(|v| !v.is_finite())
-            {
-                return Ok(f64::INFINITY);
-            }
+/// A problem that borrows another's dynamics and cost (copying its initial
+/// state and bounds), so that a [`Solver`](crate::Solver) — which owns its
+/// problem — can be built from a reference.
+impl<'a, D, C> From<&'a Problem<D, C>> for Problem<&'a D, &'a C> {
+    fn from(p: &'a Problem<D, C>) -> Self {
+        Problem {
+            dynamics: &p.dynamics,
+            cost: &p.cost,
+            x0: p.x0.clone(),
+            horizon: p.horizon,
+            bounds: p.bounds.clone(),
         }
-        let Some(phi) = outside_domain(self.cost.terminal(&xs[self.horizon * n..]))? else {
-            return Ok(f64::INFINITY);
-        };
-        j += phi;
-        Ok(if j.is_finite() { j } else { f64::INFINITY })
     }
 }

@@ -5,9 +5,9 @@
 //! the chain rule, so exact model derivatives stay exact after
 //! discretization.
 
-use crate::dynamics::{ContinuousDynamics, Dynamics, Hessians};
 use crate::error::{Error, ModelResult};
 use crate::linalg;
+use crate::problem::dynamics::{ContinuousDynamics, Dynamics, Hessians};
 use crate::scratch::with_scratch;
 
 fn check_dt(dt: f64) -> Result<(), Error> {
@@ -21,7 +21,7 @@ fn check_dt(dt: f64) -> Result<(), Error> {
 }
 
 /// Explicit (forward) Euler, `f(x, u) = x + dt · F(x, u)`: the discretization
-/// the paper's problems use (MODELS.md).
+/// the paper's problems use (see `docs/models.md`).
 ///
 /// ```
 /// use ilqr_core::{ContinuousDynamics, Dynamics, Euler, ModelResult};
@@ -363,5 +363,205 @@ impl<F: ContinuousDynamics> Dynamics for SemiImplicitEuler<F> {
             }
             self.system.second_derivatives(x, u, wd, out)
         })
+    }
+}
+
+/// The choice of discretizer, for code that picks one at run time (the
+/// paper's problem builders, the Python bindings).
+///
+/// ```
+/// use ilqr_core::Integrator;
+/// assert_eq!(Integrator::default(), Integrator::Euler);
+/// assert_eq!("rk4".parse::<Integrator>().unwrap(), Integrator::Rk4);
+/// for i in Integrator::ALL {
+///     assert_eq!(i.name().parse::<Integrator>().unwrap(), i);
+/// }
+/// assert!("leapfrog".parse::<Integrator>().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum Integrator {
+    /// Explicit Euler `x + dt F(x, u)`, the discretization of the paper's
+    /// problems (default).
+    #[default]
+    Euler,
+    /// Classic fourth-order Runge–Kutta.
+    Rk4,
+    /// Semi-implicit (symplectic) Euler on the mechanical state, as
+    /// Crocoddyl and MuJoCo integrate; extra states (activations) use
+    /// explicit Euler.
+    SemiImplicitEuler,
+}
+
+impl Integrator {
+    /// Every integrator, in a fixed order.
+    pub const ALL: [Integrator; 3] = [
+        Integrator::Euler,
+        Integrator::Rk4,
+        Integrator::SemiImplicitEuler,
+    ];
+
+    /// The integrator's name: `"euler"`, `"rk4"`, `"semi-implicit-euler"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Euler => "euler",
+            Integrator::Rk4 => "rk4",
+            Integrator::SemiImplicitEuler => "semi-implicit-euler",
+        }
+    }
+
+    /// Discretizes `system` with time step `dt`; `nq` is the number of
+    /// positions (used by [`Integrator::SemiImplicitEuler`] only).
+    ///
+    /// ```
+    /// use ilqr_core::{ContinuousDynamics, Dynamics, Integrator, ModelResult};
+    /// struct Decay;
+    /// impl ContinuousDynamics for Decay {
+    ///     fn state_dim(&self) -> usize { 1 }
+    ///     fn control_dim(&self) -> usize { 1 }
+    ///     fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+    ///         xd[0] = -x[0] + u[0];
+    ///         Ok(())
+    ///     }
+    /// }
+    /// let f = Integrator::Rk4.discretize(Decay, 0.01, 1)?;
+    /// assert_eq!(f.state_dim(), 1);
+    /// # Ok::<(), ilqr_core::Error>(())
+    /// ```
+    pub fn discretize<F: ContinuousDynamics>(
+        self,
+        system: F,
+        dt: f64,
+        nq: usize,
+    ) -> Result<Discretized<F>, Error> {
+        Ok(match self {
+            Integrator::Euler => Discretized::Euler(Euler::new(system, dt)?),
+            Integrator::Rk4 => Discretized::Rk4(Rk4::new(system, dt)?),
+            Integrator::SemiImplicitEuler => {
+                Discretized::SemiImplicitEuler(SemiImplicitEuler::new(system, dt, nq)?)
+            }
+        })
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = Error;
+    /// Parses a name of [`Integrator::name`] (case-insensitive, `_` for `-`).
+    fn from_str(s: &str) -> Result<Self, Error> {
+        let key = s.to_ascii_lowercase().replace('_', "-");
+        Integrator::ALL
+            .into_iter()
+            .find(|i| i.name() == key)
+            .ok_or_else(|| Error::Invalid {
+                what: "integrator",
+                reason: format!(
+                    "unknown integrator {s:?}; expected one of {}",
+                    crate::error::quoted_list(Integrator::ALL.iter().map(|i| i.name()))
+                ),
+            })
+    }
+}
+
+/// A continuous model discretized by one of the [`Integrator`]s: a concrete
+/// [`Dynamics`] (no dynamic dispatch).
+///
+/// ```
+/// use ilqr_core::{Discretized, Integrator};
+/// # use ilqr_core::{ContinuousDynamics, ModelResult};
+/// # struct Decay;
+/// # impl ContinuousDynamics for Decay {
+/// #     fn state_dim(&self) -> usize { 1 }
+/// #     fn control_dim(&self) -> usize { 1 }
+/// #     fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+/// #         xd[0] = -x[0] + u[0];
+/// #         Ok(())
+/// #     }
+/// # }
+/// let f = Integrator::Euler.discretize(Decay, 0.01, 1)?;
+/// assert!(matches!(f, Discretized::Euler(_)));
+/// assert_eq!(f.dt(), 0.01);
+/// # Ok::<(), ilqr_core::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub enum Discretized<F> {
+    /// Explicit Euler.
+    Euler(Euler<F>),
+    /// Runge–Kutta 4.
+    Rk4(Rk4<F>),
+    /// Semi-implicit Euler.
+    SemiImplicitEuler(SemiImplicitEuler<F>),
+}
+
+impl<F> Discretized<F> {
+    /// The continuous-time system.
+    pub fn system(&self) -> &F {
+        match self {
+            Discretized::Euler(d) => &d.system,
+            Discretized::Rk4(d) => &d.system,
+            Discretized::SemiImplicitEuler(d) => &d.system,
+        }
+    }
+    /// The integrator.
+    pub fn integrator(&self) -> Integrator {
+        match self {
+            Discretized::Euler(_) => Integrator::Euler,
+            Discretized::Rk4(_) => Integrator::Rk4,
+            Discretized::SemiImplicitEuler(_) => Integrator::SemiImplicitEuler,
+        }
+    }
+}
+
+macro_rules! dispatch {
+    ($self:ident, $d:ident => $e:expr) => {
+        match $self {
+            Discretized::Euler($d) => $e,
+            Discretized::Rk4($d) => $e,
+            Discretized::SemiImplicitEuler($d) => $e,
+        }
+    };
+}
+
+impl<F: ContinuousDynamics> Discretized<F> {
+    /// The time step.
+    pub fn dt(&self) -> f64 {
+        dispatch!(self, d => d.dt())
+    }
+}
+
+impl<F: ContinuousDynamics> Dynamics for Discretized<F> {
+    fn state_dim(&self) -> usize {
+        self.system().state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.system().control_dim()
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        dispatch!(self, d => d.step(x, u, k, x_next))
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        dispatch!(self, d => d.jacobians(x, u, k, a, b))
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        dispatch!(self, d => d.second_derivatives(x, u, k, w, out))
     }
 }

@@ -1,16 +1,31 @@
-//! The stages of one ILQR iteration, callable one at a time — for
-//! benchmarking and profiling (what the `benches/` of this repository time).
+//! The stages an iteration is made of, each with explicit inputs and
+//! outputs in the shared workspace:
+//!
+//! - `linearize`: dynamics Jacobians and cost expansion along the nominal
+//!   (eq. 3), and the gradient by the adjoint recursion;
+//! - `backward_pass` (with its fixed-size path `backward_fixed` and the
+//!   box QP `box_qp`): the Riccati-like recursion of eq. (13)–(18) with
+//!   Levenberg–Marquardt `regularization`;
+//! - `forward_pass`: rollouts on the nonlinear system and the line search.
+//!
+//! Methods (`crate::methods`) compose them. [`IterationStages`] runs
+//! ILQR's stages one at a time, for benchmarking and profiling.
 
-use crate::backward_pass::Expected;
-use crate::cost::Cost;
-use crate::driver::Regularization;
-use crate::dynamics::Dynamics;
+pub(crate) mod backward_fixed;
+pub(crate) mod backward_pass;
+pub(crate) mod box_qp;
+pub(crate) mod forward_pass;
+pub(crate) mod linearize;
+pub(crate) mod regularization;
+
 use crate::error::Error;
-use crate::options::Options;
-use crate::problem::Problem;
-use crate::solution::Evaluations;
+use crate::options::{Method, Options};
+use crate::problem::bounds::clamp_controls;
+use crate::problem::counted::Counted;
+use crate::problem::{Cost, Dynamics, Problem};
 use crate::workspace::Workspace;
-use crate::{derivatives, forward_pass, ilqr};
+use backward_pass::{regularized_backward_pass, Expansion, Expected};
+use regularization::Regularization;
 
 /// One ILQR iteration split into its stages, around a fixed nominal
 /// trajectory: [`linearize`](Self::linearize) (derivatives along the
@@ -50,8 +65,8 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
             problem.bounds.as_ref(),
         );
         ws.us.copy_from_slice(u);
-        crate::workspace::clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
-        let cost = problem.rollout_into(&ws.us, &mut ws.xs)?;
+        clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
+        let cost = forward_pass::rollout(&Counted::new(problem), &mut ws.us, &mut ws.xs)?;
         Ok(Self {
             problem,
             ws,
@@ -68,23 +83,21 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
 
     /// Dynamics Jacobians and cost derivatives at every knot.
     pub fn linearize(&mut self) -> Result<(), Error> {
-        derivatives::linearize(self.problem, &mut self.ws, &mut Evaluations::default())?;
+        linearize::linearize(&Counted::new(self.problem), &mut self.ws)?;
         Ok(())
     }
 
-    /// The backward pass (with regularisation retries); returns the
-    /// predicted reduction of a full step.
+    /// The backward pass (with regularisation retries; DDP's expansion if
+    /// the options' method is [`Method::Ddp`]); returns the predicted
+    /// reduction of a full step.
     pub fn backward_pass(&mut self) -> Result<f64, Error> {
-        let mut reg = Regularization::new(&self.options);
-        let second_order = self.options.method == crate::Method::Ddp;
-        let mut evals = Evaluations::default();
-        match ilqr::regularized_backward_pass(
-            self.problem,
-            &mut self.ws,
-            &mut reg,
-            second_order,
-            &mut evals,
-        )? {
+        let mut reg = Regularization::from_options(&self.options);
+        let expansion = match self.options.method {
+            Method::Ddp => Expansion::SecondOrder,
+            _ => Expansion::GaussNewton,
+        };
+        let p = Counted::new(self.problem);
+        match regularized_backward_pass(&p, &mut self.ws, &mut reg, expansion)? {
             Some(e) => {
                 self.expected = e;
                 Ok(e.reduction(1.0))
@@ -99,14 +112,9 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
     /// The forward passes of the line search; returns the cost of the step
     /// it accepts (the nominal's cost if none).
     pub fn line_search(&mut self) -> Result<f64, Error> {
-        let step = forward_pass::line_search(
-            self.problem,
-            &mut self.ws,
-            self.cost,
-            self.expected,
-            &self.options,
-            &mut Evaluations::default(),
-        )?;
-        Ok(step.cost)
+        let p = Counted::new(self.problem);
+        let search =
+            forward_pass::line_search(&p, &mut self.ws, self.cost, self.expected, &self.options)?;
+        Ok(search.cost)
     }
 }

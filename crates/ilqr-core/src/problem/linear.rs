@@ -1,9 +1,9 @@
 //! Linear (time-invariant or time-varying) discrete dynamics
 //! `x[k+1] = A[k] x[k] + B[k] u[k] + c[k]`, with exact derivatives.
 
-use crate::dynamics::{Dynamics, Hessians};
 use crate::error::{check_finite, Error, ModelResult};
 use crate::linalg;
+use crate::problem::dynamics::{Dynamics, Hessians};
 
 /// `x[k+1] = A[k] x[k] + B[k] u[k] + c[k]`.
 ///

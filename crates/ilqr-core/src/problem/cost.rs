@@ -1,15 +1,15 @@
-//! Problem definition, part 2: the cost
+//! The cost
 //! `J = φ(x[N]) + Σ_k l(x[k], u[k], k)` (eq. 2 in its general form).
 
-use crate::dynamics::Hessians;
 use crate::error::{check_finite, Error, ModelResult};
-use crate::finite_diff;
 use crate::linalg;
+use crate::problem::dynamics::Hessians;
+use crate::problem::finite_diff;
 
 /// A running cost `l(x, u, k)` and a terminal cost `φ(x)`.
 ///
 /// Only the values are required; gradients and Hessians default to central
-/// finite differences. Matrices are row-major (see [`crate::dynamics`]).
+/// finite differences. Matrices are row-major (see [`crate::problem::dynamics`]).
 ///
 /// ```
 /// use ilqr_core::{Cost, Hessians, ModelResult};

@@ -1,9 +1,9 @@
-//! Problem definition, part 1: the system.
+//! The system.
 //!
 //! A discrete system `x[k+1] = f(x[k], u[k], k)` (eq. 1 of Li & Todorov 2004)
 //! implements [`Dynamics`]. A continuous-time system `ẋ = F(x, u)` implements
 //! [`ContinuousDynamics`] and becomes a [`Dynamics`] through one of the
-//! discretizers of [`crate::integrators`].
+//! discretizers of [`crate::problem::integrators`].
 //!
 //! # Layout
 //! Every matrix crossing this interface is a dense **row-major** `&[f64]`:
@@ -13,7 +13,7 @@
 //! (m × n) has entry `(i, j) = ∂²/∂u_i∂x_j`.
 
 use crate::error::ModelResult;
-use crate::finite_diff;
+use crate::problem::finite_diff;
 
 /// Second-derivative blocks of a scalar function of `(x, u)`, written by the
 /// derivative methods: `xx` (n × n), `ux` (m × n, entry `(i, j)` is

@@ -5,7 +5,11 @@
 //! Products at least [`FAER_MIN_WORK`] multiply–adds go to faer's
 //! allocation-free `matmul` (views over the same slices, sequential); below
 //! that, faer's fixed cost per call (≈ 100 ns) exceeds the work and plain
-//! loops are faster (see BENCHMARKS.md and `../shared/ENGINEERING.md`).
+//! loops are faster (measured: BENCHMARKS.md, `backward_kernels`).
+//!
+//! The banded LU of the boundary-value method is in `banded`.
+
+pub(crate) mod banded;
 
 use faer::{Accum, MatMut, MatRef, Par};
 

@@ -3,8 +3,8 @@
 //! and [`Cost`](crate::Cost). Scratch comes from a per-thread pool, so these
 //! allocate nothing after their first call.
 
-use crate::dynamics::Hessians;
 use crate::error::ModelResult;
+use crate::problem::dynamics::Hessians;
 use crate::scratch::with_scratch;
 
 /// Relative step for first derivatives of a function: ε^(1/3).

@@ -17,15 +17,14 @@
 //! For a quadratic cost (eq. 2) and μ = 0 this is exactly the paper's
 //! recursion: `K` of eq. (13), and `k = −K_v v_{k+1} − K_u u_k`.
 
-use crate::backward_fixed::backward_pass_fixed;
-use crate::box_qp::box_qp;
-use crate::cost::Cost;
-use crate::dynamics::{Dynamics, Hessians};
-use crate::error::ModelError;
-use crate::finite_diff::symmetrize;
+use crate::error::{Error, ModelError};
 use crate::linalg;
-use crate::problem::Problem;
-use crate::solution::Evaluations;
+use crate::problem::counted::Counted;
+use crate::problem::finite_diff::symmetrize;
+use crate::problem::{Cost, Dynamics, Hessians};
+use crate::stages::backward_fixed::backward_pass_fixed;
+use crate::stages::box_qp::box_qp;
+use crate::stages::regularization::Regularization;
 use crate::workspace::Workspace;
 
 /// The predicted cost change of a step α is `α dv1 + α² dv2`.
@@ -51,28 +50,37 @@ pub(crate) enum BackwardFailure {
     Model(ModelError),
 }
 
+/// Which expansion of the dynamics the Q-function uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Expansion {
+    /// First order (Gauss–Newton): ILQR.
+    GaussNewton,
+    /// Second order, adding `V_x · f_xx`, `V_x · f_ux`, `V_x · f_uu`: DDP.
+    SecondOrder,
+}
+
 /// What the backward pass includes.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BackwardConfig {
     /// Regularisation μ added to the diagonal of `Q_uu`.
     pub mu: f64,
-    /// Add DDP's second-order dynamics terms.
-    pub second_order: bool,
-    /// Respect the control bounds through the box QP.
+    /// The dynamics' expansion.
+    pub expansion: Expansion,
+    /// Respect the control bounds through the box QP (else ignore them).
     pub use_bounds: bool,
 }
 
 /// Runs the backward pass over the linearisation in `ws`, writing the gains
 /// `ws.gains`, `ws.ff`.
 pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
-    p: &Problem<D, C>,
+    p: &Counted<'_, D, C>,
     ws: &mut Workspace,
     cfg: BackwardConfig,
-    evals: &mut Evaluations,
 ) -> Result<Expected, BackwardFailure> {
-    let (n, m, big_n) = (ws.n, ws.m, ws.horizon);
+    let (n, m, knots) = (ws.n, ws.m, ws.horizon);
     let boxed = cfg.use_bounds && ws.bounded;
-    if !boxed && !cfg.second_order {
+    let second_order = cfg.expansion == Expansion::SecondOrder;
+    if !boxed && !second_order {
         // fixed-size fast paths for the smallest systems (pendulum, arm)
         match (n, m) {
             (2, 1) => return backward_pass_fixed::<2, 1>(ws, cfg.mu),
@@ -80,10 +88,10 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
             _ => {}
         }
     }
-    ws.vx.copy_from_slice(&ws.lx[big_n * n..]);
-    ws.vxx.copy_from_slice(&ws.lxx[big_n * n * n..]);
+    ws.vx.copy_from_slice(&ws.lx[knots * n..]);
+    ws.vxx.copy_from_slice(&ws.lxx[knots * n * n..]);
     let mut exp = Expected { dv1: 0.0, dv2: 0.0 };
-    for k in (0..big_n).rev() {
+    for k in (0..knots).rev() {
         let a = &ws.a[k * n * n..(k + 1) * n * n];
         let b = &ws.b[k * n * m..(k + 1) * n * m];
         // Q_x, Q_u
@@ -92,30 +100,28 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         ws.qu.copy_from_slice(&ws.lu[k * m..(k + 1) * m]);
         linalg::add_matvec_t(&mut ws.qu, b, &ws.vx, n, m);
         // Q_xx, Q_ux, Q_uu
-        linalg::matmul(&mut ws.va, &ws.vxx, a, n, n, n);
-        linalg::matmul(&mut ws.vb, &ws.vxx, b, n, n, m);
+        linalg::matmul(&mut ws.vxx_a, &ws.vxx, a, n, n, n);
+        linalg::matmul(&mut ws.vxx_b, &ws.vxx, b, n, n, m);
         ws.qxx.copy_from_slice(&ws.lxx[k * n * n..(k + 1) * n * n]);
-        linalg::add_matmul_tn(&mut ws.qxx, a, &ws.va, n, n, n);
+        linalg::add_matmul_tn(&mut ws.qxx, a, &ws.vxx_a, n, n, n);
         ws.qux.copy_from_slice(&ws.lux[k * m * n..(k + 1) * m * n]);
-        linalg::add_matmul_tn(&mut ws.qux, b, &ws.va, n, m, n);
+        linalg::add_matmul_tn(&mut ws.qux, b, &ws.vxx_a, n, m, n);
         ws.quu.copy_from_slice(&ws.luu[k * m * m..(k + 1) * m * m]);
-        linalg::add_matmul_tn(&mut ws.quu, b, &ws.vb, n, m, m);
-        if cfg.second_order {
+        linalg::add_matmul_tn(&mut ws.quu, b, &ws.vxx_b, n, m, m);
+        if second_order {
             // DDP: + V_x · f_xx, V_x · f_ux, V_x · f_uu
-            p.dynamics
-                .second_derivatives(
-                    &ws.xs[k * n..(k + 1) * n],
-                    &ws.us[k * m..(k + 1) * m],
-                    k,
-                    &ws.vx,
-                    Hessians {
-                        xx: &mut ws.fxx,
-                        ux: &mut ws.fux,
-                        uu: &mut ws.fuu,
-                    },
-                )
-                .map_err(BackwardFailure::Model)?;
-            evals.second_derivatives += 1;
+            p.second_derivatives(
+                &ws.xs[k * n..(k + 1) * n],
+                &ws.us[k * m..(k + 1) * m],
+                k,
+                &ws.vx,
+                Hessians {
+                    xx: &mut ws.fxx,
+                    ux: &mut ws.fux,
+                    uu: &mut ws.fuu,
+                },
+            )
+            .map_err(BackwardFailure::Model)?;
             for (q, f) in ws.qxx.iter_mut().zip(&ws.fxx) {
                 *q += f;
             }
@@ -131,7 +137,7 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         for i in 0..m {
             ws.quu_reg[i * m + i] += cfg.mu;
         }
-        let kk = &mut ws.ff[k * m..(k + 1) * m];
+        let ff = &mut ws.ff[k * m..(k + 1) * m];
         let gain = &mut ws.gains[k * m * n..(k + 1) * m * n];
         if boxed {
             let u = &ws.us[k * m..(k + 1) * m];
@@ -140,71 +146,115 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
                 ws.du_hi[i] = ws.upper[i] - u[i];
             }
             // warm start from the previous iteration's feedforward
-            ws.tm.copy_from_slice(kk);
+            ws.tmp_m.copy_from_slice(ff);
             box_qp(
                 &mut ws.box_qp,
                 &ws.quu_reg,
                 &ws.qu,
                 &ws.du_lo,
                 &ws.du_hi,
-                &ws.tm,
+                &ws.tmp_m,
             )
             .map_err(|_| BackwardFailure::NotPositiveDefinite)?;
-            kk.copy_from_slice(&ws.box_qp.x);
+            ff.copy_from_slice(&ws.box_qp.x);
             // K: free rows −H_ff⁻¹ Q_ux,f; clamped rows 0
             gain.fill(0.0);
             let qp = &ws.box_qp;
             let nf = qp.n_free;
-            for a_ in 0..nf {
-                let i = qp.free_idx[a_];
-                for (w, q) in ws.wmn[a_ * n..(a_ + 1) * n]
+            for r in 0..nf {
+                let i = qp.free_idx[r];
+                for (w, q) in ws.tmp_mn[r * n..(r + 1) * n]
                     .iter_mut()
                     .zip(&ws.qux[i * n..(i + 1) * n])
                 {
                     *w = -q;
                 }
             }
-            linalg::cholesky_solve_rows(&qp.chol[..nf * nf], nf, &mut ws.wmn[..nf * n], n);
-            for a_ in 0..nf {
-                let i = qp.free_idx[a_];
-                gain[i * n..(i + 1) * n].copy_from_slice(&ws.wmn[a_ * n..(a_ + 1) * n]);
+            linalg::cholesky_solve_rows(&qp.chol[..nf * nf], nf, &mut ws.tmp_mn[..nf * n], n);
+            for r in 0..nf {
+                let i = qp.free_idx[r];
+                gain[i * n..(i + 1) * n].copy_from_slice(&ws.tmp_mn[r * n..(r + 1) * n]);
             }
         } else {
             linalg::cholesky(&mut ws.quu_reg, m)
                 .map_err(|_| BackwardFailure::NotPositiveDefinite)?;
             for i in 0..m {
-                kk[i] = -ws.qu[i];
+                ff[i] = -ws.qu[i];
             }
-            linalg::cholesky_solve(&ws.quu_reg, m, kk);
+            linalg::cholesky_solve(&ws.quu_reg, m, ff);
             for (g, q) in gain.iter_mut().zip(&ws.qux) {
                 *g = -q;
             }
             linalg::cholesky_solve_rows(&ws.quu_reg, m, gain, n);
         }
         // expected reduction terms
-        let kk = &ws.ff[k * m..(k + 1) * m];
+        let ff = &ws.ff[k * m..(k + 1) * m];
         let gain = &ws.gains[k * m * n..(k + 1) * m * n];
-        // tm = Q_uu k
-        ws.tm.fill(0.0);
-        linalg::add_matvec(&mut ws.tm, &ws.quu, kk, m, m);
-        exp.dv1 += linalg::dot(kk, &ws.qu);
-        exp.dv2 += 0.5 * linalg::dot(kk, &ws.tm);
+        // tmp_m = Q_uu k
+        ws.tmp_m.fill(0.0);
+        linalg::add_matvec(&mut ws.tmp_m, &ws.quu, ff, m, m);
+        exp.dv1 += linalg::dot(ff, &ws.qu);
+        exp.dv2 += 0.5 * linalg::dot(ff, &ws.tmp_m);
         // V_x = Q_x + Kᵀ (Q_uu k + Q_u) + Q_uxᵀ k
         for i in 0..m {
-            ws.tm[i] += ws.qu[i];
+            ws.tmp_m[i] += ws.qu[i];
         }
         ws.vx.copy_from_slice(&ws.qx);
-        linalg::add_matvec_t(&mut ws.vx, gain, &ws.tm, m, n);
-        linalg::add_matvec_t(&mut ws.vx, &ws.qux, kk, m, n);
+        linalg::add_matvec_t(&mut ws.vx, gain, &ws.tmp_m, m, n);
+        linalg::add_matvec_t(&mut ws.vx, &ws.qux, ff, m, n);
         // V_xx = Q_xx + Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K
-        linalg::matmul(&mut ws.wmn, &ws.quu, gain, m, m, n);
-        for (w, q) in ws.wmn.iter_mut().zip(&ws.qux) {
+        linalg::matmul(&mut ws.tmp_mn, &ws.quu, gain, m, m, n);
+        for (w, q) in ws.tmp_mn.iter_mut().zip(&ws.qux) {
             *w += q;
         }
         ws.vxx.copy_from_slice(&ws.qxx);
-        linalg::add_matmul_tn(&mut ws.vxx, gain, &ws.wmn, m, n, n);
+        linalg::add_matmul_tn(&mut ws.vxx, gain, &ws.tmp_mn, m, n, n);
         linalg::add_matmul_tn(&mut ws.vxx, &ws.qux, gain, m, n, n);
         symmetrize(&mut ws.vxx, n);
     }
     Ok(exp)
+}
+
+/// The backward pass with regularisation retries: raises μ until every
+/// `Q_uu + μI` is positive definite; `None` once μ exceeds its maximum.
+pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    ws: &mut Workspace,
+    reg: &mut Regularization,
+    expansion: Expansion,
+) -> Result<Option<Expected>, Error> {
+    loop {
+        let cfg = BackwardConfig {
+            mu: reg.mu,
+            expansion,
+            use_bounds: true,
+        };
+        match backward_pass(p, ws, cfg) {
+            Ok(e) => return Ok(Some(e)),
+            Err(BackwardFailure::Model(e)) => return Err(e.into()),
+            Err(BackwardFailure::NotPositiveDefinite) => {
+                if !reg.increase() {
+                    return Ok(None);
+                }
+            }
+        }
+    }
+}
+
+/// Feedback gains for methods that produce none (CGD, ODE): one ILQR
+/// backward pass at the nominal in `ws` (zeros if it cannot be
+/// regularised).
+pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    ws: &mut Workspace,
+    opts: &crate::options::Options,
+) -> Result<(), Error> {
+    crate::stages::linearize::linearize(p, ws)?;
+    ws.ff.fill(0.0);
+    let mut reg = Regularization::from_options(opts);
+    if regularized_backward_pass(p, ws, &mut reg, Expansion::GaussNewton)?.is_none() {
+        ws.gains.fill(0.0);
+        ws.ff.fill(0.0);
+    }
+    Ok(())
 }

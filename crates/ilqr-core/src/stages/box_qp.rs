@@ -7,6 +7,7 @@
 //! feedback gains of the free rows (the clamped rows are zero).
 
 use crate::linalg;
+use crate::problem::bounds::is_blocked;
 
 /// Workspace of [`box_qp`], sized for `m` controls.
 #[derive(Debug, Clone)]
@@ -70,8 +71,7 @@ impl BoxQp {
     fn update_free_set(&mut self, lo: &[f64], hi: &[f64]) -> bool {
         let mut changed = false;
         for i in 0..self.m {
-            let clamped = (self.x[i] <= lo[i] && self.grad[i] > 0.0)
-                || (self.x[i] >= hi[i] && self.grad[i] < 0.0);
+            let clamped = is_blocked(self.x[i], lo[i], hi[i], self.grad[i]);
             if self.free[i] == clamped {
                 changed = true;
                 self.free[i] = !clamped;

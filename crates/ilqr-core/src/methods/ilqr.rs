@@ -1,0 +1,101 @@
+//! ILQR, and DDP, which adds second-order dynamics terms to the same
+//! backward pass: linearise along the nominal (eq. 3), run the backward
+//! pass (eq. 13–18) with adaptive regularisation, line-search the forward
+//! pass on the nonlinear system, repeat.
+
+use crate::driver::{Context, Direction, End, Step};
+use crate::error::Error;
+use crate::methods::Algorithm;
+use crate::problem::{Cost, Dynamics};
+use crate::solution::Status;
+use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Expected};
+use crate::stages::forward_pass::line_search;
+use crate::stages::regularization::Regularization;
+
+/// ILQR (Gauss–Newton expansion) or DDP (second-order expansion).
+pub(crate) struct Ilqr {
+    expansion: Expansion,
+    reg: Regularization,
+    /// Whether the nominal moved since it was last linearised.
+    stale: bool,
+    gradient_norm: f64,
+    expected: Expected,
+}
+
+impl Ilqr {
+    pub(crate) fn new(expansion: Expansion) -> Self {
+        Self {
+            expansion,
+            reg: Regularization::from_options(&crate::Options::default()),
+            stale: true,
+            gradient_norm: f64::NAN,
+            expected: Expected { dv1: 0.0, dv2: 0.0 },
+        }
+    }
+}
+
+impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
+    fn start(
+        &mut self,
+        cx: &mut Context<'_, '_, D, C>,
+        cost: f64,
+        keep_regularization: bool,
+    ) -> Result<f64, Error> {
+        let kept = self.reg.mu;
+        self.reg = Regularization::from_options(cx.opts);
+        if keep_regularization {
+            self.reg.mu = kept;
+        }
+        self.stale = true;
+        Ok(cost)
+    }
+
+    /// Linearisation (if the nominal moved) and the regularised backward
+    /// pass, whose gains belong to the current nominal even when the
+    /// solve stops here.
+    fn direction(&mut self, cx: &mut Context<'_, '_, D, C>, _: f64) -> Result<Direction, Error> {
+        if self.stale {
+            self.gradient_norm = cx.linearize()?;
+            self.stale = false;
+        }
+        let expected = regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.expansion)?;
+        let mut dir = Direction::at(self.gradient_norm);
+        dir.regularization = self.reg.mu;
+        match expected {
+            Some(e) => {
+                self.expected = e;
+                dir.predicted = Some(e.reduction(1.0));
+            }
+            None => dir.failure = Some(Status::NoDescent),
+        }
+        Ok(dir)
+    }
+
+    /// The line search; μ shrinks after an accepted step and grows after a
+    /// rejected one, until it exceeds its maximum.
+    fn step(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64) -> Result<Step, Error> {
+        let search = line_search(cx.p, cx.ws, cost, self.expected, cx.opts)?;
+        Ok(match search.alpha {
+            Some(alpha) => {
+                std::mem::swap(&mut cx.ws.xs, &mut cx.ws.xs_new);
+                std::mem::swap(&mut cx.ws.us, &mut cx.ws.us_new);
+                self.reg.decrease();
+                self.stale = true;
+                Step::accepted(search.cost, alpha, search.expected)
+            }
+            None => {
+                let failure = (!self.reg.increase()).then_some(Status::NoDescent);
+                Step::rejected(cost, search.expected, failure)
+            }
+        })
+    }
+
+    /// Gains and gradient of the final nominal, if it moved after its last
+    /// backward pass (an observer stopped the solve).
+    fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, mut end: End) -> Result<End, Error> {
+        if self.stale {
+            end.gradient_norm = self.direction(cx, end.cost)?.gradient_norm;
+        }
+        Ok(end)
+    }
+}

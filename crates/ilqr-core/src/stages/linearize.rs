@@ -1,0 +1,100 @@
+//! Derivatives along the nominal trajectory — the linearisation of eq. (3)
+//! and the cost's quadratic expansion — and the gradient of the total cost
+//! with respect to the control sequence by the adjoint (costate) recursion.
+
+use crate::error::ModelResult;
+use crate::linalg;
+use crate::problem::bounds::is_blocked;
+use crate::problem::counted::Counted;
+use crate::problem::{Cost, Dynamics, Hessians};
+use crate::workspace::Workspace;
+
+/// Fills `A[k]`, `B[k]` (eq. 3) and the cost derivatives at every knot of
+/// the nominal trajectory `ws.xs`, `ws.us`.
+pub(crate) fn linearize<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    ws: &mut Workspace,
+) -> ModelResult<()> {
+    let (n, m, knots) = (ws.n, ws.m, ws.horizon);
+    for k in 0..knots {
+        let x = &ws.xs[k * n..(k + 1) * n];
+        let u = &ws.us[k * m..(k + 1) * m];
+        p.jacobians(
+            x,
+            u,
+            k,
+            &mut ws.a[k * n * n..(k + 1) * n * n],
+            &mut ws.b[k * n * m..(k + 1) * n * m],
+        )?;
+        p.running_derivatives(
+            x,
+            u,
+            k,
+            &mut ws.lx[k * n..(k + 1) * n],
+            &mut ws.lu[k * m..(k + 1) * m],
+            Hessians {
+                xx: &mut ws.lxx[k * n * n..(k + 1) * n * n],
+                ux: &mut ws.lux[k * m * n..(k + 1) * m * n],
+                uu: &mut ws.luu[k * m * m..(k + 1) * m * m],
+            },
+        )?;
+    }
+    p.terminal_derivatives(
+        &ws.xs[knots * n..],
+        &mut ws.lx[knots * n..],
+        &mut ws.lxx[knots * n * n..],
+    )
+}
+
+/// Gradient of the total cost with respect to every control by the adjoint
+/// recursion of the Maximum Principle ([`adjoint`]), written to `ws.grad`.
+/// Returns the infinity norm of the gradient projected onto the bounds
+/// ([`projected_norm`]).
+pub(crate) fn adjoint_gradient(ws: &mut Workspace) -> f64 {
+    adjoint(ws, |_, _| {});
+    projected_norm(ws)
+}
+
+/// The adjoint recursion along the linearisation in `ws`: `λ_N = φ_x`,
+/// `g_k = l_u + B_kᵀ λ_{k+1}`, `λ_k = l_x + A_kᵀ λ_{k+1}`; writes the
+/// gradient `g` to `ws.grad` and shows each costate `λ_k`, k = N … 1, to
+/// `costate(k, λ_k)`.
+pub(crate) fn adjoint(ws: &mut Workspace, mut costate: impl FnMut(usize, &[f64])) {
+    let (n, m, knots) = (ws.n, ws.m, ws.horizon);
+    ws.costate.copy_from_slice(&ws.lx[knots * n..]);
+    for k in (0..knots).rev() {
+        costate(k + 1, &ws.costate);
+        let g = &mut ws.grad[k * m..(k + 1) * m];
+        g.copy_from_slice(&ws.lu[k * m..(k + 1) * m]);
+        linalg::add_matvec_t(g, &ws.b[k * n * m..(k + 1) * n * m], &ws.costate, n, m);
+        ws.costate_prev.copy_from_slice(&ws.lx[k * n..(k + 1) * n]);
+        linalg::add_matvec_t(
+            &mut ws.costate_prev,
+            &ws.a[k * n * n..(k + 1) * n * n],
+            &ws.costate,
+            n,
+            n,
+        );
+        std::mem::swap(&mut ws.costate, &mut ws.costate_prev);
+    }
+}
+
+/// Infinity norm of the gradient `ws.grad` projected onto the bounds at
+/// `ws.us`: blocked components ([`is_blocked`]) count 0.
+pub(crate) fn projected_norm(ws: &Workspace) -> f64 {
+    projected_norm_of(&ws.grad, &ws.us, &ws.lower, &ws.upper)
+}
+
+/// Infinity norm of the gradient `grad` at the controls `us` projected onto
+/// the bounds `lower`, `upper` (of one control).
+pub(crate) fn projected_norm_of(grad: &[f64], us: &[f64], lower: &[f64], upper: &[f64]) -> f64 {
+    let m = lower.len();
+    let mut norm = 0.0f64;
+    for (i, (g, u)) in grad.iter().zip(us).enumerate() {
+        let j = i % m;
+        if !is_blocked(*u, lower[j], upper[j], *g) {
+            norm = norm.max(g.abs());
+        }
+    }
+    norm
+}

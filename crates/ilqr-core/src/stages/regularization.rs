@@ -1,0 +1,94 @@
+//! Levenberg–Marquardt regularisation: the μ added to the diagonal of a
+//! Hessian block (ILQR's and DDP's `Q_uu`, ODE's `H_uu`) until it is
+//! positive definite, and its schedule.
+
+use crate::options::Options;
+
+/// How μ grows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Schedule {
+    /// Tassa, Erez & Todorov (2012): μ grows and shrinks geometrically with
+    /// an accelerating factor δ (`δ ← max(f, δ f)`, `μ ← max(μ_min, μ δ)`).
+    Accelerating,
+    /// Plain doubling-type growth `μ ← max(μ_min, f μ)`, no memory.
+    Geometric,
+}
+
+/// The regularisation μ and its schedule.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Regularization {
+    /// The current μ.
+    pub mu: f64,
+    delta: f64,
+    factor: f64,
+    min: f64,
+    max: f64,
+    schedule: Schedule,
+}
+
+impl Regularization {
+    /// ILQR's and DDP's: Tassa's schedule with the options' μ settings.
+    pub(crate) fn from_options(opts: &Options) -> Self {
+        Self::new(
+            opts.mu_init,
+            opts.mu_min,
+            opts.mu_max,
+            opts.mu_factor,
+            Schedule::Accelerating,
+        )
+    }
+
+    /// μ starting at `init`, growing by `factor` from at least `min` up to
+    /// `max`.
+    pub(crate) fn new(init: f64, min: f64, max: f64, factor: f64, schedule: Schedule) -> Self {
+        Self {
+            mu: init,
+            delta: 1.0,
+            factor,
+            min,
+            max,
+            schedule,
+        }
+    }
+
+    /// Increases μ; returns false once it exceeds its maximum.
+    pub(crate) fn increase(&mut self) -> bool {
+        self.delta = match self.schedule {
+            Schedule::Accelerating => self.factor.max(self.delta * self.factor),
+            Schedule::Geometric => self.factor,
+        };
+        self.mu = self.min.max(self.mu * self.delta);
+        self.mu <= self.max
+    }
+
+    /// Decreases μ (to 0 below its minimum).
+    pub(crate) fn decrease(&mut self) {
+        self.delta = (1.0 / self.factor).min(self.delta / self.factor);
+        self.mu *= self.delta;
+        if self.mu < self.min {
+            self.mu = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schedules() {
+        let mut tassa = Regularization::new(0.0, 1e-6, 1e-3, 2.0, Schedule::Accelerating);
+        let mut seen = Vec::new();
+        while tassa.increase() {
+            seen.push(tassa.mu);
+        }
+        // μ_min, then ×4, ×8, ×16, … until past μ_max
+        assert_eq!(seen, [1e-6, 4e-6, 3.2e-5, 5.12e-4]);
+        let mut plain = Regularization::new(0.0, 1.0, 8.0, 2.0, Schedule::Geometric);
+        let mut seen = Vec::new();
+        while plain.increase() {
+            seen.push(plain.mu);
+        }
+        assert_eq!(seen, [1.0, 2.0, 4.0, 8.0]);
+    }
+}
