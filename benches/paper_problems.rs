@@ -7,14 +7,6 @@ use ilqr::core::{Cost, Dynamics, Method, Options, Problem, Solver};
 use std::hint::black_box;
 use std::time::Duration;
 
-const METHODS: [Method; 5] = [
-    Method::Ilqr,
-    Method::IlqrPaper,
-    Method::Ddp,
-    Method::Cgd,
-    Method::Ode,
-];
-
 fn bench_problem<D: Dynamics, C: Cost>(
     c: &mut Criterion,
     name: &str,
@@ -25,7 +17,7 @@ fn bench_problem<D: Dynamics, C: Cost>(
     group.sample_size(10);
     group.warm_up_time(Duration::from_millis(500));
     group.measurement_time(Duration::from_secs(2));
-    for method in METHODS {
+    for method in Method::ALL {
         let options = Options {
             method,
             max_iter: 3000,

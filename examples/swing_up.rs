@@ -31,13 +31,7 @@ fn main() -> Result<(), ilqr::core::Error> {
     let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt)?;
     let problem = Problem::new(Euler::new(Pendulum, dt)?, cost, vec![PI, 0.0], 200)?;
     let mut solver = Solver::new(&problem)?;
-    for method in [
-        Method::Ilqr,
-        Method::Ddp,
-        Method::IlqrPaper,
-        Method::Cgd,
-        Method::Ode,
-    ] {
+    for method in Method::ALL {
         println!("\n== {} ==", method.name());
         let options = Options {
             method,

@@ -17,7 +17,7 @@ fn run<D: Dynamics, C: Cost>(p: &Problem<D, C>, u0: &[f64], method: Method) -> S
 fn assert_same_optimum<D: Dynamics, C: Cost>(name: &str, p: &Problem<D, C>, u0: &[f64]) {
     let ilqr = run(p, u0, Method::Ilqr);
     assert!(ilqr.status.is_converged(), "{name}: {:?}", ilqr.status);
-    for method in [Method::Ddp, Method::Cgd, Method::Ode, Method::IlqrPaper] {
+    for method in Method::ALL {
         let sol = run(p, u0, method);
         let rel = (sol.cost - ilqr.cost).abs() / ilqr.cost;
         assert!(
@@ -50,13 +50,7 @@ fn muscle_arm_methods_reach_local_optima_within_bounds() {
     let u0 = s.initial_controls();
     let ilqr = run(&p, &u0, Method::Ilqr);
     assert!(ilqr.status.is_converged(), "{:?}", ilqr.status);
-    for method in [
-        Method::Ilqr,
-        Method::Ddp,
-        Method::Cgd,
-        Method::IlqrPaper,
-        Method::Ode,
-    ] {
+    for method in Method::ALL {
         let sol = run(&p, &u0, method);
         // bounds hold exactly for every method, converged or not
         assert!(

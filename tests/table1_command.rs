@@ -20,7 +20,7 @@ fn table1_prints_every_problem_and_method() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     for problem in ["torque arm", "muscle arm", "pendulum"] {
-        for method in ["ode", "cgd", "ddp", "ilqr", "ilqr-paper"] {
+        for method in ilqr::core::Method::ALL.map(|m| m.name()) {
             let row = text
                 .lines()
                 .find(|l| method_of(l, problem) == Some(method))
@@ -39,7 +39,7 @@ fn table1_prints_every_problem_and_method() {
         .collect();
     assert_eq!(ilqr_rows.len(), 3);
     assert!(
-        ilqr_rows.iter().all(|l| l.contains("conv(")),
+        ilqr_rows.iter().all(|l| l.contains("converged_")),
         "{ilqr_rows:?}"
     );
     let bad = Command::new(env!("CARGO_BIN_EXE_table1"))
@@ -47,4 +47,29 @@ fn table1_prints_every_problem_and_method() {
         .output()
         .expect("table1 runs");
     assert!(!bad.status.success());
+    // the columns line up whatever the time units: in every row the
+    // status starts where the header's "status" does, and every row is as
+    // wide as the header
+    let chars_before = |l: &str, pat: &str| l.find(pat).map(|b| l[..b].chars().count());
+    let header = text.lines().find(|l| l.starts_with("problem")).unwrap();
+    for line in text.lines().filter(|l| {
+        ["torque arm", "muscle arm", "pendulum"]
+            .iter()
+            .any(|p| method_of(l, p).is_some())
+    }) {
+        let status = status_word(line);
+        assert_eq!(
+            chars_before(line, &format!("  {status} ")).map(|c| c + 2),
+            chars_before(header, "status"),
+            "{line}"
+        );
+        assert_eq!(line.chars().count(), header.chars().count(), "{line}");
+    }
+}
+
+/// The status name in a row.
+fn status_word(line: &str) -> &str {
+    line.split_whitespace()
+        .find(|w| ilqr::core::Status::ALL.iter().any(|s| s.name() == *w))
+        .unwrap_or("")
 }

@@ -44,14 +44,6 @@ const PAPER: [(&str, [PaperCell; 4]); 3] = [
     ),
 ];
 
-const METHODS: [Method; 5] = [
-    Method::Ode,
-    Method::Cgd,
-    Method::Ddp,
-    Method::Ilqr,
-    Method::IlqrPaper,
-];
-
 struct Row {
     method: Method,
     times: Vec<f64>,
@@ -106,14 +98,17 @@ fn run<D: Dynamics, C: Cost>(
     })
 }
 
+/// A time in a fixed width (value in 6 characters, unit in 2), so that
+/// the columns stay aligned whatever the unit.
 fn fmt_time(t: f64) -> String {
-    if t < 1e-3 {
-        format!("{:.1} µs", t * 1e6)
+    let (value, unit) = if t < 1e-3 {
+        (format!("{:.1}", t * 1e6), "µs")
     } else if t < 1.0 {
-        format!("{:.2} ms", t * 1e3)
+        (format!("{:.2}", t * 1e3), "ms")
     } else {
-        format!("{t:.2} s")
-    }
+        (format!("{t:.2}"), "s")
+    };
+    format!("{value:>6} {unit:<2}")
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -135,7 +130,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut tables = Vec::new();
     for (name, _) in PAPER {
         let mut rows = Vec::new();
-        for method in METHODS {
+        for method in Method::ALL {
             let row = match name {
                 "torque arm" => run(
                     &torque.problem()?,
@@ -169,7 +164,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("(relative cost change < 1e-12 or projected gradient < 1e-9 of its initial value; ≤ 3000 iterations)\n");
     println!(
-        "{:<11} {:<10} {:>11} {:>19} {:>6} {:>14} {:>9}  {:<10} {:>13} {:>9} {:>10}",
+        "{:<11} {:<10} {:>9} {:>23} {:>6} {:>14} {:>9}  {:<18} {:>13} {:>9} {:>10}",
         "problem",
         "method",
         "time",
@@ -218,17 +213,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 Some((t, _)) => format!("{:.0}", t / med),
                 None => "–".into(),
             };
-            let status = match row.status {
-                Status::ConvergedCost => "conv(cost)",
-                Status::ConvergedGradient => "conv(grad)",
-                Status::MaxIterations => "max-iter",
-                Status::NoDescent => "no-descent",
-                Status::Diverged => "diverged",
-                Status::NonFinite => "non-finite",
-                _ => "stopped",
-            };
             println!(
-                "{:<11} {:<10} {:>11} {:>19} {:>6} {:>14.8e} {:>9.1e}  {:<10} {:>13} {:>9} {:>10}",
+                "{:<11} {:<10} {:>9} {:>23} {:>6} {:>14.8e} {:>9.1e}  {:<18} {:>13} {:>9} {:>10}",
                 name,
                 row.method.name(),
                 fmt_time(med),
@@ -236,7 +222,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 row.iterations,
                 row.cost,
                 row.error,
-                status,
+                row.status.name(),
                 paper_txt,
                 speedup,
                 vs_paper

@@ -1,14 +1,15 @@
 #![allow(clippy::needless_range_loop)]
 //! The iteration loop allocates nothing: a counting global allocator sees
 //! the same count after every iteration from the second on, for each
-//! method, with and without bounds, and with finite-difference derivatives.
+//! method, with and without bounds, and with finite-difference derivatives;
+//! and a solver's second solve allocates only the buffers of its result.
 
 mod common;
 
 use common::{Pendulum, Wobbly};
 use ilqr_core::{
     Bounds, Euler, IterationRecord, Method, ObserverAction, Options, Problem, QuadraticCost, Rk4,
-    Solver,
+    Solver, WarmStart,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -88,13 +89,7 @@ fn no_allocation_per_iteration_after_the_first() {
     .unwrap()
     .with_bounds(Bounds::new(vec![-0.5, f64::NEG_INFINITY], vec![0.5, 1.0]).unwrap())
     .unwrap();
-    for method in [
-        Method::Ilqr,
-        Method::Ddp,
-        Method::IlqrPaper,
-        Method::Cgd,
-        Method::Ode,
-    ] {
+    for method in Method::ALL {
         for (name, seen) in [
             ("pendulum", counts(&pendulum, method)),
             ("bounded pendulum", counts(&bounded, method)),
@@ -110,5 +105,50 @@ fn no_allocation_per_iteration_after_the_first() {
                 "{name} {method:?}: allocation counts {seen:?}"
             );
         }
+    }
+}
+
+/// The buffers of a [`ilqr_core::Solution`]: states, controls, gains,
+/// feedforward, cost history and trace.
+const RESULT_BUFFERS: usize = 6;
+
+#[test]
+fn a_second_solve_allocates_only_its_result() {
+    let dt = 0.01;
+    let cost =
+        QuadraticCost::diagonal(&[0.1; 3], &[0.1, 0.1], &[1.0; 3], &[0.5, 0.0, 0.2], dt).unwrap();
+    let problem = Problem::new(
+        Rk4::new(Wobbly { exact: false }, dt).unwrap(),
+        cost,
+        vec![0.1, 0.0, 0.0],
+        40,
+    )
+    .unwrap()
+    .with_bounds(Bounds::new(vec![-0.5, f64::NEG_INFINITY], vec![0.5, 1.0]).unwrap())
+    .unwrap();
+    let mut solver = Solver::new(&problem).unwrap();
+    for method in Method::ALL {
+        let options = Options {
+            method,
+            max_iter: 20,
+            ..Options::default()
+        };
+        let first = solver.solve(None, &options).unwrap();
+        let before = allocations();
+        let again = solver.solve(None, &options).unwrap();
+        let used = allocations() - before;
+        assert_eq!(used, RESULT_BUFFERS, "{method}: {used} allocations");
+        assert_eq!(again.controls, first.controls, "{method}");
+        // a warm start from the solution, keeping gains and μ, too
+        let warm = WarmStart {
+            gains: true,
+            regularization: true,
+        };
+        let before = allocations();
+        solver
+            .solve_from(&first.states, &first.controls, warm, &options)
+            .unwrap();
+        let used = allocations() - before;
+        assert_eq!(used, RESULT_BUFFERS, "{method} warm: {used} allocations");
     }
 }

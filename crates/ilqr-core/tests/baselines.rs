@@ -11,14 +11,6 @@ use ilqr_core::{
 };
 use std::f64::consts::PI;
 
-const ALL: [Method; 5] = [
-    Method::Ilqr,
-    Method::Ddp,
-    Method::IlqrPaper,
-    Method::Cgd,
-    Method::Ode,
-];
-
 fn run<D: ilqr_core::Dynamics, C: ilqr_core::Cost>(p: &Problem<D, C>, method: Method) -> Solution {
     let max_iter = if method == Method::Cgd { 3000 } else { 200 };
     solve(
@@ -98,7 +90,7 @@ fn every_method_reaches_the_same_optimum() {
         let p = pendulum(bounded);
         let reference = run(&p, Method::Ilqr);
         assert!(reference.status.is_converged());
-        for method in ALL {
+        for method in Method::ALL {
             let sol = run(&p, method);
             let rel = (sol.cost - reference.cost).abs() / reference.cost;
             if bounded && method == Method::IlqrPaper {
