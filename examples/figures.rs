@@ -1,5 +1,5 @@
 //! The paper's Figs. 2A, 2B, 2C and 3 as SVG pictures, from our solver on
-//! the MODELS.md problems:
+//! the problems of docs/models.md:
 //!
 //! - `fig2a_torque_arm.svg`: joint angles of the torque-controlled arm's
 //!   optimal reach;

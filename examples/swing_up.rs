@@ -9,7 +9,7 @@ use ilqr::core::{
 };
 use std::f64::consts::PI;
 
-/// θ measured from upright; m = l = 1, g = 9.8, μ = 0.01 (MODELS.md).
+/// θ measured from upright; m = l = 1, g = 9.8, μ = 0.01 (docs/models.md, section 1).
 struct Pendulum;
 
 impl ContinuousDynamics for Pendulum {

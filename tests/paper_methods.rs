@@ -1,4 +1,4 @@
-//! Every method on the paper's three problems (MODELS.md) from their default
+//! Every method on the paper's three problems (docs/models.md) from their default
 //! starts: the same optimum (or a documented, asserted different local
 //! minimum), bounds holding exactly, statuses that say what happened.
 

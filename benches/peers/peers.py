@@ -11,11 +11,11 @@ zero controls, i.e. the same feasible start as ours):
 * ``lq_n_m_N``: ``ilqr::bench_problems::lq_problem(n, m, N)``, rebuilt here
   from the same SplitMix64 values: x' = A x + B u, running cost
   dt·½[xᵀQx + uᵀRu], terminal ½xᵀQf x (target 0).
-* ``torque_arm_sie``: MODELS.md section 2 without friction (B = 0),
+* ``torque_arm_sie``: docs/models.md section 2 without friction (B = 0),
   semi-implicit Euler (v' = v + dt a, q' = q + dt v'), N = 50, dt = 0.01.
   Crocoddyl: a Pinocchio 2-link planar model (gravity 0, horizontal plane)
   with DifferentialActionModelFreeFwdDynamics + IntegratedActionModelEuler.
-* ``pendulum_euler`` / ``pendulum_sie``: the swing-up (MODELS.md section 1,
+* ``pendulum_euler`` / ``pendulum_sie``: the swing-up (docs/models.md section 1,
   T = 2 s) with explicit / semi-implicit Euler; CasADi only, because
   Crocoddyl has no joint damping (the model has μ = 0.01).
 
@@ -513,7 +513,7 @@ def run_casadi(
 
 def arm_dynamics_check(p: Problem) -> float:
     """Largest state difference between the Pinocchio/Crocoddyl rollout and
-    the CasADi (MODELS.md formulas) rollout of the check controls."""
+    the CasADi (docs/models.md formulas) rollout of the check controls."""
     if crocoddyl is None:
         return float("nan")
     us = p.check_controls()
@@ -718,7 +718,7 @@ def main() -> int:
     if arm:
         arm_note = (
             "Torque arm: largest state difference between the Pinocchio (Crocoddyl) and the "
-            "MODELS.md-formula (CasADi) rollouts of the check controls: "
+            "docs/models.md-formula (CasADi) rollouts of the check controls: "
             f"{arm_dynamics_check(arm[0]):.1e}."
         )
     stamp = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")

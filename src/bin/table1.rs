@@ -1,5 +1,5 @@
 //! Re-runs Table 1 of Li & Todorov (2004): every method (ODE, CGD, DDP,
-//! ILQR, and the paper's literal ILQR) on the three problems of MODELS.md,
+//! ILQR, and the paper's literal ILQR) on the three problems of docs/models.md,
 //! from their default starts, with one stopping rule for all. Prints the
 //! median solve time over repeated solves, iterations, final cost and
 //! terminal error beside the paper's Matlab figures.

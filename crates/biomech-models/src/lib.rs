@@ -12,12 +12,15 @@
 //!
 //! Each is a [`ContinuousDynamics`](ilqr_core::ContinuousDynamics) with exact,
 //! hand-derived Jacobians. Parameters are plain data structs whose defaults
-//! are the values of the project's `MODELS.md`; values that the paper does
-//! not give are marked **\[assumed\]** in their docs.
+//! are the paper's values; values that the paper does not give are marked
+//! **\[assumed\]** in their docs, and each is a public field with that value
+//! as its default. The repository's `docs/models.md` lists every number with
+//! its source.
 //!
-//! The problems of the paper, with everything `MODELS.md` fixes (time step,
-//! discretizer, cost, start, horizon, bounds, initial controls), are built by
-//! [`PendulumSwingUp`], [`TorqueArmReach`] and [`MuscleArmReach`].
+//! The problems of the paper, with everything the paper leaves open fixed
+//! (time step, discretizer, cost, start, horizon, bounds, initial controls),
+//! are built by [`PendulumSwingUp`], [`TorqueArmReach`] and
+//! [`MuscleArmReach`].
 //!
 //! ```
 //! use biomech_models::TorqueArmReach;

@@ -359,9 +359,11 @@ impl TensionParams {
 }
 
 /// Muscle data of the 6-muscle arm: geometry, strength, operating ranges,
-/// tension curves and activation dynamics. Defaults are `MODELS.md`'s.
+/// tension curves and activation dynamics. Defaults are the paper's values
+/// where it gives them (the repository's `docs/models.md`, section 3, lists
+/// each with its source).
 ///
-/// **Assumptions** (documented in `MODELS.md`, not in the paper):
+/// **Assumptions** (not in the paper):
 /// - the moment-arm constants `(a, b, c)` are the fit by Van Wouwe, Ting &
 ///   De Groote (2022, PLoS Comput Biol 18(6): e1009338) to the Todorov & Li
 ///   moment-arm figure — **\[assumed, best available\]**;

@@ -1,6 +1,7 @@
-//! The paper's three optimal control problems, fixed as in `MODELS.md`,
-//! as settings structs with plain public fields: change any field, then call
-//! `problem()`.
+//! The paper's three optimal control problems, with every number the paper
+//! leaves open fixed (the repository's `docs/models.md` lists them all with
+//! their sources), as settings structs with plain public fields: change any
+//! field, then call `problem()`.
 
 use ilqr_core::{Bounds, Discretized, Integrator, Problem, QuadraticCost};
 
@@ -21,14 +22,15 @@ fn check_common(dt: f64, horizon: usize, r: f64) -> Result<(), BiomechError> {
     Ok(())
 }
 
-/// The pendulum swing-up of section 3.3 (eq. 35), as `MODELS.md` fixes it.
+/// The pendulum swing-up of section 3.3 (eq. 35), with the defaults of the
+/// repository's `docs/models.md` (section 1).
 ///
 /// Cost `½ (w1 x1(T)² + w2 x2(T)²) + ½ Σ dt r u²` around `target`, control
 /// unbounded.
 ///
-/// **Assumptions** (not in the paper; `MODELS.md`): `dt = 0.01` s with
-/// explicit Euler, `T = 2` s (`horizon = 200`), start hanging straight down
-/// at rest `x0 = (π, 0)` (the paper's S2). Fig. 2C's other starts are
+/// **Assumptions** (not in the paper): `dt = 0.01` s with explicit Euler,
+/// `T = 2` s (`horizon = 200`), start hanging straight down at rest
+/// `x0 = (π, 0)` (the paper's S2). Fig. 2C's other starts are
 /// [`PendulumSwingUp::start_grid`] over `θ ∈ [−π, π]`, `θ̇ ∈ [−4, 4]`
 /// (also an assumption).
 ///
@@ -141,14 +143,14 @@ impl PendulumSwingUp {
     }
 }
 
-/// The torque-controlled arm reach of section 3.1 (eq. 29), as `MODELS.md`
-/// fixes it: cost `½ |θ(T) − θ*|² + ½ w_v |θ̇(T)|² + ½ Σ dt r τᵀτ`, torques
-/// unbounded.
+/// The torque-controlled arm reach of section 3.1 (eq. 29), with the
+/// defaults of the repository's `docs/models.md` (section 2): cost
+/// `½ |θ(T) − θ*|² + ½ w_v |θ̇(T)|² + ½ Σ dt r τᵀτ`, torques unbounded.
 ///
-/// **Assumptions** (not in the paper; `MODELS.md`): `dt = 0.01` s with
-/// explicit Euler, `T = 0.5` s (`horizon = 50`), start at rest at
-/// `θ0 = (0.2, 0.5)` rad. The terminal velocity weight `w_v` is an
-/// extension, default 0 (the paper's cost).
+/// **Assumptions** (not in the paper): `dt = 0.01` s with explicit Euler,
+/// `T = 0.5` s (`horizon = 50`), start at rest at `θ0 = (0.2, 0.5)` rad.
+/// The terminal velocity weight `w_v` is an extension, default 0 (the
+/// paper's cost).
 ///
 /// ```
 /// use biomech_models::TorqueArmReach;
@@ -226,14 +228,15 @@ impl TorqueArmReach {
     }
 }
 
-/// The muscle-arm reach of section 3.2 (eq. 32), as `MODELS.md` fixes it:
-/// cost `½ |θ(T) − θ*|² + ½ w_v |θ̇(T)|² + ½ Σ dt r uᵀu`, controls bounded
-/// in `[u_min, u_max]^6`.
+/// The muscle-arm reach of section 3.2 (eq. 32), with the defaults of the
+/// repository's `docs/models.md` (section 3.7): cost
+/// `½ |θ(T) − θ*|² + ½ w_v |θ̇(T)|² + ½ Σ dt r uᵀu`, controls bounded in
+/// `[u_min, u_max]^6`.
 ///
-/// **Assumptions** (not in the paper; `MODELS.md`): `dt = 0.01` s with
-/// explicit Euler, `T = 0.5` s (`horizon = 50`), start at rest with zero
-/// activation at `θ0 = (0.2, 0.5)` rad, controls bounded in `[0, 1]^6`
-/// (`A(a, l)` is undefined for `a < 0`, and neural input is non-negative).
+/// **Assumptions** (not in the paper): `dt = 0.01` s with explicit Euler,
+/// `T = 0.5` s (`horizon = 50`), start at rest with zero activation at
+/// `θ0 = (0.2, 0.5)` rad, controls bounded in `[0, 1]^6` (`A(a, l)` is
+/// undefined for `a < 0`, and neural input is non-negative).
 /// The terminal velocity weight `w_v` is an extension, default 0.
 ///
 /// The default initial control is the paper's "poor initial control" of

@@ -1,4 +1,4 @@
-//! The whole-rollout check values of MODELS.md.
+//! The check values of docs/models.md (section 4, and k, l(θ*), F_V of section 3).
 use biomech_models::{PendulumSwingUp, TorqueArmReach};
 
 #[test]

@@ -1,5 +1,5 @@
 //! An independent forward-mode dual-number implementation of the muscle arm
-//! (written from MODELS.md, generic over `num_dual::DualNum`): its Jacobian
+//! (written from docs/models.md, generic over `num_dual::DualNum`): its Jacobian
 //! must equal the library's hand-derived one to rounding, and the two are
 //! timed against each other (`cargo test --release -- --ignored --nocapture`).
 mod common;
