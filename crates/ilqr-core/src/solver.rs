@@ -251,7 +251,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             Init::Warm(xs, us, warm) => {
                 check_len("xs", xs, ws.xs.len())?;
                 check_finite("xs", xs)?;
-                self.problem.check_controls(us)?;
+                check_len("us", us, ws.us.len())?;
+                check_finite("us", us)?;
                 ws.xs.copy_from_slice(xs);
                 ws.us.copy_from_slice(us);
                 if !warm.gains {
