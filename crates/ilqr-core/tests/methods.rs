@@ -27,6 +27,14 @@ fn options(method: Method) -> Options {
     }
 }
 
+/// The paper's pendulum swing-up over 1 s.
+fn swing_up() -> Problem<Euler<Pendulum>, QuadraticCost> {
+    let dt = 0.01;
+    let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt).unwrap();
+    let x0 = vec![std::f64::consts::PI, 0.0];
+    Problem::new(Euler::new(Pendulum, dt).unwrap(), cost, x0, 100).unwrap()
+}
+
 /// The costs of the accepted iterations never increase (methods whose every
 /// step is a descent step, and every method on an LQ problem).
 fn assert_monotone(name: &str, method: Method, sol: &Solution) {
@@ -113,15 +121,7 @@ fn every_method_holds_the_bounds_exactly() {
 
 #[test]
 fn descent_methods_never_raise_the_cost_on_a_nonlinear_problem() {
-    let dt = 0.01;
-    let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt).unwrap();
-    let problem = Problem::new(
-        Euler::new(Pendulum, dt).unwrap(),
-        cost,
-        vec![std::f64::consts::PI, 0.0],
-        100,
-    )
-    .unwrap();
+    let problem = swing_up();
     for method in Method::ALL {
         let sol = Solver::new(&problem)
             .unwrap()
@@ -141,15 +141,7 @@ fn descent_methods_never_raise_the_cost_on_a_nonlinear_problem() {
 fn every_method_stops_when_the_observer_says_so() {
     let mut rng = Rng::new(5);
     let lq = random_lq(&mut rng, 3, 2, 20, false);
-    let dt = 0.01;
-    let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt).unwrap();
-    let pendulum = Problem::new(
-        Euler::new(Pendulum, dt).unwrap(),
-        cost,
-        vec![std::f64::consts::PI, 0.0],
-        100,
-    )
-    .unwrap();
+    let pendulum = swing_up();
     for method in Method::ALL {
         for stop_after in [1, 2] {
             let mut seen = 0;

@@ -36,7 +36,11 @@ fn a_re_solve_from_the_optimum_takes_at_most_one_iteration() {
             let again = solver
                 .solve_from(&first.states, &first.controls, warm, &options)
                 .unwrap();
-            assert!(again.iterations <= 1, "{method} {warm:?}: {}", again.iterations);
+            assert!(
+                again.iterations <= 1,
+                "{method} {warm:?}: {}",
+                again.iterations
+            );
             assert!(again.status.is_converged());
             assert!((again.cost - first.cost).abs() <= 1e-10 * first.cost);
         }
@@ -74,7 +78,11 @@ fn a_warm_start_after_moving_the_initial_state_is_faster_and_agrees() {
     // the first iterate of the warm start is the closed-loop rollout: it is
     // already far better than the open-loop rollout of the old controls
     let open = cold_problem.rollout(&first.controls).unwrap().cost;
-    assert!(warm.cost_history[0] < open, "{} vs {open}", warm.cost_history[0]);
+    assert!(
+        warm.cost_history[0] < open,
+        "{} vs {open}",
+        warm.cost_history[0]
+    );
 }
 
 #[test]
