@@ -51,11 +51,16 @@ impl<'a, 'p, D: Dynamics, C: Cost> Context<'a, 'p, D, C> {
 
     /// Linearises the dynamics and expands the cost along the nominal
     /// `ws.xs`, `ws.us` (eq. 3), then the adjoint gradient; returns the
-    /// projected gradient norm. Timed as the iteration's derivatives.
+    /// projected gradient norm, NaN if any derivative is not finite. Timed
+    /// as the iteration's derivatives.
     pub(crate) fn linearize(&mut self) -> ModelResult<f64> {
         let t = Instant::now();
         linearize(self.p, self.ws)?;
-        let gnorm = adjoint_gradient(self.ws);
+        let gnorm = if self.ws.derivatives_finite() {
+            adjoint_gradient(self.ws)
+        } else {
+            f64::NAN
+        };
         self.derivative_time += t.elapsed().as_secs_f64();
         Ok(gnorm)
     }
@@ -74,10 +79,9 @@ impl<'a, 'p, D: Dynamics, C: Cost> Context<'a, 'p, D, C> {
 /// What a method's `direction` found at the current iterate.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Direction {
-    /// Infinity norm of the projected gradient at the current iterate.
+    /// Infinity norm of the projected gradient at the current iterate (NaN
+    /// if a derivative there is not finite).
     pub gradient_norm: f64,
-    /// Whether the gradient test may stop the solve here.
-    pub test_gradient: bool,
     /// The cost reduction a full step is predicted to bring, for methods
     /// with a model the stopping rule may trust (ILQR, DDP).
     pub predicted: Option<f64>,
@@ -92,7 +96,6 @@ impl Direction {
     pub(crate) fn at(gradient_norm: f64) -> Self {
         Self {
             gradient_norm,
-            test_gradient: true,
             predicted: None,
             regularization: 0.0,
             failure: None,
@@ -161,16 +164,26 @@ pub(crate) struct End {
 
 /// The one stopping rule of every method. Its tests, in order:
 ///
-/// 1. **cost**: the last accepted step changed the cost by at most
-///    `cost_tol · |J|` → [`Status::ConvergedCost`] (for steps with
-///    [`Step::cost_test`]);
-/// 2. **gradient**: the projected gradient's ∞-norm is at most `grad_tol`
-///    times its value at the start (or exactly 0) →
-///    [`Status::ConvergedGradient`];
-/// 3. **iterations**: `max_iter` iterations done → [`Status::MaxIterations`];
-/// 4. **failure**: the method found no direction → its status;
-/// 5. **prediction**: the direction predicts a reduction of at most
-///    `cost_tol · |J|` → [`Status::ConvergedCost`].
+/// 1. **finite**: the derivatives at the current iterate are not all finite
+///    (its projected gradient norm is NaN) → [`Status::NonFinite`];
+/// 2. **cost**: the last accepted step changed the cost by at most
+///    `cost_tol · |J|` (for steps with [`Step::cost_test`]) →
+///    [`Status::ConvergedCost`] if the projected gradient is at most
+///    `√grad_tol · g_ref`, else [`Status::Stalled`];
+/// 3. **gradient**: the projected gradient's ∞-norm is at most
+///    `grad_tol · g_ref` (or exactly 0) → [`Status::ConvergedGradient`];
+/// 4. **iterations**: `max_iter` iterations done → [`Status::MaxIterations`];
+/// 5. **failure**: the method found no direction → its status;
+/// 6. **prediction**: the direction predicts a reduction of at most
+///    `cost_tol · |J|` and the projected gradient is at most
+///    `√grad_tol · g_ref` → [`Status::ConvergedCost`] (a small prediction
+///    with a large gradient — a heavily regularised step — does not stop).
+///
+/// `g_ref`, the gradient's reference, is its first value in the solve, or
+/// for a warm start the larger of that and the reference of the solve it
+/// continues. So a solve never reports convergence unless its projected
+/// gradient has fallen by `grad_tol` (`√grad_tol` with a stalled cost) from
+/// where the problem started.
 ///
 /// After a step, the method's failure and then the observer's stop end the
 /// loop ([`run`]).
@@ -179,8 +192,8 @@ pub(crate) struct StoppingRule {
     cost_tol: f64,
     grad_tol: f64,
     max_iter: usize,
-    /// The first finite projected gradient norm: the reference of test 2.
-    g0: Option<f64>,
+    /// The reference of the gradient tests.
+    g_ref: Option<f64>,
 }
 
 /// What the stopping rule looks at.
@@ -197,30 +210,47 @@ pub(crate) struct Progress {
 }
 
 impl StoppingRule {
-    pub(crate) fn new(opts: &Options) -> Self {
+    /// The rule of `opts`, with the gradient reference of a solve this one
+    /// continues, if any.
+    pub(crate) fn new(opts: &Options, reference: Option<f64>) -> Self {
         Self {
             cost_tol: opts.cost_tol,
             grad_tol: opts.grad_tol,
             max_iter: opts.max_iter,
-            g0: None,
+            g_ref: reference.filter(|g| g.is_finite()),
         }
+    }
+
+    /// The gradient reference in use (after the first check).
+    pub(crate) fn reference(&self) -> Option<f64> {
+        self.g_ref
     }
 
     /// Whether to stop, and why.
     pub(crate) fn check(&mut self, at: &Progress) -> Option<Status> {
         let dir = &at.direction;
         let gnorm = dir.gradient_norm;
+        if !gnorm.is_finite() {
+            return Some(Status::NonFinite);
+        }
+        let g_ref = match self.g_ref {
+            Some(g) if g >= gnorm || at.iterations > 0 => g,
+            _ => *self.g_ref.insert(gnorm),
+        };
+        let stationary = |tol: f64| gnorm <= tol * g_ref || gnorm == 0.0;
         let small_change = |change: f64, cost: f64| change <= self.cost_tol * cost.abs();
+        let loose = self.grad_tol.sqrt();
         if let Some((before, after)) = at.last_change {
             if small_change((before - after).abs(), before) {
-                return Some(Status::ConvergedCost);
+                return Some(if stationary(loose) {
+                    Status::ConvergedCost
+                } else {
+                    Status::Stalled
+                });
             }
         }
-        if gnorm.is_finite() {
-            let g0 = *self.g0.get_or_insert(gnorm);
-            if dir.test_gradient && (gnorm <= self.grad_tol * g0 || gnorm == 0.0) {
-                return Some(Status::ConvergedGradient);
-            }
+        if stationary(self.grad_tol) {
+            return Some(Status::ConvergedGradient);
         }
         if at.iterations >= self.max_iter {
             return Some(Status::MaxIterations);
@@ -229,7 +259,7 @@ impl StoppingRule {
             return Some(failure);
         }
         match dir.predicted {
-            Some(p) if small_change(p, at.cost) => Some(Status::ConvergedCost),
+            Some(p) if small_change(p, at.cost) && stationary(loose) => Some(Status::ConvergedCost),
             _ => None,
         }
     }
@@ -260,12 +290,12 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     method: &mut dyn crate::methods::Algorithm<D, C>,
     cx: &mut Context<'_, '_, D, C>,
     cost: f64,
-    keep_regularization: bool,
+    warm: Warm,
     log: &mut Log,
     observer: &mut dyn Observer,
-) -> Result<(End, usize), Error> {
-    let mut rule = StoppingRule::new(cx.opts);
-    let mut cost = method.start(cx, cost, keep_regularization)?;
+) -> Result<(End, usize, Option<f64>), Error> {
+    let mut rule = StoppingRule::new(cx.opts, warm.gradient_reference);
+    let mut cost = method.start(cx, cost, warm.regularization)?;
     let mut iterations = 0;
     let mut last_change = None;
     let mut gradient_norm;
@@ -317,5 +347,16 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         cost,
         gradient_norm,
     };
-    Ok((method.finish(cx, end)?, iterations))
+    let end = method.finish(cx, end)?;
+    cx.ws.clear_non_finite_gains();
+    Ok((end, iterations, rule.reference()))
+}
+
+/// What a solve carries over from the previous one.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Warm {
+    /// Keep the method's regularisation.
+    pub regularization: bool,
+    /// The gradient reference of the solve this one continues.
+    pub gradient_reference: Option<f64>,
 }

@@ -44,6 +44,7 @@
 mod driver;
 pub mod error;
 mod linalg;
+mod memory;
 mod methods;
 pub mod options;
 pub mod problem;

@@ -20,13 +20,20 @@ pub struct Options {
     pub max_iter: usize,
     /// Stop when an accepted step changes the cost by less than
     /// `cost_tol · |J|`, or the backward pass predicts less (default 1e-12).
+    /// The solve then counts as converged ([`Status::ConvergedCost`]) only
+    /// if the projected gradient has also fallen to `√grad_tol` of its
+    /// reference; otherwise it ends [`Status::Stalled`] (after an actual
+    /// step) or goes on (after a prediction).
+    ///
+    /// [`Status::ConvergedCost`]: crate::Status::ConvergedCost
+    /// [`Status::Stalled`]: crate::Status::Stalled
     pub cost_tol: f64,
     /// Stop when the infinity norm of the projected gradient of the total
     /// cost with respect to the control sequence falls below
     /// `grad_tol` times its initial value (default 1e-9).
     pub grad_tol: f64,
     /// Initial Levenberg–Marquardt regularisation μ added to `Q_uu`
-    /// (default 0).
+    /// (default 0; at most `mu_max`).
     pub mu_init: f64,
     /// Smallest non-zero μ; a decrease below it sets μ to 0 (default 1e-6).
     pub mu_min: f64,
@@ -41,7 +48,7 @@ pub struct Options {
     pub alpha_min: f64,
     /// A step is accepted when the actual cost reduction is positive and at
     /// least `accept_ratio` times the reduction the backward pass predicts
-    /// (default 1e-4).
+    /// (default 1e-4; in `[0, 1)`).
     pub accept_ratio: f64,
 }
 
@@ -97,6 +104,25 @@ impl Options {
             return bad(
                 "alpha_factor",
                 format!("must be in (0, 1), got {}", self.alpha_factor),
+            );
+        }
+        if self.mu_init > self.mu_max {
+            return bad(
+                "mu_init",
+                format!(
+                    "must be at most mu_max = {}, got {}",
+                    self.mu_max, self.mu_init
+                ),
+            );
+        }
+        if self.accept_ratio >= 1.0 {
+            return bad(
+                "accept_ratio",
+                format!(
+                    "must be below 1 (a step is accepted when it achieves this fraction of the \
+                     predicted reduction), got {}",
+                    self.accept_ratio
+                ),
             );
         }
         if !(self.alpha_min > 0.0 && self.alpha_min <= 1.0) {

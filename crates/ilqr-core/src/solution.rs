@@ -6,11 +6,12 @@ use crate::options::Method;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Status {
-    /// An accepted step (or the predicted one) changed the cost by less than
-    /// `cost_tol` relative.
+    /// Converged: an accepted step (or the one the backward pass predicts)
+    /// changed the cost by at most `cost_tol` relative, at a point where the
+    /// projected gradient is at most `√grad_tol` times its reference.
     ConvergedCost,
-    /// The projected gradient fell below `grad_tol` relative to its initial
-    /// value.
+    /// Converged: the projected gradient is at most `grad_tol` times its
+    /// reference (its value at the start), or exactly zero.
     ConvergedGradient,
     /// The iteration limit was reached.
     MaxIterations,
@@ -19,16 +20,24 @@ pub enum Status {
     /// `Q_uu` was not positive definite and the method has no regularisation
     /// to fix it (the paper's variant).
     Diverged,
-    /// A rollout or the cost turned non-finite and could not be recovered;
-    /// the best iterate found is returned.
+    /// A rollout, the cost or a derivative turned non-finite (NaN or ±∞)
+    /// and could not be recovered; the best finite iterate found is returned.
     NonFinite,
     /// The observer asked to stop.
     Stopped,
+    /// Not converged: the cost stopped changing (by at most `cost_tol`
+    /// relative) while the projected gradient is still above `√grad_tol`
+    /// times its reference — the method cannot make progress here, but this
+    /// is not a verified minimum.
+    Stalled,
+    /// The cost decreases without bound (a trial reached −∞): the problem
+    /// has no minimum.
+    Unbounded,
 }
 
 impl Status {
     /// Every status.
-    pub const ALL: [Status; 7] = [
+    pub const ALL: [Status; 9] = [
         Status::ConvergedCost,
         Status::ConvergedGradient,
         Status::MaxIterations,
@@ -36,11 +45,13 @@ impl Status {
         Status::Diverged,
         Status::NonFinite,
         Status::Stopped,
+        Status::Stalled,
+        Status::Unbounded,
     ];
 
     /// A short name: `"converged_cost"`, `"converged_gradient"`,
     /// `"max_iterations"`, `"no_descent"`, `"diverged"`, `"non_finite"`,
-    /// `"stopped"` (the Python `status` field).
+    /// `"stopped"`, `"stalled"`, `"unbounded"` (the Python `status` field).
     ///
     /// ```
     /// use ilqr_core::Status;
@@ -57,6 +68,8 @@ impl Status {
             Status::Diverged => "diverged",
             Status::NonFinite => "non_finite",
             Status::Stopped => "stopped",
+            Status::Stalled => "stalled",
+            Status::Unbounded => "unbounded",
         }
     }
 
@@ -74,8 +87,12 @@ impl Status {
             Status::Diverged => {
                 "diverged: Q_uu not positive definite (no regularisation in this method)"
             }
-            Status::NonFinite => "stopped: the rollout or cost became non-finite",
+            Status::NonFinite => "stopped: the rollout, the cost or a derivative became non-finite",
             Status::Stopped => "stopped by the observer",
+            Status::Stalled => {
+                "stalled: the cost stopped changing but the projected gradient is not small"
+            }
+            Status::Unbounded => "diverged: the cost decreases without bound",
         }
     }
 }

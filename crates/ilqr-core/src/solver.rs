@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use crate::driver::{run, Context, End, Log};
+use crate::driver::{run, Context, End, Log, Warm};
 use crate::error::{check_finite, check_len, Error};
 use crate::methods::{build, Boxed, Method};
 use crate::options::Options;
@@ -108,6 +108,8 @@ pub struct Solver<D, C> {
     ws: Workspace,
     /// Each method's state, made on its first solve.
     methods: Vec<(Method, Boxed<D, C>)>,
+    /// The gradient reference of the last solve, which a warm start keeps.
+    gradient_reference: Option<f64>,
 }
 
 impl<D, C> std::fmt::Debug for Solver<D, C> {
@@ -146,11 +148,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             problem.control_dim(),
             problem.horizon,
             problem.bounds.as_ref(),
-        );
+        )?;
         Ok(Self {
             problem,
             ws,
             methods: Vec::new(),
+            gradient_reference: None,
         })
     }
 
@@ -234,7 +237,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         options.validate()?;
         let p = Counted::new(&self.problem);
         let ws = &mut self.ws;
-        let (cost, keep_regularization) = match init {
+        let (cost, warm) = match init {
             Init::Controls(u_init) => {
                 match u_init {
                     Some(u) => {
@@ -246,7 +249,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
                 ws.gains.fill(0.0);
                 ws.ff.fill(0.0);
-                (rollout(&p, &mut ws.us, &mut ws.xs)?, false)
+                (rollout(&p, &mut ws.us, &mut ws.xs)?, Warm::default())
             }
             Init::Warm(xs, us, warm) => {
                 check_len("xs", xs, ws.xs.len())?;
@@ -262,37 +265,40 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 let cost = forward_pass(&p, ws, 0.0)?;
                 std::mem::swap(&mut ws.xs, &mut ws.xs_new);
                 std::mem::swap(&mut ws.us, &mut ws.us_new);
-                (cost, warm.regularization)
+                let carried = Warm {
+                    regularization: warm.regularization,
+                    gradient_reference: self.gradient_reference,
+                };
+                (cost, carried)
             }
         };
         let mut log = Log::new(options, cost);
-        let (end, iterations) = if !cost.is_finite() {
+        let (end, iterations, reference) = if !cost.is_finite() {
+            let status = if cost == f64::NEG_INFINITY {
+                Status::Unbounded
+            } else {
+                Status::NonFinite
+            };
             let end = End {
-                status: Status::NonFinite,
+                status,
                 cost,
                 gradient_norm: f64::NAN,
             };
-            (end, 0)
+            (end, 0, None)
         } else {
             let at = match self.methods.iter().position(|(m, _)| *m == options.method) {
                 Some(at) => at,
                 None => {
                     self.methods
-                        .push((options.method, build(options.method, ws)));
+                        .push((options.method, build(options.method, ws)?));
                     self.methods.len() - 1
                 }
             };
             let method = &mut *self.methods[at].1;
             let mut cx = Context::new(&p, ws, options);
-            run(
-                method,
-                &mut cx,
-                cost,
-                keep_regularization,
-                &mut log,
-                observer,
-            )?
+            run(method, &mut cx, cost, warm, &mut log, observer)?
         };
+        self.gradient_reference = reference;
         Ok(Solution {
             method: options.method,
             n: ws.n,

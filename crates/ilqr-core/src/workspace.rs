@@ -71,7 +71,26 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    pub(crate) fn new(n: usize, m: usize, horizon: usize, bounds: Option<&Bounds>) -> Self {
+    /// The f64 values of a workspace and of the result of a solve
+    /// (trajectories, gains), `None` if the count overflows.
+    fn floats(n: usize, m: usize, horizon: usize) -> Option<usize> {
+        let per_knot = (2 * n * n + 4 * n * m + m * m + 4 * n + 8 * m).checked_add(4 * n)?;
+        crate::memory::mul_add(horizon.checked_add(1)?, per_knot, 16 * (n + m) * (n + m))
+    }
+
+    /// A workspace for `horizon` steps of `n` states and `m` controls, after
+    /// checking that it (and the result of a solve) fits in memory.
+    pub(crate) fn new(
+        n: usize,
+        m: usize,
+        horizon: usize,
+        bounds: Option<&Bounds>,
+    ) -> Result<Self, crate::Error> {
+        crate::memory::check(Self::floats(n, m, horizon), horizon, n, m)?;
+        Ok(Self::sized(n, m, horizon, bounds))
+    }
+
+    fn sized(n: usize, m: usize, horizon: usize, bounds: Option<&Bounds>) -> Self {
         let z = |len: usize| vec![0.0; len];
         let (lower, upper) = match bounds {
             Some(b) => (b.lower().to_vec(), b.upper().to_vec()),
@@ -122,6 +141,25 @@ impl Workspace {
             bounded,
             du_lo: z(m),
             du_hi: z(m),
+        }
+    }
+
+    /// Whether every derivative along the nominal is finite.
+    pub(crate) fn derivatives_finite(&self) -> bool {
+        [
+            &self.a, &self.b, &self.lx, &self.lu, &self.lxx, &self.luu, &self.lux,
+        ]
+        .iter()
+        .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+
+    /// Zeroes the gains and feedforward unless all are finite, so that a
+    /// solve never returns a NaN feedback law.
+    pub(crate) fn clear_non_finite_gains(&mut self) {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !finite(&self.gains) || !finite(&self.ff) {
+            self.gains.fill(0.0);
+            self.ff.fill(0.0);
         }
     }
 }

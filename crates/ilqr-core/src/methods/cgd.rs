@@ -19,6 +19,7 @@ use crate::problem::{Cost, Dynamics};
 use crate::solution::Status;
 use crate::stages::backward_pass::feedback_gains;
 use crate::stages::forward_pass::rollout;
+use crate::stages::linearize::projected_norm_of;
 use crate::workspace::Workspace;
 
 /// Sufficient-decrease and curvature constants of the strong Wolfe test.
@@ -80,7 +81,7 @@ impl Cgd {
         }
         let phi = rollout(cx.p, &mut ws.us, &mut ws.xs)?;
         if !phi.is_finite() {
-            return Ok((f64::INFINITY, f64::NAN));
+            return Ok((phi, f64::NAN));
         }
         cx.linearize()?;
         let ws = &*cx.ws;
@@ -155,6 +156,9 @@ impl Cgd {
         let mut bracket = None;
         for i in 0..MAX_EXPAND {
             let (f, g) = self.trial(cx, a)?;
+            if f == f64::NEG_INFINITY {
+                return Ok(Some((a, f)));
+            }
             last = a;
             let cur = Pt { a, f, g };
             if !armijo(cur) || (i > 0 && cur.f >= prev.f) {
@@ -222,7 +226,8 @@ impl Cgd {
                 self.grad_current[i] = 0.0;
             }
         }
-        self.gradient_norm = self.grad_current.iter().fold(0.0f64, |s, g| s.max(g.abs()));
+        self.gradient_norm =
+            projected_norm_of(&self.grad_current, &self.us_current, &ws.lower, &ws.upper);
         changed
     }
 
@@ -275,11 +280,16 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Cgd {
             self.slope = dot(&self.grad_current, &self.dir);
             found = self.strong_wolfe(cx, cost, self.slope, 1.0 / max_abs(&self.dir))?;
         }
-        let Some((alpha, new_cost)) = found else {
+        let failure = match found {
+            None => Some(Status::NoDescent),
+            Some((_, f)) if f == f64::NEG_INFINITY => Some(Status::Unbounded),
+            Some(_) => None,
+        };
+        let (Some((alpha, new_cost)), None) = (found, failure) else {
             // the nominal buffers hold the current iterate again
             cx.ws.us.copy_from_slice(&self.us_current);
             cx.ws.xs.copy_from_slice(&self.xs_current);
-            return Ok(Step::rejected(cost, 0.0, Some(Status::NoDescent)));
+            return Ok(Step::rejected(cost, 0.0, failure));
         };
         self.previous_step = Some((alpha, self.slope));
         // accept the trial left in ws; keep the old projected gradient

@@ -8,7 +8,7 @@ use crate::error::Error;
 use crate::methods::Algorithm;
 use crate::problem::{Cost, Dynamics};
 use crate::solution::Status;
-use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Expected};
+use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Expected, Regularized};
 use crate::stages::forward_pass::line_search;
 use crate::stages::regularization::Regularization;
 
@@ -62,11 +62,12 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
         let mut dir = Direction::at(self.gradient_norm);
         dir.regularization = self.reg.mu;
         match expected {
-            Some(e) => {
+            Regularized::Done(e) => {
                 self.expected = e;
                 dir.predicted = Some(e.reduction(1.0));
             }
-            None => dir.failure = Some(Status::NoDescent),
+            Regularized::Indefinite => dir.failure = Some(Status::NoDescent),
+            Regularized::NonFinite => dir.failure = Some(Status::NonFinite),
         }
         Ok(dir)
     }
@@ -82,6 +83,9 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
                 self.reg.decrease();
                 self.stale = true;
                 Step::accepted(search.cost, alpha, search.expected)
+            }
+            None if search.unbounded => {
+                Step::rejected(cost, search.expected, Some(Status::Unbounded))
             }
             None => {
                 let failure = (!self.reg.increase()).then_some(Status::NoDescent);

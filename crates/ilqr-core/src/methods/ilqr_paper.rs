@@ -107,6 +107,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for IlqrPaper {
             Ok(e) => self.expected = e,
             Err(BackwardFailure::Model(e)) => return Err(e.into()),
             Err(BackwardFailure::NotPositiveDefinite) => dir.failure = Some(Status::Diverged),
+            Err(BackwardFailure::NonFinite) => dir.failure = Some(Status::NonFinite),
         }
         Ok(dir)
     }
@@ -116,7 +117,12 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for IlqrPaper {
         let new_cost = linearized_update(cx)?;
         let expected = self.expected.reduction(1.0);
         if !new_cost.is_finite() {
-            let mut step = Step::rejected(f64::INFINITY, expected, Some(Status::NonFinite));
+            let failure = if new_cost == f64::NEG_INFINITY {
+                Status::Unbounded
+            } else {
+                Status::NonFinite
+            };
+            let mut step = Step::rejected(new_cost, expected, Some(failure));
             step.alpha = 1.0;
             return Ok(step);
         }

@@ -141,13 +141,26 @@ pub(crate) trait Algorithm<D: Dynamics, C: Cost> {
 /// A boxed method, sized for the problem of `ws`.
 pub(crate) type Boxed<D, C> = Box<dyn Algorithm<D, C> + Send>;
 
-/// Makes `method`'s state for the problem of `ws`.
-pub(crate) fn build<D: Dynamics, C: Cost>(method: Method, ws: &Workspace) -> Boxed<D, C> {
-    match method {
+/// Makes `method`'s state for the problem of `ws`, after checking that it
+/// fits in memory.
+pub(crate) fn build<D: Dynamics, C: Cost>(
+    method: Method,
+    ws: &Workspace,
+) -> Result<Boxed<D, C>, Error> {
+    let (n, m, knots) = (ws.n, ws.m, ws.horizon);
+    // f64 values of the method's own buffers, per knot
+    let per_knot = match method {
+        Method::Ilqr | Method::Ddp => 0,
+        Method::IlqrPaper => n + m,
+        Method::Cgd => n + 5 * m,
+        Method::Ode => 18 * n * n + 12 * n + 2 * n * n + 5 * n * m + m,
+    };
+    crate::memory::check(crate::memory::mul_add(knots + 1, per_knot, 0), knots, n, m)?;
+    Ok(match method {
         Method::Ilqr => Box::new(ilqr::Ilqr::new(Expansion::GaussNewton)),
         Method::Ddp => Box::new(ilqr::Ilqr::new(Expansion::SecondOrder)),
         Method::IlqrPaper => Box::new(ilqr_paper::IlqrPaper::new(ws)),
         Method::Cgd => Box::new(cgd::Cgd::new(ws)),
         Method::Ode => Box::new(ode::Ode::new(ws)),
-    }
+    })
 }

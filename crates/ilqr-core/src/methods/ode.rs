@@ -36,7 +36,7 @@ use crate::solution::Status;
 use crate::stages::backward_pass::feedback_gains;
 use crate::stages::box_qp::{box_qp, BoxQp};
 use crate::stages::forward_pass::rollout;
-use crate::stages::linearize::{adjoint, linearize};
+use crate::stages::linearize::adjoint;
 use crate::stages::regularization::{Regularization, Schedule};
 use crate::workspace::Workspace;
 
@@ -415,6 +415,10 @@ pub(crate) struct Ode {
     bvp: Bvp,
     /// Controls of the accepted unknowns.
     u_current: Vec<f64>,
+    /// The best controls seen (the initial ones or an accepted iterate's)
+    /// and their cost: what the method returns.
+    u_best: Vec<f64>,
+    best: f64,
     /// Residual norm of the accepted unknowns.
     rnorm: f64,
     /// Projected gradient norm of the cost at `u_current`.
@@ -428,6 +432,8 @@ impl Ode {
         Self {
             bvp: Bvp::new(ws.n, ws.m, ws.horizon),
             u_current: vec![0.0; ws.us.len()],
+            u_best: vec![0.0; ws.us.len()],
+            best: f64::INFINITY,
             rnorm: f64::INFINITY,
             gradient_norm: f64::NAN,
             steps: 0,
@@ -443,11 +449,9 @@ impl Ode {
     ) -> ModelResult<f64> {
         cx.ws.us.copy_from_slice(&self.bvp.blocks.u);
         let cost = rollout(cx.p, &mut cx.ws.us, &mut cx.ws.xs)?;
-        if !cost.is_finite() {
-            self.gradient_norm = f64::NAN;
-            return Ok(f64::INFINITY);
+        if cost.is_finite() {
+            self.gradient_norm = cx.linearize()?;
         }
-        self.gradient_norm = cx.linearize()?;
         Ok(cost)
     }
 }
@@ -459,11 +463,15 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
     /// or λ = 0 (the first Newton step then solves the LQ problem of the
     /// linearisation, as ILQR's first iteration does; with the paper's small
     /// r the adjoint guess can put u = argmin H far from anything
-    /// reasonable). The method starts from the controls of that guess.
-    fn start(&mut self, cx: &mut Context<'_, '_, D, C>, _: f64, _: bool) -> Result<f64, Error> {
+    /// reasonable). The iterate stays the initial controls until the first
+    /// Newton step is accepted.
+    fn start(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64, _: bool) -> Result<f64, Error> {
         let (n, knots) = (cx.ws.n, cx.ws.horizon);
+        self.u_best.copy_from_slice(&cx.ws.us);
+        self.best = cost;
+        self.u_current.copy_from_slice(&cx.ws.us);
+        self.gradient_norm = cx.linearize()?;
         let bvp = &mut self.bvp;
-        linearize(cx.p, cx.ws)?;
         for k in 1..=knots {
             bvp.y[xcol(n, k)..xcol(n, k) + n].copy_from_slice(&cx.ws.xs[k * n..(k + 1) * n]);
         }
@@ -486,19 +494,12 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
             bvp.blocks.u.copy_from_slice(&cx.ws.us);
             bvp.evaluate(cx.p, cx.ws, false)?
         };
-        self.steps = 0;
-        let cost = self.monitor(cx)?;
-        self.u_current.copy_from_slice(&self.bvp.blocks.u);
         Ok(cost)
     }
 
-    /// The Newton step `δ = −J⁻¹ R` of the boundary-value system. The
-    /// gradient test counts only once a Newton step was taken: the initial
-    /// controls `u(x, λ)` may be a stationary point of the cost while the
-    /// boundary-value residual is not small.
+    /// The Newton step `δ = −J⁻¹ R` of the boundary-value system.
     fn direction(&mut self, _: &mut Context<'_, '_, D, C>, _: f64) -> Result<Direction, Error> {
         let mut dir = Direction::at(self.gradient_norm);
-        dir.test_gradient = self.steps > 0;
         let bvp = &mut self.bvp;
         if !self.rnorm.is_finite() {
             dir.failure = Some(Status::NonFinite);
@@ -543,23 +544,36 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
         std::mem::swap(&mut bvp.y, &mut bvp.y_trial);
         std::mem::swap(&mut bvp.res, &mut bvp.res_trial);
         self.rnorm = r;
-        self.u_current.copy_from_slice(&bvp.blocks.u);
-        self.steps += 1;
         let new_cost = self.monitor(cx)?;
+        if new_cost == f64::NEG_INFINITY {
+            return Ok(Step::rejected(cost, 0.0, Some(Status::Unbounded)));
+        }
+        if !new_cost.is_finite() {
+            // the controls of the boundary-value iterate do not roll out
+            return Ok(Step::rejected(cost, 0.0, Some(Status::NonFinite)));
+        }
+        self.u_current.copy_from_slice(&self.bvp.blocks.u);
+        if new_cost < self.best {
+            self.best = new_cost;
+            self.u_best.copy_from_slice(&self.u_current);
+        }
+        self.steps += 1;
         let mut step = Step::accepted(new_cost, alpha, f64::NAN);
         step.cost_test = alpha == 1.0;
         Ok(step)
     }
 
-    /// The accepted controls, rolled out, with feedback gains from one ILQR
-    /// backward pass.
+    /// The best controls seen (the boundary-value iterates need not lower
+    /// the cost), rolled out, with their gradient and feedback gains from
+    /// one ILQR backward pass.
     fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, end: End) -> Result<End, Error> {
-        cx.ws.us.copy_from_slice(&self.u_current);
+        cx.ws.us.copy_from_slice(&self.u_best);
         let cost = rollout(cx.p, &mut cx.ws.us, &mut cx.ws.xs)?;
+        let gradient_norm = cx.linearize()?;
         feedback_gains(cx.p, cx.ws, cx.opts)?;
         Ok(End {
             cost,
-            gradient_norm: self.gradient_norm,
+            gradient_norm,
             ..end
         })
     }

@@ -11,6 +11,8 @@ use crate::error::{check_len, Error};
 /// let b = Bounds::new(vec![0.0; 6], vec![1.0; 6]).unwrap();
 /// assert_eq!(b.lower(), &[0.0; 6]);
 /// assert!(Bounds::new(vec![1.0], vec![0.0]).is_err());
+/// assert!(Bounds::new(vec![f64::INFINITY], vec![f64::INFINITY]).is_err());
+/// assert!(Bounds::new(vec![1e300], vec![f64::INFINITY]).is_err());
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bounds {
@@ -18,9 +20,16 @@ pub struct Bounds {
     upper: Vec<f64>,
 }
 
+/// The largest finite bound: a control of magnitude above about 1.3e154
+/// has a square that overflows, so a larger finite bound can only be
+/// meant as "none".
+const MAX_BOUND: f64 = 1e150;
+
 impl Bounds {
-    /// A box from lower and upper bounds of equal length; `lower[i] ≤ upper[i]`,
-    /// no NaN (infinite values are allowed).
+    /// A box from lower and upper bounds of equal length: `lower[i] ≤
+    /// upper[i]`, no NaN, `lower` never +∞ and `upper` never −∞ (no control
+    /// would satisfy them), finite bounds within ±1e150; `−∞` / `+∞` mean
+    /// no bound.
     pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Result<Self, Error> {
         check_len("bounds.upper", &upper, lower.len())?;
         for (what, v) in [("bounds.lower", &lower), ("bounds.upper", &upper)] {
@@ -29,6 +38,30 @@ impl Bounds {
                     what,
                     index,
                     value: f64::NAN,
+                });
+            }
+        }
+        for (what, v, empty) in [
+            ("bounds.lower", &lower, f64::INFINITY),
+            ("bounds.upper", &upper, f64::NEG_INFINITY),
+        ] {
+            if let Some(index) = v.iter().position(|&x| x == empty) {
+                return Err(Error::Invalid {
+                    what,
+                    reason: format!(
+                        "entry {index} is {empty}: no control satisfies it (use {} for no bound)",
+                        -empty
+                    ),
+                });
+            }
+            if let Some(index) = v.iter().position(|x| x.is_finite() && x.abs() > MAX_BOUND) {
+                return Err(Error::Invalid {
+                    what,
+                    reason: format!(
+                        "entry {index} = {:e}: a finite bound must lie within ±{MAX_BOUND:e} \
+                         (beyond that a control's square overflows; use ±inf for no bound)",
+                        v[index]
+                    ),
                 });
             }
         }

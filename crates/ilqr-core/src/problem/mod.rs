@@ -150,6 +150,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     /// (or leaves the model's domain) stops there, with an infinite cost.
     pub fn rollout(&self, us: &[f64]) -> Result<Rollout, Error> {
         check_len("u", us, self.horizon * self.control_dim())?;
+        check_finite("u", us)?;
         let mut states = vec![0.0; (self.horizon + 1) * self.state_dim()];
         let mut controls = us.to_vec();
         let cost = rollout(&Counted::new(self), &mut controls, &mut states)?;
@@ -176,7 +177,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             self.control_dim(),
             self.horizon,
             None,
-        );
+        )?;
         ws.us.copy_from_slice(us);
         let counted = Counted::new(self);
         let cost = rollout(&counted, &mut ws.us, &mut ws.xs)?;

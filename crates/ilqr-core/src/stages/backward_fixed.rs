@@ -41,8 +41,17 @@ pub(crate) fn backward_pass_fixed<const NX: usize, const NU: usize>(
         for i in 0..NU {
             reg[(i, i)] += mu;
         }
-        if !reg.iter().all(|v| v.is_finite()) {
-            return Err(BackwardFailure::NotPositiveDefinite);
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let all_finite = [
+            reg.as_slice(),
+            qu.as_slice(),
+            qux.as_slice(),
+            qxx.as_slice(),
+        ]
+        .into_iter()
+        .all(finite);
+        if !all_finite {
+            return Err(BackwardFailure::NonFinite);
         }
         let chol = reg.cholesky().ok_or(BackwardFailure::NotPositiveDefinite)?;
         // k = −Q_uu⁻¹ Q_u, K = −Q_uu⁻¹ Q_ux (eq. 12–15)

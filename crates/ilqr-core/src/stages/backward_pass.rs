@@ -46,6 +46,9 @@ impl Expected {
 pub(crate) enum BackwardFailure {
     /// `Q_uu + μI` is not positive definite at this step.
     NotPositiveDefinite,
+    /// The Q-function's expansion is not finite (NaN or infinite
+    /// derivatives).
+    NonFinite,
     /// User dynamics failed (DDP's second derivatives).
     Model(ModelError),
 }
@@ -132,6 +135,10 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
                 *q += f;
             }
         }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(finite(&ws.quu) && finite(&ws.qu) && finite(&ws.qux) && finite(&ws.qxx)) {
+            return Err(BackwardFailure::NonFinite);
+        }
         symmetrize(&mut ws.quu, m);
         ws.quu_reg.copy_from_slice(&ws.quu);
         for i in 0..m {
@@ -215,14 +222,25 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
     Ok(exp)
 }
 
+/// What [`regularized_backward_pass`] found.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Regularized {
+    /// Gains for every step, and their predicted reduction.
+    Done(Expected),
+    /// `Q_uu + μI` stayed indefinite up to the largest μ.
+    Indefinite,
+    /// The Q-function's expansion is not finite.
+    NonFinite,
+}
+
 /// The backward pass with regularisation retries: raises μ until every
-/// `Q_uu + μI` is positive definite; `None` once μ exceeds its maximum.
+/// `Q_uu + μI` is positive definite, or μ exceeds its maximum.
 pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     ws: &mut Workspace,
     reg: &mut Regularization,
     expansion: Expansion,
-) -> Result<Option<Expected>, Error> {
+) -> Result<Regularized, Error> {
     loop {
         let cfg = BackwardConfig {
             mu: reg.mu,
@@ -230,11 +248,12 @@ pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
             use_bounds: true,
         };
         match backward_pass(p, ws, cfg) {
-            Ok(e) => return Ok(Some(e)),
+            Ok(e) => return Ok(Regularized::Done(e)),
             Err(BackwardFailure::Model(e)) => return Err(e.into()),
+            Err(BackwardFailure::NonFinite) => return Ok(Regularized::NonFinite),
             Err(BackwardFailure::NotPositiveDefinite) => {
                 if !reg.increase() {
-                    return Ok(None);
+                    return Ok(Regularized::Indefinite);
                 }
             }
         }
@@ -252,7 +271,10 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
     crate::stages::linearize::linearize(p, ws)?;
     ws.ff.fill(0.0);
     let mut reg = Regularization::from_options(opts);
-    if regularized_backward_pass(p, ws, &mut reg, Expansion::GaussNewton)?.is_none() {
+    if !matches!(
+        regularized_backward_pass(p, ws, &mut reg, Expansion::GaussNewton)?,
+        Regularized::Done(_)
+    ) {
         ws.gains.fill(0.0);
         ws.ff.fill(0.0);
     }

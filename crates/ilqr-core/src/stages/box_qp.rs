@@ -164,15 +164,20 @@ pub(crate) fn box_qp(
         if sdotg >= 0.0 {
             break;
         }
-        // projected Armijo line search
+        // projected Armijo line search: sufficient decrease against the
+        // first-order change along the projected displacement (a component
+        // that the projection stops at a bound contributes only the
+        // distance it moved)
         let mut step = 1.0;
         let mut accepted = false;
         while step >= MIN_STEP {
+            let mut slope = 0.0;
             for i in 0..m {
                 w.trial[i] = (w.x[i] + step * w.search[i]).clamp(lo[i], hi[i]);
+                slope += w.grad[i] * (w.trial[i] - w.x[i]);
             }
             let vt = w.value(h, g, &w.trial);
-            if (vt - value) / (step * sdotg) >= ARMIJO {
+            if slope < 0.0 && vt - value <= ARMIJO * slope {
                 let improve = value - vt;
                 std::mem::swap(&mut w.x, &mut w.trial);
                 value = vt;

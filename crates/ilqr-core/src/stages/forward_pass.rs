@@ -14,8 +14,8 @@ use crate::workspace::Workspace;
 /// Simulates the system from `x0` under a control law into `xs`
 /// (`(N + 1) · n`) and `us` (`N · m`): at step k, `law(k, x[k], u[k])` may
 /// write the control `u[k]` (it holds the old value). Returns the total
-/// cost, or +∞ if the trajectory turned non-finite or left the model's
-/// domain (stopping there).
+/// cost: −∞ if it fell without bound, +∞ if the trajectory or the cost
+/// turned otherwise non-finite or left the model's domain (stopping there).
 pub(crate) fn simulate<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     xs: &mut [f64],
@@ -44,7 +44,7 @@ pub(crate) fn simulate<D: Dynamics, C: Cost>(
         return Ok(f64::INFINITY);
     };
     cost += phi;
-    Ok(if cost.is_finite() {
+    Ok(if cost.is_finite() || cost == f64::NEG_INFINITY {
         cost
     } else {
         f64::INFINITY
@@ -102,6 +102,8 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
 pub(crate) struct LineSearch {
     /// Accepted step α, if any.
     pub alpha: Option<f64>,
+    /// Whether a trial's cost was −∞ (the problem is unbounded below).
+    pub unbounded: bool,
     /// Cost of the accepted candidate (in `ws.xs_new`, `ws.us_new`).
     pub cost: f64,
     /// Predicted reduction of the accepted (or the full) step.
@@ -121,11 +123,20 @@ pub(crate) fn line_search<D: Dynamics, C: Cost>(
     let mut alpha = 1.0;
     while alpha >= opts.alpha_min {
         let new_cost = forward_pass(p, ws, alpha)?;
+        if new_cost == f64::NEG_INFINITY {
+            return Ok(LineSearch {
+                alpha: None,
+                unbounded: true,
+                cost,
+                expected: expected.reduction(alpha),
+            });
+        }
         let predicted = expected.reduction(alpha);
         let actual = cost - new_cost;
         if new_cost.is_finite() && actual > 0.0 && actual >= opts.accept_ratio * predicted {
             return Ok(LineSearch {
                 alpha: Some(alpha),
+                unbounded: false,
                 cost: new_cost,
                 expected: predicted,
             });
@@ -134,6 +145,7 @@ pub(crate) fn line_search<D: Dynamics, C: Cost>(
     }
     Ok(LineSearch {
         alpha: None,
+        unbounded: false,
         cost,
         expected: expected.reduction(1.0),
     })

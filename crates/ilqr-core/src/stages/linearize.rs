@@ -4,7 +4,6 @@
 
 use crate::error::ModelResult;
 use crate::linalg;
-use crate::problem::bounds::is_blocked;
 use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics, Hessians};
 use crate::workspace::Workspace;
@@ -79,22 +78,27 @@ pub(crate) fn adjoint(ws: &mut Workspace, mut costate: impl FnMut(usize, &[f64])
     }
 }
 
-/// Infinity norm of the gradient `ws.grad` projected onto the bounds at
-/// `ws.us`: blocked components ([`is_blocked`]) count 0.
+/// The projected gradient norm at `ws.us` ([`projected_norm_of`]).
 pub(crate) fn projected_norm(ws: &Workspace) -> f64 {
     projected_norm_of(&ws.grad, &ws.us, &ws.lower, &ws.upper)
 }
 
-/// Infinity norm of the gradient `grad` at the controls `us` projected onto
-/// the bounds `lower`, `upper` (of one control).
+/// The first-order criticality measure of bound-constrained minimisation,
+/// `‖P(u − g) − u‖∞` for the gradient `grad` at the controls `us`, with `P`
+/// the projection onto the bounds `lower`, `upper` (of one control): away
+/// from the bounds it is the gradient's ∞-norm; a component the gradient
+/// pushes toward a bound counts at most its distance to it (0 when it is on
+/// the bound: blocked, `is_blocked`). NaN if a component is NaN.
 pub(crate) fn projected_norm_of(grad: &[f64], us: &[f64], lower: &[f64], upper: &[f64]) -> f64 {
     let m = lower.len();
     let mut norm = 0.0f64;
-    for (i, (g, u)) in grad.iter().zip(us).enumerate() {
+    for (i, (&g, &u)) in grad.iter().zip(us).enumerate() {
         let j = i % m;
-        if !is_blocked(*u, lower[j], upper[j], *g) {
-            norm = norm.max(g.abs());
+        if g.is_nan() {
+            return f64::NAN;
         }
+        let room = if g > 0.0 { u - lower[j] } else { upper[j] - u };
+        norm = norm.max(g.abs().min(room.max(0.0)));
     }
     norm
 }

@@ -24,7 +24,7 @@ use crate::problem::bounds::clamp_controls;
 use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics, Problem};
 use crate::workspace::Workspace;
-use backward_pass::{regularized_backward_pass, Expansion, Expected};
+use backward_pass::{regularized_backward_pass, Expansion, Expected, Regularized};
 use regularization::Regularization;
 
 /// One ILQR iteration split into its stages, around a fixed nominal
@@ -63,7 +63,7 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
             problem.control_dim(),
             problem.horizon,
             problem.bounds.as_ref(),
-        );
+        )?;
         ws.us.copy_from_slice(u);
         clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
         let cost = forward_pass::rollout(&Counted::new(problem), &mut ws.us, &mut ws.xs)?;
@@ -98,13 +98,17 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
         };
         let p = Counted::new(self.problem);
         match regularized_backward_pass(&p, &mut self.ws, &mut reg, expansion)? {
-            Some(e) => {
+            Regularized::Done(e) => {
                 self.expected = e;
                 Ok(e.reduction(1.0))
             }
-            None => Err(Error::Invalid {
+            Regularized::Indefinite => Err(Error::Invalid {
                 what: "backward_pass",
                 reason: "Q_uu could not be regularised to positive definite".into(),
+            }),
+            Regularized::NonFinite => Err(Error::Invalid {
+                what: "backward_pass",
+                reason: "the derivatives along the nominal are not finite".into(),
             }),
         }
     }
