@@ -59,6 +59,8 @@ impl<'a, 'p, D: Dynamics, C: Cost> Context<'a, 'p, D, C> {
         let gnorm = if self.ws.derivatives_finite() {
             adjoint_gradient(self.ws)
         } else {
+            // no gradient exists here: every consumer of it sees NaN
+            self.ws.grad.fill(f64::NAN);
             f64::NAN
         };
         self.derivative_time += t.elapsed().as_secs_f64();
@@ -185,8 +187,8 @@ pub(crate) struct End {
 /// gradient has fallen by `grad_tol` (`√grad_tol` with a stalled cost) from
 /// where the problem started.
 ///
-/// After a step, the method's failure and then the observer's stop end the
-/// loop ([`run`]).
+/// After a step, a cost at or below −1e150 ([`Status::Unbounded`]), the
+/// method's failure and then the observer's stop end the loop ([`run`]).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct StoppingRule {
     cost_tol: f64,
@@ -335,6 +337,9 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         if step.accepted {
             cost = step.cost;
         }
+        if cost <= UNBOUNDED {
+            break Status::Unbounded;
+        }
         if let Some(failure) = step.failure {
             break failure;
         }
@@ -351,6 +356,11 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     cx.ws.clear_non_finite_gains();
     Ok((end, iterations, rule.reference()))
 }
+
+/// A cost this low means the problem has no minimum: the controls or
+/// states that reach it have squares near overflow (≈ 1.3e154 squared), so
+/// the next steps cannot be evaluated.
+const UNBOUNDED: f64 = -1e150;
 
 /// What a solve carries over from the previous one.
 #[derive(Debug, Clone, Copy, Default)]

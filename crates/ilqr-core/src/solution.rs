@@ -30,8 +30,8 @@ pub enum Status {
     /// times its reference — the method cannot make progress here, but this
     /// is not a verified minimum.
     Stalled,
-    /// The cost decreases without bound (a trial reached −∞): the problem
-    /// has no minimum.
+    /// The cost decreases without bound (a trial reached −∞, or the cost
+    /// fell below −1e150): the problem has no minimum.
     Unbounded,
 }
 
