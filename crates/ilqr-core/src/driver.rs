@@ -228,6 +228,22 @@ impl StoppingRule {
         self.g_ref
     }
 
+    /// Whether a converged `status` holds at an iterate of projected
+    /// gradient norm `gnorm` — the returned one, which need not be the
+    /// iterate the loop stopped at (methods without monotone descent return
+    /// their best iterate).
+    pub(crate) fn holds(&self, status: Status, gnorm: f64) -> bool {
+        let tol = match status {
+            Status::ConvergedGradient => self.grad_tol,
+            Status::ConvergedCost => self.grad_tol.sqrt(),
+            _ => return true,
+        };
+        match self.g_ref {
+            Some(g_ref) => gnorm <= tol * g_ref || gnorm == 0.0,
+            None => false,
+        }
+    }
+
     /// Whether to stop, and why.
     pub(crate) fn check(&mut self, at: &Progress) -> Option<Status> {
         let dir = &at.direction;
@@ -352,7 +368,11 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         cost,
         gradient_norm,
     };
-    let end = method.finish(cx, end)?;
+    let mut end = method.finish(cx, end)?;
+    if !rule.holds(end.status, end.gradient_norm) {
+        // the returned iterate is not the converged one
+        end.status = Status::Stalled;
+    }
     cx.ws.clear_non_finite_gains();
     Ok((end, iterations, rule.reference()))
 }

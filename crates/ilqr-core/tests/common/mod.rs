@@ -325,10 +325,21 @@ pub fn dense_reference(lq: &Lq) -> (Vec<f64>, Vec<f64>) {
 /// Accelerated projected gradient (FISTA with restarts) on the condensed
 /// QP with a box, run to convergence: an independent reference.
 pub fn box_qp_reference(h: &DMatrix<f64>, g: &DVector<f64>, lo: f64, hi: f64) -> Vec<f64> {
+    let n = g.len();
+    box_qp_reference_per_component(h, g, &vec![lo; n], &vec![hi; n])
+}
+
+/// The same with a box per component.
+pub fn box_qp_reference_per_component(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    lo: &[f64],
+    hi: &[f64],
+) -> Vec<f64> {
     let lmax = h.clone().symmetric_eigenvalues().max();
     let step = 1.0 / lmax;
-    let proj = |v: &DVector<f64>| v.map(|x| x.clamp(lo, hi));
-    let mut u = DVector::zeros(g.len());
+    let proj = |v: &DVector<f64>| DVector::from_fn(v.len(), |i, _| v[i].clamp(lo[i], hi[i]));
+    let mut u = proj(&DVector::zeros(g.len()));
     let mut y = u.clone();
     let mut t = 1.0f64;
     let value = |v: &DVector<f64>| 0.5 * v.dot(&(h * v)) + g.dot(v);

@@ -1,0 +1,469 @@
+#![allow(clippy::needless_range_loop)]
+//! Property tests over random small problems, for every method: random
+//! linear-quadratic problems with and without bounds against dense
+//! references (the KKT solve; a box QP solved by projected gradient), random
+//! smooth nonlinear problems, and NaN injected into the derivatives.
+//!
+//! Properties: no panic and no hang; the cost never above the initial one;
+//! the reported cost is the cost of the returned controls; bounds hold
+//! exactly; gains are finite; success only when the projected gradient
+//! test holds (checked here independently, from `Problem::gradient`) and,
+//! on LQ problems, only at the reference optimum; non-finite derivatives
+//! end `non_finite`.
+//!
+//! `FUZZ_CASES` sets the cases per property and method (default 400 here;
+//! CI runs 2 000 and `scripts/fuzz` 20 000, each with every method).
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use common::{
+    box_qp_reference_per_component, dense_reference, random_lq, rel_err, to_problem, Lq, Rng,
+};
+use ilqr_core::{
+    Bounds, ContinuousDynamics, Cost, Dynamics, Euler, Hessians, Method, ModelResult, Options,
+    Problem, QuadraticCost, Solution, Solver, Status,
+};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestCaseError, TestRunner};
+
+fn cases() -> u32 {
+    std::env::var("FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(400)
+}
+
+/// Counts of outcomes per method and status, printed at the end.
+static COUNTS: Mutex<BTreeMap<(&'static str, String), usize>> = Mutex::new(BTreeMap::new());
+
+fn count(property: &'static str, method: Method, status: Status) {
+    let mut c = COUNTS.lock().unwrap();
+    *c.entry((property, format!("{method} {}", status.name())))
+        .or_default() += 1;
+}
+
+fn report(property: &'static str) {
+    let c = COUNTS.lock().unwrap();
+    let total: usize = c
+        .iter()
+        .filter(|(k, _)| k.0 == property)
+        .map(|(_, v)| v)
+        .sum();
+    println!("{property}: {total} solves, 0 failures");
+    for ((p, k), v) in c.iter().filter(|(k, _)| k.0 == property) {
+        println!("  {p}: {k}: {v}");
+    }
+}
+
+fn runner() -> TestRunner {
+    TestRunner::new(Config {
+        cases: cases(),
+        failure_persistence: None,
+        ..Config::default()
+    })
+}
+
+fn check(ok: bool, what: impl FnOnce() -> String) -> Result<(), TestCaseError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(TestCaseError::fail(what()))
+    }
+}
+
+/// `‖P(u − g) − u‖∞`, written out independently of the library.
+fn criticality(g: &[f64], u: &[f64], bounds: Option<&Bounds>) -> f64 {
+    let mut norm = 0.0f64;
+    for i in 0..g.len() {
+        let (lo, hi) = match bounds {
+            Some(b) => {
+                let m = b.lower().len();
+                (b.lower()[i % m], b.upper()[i % m])
+            }
+            None => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+        let moved = (u[i] - g[i]).clamp(lo, hi) - u[i];
+        norm = norm.max(moved.abs());
+    }
+    norm
+}
+
+/// The properties every solve must have; `optimum` is the reference cost of
+/// an LQ problem.
+fn properties<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    u0: &[f64],
+    method: Method,
+    sol: &Solution,
+    optimum: Option<f64>,
+) -> Result<(), TestCaseError> {
+    // the initial cost: of the initial controls clamped into the bounds
+    let mut clamped = u0.to_vec();
+    if let Some(b) = &problem.bounds {
+        b.clamp(&mut clamped);
+    }
+    let initial = problem
+        .rollout(&clamped)
+        .map(|r| r.cost)
+        .unwrap_or(f64::NAN);
+    check(
+        initial.to_bits() == sol.cost_history[0].to_bits() || initial.is_nan(),
+        || {
+            format!(
+                "{method}: history starts at {} for an initial cost {initial}",
+                sol.cost_history[0]
+            )
+        },
+    )?;
+    let name = || {
+        format!(
+            "{method} ({:?} after {} iterations)",
+            sol.status, sol.iterations
+        )
+    };
+    if !initial.is_finite() {
+        return check(!sol.status.is_converged(), name);
+    }
+    check(sol.cost <= initial, || {
+        format!("{}: cost {} above the initial {initial}", name(), sol.cost)
+    })?;
+    let j = problem.rollout(&sol.controls).unwrap().cost;
+    check((j - sol.cost).abs() <= 1e-12 * j.abs().max(1e-300), || {
+        format!(
+            "{}: reported cost {} but the controls cost {j}",
+            name(),
+            sol.cost
+        )
+    })?;
+    if let Some(b) = &problem.bounds {
+        let m = b.lower().len();
+        for (i, u) in sol.controls.iter().enumerate() {
+            check(u >= &b.lower()[i % m] && u <= &b.upper()[i % m], || {
+                format!("{}: u[{i}] = {u} outside the bounds", name())
+            })?;
+        }
+    }
+    check(sol.gains.iter().all(|k| k.is_finite()), || {
+        format!("{}: non-finite gains", name())
+    })?;
+    if sol.status.is_converged() {
+        // the stationarity the status claims, measured independently
+        let g0 = sol
+            .trace
+            .first()
+            .map(|r| r.gradient_norm)
+            .unwrap_or(sol.gradient_norm);
+        let g = criticality(
+            &problem.gradient(&sol.controls).unwrap(),
+            &sol.controls,
+            problem.bounds.as_ref(),
+        );
+        let tol = match sol.status {
+            Status::ConvergedGradient => 1e-9,
+            _ => 1e-9f64.sqrt(),
+        };
+        // 1e-12 · (1 + g0) covers the rounding of the two gradient evaluations
+        check(g <= tol * g0 * (1.0 + 1e-6) + 1e-12 * (1.0 + g0), || {
+            format!(
+                "{}: claims convergence at |P(u−g)−u| = {g:e}, start {g0:e}",
+                name()
+            )
+        })?;
+        if let Some(opt) = optimum {
+            check(sol.cost <= opt + 1e-6 * opt.abs().max(1e-12), || {
+                format!(
+                    "{}: claims convergence at {} above the optimum {opt}",
+                    name(),
+                    sol.cost
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
+fn solve<D: Dynamics, C: Cost>(problem: &Problem<D, C>, u0: &[f64], method: Method) -> Solution {
+    let options = Options {
+        method,
+        max_iter: 300,
+        ..Options::default()
+    };
+    let start = Instant::now();
+    let sol = Solver::new(problem)
+        .unwrap()
+        .solve(Some(u0), &options)
+        .unwrap();
+    assert!(
+        start.elapsed() < Duration::from_secs(10),
+        "{method}: a small problem took {:?}",
+        start.elapsed()
+    );
+    sol
+}
+
+/// A random LQ problem from a seed; bounded on a random subset of controls
+/// around the unconstrained optimum (so that some bounds are active).
+fn lq_case(
+    seed: u64,
+    n: usize,
+    m: usize,
+    horizon: usize,
+    bounded: bool,
+) -> (Lq, Vec<f64>, Option<Bounds>) {
+    let mut rng = Rng::new(seed);
+    let time_varying = rng.uniform(0.0, 1.0) < 0.3;
+    let lq = random_lq(&mut rng, n, m, horizon, time_varying);
+    let u0 = rng.vec(horizon * m, -1.0, 1.0);
+    let bounds = bounded.then(|| {
+        let (_, u_opt) = dense_reference(&lq);
+        let scale = u_opt.iter().fold(0.1f64, |s, v| s.max(v.abs()));
+        let mut lower = vec![f64::NEG_INFINITY; m];
+        let mut upper = vec![f64::INFINITY; m];
+        for i in 0..m {
+            match (rng.next_u64() % 4) as u8 {
+                0 => lower[i] = -rng.uniform(0.0, 0.8) * scale,
+                1 => upper[i] = rng.uniform(0.0, 0.8) * scale,
+                2 => {
+                    lower[i] = -rng.uniform(0.0, 0.8) * scale;
+                    upper[i] = rng.uniform(0.0, 0.8) * scale;
+                }
+                _ => {}
+            }
+        }
+        Bounds::new(lower, upper).unwrap()
+    });
+    (lq, u0, bounds)
+}
+
+/// The optimum of a bounded LQ over its box: projected gradient (FISTA) on
+/// the condensed QP.
+fn box_reference(lq: &Lq, bounds: &Bounds) -> Vec<f64> {
+    let c = lq.condense();
+    let m = lq.m;
+    let len = c.g_vec.len();
+    let lo: Vec<f64> = (0..len).map(|i| bounds.lower()[i % m]).collect();
+    let hi: Vec<f64> = (0..len).map(|i| bounds.upper()[i % m]).collect();
+    box_qp_reference_per_component(&c.h_mat, &c.g_vec, &lo, &hi)
+}
+
+#[test]
+fn lq_problems_match_the_dense_references() {
+    let strategy = (
+        any::<u64>(),
+        1usize..=4,
+        1usize..=3,
+        1usize..=8,
+        any::<bool>(),
+    );
+    runner()
+        .run(&strategy, |(seed, n, m, horizon, bounded)| {
+            let (lq, u0, bounds) = lq_case(seed, n, m, horizon, bounded);
+            let mut problem = to_problem(&lq);
+            let optimum = match &bounds {
+                None => {
+                    let (_, u) = dense_reference(&lq);
+                    problem.rollout(&u).unwrap().cost
+                }
+                Some(b) => {
+                    problem = problem.with_bounds(b.clone()).unwrap();
+                    let u = box_reference(&lq, b);
+                    problem.rollout(&u).unwrap().cost
+                }
+            };
+            for method in Method::ALL {
+                let sol = solve(&problem, &u0, method);
+                count("lq", method, sol.status);
+                properties(&problem, &u0, method, &sol, Some(optimum))?;
+                // without bounds the Newton-type methods solve it exactly
+                if bounds.is_none()
+                    && matches!(method, Method::Ilqr | Method::Ddp | Method::IlqrPaper)
+                {
+                    let (_, u) = dense_reference(&lq);
+                    check(
+                        sol.status.is_converged() && rel_err(&sol.controls, &u) < 1e-6,
+                        || {
+                            format!(
+                                "{method}: {:?}, u error {:e}",
+                                sol.status,
+                                rel_err(&sol.controls, &u)
+                            )
+                        },
+                    )?;
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+    report("lq");
+}
+
+/// `ẋ_i = Σ_j a_ij sin(x_j) + b_ij tanh(u_j) + c_i x_i u_{i mod m}`: smooth,
+/// nonlinear, random.
+#[derive(Clone)]
+struct RandomSmooth {
+    n: usize,
+    m: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    /// Knot and entry at which the Jacobian is NaN, if any.
+    nan_at: Option<(usize, usize)>,
+}
+
+impl ContinuousDynamics for RandomSmooth {
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+        let (n, m) = (self.n, self.m);
+        for i in 0..n {
+            let mut v = self.c[i] * x[i] * u[i % m];
+            for j in 0..n {
+                v += self.a[i * n + j] * x[j].sin();
+            }
+            for j in 0..m {
+                v += self.b[i * m + j] * u[j].tanh();
+            }
+            xd[i] = v;
+        }
+        Ok(())
+    }
+}
+
+/// The discretised system, with an optional NaN in its Jacobian.
+struct Discrete(Euler<RandomSmooth>);
+
+impl Dynamics for Discrete {
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.0.control_dim()
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, out: &mut [f64]) -> ModelResult<()> {
+        self.0.step(x, u, k, out)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        self.0.jacobians(x, u, k, a, b)?;
+        if let Some((at, entry)) = self.0.system.nan_at {
+            if at == k {
+                let all = a.len() + b.len();
+                let e = entry % all;
+                if e < a.len() {
+                    a[e] = f64::NAN;
+                } else {
+                    b[e - a.len()] = f64::NAN;
+                }
+            }
+        }
+        Ok(())
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        self.0.second_derivatives(x, u, k, w, out)
+    }
+}
+
+fn smooth_case(
+    seed: u64,
+    n: usize,
+    m: usize,
+    horizon: usize,
+    nan: bool,
+    bounded: bool,
+) -> (Problem<Discrete, QuadraticCost>, Vec<f64>) {
+    let mut rng = Rng::new(seed);
+    let sys = RandomSmooth {
+        n,
+        m,
+        a: rng.vec(n * n, -1.0, 1.0),
+        b: rng.vec(n * m, -1.0, 1.0),
+        c: rng.vec(n, -0.5, 0.5),
+        nan_at: nan.then(|| ((rng.next_u64() as usize) % horizon, rng.next_u64() as usize)),
+    };
+    let dt = 0.1;
+    let q = rng.vec(n, 0.0, 1.0);
+    let r = rng.vec(m, 0.05, 1.0);
+    let qf = rng.vec(n, 0.5, 5.0);
+    let target = rng.vec(n, -1.0, 1.0);
+    let cost = QuadraticCost::diagonal(&q, &r, &qf, &target, dt).unwrap();
+    let x0 = rng.vec(n, -1.0, 1.0);
+    let mut problem =
+        Problem::new(Discrete(Euler::new(sys, dt).unwrap()), cost, x0, horizon).unwrap();
+    if bounded {
+        problem = problem
+            .with_bounds(Bounds::new(vec![-0.5; m], vec![0.5; m]).unwrap())
+            .unwrap();
+    }
+    let u0 = rng.vec(horizon * m, -0.5, 0.5);
+    (problem, u0)
+}
+
+#[test]
+fn nonlinear_problems_keep_every_property() {
+    let strategy = (
+        any::<u64>(),
+        1usize..=4,
+        1usize..=3,
+        1usize..=12,
+        any::<bool>(),
+    );
+    runner()
+        .run(&strategy, |(seed, n, m, horizon, bounded)| {
+            let (problem, u0) = smooth_case(seed, n, m, horizon, false, bounded);
+            for method in Method::ALL {
+                let sol = solve(&problem, &u0, method);
+                count("nonlinear", method, sol.status);
+                properties(&problem, &u0, method, &sol, None)?;
+            }
+            Ok(())
+        })
+        .unwrap();
+    report("nonlinear");
+}
+
+#[test]
+fn nan_in_the_derivatives_ends_non_finite() {
+    let strategy = (
+        any::<u64>(),
+        1usize..=3,
+        1usize..=2,
+        1usize..=8,
+        any::<bool>(),
+    );
+    runner()
+        .run(&strategy, |(seed, n, m, horizon, bounded)| {
+            let (problem, u0) = smooth_case(seed, n, m, horizon, true, bounded);
+            for method in Method::ALL {
+                let sol = solve(&problem, &u0, method);
+                count("nan", method, sol.status);
+                check(sol.status == Status::NonFinite, || {
+                    format!("{method}: {:?}", sol.status)
+                })?;
+                properties(&problem, &u0, method, &sol, None)?;
+            }
+            Ok(())
+        })
+        .unwrap();
+    report("nan");
+}
