@@ -1,4 +1,4 @@
-"""The paper's three problems with every setting of ``MODELS.md``, as the Rust
+"""The paper's three problems with every setting of ``docs/models.md``, as the Rust
 builders (``PendulumSwingUp``, ``TorqueArmReach``, ``MuscleArmReach``) make them.
 
 Each helper returns an :class:`ilqr.Problem`; keyword arguments replace any of

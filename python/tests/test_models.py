@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -33,7 +34,7 @@ def test_paper_problems_converge(name):
     assert np.abs(r.x[-1, : len(p.target)] - p.target)[:2].max() < 0.05
 
 
-def test_rollout_check_values_of_models_md():
+def test_rollout_check_values_of_docs_models_md():
     p = ilqr.problems.pendulum_swing_up()
     ro = p.rollout(np.zeros((200, 1)))
     assert ro.cost == pytest.approx(math.pi**2 / 2, abs=1e-9)
@@ -85,6 +86,32 @@ def test_model_parameters_are_keywords_with_defaults():
     assert m2.params["pcsa"][0] == 36.0
     assert "Pendulum(mass=1.0" in repr(ilqr.models.Pendulum())
     assert ilqr.models.MuscleArm().state_dim == 10 and ilqr.models.MuscleArm().control_dim == 6
+
+
+MODELS = [ilqr.models.Pendulum, ilqr.models.TorqueArm, ilqr.models.MuscleArm]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_every_parameter_is_a_keyword_that_round_trips(model):
+    # the keywords, the params dict and the repr all read one table per
+    # parameter struct of biomech-models
+    defaults = model().params
+    assert model(**defaults).params.keys() == defaults.keys()
+    for key, value in defaults.items():
+        changed = np.asarray(value, dtype=float) * 1.01
+        p = model(**{key: changed}).params
+        np.testing.assert_allclose(p[key], changed, err_msg=key)
+        assert type(p[key]) is type(value), key
+        for other in defaults.keys() - {key}:
+            np.testing.assert_array_equal(p[other], defaults[other], err_msg=f"{key} moved {other}")
+        assert f"{key}=" in repr(model(**{key: changed}))
+
+
+def test_the_models_docs_name_every_parameter():
+    doc = ilqr.models.__doc__
+    for model in MODELS:
+        for key in model().params:
+            assert re.search(rf"\b{key}\b", doc), (model.__name__, key)
 
 
 def test_changed_model_parameters_change_the_solution():
@@ -166,7 +193,7 @@ def test_problem_settings_of_the_paper_problems():
 
 
 def test_muscle_arm_u_init_zero_is_stationary():
-    # MODELS.md: from a = 0, u = 0 is a stationary point of the cost
+    # docs/models.md: from a = 0, u = 0 is a stationary point of the cost
     r = ilqr.solve(ilqr.problems.muscle_arm_reach(initial_control=0.0))
     assert r.nit <= 1
     np.testing.assert_array_equal(r.u, 0.0)

@@ -4,6 +4,7 @@
 use ilqr_core::{ContinuousDynamics, ModelResult};
 
 use crate::error::{check_len, finite, non_negative, positive, BiomechError};
+use crate::params::{array, Param};
 
 /// Inertial and friction parameters of the 2-link arm (section 3.1; all
 /// values from the paper). Index 0 is the upper arm (shoulder joint),
@@ -69,6 +70,26 @@ pub struct ArmPosition {
 }
 
 impl ArmParams {
+    /// Every parameter by name, in the order of the fields (see [`Param`]);
+    /// `friction` has shape `[2, 2]`, the others `[2]`.
+    ///
+    /// ```
+    /// use biomech_models::ArmParams;
+    /// let mut p = ArmParams::default();
+    /// let friction = ArmParams::FIELDS.iter().find(|f| f.name() == "friction").unwrap();
+    /// assert_eq!(friction.shape(), [2, 2]);
+    /// friction.set(&mut p, &[0.0; 4])?;
+    /// assert_eq!(p.friction, [0.0; 4]);
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub const FIELDS: [Param<ArmParams>; 5] = [
+        array!(mass, [2]),
+        array!(length, [2]),
+        array!(com, [2]),
+        array!(inertia, [2]),
+        array!(friction, [2, 2]),
+    ];
+
     /// `a1 = I1 + I2 + m2 l1²` (eq. 24).
     pub fn a1(&self) -> f64 {
         self.inertia[0] + self.inertia[1] + self.mass[1] * self.length[0] * self.length[0]

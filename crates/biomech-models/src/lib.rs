@@ -12,10 +12,11 @@
 //!
 //! Each is a [`ContinuousDynamics`](ilqr_core::ContinuousDynamics) with exact,
 //! hand-derived Jacobians. Parameters are plain data structs whose defaults
-//! are the values of the project's `MODELS.md`; values that the paper does
-//! not give are marked **\[assumed\]** in their docs.
+//! are the values of the project's `docs/models.md`; values that the paper
+//! does not give are marked **\[assumed\]** in their docs. Each struct lists
+//! its parameters by name in a table of [`Param`]s (`FIELDS`).
 //!
-//! The problems of the paper, with everything `MODELS.md` fixes (time step,
+//! The problems of the paper, with everything `docs/models.md` fixes (time step,
 //! discretizer, cost, start, horizon, bounds, initial controls), are built by
 //! [`PendulumSwingUp`], [`TorqueArmReach`] and [`MuscleArmReach`].
 //!
@@ -36,6 +37,7 @@
 pub mod arm;
 pub mod error;
 pub mod muscle;
+pub mod params;
 pub mod pendulum;
 pub mod problems;
 
@@ -46,6 +48,7 @@ pub use ilqr_core::{Discretized, Integrator};
 pub use muscle::{
     MomentArm, MuscleArm, MuscleParams, MuscleState, TensionDerivatives, TensionParams, MUSCLES,
 };
+pub use params::Param;
 pub use pendulum::{Pendulum, PendulumParams};
 pub use problems::{
     MuscleArmProblem, MuscleArmReach, PendulumProblem, PendulumSwingUp, TorqueArmProblem,

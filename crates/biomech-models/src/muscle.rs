@@ -8,6 +8,7 @@ use ilqr_core::{ContinuousDynamics, ModelResult};
 
 use crate::arm::{ArmCore, ArmParams};
 use crate::error::{check_len, finite, non_negative, positive, BiomechError};
+use crate::params::{array, number, Param};
 
 /// Number of muscle groups.
 pub const MUSCLES: usize = 6;
@@ -180,6 +181,40 @@ pub struct TensionDerivatives {
 }
 
 impl TensionParams {
+    /// Every constant by name, in the order of the fields (see [`Param`]):
+    /// each a number. The bindings take, show and list the constants
+    /// through this table.
+    ///
+    /// ```
+    /// use biomech_models::TensionParams;
+    /// let mut t = TensionParams::default();
+    /// assert_eq!(TensionParams::FIELDS.len(), 16);
+    /// let vmax = TensionParams::FIELDS.iter().find(|f| f.name() == "vmax").unwrap();
+    /// assert_eq!(vmax.get(&t), vec![-5.72]);
+    /// vmax.set(&mut t, &[-6.0])?;
+    /// assert_eq!(t.vmax, -6.0);
+    /// assert!(vmax.set(&mut t, &[1.0, 2.0]).is_err()); // one value
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub const FIELDS: [Param<TensionParams>; 16] = [
+        number!(af),
+        number!(nf0),
+        number!(nf1),
+        number!(fl_beta),
+        number!(fl_omega),
+        number!(fl_rho),
+        number!(vmax),
+        number!(cv0),
+        number!(cv1),
+        number!(bv),
+        number!(av0),
+        number!(av1),
+        number!(av2),
+        number!(fp_scale),
+        number!(fp_offset),
+        number!(fp_slope),
+    ];
+
     /// Checks that every constant is finite and `af`, `fl_omega`, `bv` are
     /// positive and `vmax` negative.
     pub fn validate(&self) -> Result<(), BiomechError> {
@@ -359,9 +394,9 @@ impl TensionParams {
 }
 
 /// Muscle data of the 6-muscle arm: geometry, strength, operating ranges,
-/// tension curves and activation dynamics. Defaults are `MODELS.md`'s.
+/// tension curves and activation dynamics. Defaults are `docs/models.md`'s.
 ///
-/// **Assumptions** (documented in `MODELS.md`, not in the paper):
+/// **Assumptions** (documented in `docs/models.md`, not in the paper):
 /// - the moment-arm constants `(a, b, c)` are the fit by Van Wouwe, Ting &
 ///   De Groote (2022, PLoS Comput Biol 18(6): e1009338) to the Todorov & Li
 ///   moment-arm figure — **\[assumed, best available\]**;
@@ -437,6 +472,47 @@ impl Default for MuscleParams {
 }
 
 impl MuscleParams {
+    /// Every parameter by name except `tension` (whose constants are
+    /// [`TensionParams::FIELDS`]), in the order of the fields (see
+    /// [`Param`]). `moment_arms` has shape `[6, 2, 3]`: the `(a, b, c)` of
+    /// each muscle at each joint.
+    ///
+    /// ```
+    /// use biomech_models::MuscleParams;
+    /// let p = MuscleParams::default();
+    /// let arms = MuscleParams::FIELDS.iter().find(|f| f.name() == "moment_arms").unwrap();
+    /// assert_eq!(arms.shape(), [6, 2, 3]);
+    /// assert_eq!(arms.get(&p)[3..6], [0.030, -0.011, 1.9]); // EF at the elbow
+    /// ```
+    pub const FIELDS: [Param<MuscleParams>; 9] = [
+        Param::new(
+            "moment_arms",
+            &[MUSCLES, 2, 3],
+            |p| {
+                p.moment_arms
+                    .iter()
+                    .flatten()
+                    .flat_map(|r| [r.a, r.b, r.c])
+                    .collect()
+            },
+            |p, v| {
+                for (r, abc) in p.moment_arms.iter_mut().flatten().zip(v.chunks_exact(3)) {
+                    if let [a, b, c] = *abc {
+                        *r = MomentArm { a, b, c };
+                    }
+                }
+            },
+        ),
+        array!(pcsa, [MUSCLES]),
+        number!(specific_tension),
+        array!(length_at_min, [MUSCLES]),
+        array!(length_at_max, [MUSCLES]),
+        array!(joint_min, [2]),
+        array!(joint_max, [2]),
+        number!(t_act),
+        number!(t_deact),
+    ];
+
     /// Total excursion `L_i(θ) = Σ_j ∫₀^θj r_ij` (m) of every muscle.
     ///
     /// ```

@@ -3,6 +3,7 @@
 use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::error::{non_negative, positive, BiomechError};
+use crate::params::{number, Param};
 
 /// Physical parameters of the pendulum (section 3.3): `m = l = 1`,
 /// `g = 9.8`, `mu = 0.01`, all from the paper.
@@ -37,6 +38,21 @@ impl Default for PendulumParams {
 }
 
 impl PendulumParams {
+    /// Every parameter by name, in the order of the fields (see
+    /// [`Param`]).
+    ///
+    /// ```
+    /// use biomech_models::PendulumParams;
+    /// let names: Vec<_> = PendulumParams::FIELDS.iter().map(|f| f.name()).collect();
+    /// assert_eq!(names, ["mass", "length", "gravity", "friction"]);
+    /// ```
+    pub const FIELDS: [Param<PendulumParams>; 4] = [
+        number!(mass),
+        number!(length),
+        number!(gravity),
+        number!(friction),
+    ];
+
     /// Checks that mass and length are positive and gravity and friction
     /// non-negative.
     pub fn validate(&self) -> Result<(), BiomechError> {

@@ -2,14 +2,17 @@
 //! settings of its three problems as built by the Rust problem builders.
 //!
 //! Model parameters are keyword arguments named as the Rust parameter
-//! fields; any not given keeps its `MODELS.md` default (see `params`).
+//! fields, read, shown and listed through the `FIELDS` tables of
+//! `biomech-models` (`PendulumParams`, `ArmParams`, `MuscleParams`,
+//! `TensionParams`); any not given keeps its `docs/models.md` default (see
+//! `params`).
 
 use std::str::FromStr;
 use std::sync::Arc;
 
 use biomech_models::{
-    ArmParams, BiomechError, Integrator, MomentArm, MuscleArm, MuscleArmReach, MuscleParams,
-    Pendulum, PendulumParams, PendulumSwingUp, TorqueArm, TorqueArmReach, MUSCLES,
+    ArmParams, BiomechError, Integrator, MuscleArm, MuscleArmReach, MuscleParams, Param, Pendulum,
+    PendulumParams, PendulumSwingUp, TensionParams, TorqueArm, TorqueArmReach, MUSCLES,
 };
 use ilqr_core::{Cost, Dynamics, Method, Options, Problem, QuadraticCost, Solver};
 use numpy::{PyArray1, PyArrayMethods};
@@ -35,148 +38,63 @@ fn float(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
     })
 }
 
-fn fixed<const K: usize>(v: &Bound<'_, PyAny>, what: &str, shape: &[usize]) -> PyResult<[f64; K]> {
-    let data = shaped(v, what, shape)?;
-    data.try_into()
-        .map_err(|_| PyValueError::new_err(format!("{what}: expected {K} values")))
-}
-
 fn unexpected(model: &str, key: &str) -> PyErr {
     PyTypeError::new_err(format!(
         "{model}() got an unexpected keyword argument {key:?}; see {model}().params for the parameters"
     ))
 }
 
-fn set_pendulum(p: &mut PendulumParams, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    match key {
-        "mass" => p.mass = float(v, key)?,
-        "length" => p.length = float(v, key)?,
-        "gravity" => p.gravity = float(v, key)?,
-        "friction" => p.friction = float(v, key)?,
-        _ => return Ok(false),
-    }
+/// Sets the parameter `key` of `p` if `table` has it (a number or an array
+/// of the parameter's shape); `false` if it has not.
+fn set_param<P>(table: &[Param<P>], p: &mut P, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    let Some(field) = table.iter().find(|f| f.name() == key) else {
+        return Ok(false);
+    };
+    let values = if field.shape().is_empty() {
+        vec![float(v, key)?]
+    } else {
+        shaped(v, key, field.shape())?
+    };
+    field.set(p, &values).map_err(bio_err)?;
     Ok(true)
 }
 
-fn pendulum_dict<'py>(py: Python<'py>, p: &PendulumParams) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("mass", p.mass)?;
-    d.set_item("length", p.length)?;
-    d.set_item("gravity", p.gravity)?;
-    d.set_item("friction", p.friction)?;
-    Ok(d)
-}
-
-fn set_arm(p: &mut ArmParams, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    match key {
-        "mass" => p.mass = fixed(v, key, &[2])?,
-        "length" => p.length = fixed(v, key, &[2])?,
-        "com" => p.com = fixed(v, key, &[2])?,
-        "inertia" => p.inertia = fixed(v, key, &[2])?,
-        "friction" => p.friction = fixed(v, key, &[2, 2])?,
-        _ => return Ok(false),
-    }
-    Ok(true)
-}
-
-fn arm_dict<'py>(py: Python<'py>, p: &ArmParams) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("mass", p.mass.to_vec())?;
-    d.set_item("length", p.length.to_vec())?;
-    d.set_item("com", p.com.to_vec())?;
-    d.set_item("inertia", p.inertia.to_vec())?;
-    d.set_item(
-        "friction",
-        PyArray1::from_slice(py, &p.friction).reshape([2, 2])?,
-    )?;
-    Ok(d)
-}
-
-fn set_muscles(p: &mut MuscleParams, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
-    let t = &mut p.tension;
-    match key {
-        "moment_arms" => {
-            let a: [f64; MUSCLES * 6] = fixed(v, key, &[MUSCLES, 2, 3])?;
-            for (i, arms) in p.moment_arms.iter_mut().enumerate() {
-                for (j, arm) in arms.iter_mut().enumerate() {
-                    let o = (i * 2 + j) * 3;
-                    *arm = MomentArm {
-                        a: a[o],
-                        b: a[o + 1],
-                        c: a[o + 2],
-                    };
-                }
-            }
+/// Sets every keyword of `params`, each from the first table that has it.
+fn set_params(
+    model: &str,
+    params: Option<&Bound<'_, PyDict>>,
+    mut set: impl FnMut(&str, &Bound<'_, PyAny>) -> PyResult<bool>,
+) -> PyResult<()> {
+    for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
+        let key: String = k.extract()?;
+        if !set(&key, &v)? {
+            return Err(unexpected(model, &key));
         }
-        "pcsa" => p.pcsa = fixed(v, key, &[MUSCLES])?,
-        "specific_tension" => p.specific_tension = float(v, key)?,
-        "length_at_min" => p.length_at_min = fixed(v, key, &[MUSCLES])?,
-        "length_at_max" => p.length_at_max = fixed(v, key, &[MUSCLES])?,
-        "joint_min" => p.joint_min = fixed(v, key, &[2])?,
-        "joint_max" => p.joint_max = fixed(v, key, &[2])?,
-        "t_act" => p.t_act = float(v, key)?,
-        "t_deact" => p.t_deact = float(v, key)?,
-        "af" => t.af = float(v, key)?,
-        "nf0" => t.nf0 = float(v, key)?,
-        "nf1" => t.nf1 = float(v, key)?,
-        "fl_beta" => t.fl_beta = float(v, key)?,
-        "fl_omega" => t.fl_omega = float(v, key)?,
-        "fl_rho" => t.fl_rho = float(v, key)?,
-        "vmax" => t.vmax = float(v, key)?,
-        "cv0" => t.cv0 = float(v, key)?,
-        "cv1" => t.cv1 = float(v, key)?,
-        "bv" => t.bv = float(v, key)?,
-        "av0" => t.av0 = float(v, key)?,
-        "av1" => t.av1 = float(v, key)?,
-        "av2" => t.av2 = float(v, key)?,
-        "fp_scale" => t.fp_scale = float(v, key)?,
-        "fp_offset" => t.fp_offset = float(v, key)?,
-        "fp_slope" => t.fp_slope = float(v, key)?,
-        _ => return Ok(false),
-    }
-    Ok(true)
-}
-
-fn muscle_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, p: &MuscleParams) -> PyResult<()> {
-    let arms: Vec<f64> = p
-        .moment_arms
-        .iter()
-        .flat_map(|m| m.iter().flat_map(|a| [a.a, a.b, a.c]))
-        .collect();
-    d.set_item(
-        "moment_arms",
-        PyArray1::from_vec(py, arms).reshape([MUSCLES, 2, 3])?,
-    )?;
-    d.set_item("pcsa", p.pcsa.to_vec())?;
-    d.set_item("specific_tension", p.specific_tension)?;
-    d.set_item("length_at_min", p.length_at_min.to_vec())?;
-    d.set_item("length_at_max", p.length_at_max.to_vec())?;
-    d.set_item("joint_min", p.joint_min.to_vec())?;
-    d.set_item("joint_max", p.joint_max.to_vec())?;
-    d.set_item("t_act", p.t_act)?;
-    d.set_item("t_deact", p.t_deact)?;
-    let t = &p.tension;
-    for (k, v) in [
-        ("af", t.af),
-        ("nf0", t.nf0),
-        ("nf1", t.nf1),
-        ("fl_beta", t.fl_beta),
-        ("fl_omega", t.fl_omega),
-        ("fl_rho", t.fl_rho),
-        ("vmax", t.vmax),
-        ("cv0", t.cv0),
-        ("cv1", t.cv1),
-        ("bv", t.bv),
-        ("av0", t.av0),
-        ("av1", t.av1),
-        ("av2", t.av2),
-        ("fp_scale", t.fp_scale),
-        ("fp_offset", t.fp_offset),
-        ("fp_slope", t.fp_slope),
-    ] {
-        d.set_item(k, v)?;
     }
     Ok(())
+}
+
+/// Adds the parameters of `table` to `d`: a number as a float, a vector
+/// as a list, an array of more dimensions as a numpy array.
+fn put_params<P>(d: &Bound<'_, PyDict>, table: &[Param<P>], p: &P) -> PyResult<()> {
+    let py = d.py();
+    for field in table {
+        let values = field.get(p);
+        match (field.shape(), values.as_slice()) {
+            ([], [x]) => d.set_item(field.name(), *x)?,
+            ([_], _) => d.set_item(field.name(), values)?,
+            (shape, _) => {
+                d.set_item(field.name(), PyArray1::from_vec(py, values).reshape(shape)?)?
+            }
+        }
+    }
+    Ok(())
+}
+
+fn params_dict<'py, P>(py: Python<'py>, table: &[Param<P>], p: &P) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    put_params(&d, table, p)?;
+    Ok(d)
 }
 
 fn repr_of(name: &str, d: &Bound<'_, PyDict>) -> PyResult<String> {
@@ -200,12 +118,9 @@ impl PyPendulum {
     #[pyo3(signature = (**params))]
     fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let mut p = PendulumParams::default();
-        for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
-            let key: String = k.extract()?;
-            if !set_pendulum(&mut p, &key, &v)? {
-                return Err(unexpected("Pendulum", &key));
-            }
-        }
+        set_params("Pendulum", params, |key, v| {
+            set_param(&PendulumParams::FIELDS, &mut p, key, v)
+        })?;
         Ok(Self {
             model: Arc::new(Pendulum::new(p).map_err(bio_err)?),
         })
@@ -213,7 +128,7 @@ impl PyPendulum {
     /// The parameters, as a dict.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        pendulum_dict(py, self.model.params())
+        params_dict(py, &PendulumParams::FIELDS, self.model.params())
     }
     /// State dimension (2).
     #[getter]
@@ -243,12 +158,9 @@ impl PyTorqueArm {
     #[pyo3(signature = (**params))]
     fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let mut p = ArmParams::default();
-        for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
-            let key: String = k.extract()?;
-            if !set_arm(&mut p, &key, &v)? {
-                return Err(unexpected("TorqueArm", &key));
-            }
-        }
+        set_params("TorqueArm", params, |key, v| {
+            set_param(&ArmParams::FIELDS, &mut p, key, v)
+        })?;
         Ok(Self {
             model: Arc::new(TorqueArm::new(p).map_err(bio_err)?),
         })
@@ -256,7 +168,7 @@ impl PyTorqueArm {
     /// The parameters, as a dict.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        arm_dict(py, self.model.params())
+        params_dict(py, &ArmParams::FIELDS, self.model.params())
     }
     /// State dimension (4).
     #[getter]
@@ -274,12 +186,8 @@ impl PyTorqueArm {
 }
 
 /// The 2-link arm with 6 muscles of eq. (30–31): the `TorqueArm` keywords
-/// plus the muscle parameters (`moment_arms` (6, 2, 3) of `(a, b, c)`,
-/// `pcsa`, `specific_tension`, `length_at_min`, `length_at_max`,
-/// `joint_min`, `joint_max`, `t_act`, `t_deact`) and the tension-curve
-/// constants (`af`, `nf0`, `nf1`, `fl_beta`, `fl_omega`, `fl_rho`, `vmax`,
-/// `cv0`, `cv1`, `bv`, `av0`, `av1`, `av2`, `fp_scale`, `fp_offset`,
-/// `fp_slope`).
+/// plus the muscle parameters and the tension-curve constants (see
+/// `ilqr.models`; names and values: `MuscleArm().params`).
 #[pyclass(frozen, name = "MuscleArm", module = "ilqr._ilqr")]
 pub struct PyMuscleArm {
     pub(crate) model: Arc<MuscleArm>,
@@ -291,12 +199,11 @@ impl PyMuscleArm {
     #[pyo3(signature = (**params))]
     fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let (mut arm, mut muscles) = (ArmParams::default(), MuscleParams::default());
-        for (k, v) in params.into_iter().flat_map(|d| d.iter()) {
-            let key: String = k.extract()?;
-            if !set_arm(&mut arm, &key, &v)? && !set_muscles(&mut muscles, &key, &v)? {
-                return Err(unexpected("MuscleArm", &key));
-            }
-        }
+        set_params("MuscleArm", params, |key, v| {
+            Ok(set_param(&ArmParams::FIELDS, &mut arm, key, v)?
+                || set_param(&MuscleParams::FIELDS, &mut muscles, key, v)?
+                || set_param(&TensionParams::FIELDS, &mut muscles.tension, key, v)?)
+        })?;
         Ok(Self {
             model: Arc::new(MuscleArm::new(arm, muscles).map_err(bio_err)?),
         })
@@ -304,8 +211,10 @@ impl PyMuscleArm {
     /// The parameters, as a dict.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = arm_dict(py, self.model.arm_params())?;
-        muscle_dict(py, &d, self.model.muscle_params())?;
+        let muscles = self.model.muscle_params();
+        let d = params_dict(py, &ArmParams::FIELDS, self.model.arm_params())?;
+        put_params(&d, &MuscleParams::FIELDS, muscles)?;
+        put_params(&d, &TensionParams::FIELDS, &muscles.tension)?;
         Ok(d)
     }
     /// State dimension (10).
