@@ -17,8 +17,9 @@ class OptimizeResult(dict):
     as ``"converged_cost"``), ``message``, ``method``, ``gradient_norm``,
     ``time`` (seconds), ``nfev``/``njev``/``nhev`` (dynamics, Jacobian and
     second-derivative evaluations), ``evaluations`` (all counts) and ``trace``
-    (a dict of per-iteration arrays: ``cost``, ``expected_reduction``,
-    ``actual_reduction``, ``regularization``, ``step``, ``accepted``,
+    (a dict of per-iteration arrays with the keys of the ``callback`` records:
+    ``iteration`` (int64), ``cost``, ``expected_reduction``,
+    ``actual_reduction``, ``regularization``, ``step``, ``accepted`` (bool),
     ``gradient_norm``, ``time_derivatives``, ``time_backward``,
     ``time_forward``).
     """

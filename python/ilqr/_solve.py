@@ -32,10 +32,12 @@ def solve(
     Other solver options as keywords: ``grad_tol``, ``mu_init``, ``mu_min``,
     ``mu_max``, ``mu_factor``, ``alpha_factor``, ``alpha_min``, ``accept_ratio``.
 
-    ``callback(record)`` is called after every iteration with a dict (``iteration``,
-    ``cost``, ``expected_reduction``, ``actual_reduction``, ``regularization``,
-    ``step``, ``accepted``, ``gradient_norm``); returning True stops the solve
-    (status ``"stopped"``). ``verbose=True`` prints one line per iteration.
+    ``callback(record)`` is called after every iteration with a dict of the
+    iteration's record (``iteration``, ``cost``, ``expected_reduction``,
+    ``actual_reduction``, ``regularization``, ``step``, ``accepted``,
+    ``gradient_norm``, ``time_derivatives``, ``time_backward``, ``time_forward``:
+    the keys of ``result.trace``); returning True stops the solve (status
+    ``"stopped"``). ``verbose=True`` prints one line per iteration.
 
     The GIL is released while the solver runs; Ctrl-C stops it within one
     iteration and raises KeyboardInterrupt. An exception raised by a callable

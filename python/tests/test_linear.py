@@ -170,6 +170,27 @@ def test_callback_sees_every_iteration_and_can_stop():
     assert stopped.status == "stopped" and stopped.nit == 1 and not stopped.success
 
 
+def test_callback_records_and_trace_have_the_same_fields():
+    seen = []
+    r = ilqr.solve(ilqr.problems.torque_arm_reach(), callback=seen.append)
+    assert r.nit == len(seen) > 1
+    assert [list(s) for s in seen] == [list(r.trace)] * r.nit
+    for key, column in r.trace.items():
+        assert column.shape == (r.nit,), key
+        kind = type(seen[0][key])
+        assert column.dtype == {int: np.int64, float: np.float64, bool: np.bool_}[kind], key
+        assert column.tolist() == [s[key] for s in seen], key
+    assert r.trace["iteration"].tolist() == list(range(1, r.nit + 1))
+
+
+def test_an_empty_trace_keeps_its_columns_and_dtypes():
+    full = ilqr.solve(double_integrator(horizon=10)).trace
+    empty = ilqr.solve(double_integrator(horizon=10), max_iter=0).trace
+    assert list(empty) == list(full)
+    for key, column in empty.items():
+        assert column.shape == (0,) and column.dtype == full[key].dtype, key
+
+
 def test_max_iter_and_options():
     p = double_integrator(horizon=10, bounds=(-0.1, 0.1))
     r = ilqr.solve(p, max_iter=1, tol=1e-3, mu_init=1.0, grad_tol=1e-12)

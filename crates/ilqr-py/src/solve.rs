@@ -4,11 +4,11 @@
 use std::str::FromStr;
 
 use ilqr_core::{
-    Bounds, Cost, Dynamics, Euler, IterationRecord, Method, Observer, ObserverAction, Options,
-    PrintObserver, Problem, Rk4, SemiImplicitEuler, Solution, Solver, Status,
+    Bounds, Cost, Dynamics, Field, Integrator, IterationRecord, Method, Observer, ObserverAction,
+    Options, PrintObserver, Problem, Solution, Solver,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -50,8 +50,8 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
     )))
 }
 
-const INTEGRATORS: &str = "\"euler\", \"rk4\", \"semi-implicit-euler\"";
-
+/// Discretizes continuous dynamics by the integrator named `integrator`
+/// (default explicit Euler), parsed and built by the core's [`Integrator`].
 fn discretize(
     sys: SharedContinuous,
     nq: Option<usize>,
@@ -61,25 +61,22 @@ fn discretize(
     let dt = dt.ok_or_else(|| {
         PyValueError::new_err("dt: continuous-time dynamics need a time step dt, got None")
     })?;
-    let name = integrator.unwrap_or("euler").to_ascii_lowercase();
-    Ok(match name.as_str() {
-        "euler" => Box::new(Euler::new(sys, dt).py()?),
-        "rk4" => Box::new(Rk4::new(sys, dt).py()?),
-        "semi-implicit-euler" | "semi_implicit_euler" => {
-            let nq = nq.ok_or_else(|| {
-                PyValueError::new_err(
-                    "integrator: \"semi-implicit-euler\" needs the number of positions; \
-                     pass nq= to ContinuousDynamics",
-                )
-            })?;
-            Box::new(SemiImplicitEuler::new(sys, dt, nq).py()?)
-        }
-        _ => {
+    let integrator = match integrator {
+        Some(name) => Integrator::from_str(name).py()?,
+        None => Integrator::default(),
+    };
+    // only semi-implicit Euler reads the number of positions
+    let nq = match (integrator, nq) {
+        (_, Some(nq)) => nq,
+        (Integrator::SemiImplicitEuler, None) => {
             return Err(PyValueError::new_err(format!(
-                "integrator: unknown integrator {name:?}; expected one of {INTEGRATORS}"
+                "integrator: {:?} needs the number of positions; pass nq= to ContinuousDynamics",
+                integrator.name()
             )))
         }
-    })
+        (_, None) => 0,
+    };
+    Ok(Box::new(integrator.discretize(sys, dt, nq).py()?))
 }
 
 fn bound_side(obj: &Bound<'_, PyAny>, what: &str, m: usize, inf: f64) -> PyResult<Vec<f64>> {
@@ -164,18 +161,9 @@ fn controls(obj: &Bound<'_, PyAny>, what: &str, horizon: usize, m: usize) -> PyR
     }
 }
 
-const OPTION_NAMES: [&str; 9] = [
-    "cost_tol",
-    "grad_tol",
-    "mu_init",
-    "mu_min",
-    "mu_max",
-    "mu_factor",
-    "alpha_factor",
-    "alpha_min",
-    "accept_ratio",
-];
-
+/// The solver options: `method`, then `max_iter`, `tol` (that is
+/// `cost_tol`) and the keyword options, each set by name through
+/// [`Options::set`] in this order.
 fn options(
     method: &str,
     max_iter: Option<&Bound<'_, PyAny>>,
@@ -187,37 +175,28 @@ fn options(
         ..Options::default()
     };
     if let Some(mi) = max_iter {
-        o.max_iter = count(mi, "max_iter")?;
+        // an integer, as before; its range is checked by the core
+        let n = count(mi, "max_iter")?;
+        o.set("max_iter", n as f64).py()?;
     }
     if let Some(t) = tol {
-        o.cost_tol = t;
+        o.set("cost_tol", t).py()?;
     }
     for (key, value) in extra.into_iter().flat_map(|d| d.iter()) {
         let key: String = key.extract()?;
+        if !Options::names().any(|n| n == key) {
+            return Err(PyTypeError::new_err(format!(
+                "solve() got an unexpected keyword argument {key:?}; the solver options are {}",
+                Options::names().collect::<Vec<_>>().join(", ")
+            )));
+        }
         let v: f64 = value.extract().map_err(|_| {
             PyTypeError::new_err(format!(
                 "{key}: expected a number, got {}",
                 type_name(&value)
             ))
         })?;
-        let slot = match key.as_str() {
-            "cost_tol" => &mut o.cost_tol,
-            "grad_tol" => &mut o.grad_tol,
-            "mu_init" => &mut o.mu_init,
-            "mu_min" => &mut o.mu_min,
-            "mu_max" => &mut o.mu_max,
-            "mu_factor" => &mut o.mu_factor,
-            "alpha_factor" => &mut o.alpha_factor,
-            "alpha_min" => &mut o.alpha_min,
-            "accept_ratio" => &mut o.accept_ratio,
-            _ => {
-                return Err(PyTypeError::new_err(format!(
-                    "solve() got an unexpected keyword argument {key:?}; the solver options are {}",
-                    OPTION_NAMES.join(", ")
-                )))
-            }
-        };
-        *slot = v;
+        o.set(&key, v).py()?;
     }
     Ok(o)
 }
@@ -262,73 +241,90 @@ impl Observer for PyObserver {
     }
 }
 
+/// One iteration as a dict of every field of the core's record
+/// ([`IterationRecord::fields`]): what `callback` receives.
 fn record_dict<'py>(py: Python<'py>, r: &IterationRecord) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("iteration", r.iteration)?;
-    d.set_item("cost", r.cost)?;
-    d.set_item("expected_reduction", r.expected_reduction)?;
-    d.set_item("actual_reduction", r.actual_reduction)?;
-    d.set_item("regularization", r.regularization)?;
-    d.set_item("step", r.step)?;
-    d.set_item("accepted", r.accepted)?;
-    d.set_item("gradient_norm", r.gradient_norm)?;
+    for (name, value) in r.fields() {
+        match value {
+            Field::Count(n) => d.set_item(name, n)?,
+            Field::Real(x) => d.set_item(name, x)?,
+            Field::Flag(b) => d.set_item(name, b)?,
+        }
+    }
     Ok(d)
 }
 
-fn status_name(s: Status) -> &'static str {
-    match s {
-        Status::ConvergedCost => "converged_cost",
-        Status::ConvergedGradient => "converged_gradient",
-        Status::MaxIterations => "max_iterations",
-        Status::NoDescent => "no_descent",
-        Status::Diverged => "diverged",
-        Status::NonFinite => "non_finite",
-        Status::Stopped => "stopped",
-        _ => "other",
+/// A column of the trace: counts as int64, reals as float64, flags as bool.
+enum Column {
+    Count(Vec<i64>),
+    Real(Vec<f64>),
+    Flag(Vec<bool>),
+}
+
+impl Column {
+    fn new(kind: Field, len: usize) -> Self {
+        match kind {
+            Field::Count(_) => Column::Count(Vec::with_capacity(len)),
+            Field::Real(_) => Column::Real(Vec::with_capacity(len)),
+            Field::Flag(_) => Column::Flag(Vec::with_capacity(len)),
+        }
+    }
+
+    fn push(&mut self, name: &str, value: Field) -> PyResult<()> {
+        match (self, value) {
+            (Column::Count(v), Field::Count(n)) => v.push(i64::try_from(n).unwrap_or(i64::MAX)),
+            (Column::Real(v), Field::Real(x)) => v.push(x),
+            (Column::Flag(v), Field::Flag(b)) => v.push(b),
+            _ => {
+                return Err(PyRuntimeError::new_err(format!(
+                    "trace: field {name:?} changed its kind between iterations"
+                )))
+            }
+        }
+        Ok(())
+    }
+
+    fn into_array<'py>(self, py: Python<'py>) -> Bound<'py, PyAny> {
+        match self {
+            Column::Count(v) => PyArray1::from_vec(py, v).into_any(),
+            Column::Real(v) => PyArray1::from_vec(py, v).into_any(),
+            Column::Flag(v) => PyArray1::from_vec(py, v).into_any(),
+        }
     }
 }
 
+/// The kind of every field, also for an empty trace. (`IterationRecord`
+/// has no `Default`; the compiler checks this literal against the struct.)
+const PROBE: IterationRecord = IterationRecord {
+    iteration: 0,
+    cost: 0.0,
+    expected_reduction: 0.0,
+    actual_reduction: 0.0,
+    regularization: 0.0,
+    step: 0.0,
+    accepted: false,
+    gradient_norm: 0.0,
+    time_derivatives: 0.0,
+    time_backward: 0.0,
+    time_forward: 0.0,
+};
+
+/// The trace as a dict of one numpy array per field of the core's record,
+/// with the keys of [`record_dict`].
 fn trace_dict<'py>(py: Python<'py>, trace: &[IterationRecord]) -> PyResult<Bound<'py, PyDict>> {
+    let mut columns = PROBE
+        .fields()
+        .map(|(name, kind)| (name, Column::new(kind, trace.len())));
+    for r in trace {
+        for ((name, column), (_, value)) in columns.iter_mut().zip(r.fields()) {
+            column.push(name, value)?;
+        }
+    }
     let d = PyDict::new(py);
-    let col = |f: fn(&IterationRecord) -> f64| -> Vec<f64> { trace.iter().map(f).collect() };
-    d.set_item(
-        "iteration",
-        PyArray1::from_vec(py, trace.iter().map(|r| r.iteration as i64).collect()),
-    )?;
-    d.set_item("cost", PyArray1::from_vec(py, col(|r| r.cost)))?;
-    d.set_item(
-        "expected_reduction",
-        PyArray1::from_vec(py, col(|r| r.expected_reduction)),
-    )?;
-    d.set_item(
-        "actual_reduction",
-        PyArray1::from_vec(py, col(|r| r.actual_reduction)),
-    )?;
-    d.set_item(
-        "regularization",
-        PyArray1::from_vec(py, col(|r| r.regularization)),
-    )?;
-    d.set_item("step", PyArray1::from_vec(py, col(|r| r.step)))?;
-    d.set_item(
-        "accepted",
-        PyArray1::from_vec(py, trace.iter().map(|r| r.accepted).collect()),
-    )?;
-    d.set_item(
-        "gradient_norm",
-        PyArray1::from_vec(py, col(|r| r.gradient_norm)),
-    )?;
-    d.set_item(
-        "time_derivatives",
-        PyArray1::from_vec(py, col(|r| r.time_derivatives)),
-    )?;
-    d.set_item(
-        "time_backward",
-        PyArray1::from_vec(py, col(|r| r.time_backward)),
-    )?;
-    d.set_item(
-        "time_forward",
-        PyArray1::from_vec(py, col(|r| r.time_forward)),
-    )?;
+    for (name, column) in columns {
+        d.set_item(name, column.into_array(py))?;
+    }
     Ok(d)
 }
 
@@ -355,7 +351,7 @@ pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Boun
     d.set_item("cost_history", PyArray1::from_slice(py, &s.cost_history))?;
     d.set_item("nit", s.iterations)?;
     d.set_item("success", s.status.is_converged())?;
-    d.set_item("status", status_name(s.status))?;
+    d.set_item("status", s.status.name())?;
     d.set_item("message", s.status.message())?;
     d.set_item("method", s.method.name())?;
     d.set_item("gradient_norm", s.gradient_norm)?;
