@@ -8,6 +8,20 @@ from numpy.typing import ArrayLike, NDArray
 __version__: str
 build_profile: str
 
+# The core's tables (names), built from the Rust crate at import.
+#: ``Method::ALL``: every ``method`` of ``solve``.
+METHODS: tuple[str, ...]
+#: ``Status::ALL``: every ``status`` of a result.
+STATUSES: tuple[str, ...]
+#: ``Options::names()``: ``max_iter`` and the keyword options of ``solve``.
+OPTIONS: tuple[str, ...]
+#: The default of every option in ``OPTIONS`` (as a float, ``max_iter`` too).
+OPTION_DEFAULTS: dict[str, float]
+#: ``Integrator::ALL``: every ``integrator`` of a problem.
+INTEGRATORS: tuple[str, ...]
+#: ``IterationRecord::FIELD_NAMES``: the keys of a callback record and of the trace.
+RECORD_FIELDS: tuple[str, ...]
+
 _F = NDArray[np.float64]
 
 class LinearDynamics:

@@ -8,9 +8,9 @@ from . import _ilqr
 from ._problem import Problem
 from ._result import OptimizeResult
 
-#: Method names ``solve`` knows about. "cgd" and "ode" (the paper's baselines)
-#: are not implemented yet and raise ValueError.
-METHODS = ("ilqr", "ilqr-paper", "ddp")
+#: The names of the methods ``solve`` accepts, from the Rust core (``Method::ALL``):
+#: ``("ode", "cgd", "ddp", "ilqr", "ilqr-paper")``.
+METHODS: tuple[str, ...] = _ilqr.METHODS
 
 
 def solve(
@@ -26,11 +26,21 @@ def solve(
     """Solve ``problem`` from the initial controls ``u_init`` (N, m) (if None, the
     problem's ``initial_control`` at every step, or zeros; clamped into the bounds).
 
-    ``method`` is ``"ilqr"`` (default), ``"ilqr-paper"`` (section 2 of the paper,
-    no regularisation or line search) or ``"ddp"``. ``max_iter`` defaults to 200;
-    ``tol`` is the relative cost-change tolerance ``cost_tol`` (default 1e-12).
-    Other solver options as keywords: ``grad_tol``, ``mu_init``, ``mu_min``,
-    ``mu_max``, ``mu_factor``, ``alpha_factor``, ``alpha_min``, ``accept_ratio``.
+    ``method`` is one of :data:`METHODS`: ``"ilqr"`` (default; iterative LQR with
+    regularisation, line search and bounds), ``"ilqr-paper"`` (ILQR as in
+    section 2 of the paper, no regularisation or line search), ``"ddp"``
+    (differential dynamic programming: ILQR plus the second-order dynamics
+    terms), ``"cgd"`` (conjugate gradient descent on the controls) or ``"ode"``
+    (the Maximum Principle's boundary-value problem solved by Newton's method);
+    the last two are the paper's baselines. Another name raises ValueError.
+    ``max_iter`` defaults to 200; ``tol`` is the relative cost-change tolerance
+    ``cost_tol`` (default 1e-12). Other solver options as keywords:
+    ``grad_tol``, ``mu_init``, ``mu_min``, ``mu_max``, ``mu_factor``,
+    ``alpha_factor``, ``alpha_min``, ``accept_ratio`` (all names:
+    ``ilqr._ilqr.OPTIONS``); another keyword raises TypeError.
+
+    The result's ``status`` is one of ``ilqr._ilqr.STATUSES``; ``success`` is True
+    for ``"converged_cost"`` and ``"converged_gradient"``.
 
     ``callback(record)`` is called after every iteration with a dict of the
     iteration's record (``iteration``, ``cost``, ``expected_reduction``,

@@ -112,21 +112,6 @@ def test_bad_problem_or_solve_arguments(kw, solve_kw, exc, words):
         assert w in str(info.value), str(info.value)
 
 
-@pytest.mark.parametrize("method", ["cgd", "ode", "ddp", "ilqr-paper"])
-def test_every_method_solves_the_same_problem(method):
-    ref = ilqr.solve(problem(), method="ilqr")
-    r = ilqr.solve(problem(), method=method, max_iter=2000)
-    assert r.method == method and r.success, r.message
-    assert abs(r.cost - ref.cost) <= 1e-9 * abs(ref.cost)
-
-
-def test_unknown_method_is_rejected_by_name():
-    with pytest.raises(ValueError) as info:
-        ilqr.solve(problem(), method="newton")
-    msg = str(info.value)
-    assert "method" in msg and "newton" in msg and "cgd" in msg and "ode" in msg
-
-
 def test_solve_needs_a_problem():
     with pytest.raises(TypeError, match="problem"):
         ilqr.solve("not a problem")

@@ -147,12 +147,6 @@ def test_bounds_are_respected():
     assert r2.u.min() >= -0.5 - 1e-12
 
 
-def test_methods_agree_on_lq():
-    p = double_integrator()
-    costs = [ilqr.solve(p, method=mth).cost for mth in ("ilqr", "ilqr-paper", "ddp")]
-    assert costs == pytest.approx([costs[0]] * 3, rel=1e-10)
-
-
 def test_verbose_prints_one_line_per_iteration(capsys):
     r = ilqr.solve(double_integrator(horizon=10, bounds=(-0.1, 0.1)), verbose=True)
     out = capsys.readouterr().out.strip().splitlines()

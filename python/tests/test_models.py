@@ -15,7 +15,7 @@ PROBLEMS = ["pendulum_swing_up", "torque_arm_reach", "muscle_arm_reach"]
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
-@pytest.mark.parametrize("method", ["ilqr", "ilqr-paper", "ddp", "cgd", "ode"])
+@pytest.mark.parametrize("method", ilqr.METHODS)
 def test_python_solve_equals_rust_solve(name, method):
     ref = _ilqr.reference_solve(name, method)
     r = ilqr.solve(getattr(ilqr.problems, name)(), method=method)

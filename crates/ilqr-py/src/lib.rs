@@ -49,8 +49,45 @@ mod _ilqr {
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         m.add("build_profile", super::build_profile())?;
-        Ok(())
+        super::add_tables(m)
     }
+}
+
+/// The core's tables as tuples of names, so that Python lists exactly what
+/// the core accepts and returns: `METHODS` (`Method::ALL`), `STATUSES`
+/// (`Status::ALL`), `OPTIONS` (`Options::names`: `max_iter` and the
+/// keyword options of `solve`; their defaults, as floats, in the dict
+/// `OPTION_DEFAULTS`), `INTEGRATORS` (`Integrator::ALL`) and `RECORD_FIELDS`
+/// (`IterationRecord::FIELD_NAMES`, the keys of a callback record and of
+/// the trace).
+fn add_tables(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    use ilqr_core::{Integrator, IterationRecord, Method, Options, Status};
+    use pyo3::types::{PyDict, PyTuple};
+
+    let py = m.py();
+    m.add("METHODS", PyTuple::new(py, Method::ALL.map(Method::name))?)?;
+    m.add("STATUSES", PyTuple::new(py, Status::ALL.map(Status::name))?)?;
+    m.add(
+        "OPTIONS",
+        PyTuple::new(py, Options::names().collect::<Vec<_>>())?,
+    )?;
+    let defaults = PyDict::new(py);
+    let o = Options::default();
+    for name in Options::names() {
+        if let Some(v) = o.get(name) {
+            defaults.set_item(name, v)?;
+        }
+    }
+    m.add("OPTION_DEFAULTS", defaults)?;
+    m.add(
+        "INTEGRATORS",
+        PyTuple::new(py, Integrator::ALL.map(Integrator::name))?,
+    )?;
+    m.add(
+        "RECORD_FIELDS",
+        PyTuple::new(py, IterationRecord::FIELD_NAMES)?,
+    )?;
+    Ok(())
 }
 
 /// `"debug"` or `"release"`, so a user can tell a slow debug build.

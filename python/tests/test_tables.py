@@ -1,0 +1,180 @@
+"""The names Python lists (methods, statuses, options, integrators, record
+fields) are the Rust core's tables, and exactly what the core accepts and
+returns."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import A2, B2, double_integrator
+
+import ilqr
+from ilqr import _ilqr
+
+CONVERGED = {"converged_cost", "converged_gradient"}
+
+
+def test_the_tables_are_tuples_of_distinct_names():
+    for table in (
+        _ilqr.METHODS,
+        _ilqr.STATUSES,
+        _ilqr.OPTIONS,
+        _ilqr.INTEGRATORS,
+        _ilqr.RECORD_FIELDS,
+    ):
+        assert isinstance(table, tuple) and table
+        assert all(isinstance(name, str) and name for name in table)
+        assert len(set(table)) == len(table)
+    assert ilqr.METHODS == _ilqr.METHODS
+    assert "METHODS" in ilqr.__all__
+    assert CONVERGED <= set(_ilqr.STATUSES)
+    assert "other" not in _ilqr.STATUSES
+
+
+# --- methods -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ilqr.METHODS)
+def test_every_listed_method_solves_a_small_lq_problem(method):
+    ref = ilqr.solve(double_integrator(horizon=10), method="ilqr")
+    r = ilqr.solve(double_integrator(horizon=10), method=method, max_iter=2000)
+    assert r.method == method
+    assert r.success, r.message
+    assert r.cost == pytest.approx(ref.cost, rel=1e-9)
+
+
+@pytest.mark.parametrize("method", ilqr.METHODS)
+def test_every_listed_method_solves_a_paper_problem(method):
+    ref = ilqr.solve(ilqr.problems.torque_arm_reach(), method="ilqr")
+    p = ilqr.problems.torque_arm_reach()
+    r = ilqr.solve(p, method=method)
+    assert r.method == method and r.status in _ilqr.STATUSES
+    assert r.success, r.message
+    assert r.cost == pytest.approx(ref.cost, rel=1e-6)
+    np.testing.assert_allclose(r.x[-1, :2], p.target[:2], atol=1e-2)
+
+
+@pytest.mark.parametrize("method", ["newton", "ILQR-X", ""])
+def test_an_unlisted_method_is_rejected_naming_it_and_the_listed_ones(method):
+    with pytest.raises(ValueError) as info:
+        ilqr.solve(double_integrator(horizon=5), method=method)
+    msg = str(info.value)
+    assert "method" in msg and f'"{method}"' in msg, msg
+    for name in ilqr.METHODS:
+        assert f'"{name}"' in msg, (name, msg)
+
+
+# --- statuses ----------------------------------------------------------------
+
+# a cost concave in u: Q_uu is negative definite
+CONCAVE = ilqr.Problem(
+    ilqr.LinearDynamics(A2, B2),
+    ilqr.Cost(running=lambda x, u: -float(u @ u), terminal=lambda x: float(x @ x)),
+    x0=[1.0, 0.0],
+    horizon=10,
+)
+
+
+def _non_finite() -> ilqr.OptimizeResult:
+    p = double_integrator(horizon=5)
+    p.dynamics = ilqr.DiscreteDynamics(lambda x, u: np.full(2, np.inf), 2, 1)
+    return ilqr.solve(p)
+
+
+# one case for every status the core can end with
+STATUS_CASES = {
+    "converged_gradient": lambda: ilqr.solve(ilqr.problems.torque_arm_reach()),
+    "converged_cost": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=0.0),
+    "max_iterations": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_iter=1),
+    "stopped": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), callback=lambda r: True),
+    "non_finite": _non_finite,
+    "diverged": lambda: ilqr.solve(CONCAVE, method="ilqr-paper"),
+    "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1e-6),
+}
+
+
+@pytest.mark.parametrize("expected", STATUS_CASES)
+def test_each_status_is_reported_by_its_name(expected):
+    r = STATUS_CASES[expected]()
+    assert r.status in _ilqr.STATUSES
+    assert r.status == expected, r.message
+    assert r.success is (expected in CONVERGED)
+    assert isinstance(r.message, str) and r.message
+
+
+def test_the_status_cases_cover_every_status_of_the_core():
+    assert set(STATUS_CASES) == set(_ilqr.STATUSES)
+
+
+def test_a_lq_solve_converges():
+    r = ilqr.solve(double_integrator())
+    assert r.status in CONVERGED and r.success
+
+
+# --- iteration records -------------------------------------------------------
+
+
+def test_callback_records_and_trace_have_the_cores_record_fields():
+    seen = []
+    r = ilqr.solve(ilqr.problems.torque_arm_reach(), callback=seen.append)
+    assert seen and len(seen) == r.nit
+    for record in seen:
+        assert tuple(record) == _ilqr.RECORD_FIELDS
+    assert tuple(r.trace) == _ilqr.RECORD_FIELDS
+    assert tuple(_non_finite().trace) == _ilqr.RECORD_FIELDS  # empty trace
+
+
+# --- options -----------------------------------------------------------------
+
+
+def test_every_listed_option_is_accepted_and_has_a_default():
+    assert set(_ilqr.OPTION_DEFAULTS) == set(_ilqr.OPTIONS)
+    assert _ilqr.OPTION_DEFAULTS["max_iter"] == 200
+    p = ilqr.problems.torque_arm_reach()
+    ref = ilqr.solve(p)
+    for name, default in _ilqr.OPTION_DEFAULTS.items():
+        value = int(default) if name == "max_iter" else default
+        r = ilqr.solve(p, **{name: value})
+        assert (r.nit, r.cost) == (ref.nit, ref.cost), name
+
+
+@pytest.mark.parametrize("name", ["foo", "maxiter", "tol_cost"])
+def test_an_unknown_option_is_rejected_naming_it_and_listing_the_options(name):
+    with pytest.raises(TypeError) as info:
+        ilqr.solve(double_integrator(horizon=5), **{name: 1.0})
+    msg = str(info.value)
+    assert f'"{name}"' in msg, msg
+    for option in _ilqr.OPTIONS:
+        assert option in msg, (option, msg)
+
+
+def test_an_option_that_is_not_a_number_is_rejected_naming_it():
+    with pytest.raises(TypeError, match="mu_init: expected a number, got str"):
+        ilqr.solve(double_integrator(horizon=5), mu_init="small")
+
+
+# --- integrators -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("integrator", _ilqr.INTEGRATORS)
+def test_every_listed_integrator_solves_a_paper_problem(integrator):
+    r = ilqr.solve(ilqr.problems.torque_arm_reach(integrator=integrator))
+    assert r.success, r.message
+    np.testing.assert_allclose(r.x[-1, :2], [1.0, 1.5], atol=1e-2)
+
+
+def test_integrator_names_accept_underscores_and_capitals():
+    ref = ilqr.solve(ilqr.problems.torque_arm_reach(integrator="semi-implicit-euler"))
+    for name in ("semi_implicit_euler", "Semi-Implicit-Euler"):
+        r = ilqr.solve(ilqr.problems.torque_arm_reach(integrator=name))
+        assert r.cost == ref.cost
+
+
+@pytest.mark.parametrize("name", ["heun", "rk45"])
+def test_an_unknown_integrator_is_rejected_naming_it_and_listing_the_integrators(name):
+    with pytest.raises(ValueError) as info:
+        ilqr.solve(ilqr.problems.torque_arm_reach(integrator=name))
+    msg = str(info.value)
+    assert "integrator" in msg and f'"{name}"' in msg, msg
+    for integrator in _ilqr.INTEGRATORS:
+        assert f'"{integrator}"' in msg, (integrator, msg)
