@@ -1,5 +1,6 @@
 """Type stubs of the compiled module ``ilqr._ilqr``."""
 
+from types import ModuleType
 from typing import Any, Callable
 
 import numpy as np
@@ -154,4 +155,7 @@ def total_cost(
     bounds: tuple[Any, Any] | None = None,
 ) -> float: ...
 def paper_problem(name: str) -> dict[str, Any]: ...
-def reference_solve(name: str, method: str = "ilqr") -> dict[str, Any]: ...
+
+# private: helpers for the package's tests (``_testing.reference_solve``), not
+# part of the API
+_testing: ModuleType

@@ -11,19 +11,27 @@ import pytest
 import ilqr
 from ilqr import _ilqr
 
-PROBLEMS = ["pendulum_swing_up", "torque_arm_reach", "muscle_arm_reach"]
+PROBLEMS = ilqr.problems.__all__
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
 @pytest.mark.parametrize("method", ilqr.METHODS)
 def test_python_solve_equals_rust_solve(name, method):
-    ref = _ilqr.reference_solve(name, method)
+    ref = _ilqr._testing.reference_solve(name, method)
     r = ilqr.solve(getattr(ilqr.problems, name)(), method=method)
     assert r.nit == ref["nit"]
     assert r.status == ref["status"]
     assert abs(r.cost - ref["cost"]) <= 1e-12 * max(1.0, abs(ref["cost"]))
     np.testing.assert_allclose(r.u, ref["u"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(r.x, ref["x"], rtol=0, atol=1e-12)
+
+
+def test_the_reference_solve_is_a_private_test_helper():
+    assert not hasattr(_ilqr, "reference_solve") and not hasattr(ilqr, "reference_solve")
+    assert _ilqr._testing.__name__ == "ilqr._ilqr._testing"
+    assert not any("testing" in name for name in ilqr.__all__)
+    with pytest.raises(ValueError, match="moon_landing.*pendulum_swing_up"):
+        _ilqr._testing.reference_solve("moon_landing")
 
 
 @pytest.mark.parametrize("name", PROBLEMS)

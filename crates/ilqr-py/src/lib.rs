@@ -28,6 +28,7 @@ mod classes;
 mod convert;
 mod models;
 mod solve;
+mod testing;
 
 use pyo3::prelude::*;
 
@@ -41,9 +42,17 @@ mod _ilqr {
         PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     };
     #[pymodule_export]
-    use crate::models::{paper_problem, reference_solve, PyMuscleArm, PyPendulum, PyTorqueArm};
+    use crate::models::{paper_problem, PyMuscleArm, PyPendulum, PyTorqueArm};
     #[pymodule_export]
     use crate::solve::{rollout, solve, total_cost};
+
+    /// Helpers for the package's tests (not part of the API): `reference_solve`.
+    #[pymodule]
+    #[pyo3(module = "ilqr._ilqr")]
+    mod _testing {
+        #[pymodule_export]
+        use crate::testing::reference_solve;
+    }
 
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -7,25 +7,23 @@
 //! `TensionParams`); any not given keeps its `docs/models.md` default (see
 //! `params`).
 
-use std::str::FromStr;
 use std::sync::Arc;
 
 use biomech_models::{
     ArmParams, BiomechError, Integrator, MuscleArm, MuscleArmReach, MuscleParams, Param, Pendulum,
     PendulumParams, PendulumSwingUp, TensionParams, TorqueArm, TorqueArmReach, MUSCLES,
 };
-use ilqr_core::{Cost, Dynamics, Method, Options, Problem, QuadraticCost, Solver};
+use ilqr_core::{Dynamics, Problem, QuadraticCost};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::classes::SharedContinuous;
-use crate::convert::{core_err, shaped, CoreResultExt};
-use crate::solve::solution_dict;
+use crate::convert::{core_err, shaped};
 use crate::type_name;
 
-fn bio_err(e: BiomechError) -> PyErr {
+pub(crate) fn bio_err(e: BiomechError) -> PyErr {
     match e {
         BiomechError::Core(e) => core_err(e),
         other => PyValueError::new_err(other.to_string()),
@@ -280,6 +278,19 @@ fn parts<'py, D: Dynamics>(
     Ok(d)
 }
 
+/// The names of the paper's problems (those of `ilqr.problems`).
+pub(crate) const PAPER_PROBLEMS: [&str; 3] =
+    ["pendulum_swing_up", "torque_arm_reach", "muscle_arm_reach"];
+
+/// The error for a name not in [`PAPER_PROBLEMS`].
+pub(crate) fn unknown_problem(name: &str) -> PyErr {
+    let known: Vec<String> = PAPER_PROBLEMS.iter().map(|n| format!("{n:?}")).collect();
+    PyValueError::new_err(format!(
+        "name: unknown problem {name:?}; expected one of {}",
+        known.join(", ")
+    ))
+}
+
 /// The settings of one of the paper's problems, as the Rust builders
 /// (`PendulumSwingUp`, `TorqueArmReach`, `MuscleArmReach`) make them.
 #[pyfunction]
@@ -336,69 +347,6 @@ pub fn paper_problem<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, Py
                 vec![s.initial_control; MUSCLES],
             )
         }
-        _ => Err(PyValueError::new_err(format!(
-            "name: unknown problem {name:?}; expected \"pendulum_swing_up\", \
-             \"torque_arm_reach\" or \"muscle_arm_reach\""
-        ))),
+        _ => Err(unknown_problem(name)),
     }
-}
-
-fn solve_native<D: Dynamics + Sync, C: Cost + Sync>(
-    py: Python<'_>,
-    p: &Problem<D, C>,
-    u: &[f64],
-    method: &str,
-) -> PyResult<ilqr_core::Solution> {
-    let opts = Options {
-        method: Method::from_str(method).py()?,
-        ..Options::default()
-    };
-    py.detach(|| Solver::new(p)?.solve(Some(u), &opts)).py()
-}
-
-/// Solves one of the paper's problems entirely in Rust, with the Rust
-/// builder's problem and initial controls and default options: the reference
-/// the Python path is tested against.
-#[pyfunction]
-#[pyo3(signature = (name, method="ilqr"))]
-pub fn reference_solve<'py>(
-    py: Python<'py>,
-    name: &str,
-    method: &str,
-) -> PyResult<Bound<'py, PyDict>> {
-    let sol = match name {
-        "pendulum_swing_up" => {
-            let s = PendulumSwingUp::default();
-            solve_native(
-                py,
-                &s.problem().map_err(bio_err)?,
-                &s.initial_controls(),
-                method,
-            )?
-        }
-        "torque_arm_reach" => {
-            let s = TorqueArmReach::default();
-            solve_native(
-                py,
-                &s.problem().map_err(bio_err)?,
-                &s.initial_controls(),
-                method,
-            )?
-        }
-        "muscle_arm_reach" => {
-            let s = MuscleArmReach::default();
-            solve_native(
-                py,
-                &s.problem().map_err(bio_err)?,
-                &s.initial_controls(),
-                method,
-            )?
-        }
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "name: unknown problem {name:?}"
-            )))
-        }
-    };
-    solution_dict(py, &sol)
 }
