@@ -36,7 +36,9 @@ class Problem:
         part of a ``QuadraticCost`` whose own ``dt`` is None (1 if both are None).
     integrator
         ``"euler"`` (default for continuous dynamics), ``"rk4"`` or
-        ``"semi-implicit-euler"``; must be None for discrete dynamics.
+        ``"semi-implicit-euler"`` (the core's integrators,
+        ``ilqr._ilqr.INTEGRATORS``; ``_`` may stand for ``-``); must be None
+        for discrete dynamics.
     bounds
         ``(lower, upper)`` control bounds, each a scalar, an array (m,) or None
         (unbounded on that side).

@@ -13,10 +13,11 @@ class OptimizeResult(dict):
     Keys: ``x`` (N + 1, n) states, ``u`` (N, m) controls, ``K`` (N, m, n)
     feedback gains and ``k`` (N, m) feedforward terms (the local feedback law is
     ``u[t] + K[t] (x - x[t])``), ``cost``, ``cost_history`` (before the first
-    iteration and after each), ``nit``, ``success``, ``status`` (a name such
-    as ``"converged_cost"``), ``message``, ``method``, ``gradient_norm``,
-    ``time`` (seconds), ``nfev``/``njev``/``nhev`` (dynamics, Jacobian and
-    second-derivative evaluations), ``evaluations`` (all counts) and ``trace``
+    iteration and after each), ``nit``, ``success``, ``status`` (a name of
+    ``ilqr._ilqr.STATUSES``, such as ``"converged_cost"``), ``message``,
+    ``method``, ``gradient_norm``, ``time`` (seconds), ``nfev``/``njev``/``nhev``
+    (dynamics, Jacobian and second-derivative evaluations), ``evaluations`` (all
+    counts) and ``trace``
     (a dict of per-iteration arrays with the keys of the ``callback`` records:
     ``iteration`` (int64), ``cost``, ``expected_reduction``,
     ``actual_reduction``, ``regularization``, ``step``, ``accepted`` (bool),
