@@ -1,5 +1,6 @@
 """Type stubs of the compiled module ``ilqr._ilqr``."""
 
+from types import ModuleType
 from typing import Any, Callable
 
 import numpy as np
@@ -7,6 +8,20 @@ from numpy.typing import ArrayLike, NDArray
 
 __version__: str
 build_profile: str
+
+# The core's tables (names), built from the Rust crate at import.
+#: ``Method::ALL``: every ``method`` of ``solve``.
+METHODS: tuple[str, ...]
+#: ``Status::ALL``: every ``status`` of a result.
+STATUSES: tuple[str, ...]
+#: ``Options::names()``: ``max_iter`` and the keyword options of ``solve``.
+OPTIONS: tuple[str, ...]
+#: The default of every option in ``OPTIONS`` (as a float, ``max_iter`` too).
+OPTION_DEFAULTS: dict[str, float]
+#: ``Integrator::ALL``: every ``integrator`` of a problem.
+INTEGRATORS: tuple[str, ...]
+#: ``IterationRecord::FIELD_NAMES``: the keys of a callback record and of the trace.
+RECORD_FIELDS: tuple[str, ...]
 
 _F = NDArray[np.float64]
 
@@ -140,4 +155,7 @@ def total_cost(
     bounds: tuple[Any, Any] | None = None,
 ) -> float: ...
 def paper_problem(name: str) -> dict[str, Any]: ...
-def reference_solve(name: str, method: str = "ilqr") -> dict[str, Any]: ...
+
+# private: helpers for the package's tests (``_testing.reference_solve``), not
+# part of the API
+_testing: ModuleType

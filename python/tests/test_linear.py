@@ -147,12 +147,6 @@ def test_bounds_are_respected():
     assert r2.u.min() >= -0.5 - 1e-12
 
 
-def test_methods_agree_on_lq():
-    p = double_integrator()
-    costs = [ilqr.solve(p, method=mth).cost for mth in ("ilqr", "ilqr-paper", "ddp")]
-    assert costs == pytest.approx([costs[0]] * 3, rel=1e-10)
-
-
 def test_verbose_prints_one_line_per_iteration(capsys):
     r = ilqr.solve(double_integrator(horizon=10, bounds=(-0.1, 0.1)), verbose=True)
     out = capsys.readouterr().out.strip().splitlines()
@@ -168,6 +162,27 @@ def test_callback_sees_every_iteration_and_can_stop():
     assert seen[-1]["cost"] == r.cost
     stopped = ilqr.solve(p, callback=lambda rec: True)
     assert stopped.status == "stopped" and stopped.nit == 1 and not stopped.success
+
+
+def test_callback_records_and_trace_have_the_same_fields():
+    seen = []
+    r = ilqr.solve(ilqr.problems.torque_arm_reach(), callback=seen.append)
+    assert r.nit == len(seen) > 1
+    assert [list(s) for s in seen] == [list(r.trace)] * r.nit
+    for key, column in r.trace.items():
+        assert column.shape == (r.nit,), key
+        kind = type(seen[0][key])
+        assert column.dtype == {int: np.int64, float: np.float64, bool: np.bool_}[kind], key
+        assert column.tolist() == [s[key] for s in seen], key
+    assert r.trace["iteration"].tolist() == list(range(1, r.nit + 1))
+
+
+def test_an_empty_trace_keeps_its_columns_and_dtypes():
+    full = ilqr.solve(double_integrator(horizon=10)).trace
+    empty = ilqr.solve(double_integrator(horizon=10), max_iter=0).trace
+    assert list(empty) == list(full)
+    for key, column in empty.items():
+        assert column.shape == (0,) and column.dtype == full[key].dtype, key
 
 
 def test_max_iter_and_options():

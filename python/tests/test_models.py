@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -10,19 +11,27 @@ import pytest
 import ilqr
 from ilqr import _ilqr
 
-PROBLEMS = ["pendulum_swing_up", "torque_arm_reach", "muscle_arm_reach"]
+PROBLEMS = ilqr.problems.__all__
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
-@pytest.mark.parametrize("method", ["ilqr", "ilqr-paper", "ddp", "cgd", "ode"])
+@pytest.mark.parametrize("method", ilqr.METHODS)
 def test_python_solve_equals_rust_solve(name, method):
-    ref = _ilqr.reference_solve(name, method)
+    ref = _ilqr._testing.reference_solve(name, method)
     r = ilqr.solve(getattr(ilqr.problems, name)(), method=method)
     assert r.nit == ref["nit"]
     assert r.status == ref["status"]
     assert abs(r.cost - ref["cost"]) <= 1e-12 * max(1.0, abs(ref["cost"]))
     np.testing.assert_allclose(r.u, ref["u"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(r.x, ref["x"], rtol=0, atol=1e-12)
+
+
+def test_the_reference_solve_is_a_private_test_helper():
+    assert not hasattr(_ilqr, "reference_solve") and not hasattr(ilqr, "reference_solve")
+    assert _ilqr._testing.__name__ == "ilqr._ilqr._testing"
+    assert not any("testing" in name for name in ilqr.__all__)
+    with pytest.raises(ValueError, match="moon_landing.*pendulum_swing_up"):
+        _ilqr._testing.reference_solve("moon_landing")
 
 
 @pytest.mark.parametrize("name", PROBLEMS)
@@ -33,7 +42,7 @@ def test_paper_problems_converge(name):
     assert np.abs(r.x[-1, : len(p.target)] - p.target)[:2].max() < 0.05
 
 
-def test_rollout_check_values_of_models_md():
+def test_rollout_check_values_of_docs_models_md():
     p = ilqr.problems.pendulum_swing_up()
     ro = p.rollout(np.zeros((200, 1)))
     assert ro.cost == pytest.approx(math.pi**2 / 2, abs=1e-9)
@@ -85,6 +94,32 @@ def test_model_parameters_are_keywords_with_defaults():
     assert m2.params["pcsa"][0] == 36.0
     assert "Pendulum(mass=1.0" in repr(ilqr.models.Pendulum())
     assert ilqr.models.MuscleArm().state_dim == 10 and ilqr.models.MuscleArm().control_dim == 6
+
+
+MODELS = [ilqr.models.Pendulum, ilqr.models.TorqueArm, ilqr.models.MuscleArm]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_every_parameter_is_a_keyword_that_round_trips(model):
+    # the keywords, the params dict and the repr all read one table per
+    # parameter struct of biomech-models
+    defaults = model().params
+    assert model(**defaults).params.keys() == defaults.keys()
+    for key, value in defaults.items():
+        changed = np.asarray(value, dtype=float) * 1.01
+        p = model(**{key: changed}).params
+        np.testing.assert_allclose(p[key], changed, err_msg=key)
+        assert type(p[key]) is type(value), key
+        for other in defaults.keys() - {key}:
+            np.testing.assert_array_equal(p[other], defaults[other], err_msg=f"{key} moved {other}")
+        assert f"{key}=" in repr(model(**{key: changed}))
+
+
+def test_the_models_docs_name_every_parameter():
+    doc = ilqr.models.__doc__
+    for model in MODELS:
+        for key in model().params:
+            assert re.search(rf"\b{key}\b", doc), (model.__name__, key)
 
 
 def test_changed_model_parameters_change_the_solution():
@@ -166,7 +201,7 @@ def test_problem_settings_of_the_paper_problems():
 
 
 def test_muscle_arm_u_init_zero_is_stationary():
-    # MODELS.md: from a = 0, u = 0 is a stationary point of the cost
+    # docs/models.md: from a = 0, u = 0 is a stationary point of the cost
     r = ilqr.solve(ilqr.problems.muscle_arm_reach(initial_control=0.0))
     assert r.nit <= 1
     np.testing.assert_array_equal(r.u, 0.0)

@@ -14,7 +14,8 @@
 //! hand-derived Jacobians. Parameters are plain data structs whose defaults
 //! are the paper's values; values that the paper does not give are marked
 //! **\[assumed\]** in their docs, and each is a public field with that value
-//! as its default. The repository's `docs/models.md` lists every number with
+//! as its default; each struct lists its parameters by name in a table of
+//! [`Param`]s (`FIELDS`). The repository's `docs/models.md` lists every number with
 //! its source.
 //!
 //! The problems of the paper, with everything the paper leaves open fixed
@@ -39,6 +40,7 @@
 pub mod arm;
 pub mod error;
 pub mod muscle;
+pub mod params;
 pub mod pendulum;
 pub mod problems;
 
@@ -49,6 +51,7 @@ pub use ilqr_core::{Discretized, Integrator};
 pub use muscle::{
     MomentArm, MuscleArm, MuscleParams, MuscleState, TensionDerivatives, TensionParams, MUSCLES,
 };
+pub use params::Param;
 pub use pendulum::{Pendulum, PendulumParams};
 pub use problems::{
     MuscleArmProblem, MuscleArmReach, PendulumProblem, PendulumSwingUp, TorqueArmProblem,
