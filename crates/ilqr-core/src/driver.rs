@@ -171,20 +171,20 @@ pub(crate) struct End {
 /// 2. **cost**: the last accepted step changed the cost by at most
 ///    `cost_tol · |J|` (for steps with [`Step::cost_test`]) →
 ///    [`Status::ConvergedCost`] if the projected gradient is at most
-///    `√grad_tol · g_ref`, else [`Status::Stalled`];
+///    `cost_grad_tol · g_ref`, else [`Status::Stalled`];
 /// 3. **gradient**: the projected gradient's ∞-norm is at most
 ///    `grad_tol · g_ref` (or exactly 0) → [`Status::ConvergedGradient`];
 /// 4. **iterations**: `max_iter` iterations done → [`Status::MaxIterations`];
 /// 5. **failure**: the method found no direction → its status;
 /// 6. **prediction**: the direction predicts a reduction of at most
 ///    `cost_tol · |J|` and the projected gradient is at most
-///    `√grad_tol · g_ref` → [`Status::ConvergedCost`] (a small prediction
+///    `cost_grad_tol · g_ref` → [`Status::ConvergedCost`] (a small prediction
 ///    with a large gradient — a heavily regularised step — does not stop).
 ///
 /// `g_ref`, the gradient's reference, is its first value in the solve, or
 /// for a warm start the larger of that and the reference of the solve it
 /// continues. So a solve never reports convergence unless its projected
-/// gradient has fallen by `grad_tol` (`√grad_tol` with a stalled cost) from
+/// gradient has fallen by `grad_tol` (`cost_grad_tol` when the cost stops changing) from
 /// where the problem started.
 ///
 /// After a step, a cost at or below −1e150 ([`Status::Unbounded`]), the
@@ -193,6 +193,7 @@ pub(crate) struct End {
 pub(crate) struct StoppingRule {
     cost_tol: f64,
     grad_tol: f64,
+    cost_grad_tol: f64,
     max_iter: usize,
     /// The reference of the gradient tests.
     g_ref: Option<f64>,
@@ -218,6 +219,7 @@ impl StoppingRule {
         Self {
             cost_tol: opts.cost_tol,
             grad_tol: opts.grad_tol,
+            cost_grad_tol: opts.cost_grad_tol,
             max_iter: opts.max_iter,
             g_ref: reference.filter(|g| g.is_finite()),
         }
@@ -235,7 +237,7 @@ impl StoppingRule {
     pub(crate) fn holds(&self, status: Status, gnorm: f64) -> bool {
         let tol = match status {
             Status::ConvergedGradient => self.grad_tol,
-            Status::ConvergedCost => self.grad_tol.sqrt(),
+            Status::ConvergedCost => self.cost_grad_tol,
             _ => return true,
         };
         match self.g_ref {
@@ -257,7 +259,7 @@ impl StoppingRule {
         };
         let stationary = |tol: f64| gnorm <= tol * g_ref || gnorm == 0.0;
         let small_change = |change: f64, cost: f64| change <= self.cost_tol * cost.abs();
-        let loose = self.grad_tol.sqrt();
+        let loose = self.cost_grad_tol;
         if let Some((before, after)) = at.last_change {
             if small_change((before - after).abs(), before) {
                 return Some(if stationary(loose) {

@@ -21,7 +21,7 @@ pub struct Options {
     /// Stop when an accepted step changes the cost by less than
     /// `cost_tol · |J|`, or the backward pass predicts less (default 1e-12).
     /// The solve then counts as converged ([`Status::ConvergedCost`]) only
-    /// if the projected gradient has also fallen to `√grad_tol` of its
+    /// if the projected gradient has also fallen to `cost_grad_tol` of its
     /// reference; otherwise it ends [`Status::Stalled`] (after an actual
     /// step) or goes on (after a prediction).
     ///
@@ -32,6 +32,11 @@ pub struct Options {
     /// cost with respect to the control sequence falls below
     /// `grad_tol` times its initial value (default 1e-9).
     pub grad_tol: f64,
+    /// The projected gradient, relative to its initial value, below which a
+    /// stop by `cost_tol` counts as converged (default 1e-5): the guard
+    /// against a cost that stops changing away from a minimum (a stalled
+    /// method, a tiny regularised step).
+    pub cost_grad_tol: f64,
     /// Initial Levenberg–Marquardt regularisation μ added to `Q_uu`
     /// (default 0; at most `mu_max`).
     pub mu_init: f64,
@@ -59,6 +64,7 @@ impl Default for Options {
             max_iter: 200,
             cost_tol: 1e-12,
             grad_tol: 1e-9,
+            cost_grad_tol: 1e-5,
             mu_init: 0.0,
             mu_min: 1e-6,
             mu_max: 1e10,
@@ -77,6 +83,7 @@ impl Options {
         let nonneg = [
             ("cost_tol", self.cost_tol),
             ("grad_tol", self.grad_tol),
+            ("cost_grad_tol", self.cost_grad_tol),
             ("mu_init", self.mu_init),
             ("accept_ratio", self.accept_ratio),
         ];
@@ -139,7 +146,7 @@ impl Options {
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 10] = [
+const FIELDS: [Field; 11] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -147,6 +154,11 @@ const FIELDS: [Field; 10] = [
     ),
     ("cost_tol", |o| o.cost_tol, |o, v| o.cost_tol = v),
     ("grad_tol", |o| o.grad_tol, |o, v| o.grad_tol = v),
+    (
+        "cost_grad_tol",
+        |o| o.cost_grad_tol,
+        |o, v| o.cost_grad_tol = v,
+    ),
     ("mu_init", |o| o.mu_init, |o, v| o.mu_init = v),
     ("mu_min", |o| o.mu_min, |o, v| o.mu_min = v),
     ("mu_max", |o| o.mu_max, |o, v| o.mu_max = v),

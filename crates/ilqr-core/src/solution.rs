@@ -8,7 +8,7 @@ use crate::options::Method;
 pub enum Status {
     /// Converged: an accepted step (or the one the backward pass predicts)
     /// changed the cost by at most `cost_tol` relative, at a point where the
-    /// projected gradient is at most `√grad_tol` times its reference.
+    /// projected gradient is at most `cost_grad_tol` times its reference.
     ConvergedCost,
     /// Converged: the projected gradient is at most `grad_tol` times its
     /// reference (its value at the start), or exactly zero.
@@ -26,7 +26,7 @@ pub enum Status {
     /// The observer asked to stop.
     Stopped,
     /// Not converged: the cost stopped changing (by at most `cost_tol`
-    /// relative) while the projected gradient is still above `√grad_tol`
+    /// relative) while the projected gradient is still above `cost_grad_tol`
     /// times its reference — the method cannot make progress here, but this
     /// is not a verified minimum.
     Stalled,

@@ -164,7 +164,7 @@ fn properties<D: Dynamics, C: Cost>(
         );
         let tol = match sol.status {
             Status::ConvergedGradient => 1e-9,
-            _ => 1e-9f64.sqrt(),
+            _ => Options::default().cost_grad_tol,
         };
         // 1e-12 · (1 + g0) covers the rounding of the two gradient evaluations
         check(g <= tol * g0 * (1.0 + 1e-6) + 1e-12 * (1.0 + g0), || {

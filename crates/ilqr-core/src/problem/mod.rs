@@ -151,6 +151,9 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     pub fn rollout(&self, us: &[f64]) -> Result<Rollout, Error> {
         check_len("u", us, self.horizon * self.control_dim())?;
         check_finite("u", us)?;
+        let (n, m) = (self.state_dim(), self.control_dim());
+        let floats = crate::memory::mul_add(self.horizon + 1, n, 0);
+        crate::memory::check(floats, self.horizon, n, m)?;
         let mut states = vec![0.0; (self.horizon + 1) * self.state_dim()];
         let mut controls = us.to_vec();
         let cost = rollout(&Counted::new(self), &mut controls, &mut states)?;
