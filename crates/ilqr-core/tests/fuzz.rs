@@ -11,8 +11,8 @@
 //! on LQ problems, only at the reference optimum; non-finite derivatives
 //! end `non_finite`.
 //!
-//! `FUZZ_CASES` sets the cases per property and method (default 400 here;
-//! CI runs 2 000 and `scripts/fuzz` 20 000, each with every method).
+//! `FUZZ_CASES` sets the cases per property, each solved by every method
+//! (default 2 000, what CI runs; `scripts/fuzz` runs 20 000).
 
 mod common;
 
@@ -34,7 +34,7 @@ fn cases() -> u32 {
     std::env::var("FUZZ_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(400)
+        .unwrap_or(2000)
 }
 
 /// Counts of outcomes per method and status, printed at the end.
