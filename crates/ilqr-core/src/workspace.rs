@@ -150,13 +150,13 @@ impl Workspace {
             &self.a, &self.b, &self.lx, &self.lu, &self.lxx, &self.luu, &self.lux,
         ]
         .iter()
-        .all(|v| v.iter().all(|x| x.is_finite()))
+        .all(|v| crate::linalg::all_finite(v))
     }
 
     /// Zeroes the gains and feedforward unless all are finite, so that a
     /// solve never returns a NaN feedback law.
     pub(crate) fn clear_non_finite_gains(&mut self) {
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let finite = crate::linalg::all_finite;
         if !finite(&self.gains) || !finite(&self.ff) {
             self.gains.fill(0.0);
             self.ff.fill(0.0);

@@ -89,6 +89,23 @@ pub(crate) fn add_matvec(y: &mut [f64], a: &[f64], x: &[f64], r: usize, c: usize
     }
 }
 
+/// Whether every entry is finite, as a branch-free reduction that the
+/// compiler vectorises (`x · 0` is 0 for finite `x`, NaN for NaN and ±∞).
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for i in 0..8 {
+            acc[i] += c[i] * 0.0;
+        }
+    }
+    for (i, x) in rest.iter().enumerate() {
+        acc[i] += x * 0.0;
+    }
+    acc.iter().sum::<f64>() == 0.0
+}
+
 /// Dot product.
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -190,6 +207,14 @@ mod tests {
         }
         let mut bad = [1.0, 2.0, 2.0, 1.0];
         assert_eq!(cholesky(&mut bad, 2), Err(1));
+        let mut v = vec![1e300; 19];
+        assert!(all_finite(&v));
+        for (i, bad) in [(3, f64::NAN), (18, f64::INFINITY), (8, f64::NEG_INFINITY)] {
+            let keep = v[i];
+            v[i] = bad;
+            assert!(!all_finite(&v), "{i}");
+            v[i] = keep;
+        }
     }
 
     #[test]

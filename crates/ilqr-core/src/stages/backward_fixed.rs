@@ -41,16 +41,7 @@ pub(crate) fn backward_pass_fixed<const NX: usize, const NU: usize>(
         for i in 0..NU {
             reg[(i, i)] += mu;
         }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        let all_finite = [
-            reg.as_slice(),
-            qu.as_slice(),
-            qux.as_slice(),
-            qxx.as_slice(),
-        ]
-        .into_iter()
-        .all(finite);
-        if !all_finite {
+        if !crate::linalg::all_finite(reg.as_slice()) {
             return Err(BackwardFailure::NonFinite);
         }
         let chol = reg.cholesky().ok_or(BackwardFailure::NotPositiveDefinite)?;
@@ -70,6 +61,10 @@ pub(crate) fn backward_pass_fixed<const NX: usize, const NU: usize>(
                 out[i * NX + j] = gain[(i, j)];
             }
         }
+    }
+    let finite = crate::linalg::all_finite;
+    if !(finite(vx.as_slice()) && finite(vxx.as_slice()) && finite(&ws.gains) && finite(&ws.ff)) {
+        return Err(BackwardFailure::NonFinite);
     }
     Ok(exp)
 }

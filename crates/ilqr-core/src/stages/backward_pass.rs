@@ -135,8 +135,9 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
                 *q += f;
             }
         }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !(finite(&ws.quu) && finite(&ws.qu) && finite(&ws.qux) && finite(&ws.qxx)) {
+        // a NaN in Q_uu would read as indefinite; elsewhere it reaches the
+        // value function or the gains, checked once after the sweep
+        if !linalg::all_finite(&ws.quu) {
             return Err(BackwardFailure::NonFinite);
         }
         symmetrize(&mut ws.quu, m);
@@ -218,6 +219,10 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         linalg::add_matmul_tn(&mut ws.vxx, gain, &ws.tmp_mn, m, n, n);
         linalg::add_matmul_tn(&mut ws.vxx, &ws.qux, gain, m, n, n);
         symmetrize(&mut ws.vxx, n);
+    }
+    let finite = linalg::all_finite;
+    if !(finite(&ws.vx) && finite(&ws.vxx) && finite(&ws.gains) && finite(&ws.ff)) {
+        return Err(BackwardFailure::NonFinite);
     }
     Ok(exp)
 }
