@@ -16,7 +16,16 @@ pub(crate) struct Counted<'p, D, C> {
     pub x0: &'p [f64],
     /// The number of steps N.
     pub horizon: usize,
-    counts: Cell<Evaluations>,
+    // one cell per counter: a call costs one load and one store
+    dynamics_calls: Cell<usize>,
+    jacobian_calls: Cell<usize>,
+    second_calls: Cell<usize>,
+    cost_calls: Cell<usize>,
+    cost_derivative_calls: Cell<usize>,
+}
+
+fn bump(c: &Cell<usize>) {
+    c.set(c.get() + 1);
 }
 
 impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
@@ -26,19 +35,23 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
             cost: &problem.cost,
             x0: &problem.x0,
             horizon: problem.horizon,
-            counts: Cell::new(Evaluations::default()),
+            dynamics_calls: Cell::new(0),
+            jacobian_calls: Cell::new(0),
+            second_calls: Cell::new(0),
+            cost_calls: Cell::new(0),
+            cost_derivative_calls: Cell::new(0),
         }
     }
 
     /// Calls made so far.
     pub(crate) fn evaluations(&self) -> Evaluations {
-        self.counts.get()
-    }
-
-    fn count(&self, f: impl FnOnce(&mut Evaluations)) {
-        let mut e = self.counts.get();
-        f(&mut e);
-        self.counts.set(e);
+        Evaluations {
+            dynamics: self.dynamics_calls.get(),
+            jacobians: self.jacobian_calls.get(),
+            second_derivatives: self.second_calls.get(),
+            cost: self.cost_calls.get(),
+            cost_derivatives: self.cost_derivative_calls.get(),
+        }
     }
 
     pub(crate) fn state_dim(&self) -> usize {
@@ -50,7 +63,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
 
     /// [`Dynamics::step`].
     pub(crate) fn step(&self, x: &[f64], u: &[f64], k: usize, next: &mut [f64]) -> ModelResult<()> {
-        self.count(|e| e.dynamics += 1);
+        bump(&self.dynamics_calls);
         self.dynamics.step(x, u, k, next)
     }
     /// [`Dynamics::jacobians`].
@@ -62,7 +75,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        self.count(|e| e.jacobians += 1);
+        bump(&self.jacobian_calls);
         self.dynamics.jacobians(x, u, k, a, b)
     }
     /// [`Dynamics::second_derivatives`].
@@ -74,17 +87,17 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         w: &[f64],
         out: Hessians<'_>,
     ) -> ModelResult<()> {
-        self.count(|e| e.second_derivatives += 1);
+        bump(&self.second_calls);
         self.dynamics.second_derivatives(x, u, k, w, out)
     }
     /// [`Cost::running`].
     pub(crate) fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
-        self.count(|e| e.cost += 1);
+        bump(&self.cost_calls);
         self.cost.running(x, u, k)
     }
     /// [`Cost::terminal`].
     pub(crate) fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        self.count(|e| e.cost += 1);
+        bump(&self.cost_calls);
         self.cost.terminal(x)
     }
     /// [`Cost::running_derivatives`].
@@ -97,7 +110,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         lu: &mut [f64],
         hess: Hessians<'_>,
     ) -> ModelResult<()> {
-        self.count(|e| e.cost_derivatives += 1);
+        bump(&self.cost_derivative_calls);
         self.cost.running_derivatives(x, u, k, lx, lu, hess)
     }
     /// [`Cost::terminal_derivatives`].
@@ -107,7 +120,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         vx: &mut [f64],
         vxx: &mut [f64],
     ) -> ModelResult<()> {
-        self.count(|e| e.cost_derivatives += 1);
+        bump(&self.cost_derivative_calls);
         self.cost.terminal_derivatives(x, vx, vxx)
     }
 }
