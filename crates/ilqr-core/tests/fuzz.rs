@@ -21,11 +21,12 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use common::{
-    box_qp_reference_per_component, dense_reference, random_lq, rel_err, to_problem, Lq, Rng,
+    box_qp_reference_per_component, dense_reference, random_lq, rel_err, to_problem, Lq,
+    NanJacobian, Rng,
 };
 use ilqr_core::{
-    Bounds, ContinuousDynamics, Cost, Dynamics, Euler, Hessians, Method, ModelResult, Options,
-    Problem, QuadraticCost, Solution, Solver, Status,
+    Bounds, ContinuousDynamics, Cost, Dynamics, Euler, Method, ModelResult, Options, Problem,
+    QuadraticCost, Solution, Solver, Status,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
@@ -310,8 +311,6 @@ struct RandomSmooth {
     a: Vec<f64>,
     b: Vec<f64>,
     c: Vec<f64>,
-    /// Knot and entry at which the Jacobian is NaN, if any.
-    nan_at: Option<(usize, usize)>,
 }
 
 impl ContinuousDynamics for RandomSmooth {
@@ -337,53 +336,6 @@ impl ContinuousDynamics for RandomSmooth {
     }
 }
 
-/// The discretised system, with an optional NaN in its Jacobian.
-struct Discrete(Euler<RandomSmooth>);
-
-impl Dynamics for Discrete {
-    fn state_dim(&self) -> usize {
-        self.0.state_dim()
-    }
-    fn control_dim(&self) -> usize {
-        self.0.control_dim()
-    }
-    fn step(&self, x: &[f64], u: &[f64], k: usize, out: &mut [f64]) -> ModelResult<()> {
-        self.0.step(x, u, k, out)
-    }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> ModelResult<()> {
-        self.0.jacobians(x, u, k, a, b)?;
-        if let Some((at, entry)) = self.0.system.nan_at {
-            if at == k {
-                let all = a.len() + b.len();
-                let e = entry % all;
-                if e < a.len() {
-                    a[e] = f64::NAN;
-                } else {
-                    b[e - a.len()] = f64::NAN;
-                }
-            }
-        }
-        Ok(())
-    }
-    fn second_derivatives(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        w: &[f64],
-        out: Hessians<'_>,
-    ) -> ModelResult<()> {
-        self.0.second_derivatives(x, u, k, w, out)
-    }
-}
-
 fn smooth_case(
     seed: u64,
     n: usize,
@@ -391,7 +343,10 @@ fn smooth_case(
     horizon: usize,
     nan: bool,
     bounded: bool,
-) -> (Problem<Discrete, QuadraticCost>, Vec<f64>) {
+) -> (
+    Problem<NanJacobian<Euler<RandomSmooth>>, QuadraticCost>,
+    Vec<f64>,
+) {
     let mut rng = Rng::new(seed);
     let sys = RandomSmooth {
         n,
@@ -399,7 +354,12 @@ fn smooth_case(
         a: rng.vec(n * n, -1.0, 1.0),
         b: rng.vec(n * m, -1.0, 1.0),
         c: rng.vec(n, -0.5, 0.5),
-        nan_at: nan.then(|| ((rng.next_u64() as usize) % horizon, rng.next_u64() as usize)),
+    };
+    // without NaN: an entry past every knot
+    let (knot, entry) = if nan {
+        ((rng.next_u64() as usize) % horizon, rng.next_u64() as usize)
+    } else {
+        (usize::MAX, 0)
     };
     let dt = 0.1;
     let q = rng.vec(n, 0.0, 1.0);
@@ -408,8 +368,12 @@ fn smooth_case(
     let target = rng.vec(n, -1.0, 1.0);
     let cost = QuadraticCost::diagonal(&q, &r, &qf, &target, dt).unwrap();
     let x0 = rng.vec(n, -1.0, 1.0);
-    let mut problem =
-        Problem::new(Discrete(Euler::new(sys, dt).unwrap()), cost, x0, horizon).unwrap();
+    let dynamics = NanJacobian {
+        inner: Euler::new(sys, dt).unwrap(),
+        knot: Some(knot),
+        entry,
+    };
+    let mut problem = Problem::new(dynamics, cost, x0, horizon).unwrap();
     if bounded {
         problem = problem
             .with_bounds(Bounds::new(vec![-0.5; m], vec![0.5; m]).unwrap())

@@ -7,9 +7,9 @@ mod common;
 use std::sync::mpsc;
 use std::time::Duration;
 
-use common::{box_qp_reference, row_major, Lq};
+use common::{box_qp_reference, row_major, Lq, NanJacobian};
 use ilqr_core::{
-    Bounds, Cost, Dynamics, Error, Hessians, LinearDynamics, Method, ModelResult, Options, Problem,
+    Bounds, Cost, Dynamics, Error, LinearDynamics, Method, ModelResult, Options, Problem,
     QuadraticCost, Solution, Solver, Status,
 };
 use nalgebra::{DMatrix, DVector};
@@ -111,50 +111,6 @@ fn dense_box_cost(
     problem.rollout(&u).unwrap().cost
 }
 
-/// Dynamics whose Jacobian has a NaN entry (`in_a`: in A, else in B).
-struct NanJacobian {
-    inner: LinearDynamics,
-    in_a: bool,
-}
-
-impl Dynamics for NanJacobian {
-    fn state_dim(&self) -> usize {
-        2
-    }
-    fn control_dim(&self) -> usize {
-        1
-    }
-    fn step(&self, x: &[f64], u: &[f64], k: usize, out: &mut [f64]) -> ModelResult<()> {
-        self.inner.step(x, u, k, out)
-    }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> ModelResult<()> {
-        self.inner.jacobians(x, u, k, a, b)?;
-        if self.in_a {
-            a[1] = f64::NAN;
-        } else {
-            b[0] = f64::NAN;
-        }
-        Ok(())
-    }
-    fn second_derivatives(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        w: &[f64],
-        out: Hessians<'_>,
-    ) -> ModelResult<()> {
-        self.inner.second_derivatives(x, u, k, w, out)
-    }
-}
-
 fn double_integrator() -> LinearDynamics {
     LinearDynamics::new(vec![1.0, 0.1, 0.0, 1.0], vec![0.0, 0.1], 2, 1).unwrap()
 }
@@ -169,9 +125,11 @@ fn lq_cost() -> QuadraticCost {
 fn nan_derivatives_end_non_finite_with_a_finite_result() {
     for in_a in [false, true] {
         for method in Method::ALL {
+            // entry 1 of [A B] is A's (0, 1); entry 4 is B's (0, 0)
             let dynamics = NanJacobian {
                 inner: double_integrator(),
-                in_a,
+                knot: None,
+                entry: if in_a { 1 } else { 4 },
             };
             let problem = Problem::new(dynamics, lq_cost(), vec![0.0, 0.0], 20).unwrap();
             let initial = problem.rollout(&[0.0; 20]).unwrap().cost;

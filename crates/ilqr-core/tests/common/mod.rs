@@ -3,7 +3,8 @@
 #![allow(dead_code)]
 
 use ilqr_core::{
-    Bounds, ContinuousDynamics, Hessians, LinearDynamics, ModelResult, Problem, QuadraticCost,
+    Bounds, ContinuousDynamics, Dynamics, Hessians, LinearDynamics, ModelResult, Problem,
+    QuadraticCost,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -387,4 +388,53 @@ pub fn bounded_double_integrator() -> (Lq, Problem<LinearDynamics, QuadraticCost
         .with_bounds(Bounds::new(vec![-1.0], vec![1.0]).unwrap())
         .unwrap();
     (lq, problem)
+}
+
+/// Dynamics whose Jacobians hold a NaN: entry `entry` of `[A B]` (taken
+/// modulo their size) at knot `knot` (every knot if `None`).
+pub struct NanJacobian<D> {
+    pub inner: D,
+    pub knot: Option<usize>,
+    pub entry: usize,
+}
+
+impl<D: Dynamics> Dynamics for NanJacobian<D> {
+    fn state_dim(&self) -> usize {
+        self.inner.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.inner.control_dim()
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, out: &mut [f64]) -> ModelResult<()> {
+        self.inner.step(x, u, k, out)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        self.inner.jacobians(x, u, k, a, b)?;
+        if self.knot.is_none_or(|at| at == k) {
+            let e = self.entry % (a.len() + b.len());
+            if e < a.len() {
+                a[e] = f64::NAN;
+            } else {
+                b[e - a.len()] = f64::NAN;
+            }
+        }
+        Ok(())
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        self.inner.second_derivatives(x, u, k, w, out)
+    }
 }
