@@ -162,7 +162,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "Table 1 of Li & Todorov (2004), re-run: median of {repeats} solves per row, one stopping rule for all"
     );
-    println!("(converged: projected gradient < 1e-9 of its initial value, or relative cost change < 1e-12 with the gradient < 1e-5 of it; ≤ 3000 iterations)\n");
+    println!("(converged: projected gradient < 1e-9 of its initial value, or relative cost change < 1e-12 with the gradient < 1e-6 of it; ≤ 3000 iterations)\n");
     println!(
         "{:<11} {:<10} {:>9} {:>23} {:>6} {:>14} {:>9}  {:<18} {:>13} {:>9} {:>10}",
         "problem",

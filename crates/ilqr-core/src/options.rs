@@ -33,7 +33,7 @@ pub struct Options {
     /// `grad_tol` times its initial value (default 1e-9).
     pub grad_tol: f64,
     /// The projected gradient, relative to its initial value, below which a
-    /// stop by `cost_tol` counts as converged (default 1e-5): the guard
+    /// stop by `cost_tol` counts as converged (default 1e-6): the guard
     /// against a cost that stops changing away from a minimum (a stalled
     /// method, a tiny regularised step).
     pub cost_grad_tol: f64,
@@ -64,7 +64,7 @@ impl Default for Options {
             max_iter: 200,
             cost_tol: 1e-12,
             grad_tol: 1e-9,
-            cost_grad_tol: 1e-5,
+            cost_grad_tol: 1e-6,
             mu_init: 0.0,
             mu_min: 1e-6,
             mu_max: 1e10,
