@@ -371,7 +371,10 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         gradient_norm,
     };
     let mut end = method.finish(cx, end)?;
-    if !rule.holds(end.status, end.gradient_norm) {
+    // `finish` leaves the returned iterate's derivatives in the workspace
+    if !cx.ws.derivatives_finite() && !matches!(end.status, Status::Stopped | Status::Unbounded) {
+        end.status = Status::NonFinite;
+    } else if !rule.holds(end.status, end.gradient_norm) {
         // the returned iterate is not the converged one
         end.status = Status::Stalled;
     }

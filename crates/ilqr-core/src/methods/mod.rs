@@ -133,8 +133,9 @@ pub(crate) trait Algorithm<D: Dynamics, C: Cost> {
     /// `cost`), moving to the new iterate if one is accepted.
     fn step(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64) -> Result<Step, Error>;
 
-    /// Leaves the iterate to return in `cx.ws` with its feedback gains;
-    /// returns its cost and gradient norm (`end` as the loop left them).
+    /// Leaves the iterate to return in `cx.ws` with its derivatives and
+    /// feedback gains; returns its cost and gradient norm (`end` as the loop
+    /// left them).
     fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, end: End) -> Result<End, Error>;
 }
 
