@@ -132,6 +132,7 @@ def solve(
     callback: Callable[[dict[str, Any]], Any] | None = None,
     verbose: bool = False,
     options: dict[str, float] | None = None,
+    initial_control: ArrayLike | None = None,
 ) -> dict[str, Any]: ...
 def rollout(
     u: ArrayLike,

@@ -24,7 +24,8 @@ class Problem:
     ----------
     dynamics
         ``LinearDynamics``, ``DiscreteDynamics``, ``ContinuousDynamics`` or a
-        model from :mod:`ilqr.models`.
+        model from :mod:`ilqr.models`. Time-varying ``LinearDynamics`` (``A`` of
+        shape (N, n, n)) must have exactly ``horizon`` steps.
     objective
         ``QuadraticCost`` or ``Cost``.
     x0
@@ -40,11 +41,14 @@ class Problem:
         ``ilqr._ilqr.INTEGRATORS``; ``_`` may stand for ``-``); must be None
         for discrete dynamics.
     bounds
-        ``(lower, upper)`` control bounds, each a scalar, an array (m,) or None
-        (unbounded on that side).
+        ``(lower, upper)`` control bounds (any sequence of length 2), each a
+        scalar, an array (m,) or None (unbounded on that side).
     initial_control
-        The constant control (scalar or (m,)) that ``solve`` starts from when
-        given no ``u_init``; None means zeros.
+        The constant control (scalar or (m,), finite) that ``solve`` starts from
+        when given no ``u_init``; None means zeros.
+
+    Arrays are real: integer data is converted, complex and boolean data raise
+    TypeError. ``horizon`` is an integer (not a bool).
 
     Every setting is a plain attribute and may be changed between solves; for a
     ``QuadraticCost`` objective, ``target``, ``Q``, ``R`` and ``Qf`` replace the
@@ -72,19 +76,9 @@ class Problem:
         self.bounds = bounds
         self.initial_control = initial_control
 
-    def _u_init(self, u_init: Any) -> Any:
-        if u_init is not None or self.initial_control is None:
-            return u_init
-        c = np.asarray(self.initial_control, dtype=float)
-        shape = (int(self.horizon), self.control_dim)
-        try:
-            return np.broadcast_to(c, shape)
-        except ValueError:
-            raise ValueError(
-                f"initial_control: expected a scalar or shape ({shape[1]},), got shape {c.shape}"
-            ) from None
-
-    def _args(self) -> tuple[Any, ...]:
+    def _args(self) -> tuple[Any, Any, Any, Any, Any, Any, Any]:
+        # dynamics, objective, x0, horizon, dt, integrator, bounds: the leading
+        # positional arguments of _ilqr.solve, rollout and total_cost
         return (
             self.dynamics,
             self.objective,
@@ -125,9 +119,11 @@ class Problem:
 
     def _replace(self, **changes: Any) -> None:
         c = self._quadratic()
-        parts = {"Q": c.Q, "R": c.R, "Qf": c.Qf, "x_target": c.x_target, "dt": c.dt}
+        parts: dict[str, Any] = {"Q": c.Q, "R": c.R, "Qf": c.Qf, "x_target": c.x_target}
         parts.update(changes)
-        self.objective = _ilqr.QuadraticCost(**parts)
+        self.objective = _ilqr.QuadraticCost(
+            parts["Q"], parts["R"], parts["Qf"], x_target=parts["x_target"], dt=c.dt
+        )
 
     @property
     def target(self) -> np.ndarray:

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 
-class OptimizeResult(dict):
+class OptimizeResult(dict[str, Any]):
     """A dict with attribute access.
 
     Keys: ``x`` (N + 1, n) states, ``u`` (N, m) controls, ``K`` (N, m, n)
@@ -31,8 +31,8 @@ class OptimizeResult(dict):
         except KeyError as e:
             raise AttributeError(name) from e
 
-    __setattr__ = dict.__setitem__  # type: ignore[assignment]
-    __delattr__ = dict.__delitem__  # type: ignore[assignment]
+    __setattr__ = dict.__setitem__
+    __delattr__ = dict.__delitem__
 
     def __dir__(self) -> list[str]:
         return list(self.keys())

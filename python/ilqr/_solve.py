@@ -19,7 +19,7 @@ def solve(
     method: str = "ilqr",
     max_iter: int | None = None,
     tol: float | None = None,
-    callback: Callable[[dict], Any] | None = None,
+    callback: Callable[[dict[str, Any]], Any] | None = None,
     verbose: bool = False,
     **options: float,
 ) -> OptimizeResult:
@@ -34,7 +34,8 @@ def solve(
     (the Maximum Principle's boundary-value problem solved by Newton's method);
     the last two are the paper's baselines. Another name raises ValueError.
     ``max_iter`` defaults to 200; ``tol`` is the relative cost-change tolerance
-    ``cost_tol`` (default 1e-12). Other solver options as keywords:
+    ``cost_tol`` (default 1e-12; giving both ``tol`` and ``cost_tol`` raises
+    TypeError). Other solver options as keywords:
     ``grad_tol``, ``mu_init``, ``mu_min``, ``mu_max``, ``mu_factor``,
     ``alpha_factor``, ``alpha_min``, ``accept_ratio`` (all names:
     ``ilqr._ilqr.OPTIONS``); another keyword raises TypeError.
@@ -59,7 +60,8 @@ def solve(
         raise TypeError(f"method: expected a string, got {type(method).__name__}")
     raw = _ilqr.solve(
         *problem._args(),
-        u_init=problem._u_init(u_init),
+        u_init=u_init,
+        initial_control=problem.initial_control,
         method=method,
         max_iter=max_iter,
         tol=tol,

@@ -81,16 +81,61 @@ def _non_finite() -> ilqr.OptimizeResult:
     return ilqr.solve(p)
 
 
+# ILQR as in the paper on a bounded LQ problem: clipping the unconstrained
+# step stalls it away from the bounded optimum
+A_STALL = np.zeros((2, 2))
+B_STALL = [[-0.8566, 0.0, 2.0], [1.9286, 0.0, 0.0]]
+R_STALL = [[1.1248, 0.0794, -0.7513], [0.0794, 0.7705, -0.034], [-0.7513, -0.034, 1.1636]]
+Q_STALL = [[3.8182, -3.908], [-3.908, 4.0]]
+STALLING = ilqr.Problem(
+    ilqr.LinearDynamics(A_STALL, B_STALL),
+    ilqr.QuadraticCost(Q=Q_STALL, R=R_STALL, Qf=[0.0, 2.07], x_target=[-2.0222, -4.8726]),
+    x0=[-2.6456, -2.6456],
+    horizon=2,
+    dt=1.0,
+    bounds=([0.0, -1.5, -1.5], np.inf),
+)
+
+
 # one case for every status the core can end with
 STATUS_CASES = {
     "converged_gradient": lambda: ilqr.solve(ilqr.problems.torque_arm_reach()),
-    "converged_cost": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=0.0),
+    # the cost stops changing before the gradient is below grad_tol, but it is
+    # below sqrt(grad_tol) times its initial value
+    "converged_cost": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=1e-12),
+    # grad_tol=0: the cost stops changing, the gradient is never below 0
+    "stalled": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=0.0),
     "max_iterations": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_iter=1),
     "stopped": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), callback=lambda r: True),
     "non_finite": _non_finite,
     "diverged": lambda: ilqr.solve(CONCAVE, method="ilqr-paper"),
     "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1e-6),
+    "unbounded": lambda: ilqr.solve(CONCAVE, method="ilqr", max_iter=1000),
 }
+
+
+@pytest.mark.parametrize("method", ["ilqr-paper"])
+def test_clipping_that_stalls_is_not_reported_as_converged(method):
+    r = ilqr.solve(STALLING, method=method)
+    assert r.status == "stalled", r.message
+    assert not r.success
+    ref = ilqr.solve(STALLING, method="ilqr")
+    assert ref.success and ref.cost < r.cost
+
+
+def test_a_cost_unbounded_below_is_reported_unbounded_not_converged():
+    r = ilqr.solve(CONCAVE, method="ilqr", max_iter=1000)
+    assert r.status == "unbounded" and not r.success
+    assert r.cost <= -1e150
+
+
+def test_success_is_true_exactly_for_the_converged_statuses():
+    seen = set()
+    for case in STATUS_CASES.values():
+        r = case()
+        seen.add(r.status)
+        assert r.success is (r.status in CONVERGED), r.status
+    assert seen == set(_ilqr.STATUSES)
 
 
 @pytest.mark.parametrize("expected", STATUS_CASES)

@@ -91,6 +91,18 @@ pub(crate) fn positive(what: &'static str, v: f64) -> Result<(), BiomechError> {
     }
 }
 
+/// Checks that `v` is finite and negative.
+pub(crate) fn negative(what: &'static str, v: f64) -> Result<(), BiomechError> {
+    if v.is_finite() && v < 0.0 {
+        Ok(())
+    } else {
+        Err(BiomechError::InvalidParameter {
+            what,
+            reason: format!("must be negative and finite, got {v}"),
+        })
+    }
+}
+
 /// Checks that `v` is finite and non-negative.
 pub(crate) fn non_negative(what: &'static str, v: f64) -> Result<(), BiomechError> {
     if v.is_finite() && v >= 0.0 {

@@ -7,7 +7,7 @@
 use ilqr_core::{ContinuousDynamics, ModelResult};
 
 use crate::arm::{ArmCore, ArmParams};
-use crate::error::{check_len, finite, non_negative, positive, BiomechError};
+use crate::error::{check_len, finite, negative, non_negative, positive, BiomechError};
 use crate::params::{array, number, Param};
 
 /// Number of muscle groups.
@@ -239,7 +239,7 @@ impl TensionParams {
         positive("tension.fl_omega", self.fl_omega)?;
         positive("tension.bv", self.bv)?;
         positive("tension.fl_rho", self.fl_rho)?;
-        positive("tension.-vmax", -self.vmax)
+        negative("tension.vmax", self.vmax)
     }
 
     /// `Nf(l) = nf0 + nf1 (1/l − 1)`.
@@ -566,6 +566,20 @@ impl MuscleParams {
         }
         finite("muscles.joint_min", &self.joint_min)?;
         finite("muscles.joint_max", &self.joint_max)?;
+        if self
+            .joint_min
+            .iter()
+            .zip(&self.joint_max)
+            .any(|(lo, hi)| lo >= hi)
+        {
+            return Err(BiomechError::InvalidParameter {
+                what: "muscles.joint_min",
+                reason: format!(
+                    "must be less than joint_max in each joint, got joint_min = {:?}, joint_max = {:?}",
+                    self.joint_min, self.joint_max
+                ),
+            });
+        }
         non_negative("muscles.specific_tension", self.specific_tension)?;
         positive("muscles.t_act", self.t_act)?;
         positive("muscles.t_deact", self.t_deact)?;

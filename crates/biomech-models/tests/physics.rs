@@ -1,5 +1,8 @@
 //! Physical sanity of the models.
-use biomech_models::{ArmParams, Integrator, Pendulum, PendulumParams, TorqueArm};
+use biomech_models::{
+    ArmParams, BiomechError, Integrator, MuscleArm, MuscleParams, Pendulum, PendulumParams,
+    TorqueArm,
+};
 use ilqr_core::Dynamics;
 
 fn simulate_energy(friction: [f64; 4], dt: f64, steps: usize) -> Vec<f64> {
@@ -111,4 +114,37 @@ fn invalid_parameters_are_rejected() {
         ..Default::default()
     };
     assert!(TorqueArm::new(bad).is_err());
+}
+
+#[test]
+fn an_inverted_joint_range_is_rejected_naming_joint_min() {
+    for (joint_min, joint_max) in [([2.0, 2.0], [0.0, 0.0]), ([0.0, 1.0], [1.0, 1.0])] {
+        let muscles = MuscleParams {
+            joint_min,
+            joint_max,
+            ..Default::default()
+        };
+        match MuscleArm::new(ArmParams::default(), muscles) {
+            Err(BiomechError::InvalidParameter { what, reason }) => {
+                assert_eq!(what, "muscles.joint_min");
+                assert!(reason.contains("joint_max"), "{reason}");
+            }
+            other => panic!("expected InvalidParameter, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn a_non_negative_vmax_is_rejected_naming_vmax() {
+    for vmax in [0.0, 1.0, f64::NAN] {
+        let mut muscles = MuscleParams::default();
+        muscles.tension.vmax = vmax;
+        match MuscleArm::new(ArmParams::default(), muscles) {
+            Err(BiomechError::InvalidParameter { what, reason }) => {
+                assert_eq!(what, "tension.vmax");
+                assert!(reason.contains("must be negative"), "{reason}");
+            }
+            other => panic!("expected InvalidParameter, got {other:?}"),
+        }
+    }
 }

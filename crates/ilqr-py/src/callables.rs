@@ -8,7 +8,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
-use crate::convert::{shaped, vector};
+use crate::convert::{real, shaped, vector};
 use crate::type_name;
 
 /// Calls `f(x, u)` (or `f(x)` when `u` is `None`).
@@ -174,8 +174,11 @@ impl PyCallableCost {
 fn call_scalar(f: &Py<PyAny>, what: &str, x: &[f64], u: Option<&[f64]>) -> ModelResult<f64> {
     Python::attach(|py| {
         let r = call(py, f, x, u)?;
-        r.extract::<f64>().map_err(|_| {
-            PyTypeError::new_err(format!("{what} must return a float, got {}", type_name(&r)))
+        real(&r, what).map_err(|e| {
+            PyTypeError::new_err(format!(
+                "{what} must return a real number, got {}: {e}",
+                type_name(&r)
+            ))
         })
     })
     .map_err(ModelError::new)

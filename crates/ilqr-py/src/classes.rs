@@ -50,9 +50,16 @@ fn dim(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
 /// Linear dynamics `x[k+1] = A[k] x[k] + B[k] u[k] + c[k]`, time-invariant
 /// (`A` of shape (n, n), `B` (n, m), `c` (n,)) or time-varying (`A` (N, n, n),
 /// `B` (N, n, m), `c` (N, n)), with exact derivatives and no Python calls.
+///
+/// Time-varying dynamics have one matrix per step: a problem using them must
+/// have `horizon` equal to their number of steps N (otherwise building the
+/// problem raises ValueError naming both).
 #[pyclass(frozen, name = "LinearDynamics", module = "ilqr._ilqr")]
 pub struct PyLinearDynamics {
     pub(crate) inner: Arc<LinearDynamics>,
+    /// The number of steps N when time-varying (A of shape (N, n, n)): a
+    /// problem's horizon must equal it.
+    pub(crate) time_varying_steps: Option<usize>,
     n: usize,
     m: usize,
 }
@@ -114,6 +121,7 @@ impl PyLinearDynamics {
         }
         Ok(Self {
             inner: Arc::new(sys),
+            time_varying_steps: steps,
             n,
             m,
         })

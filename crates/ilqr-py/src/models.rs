@@ -20,20 +20,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::classes::SharedContinuous;
-use crate::convert::{core_err, shaped};
-use crate::type_name;
+use crate::convert::{core_err, real, shaped};
 
 pub(crate) fn bio_err(e: BiomechError) -> PyErr {
     match e {
         BiomechError::Core(e) => core_err(e),
         other => PyValueError::new_err(other.to_string()),
     }
-}
-
-fn float(v: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
-    v.extract().map_err(|_| {
-        PyTypeError::new_err(format!("{what}: expected a number, got {}", type_name(v)))
-    })
 }
 
 fn unexpected(model: &str, key: &str) -> PyErr {
@@ -49,7 +42,7 @@ fn set_param<P>(table: &[Param<P>], p: &mut P, key: &str, v: &Bound<'_, PyAny>) 
         return Ok(false);
     };
     let values = if field.shape().is_empty() {
-        vec![float(v, key)?]
+        vec![real(v, key)?]
     } else {
         shaped(v, key, field.shape())?
     };

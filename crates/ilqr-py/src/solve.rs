@@ -10,13 +10,15 @@ use ilqr_core::{
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict, PyString};
 
 use crate::classes::{
     PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     SharedContinuous, SharedDynamics,
 };
-use crate::convert::{count, dense, fmt_shape, shaped, vector, vector_or_scalar, CoreResultExt};
+use crate::convert::{
+    count, dense, fmt_shape, real, shaped, vector, vector_or_scalar, CoreResultExt,
+};
 use crate::type_name;
 
 /// The core problem every Python problem becomes.
@@ -89,16 +91,21 @@ fn bound_side(obj: &Bound<'_, PyAny>, what: &str, m: usize, inf: f64) -> PyResul
 
 /// Builds the core problem from its Python parts.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn build_problem(
-    py: Python<'_>,
-    dynamics: &Bound<'_, PyAny>,
-    objective: &Bound<'_, PyAny>,
-    x0: &Bound<'_, PyAny>,
-    horizon: &Bound<'_, PyAny>,
+pub(crate) fn build_problem<'py>(
+    py: Python<'py>,
+    dynamics: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    horizon: &Bound<'py, PyAny>,
     dt: Option<f64>,
     integrator: Option<&str>,
-    bounds: Option<&Bound<'_, PyAny>>,
+    bounds: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<CoreProblem> {
+    // the number of steps of time-varying linear dynamics
+    let steps = dynamics
+        .cast::<PyLinearDynamics>()
+        .ok()
+        .and_then(|d| d.get().time_varying_steps);
     let dynamics: Box<dyn Dynamics + Send + Sync> = match dynamics_kind(dynamics)? {
         Kind::Discrete(d) => {
             if let Some(i) = integrator {
@@ -130,14 +137,34 @@ pub(crate) fn build_problem(
     };
     let x0 = vector(x0, "x0", Some(n))?;
     let horizon = count(horizon, "horizon")?;
+    if let Some(steps) = steps {
+        if steps != horizon {
+            return Err(PyValueError::new_err(format!(
+                "dynamics: the time-varying LinearDynamics has {steps} steps but horizon = \
+                 {horizon}; the number of steps (the first axis of A, B and c) must equal the horizon"
+            )));
+        }
+    }
     let problem = Problem::new(dynamics, cost, x0, horizon).py()?;
     match bounds {
         None => Ok(problem),
         Some(b) if b.is_none() => Ok(problem),
         Some(b) => {
-            let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = b.extract().map_err(|_| {
+            let pair = |b: &Bound<'py, PyAny>| -> Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+                // any indexable of length 2 (tuple, list, array), not a string
+                // or a mapping
+                if b.is_instance_of::<PyString>()
+                    || b.is_instance_of::<PyBytes>()
+                    || b.is_instance_of::<PyDict>()
+                    || b.len().ok()? != 2
+                {
+                    return None;
+                }
+                Some((b.get_item(0).ok()?, b.get_item(1).ok()?))
+            };
+            let (lo, hi) = pair(b).ok_or_else(|| {
                 PyTypeError::new_err(format!(
-                    "bounds: expected a pair (lower, upper), got {}",
+                    "bounds: expected a pair (lower, upper) (a sequence of length 2), got {}",
                     type_name(b)
                 ))
             })?;
@@ -167,7 +194,7 @@ fn controls(obj: &Bound<'_, PyAny>, what: &str, horizon: usize, m: usize) -> PyR
 fn options(
     method: &str,
     max_iter: Option<&Bound<'_, PyAny>>,
-    tol: Option<f64>,
+    tol: Option<&Bound<'_, PyAny>>,
     extra: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Options> {
     let mut o = Options {
@@ -179,8 +206,16 @@ fn options(
         let n = count(mi, "max_iter")?;
         o.set("max_iter", n as f64).py()?;
     }
-    if let Some(t) = tol {
-        o.set("cost_tol", t).py()?;
+    if let Some(t) = tol.filter(|t| !t.is_none()) {
+        if let Some(d) = extra {
+            if d.contains("cost_tol")? {
+                return Err(PyTypeError::new_err(
+                    "tol and cost_tol are the same option (the relative cost-change \
+                     tolerance); give only one of them",
+                ));
+            }
+        }
+        o.set("cost_tol", real(t, "tol")?).py()?;
     }
     for (key, value) in extra.into_iter().flat_map(|d| d.iter()) {
         let key: String = key.extract()?;
@@ -190,13 +225,7 @@ fn options(
                 Options::names().collect::<Vec<_>>().join(", ")
             )));
         }
-        let v: f64 = value.extract().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "{key}: expected a number, got {}",
-                type_name(&value)
-            ))
-        })?;
-        o.set(&key, v).py()?;
+        o.set(&key, real(&value, &key)?).py()?;
     }
     Ok(o)
 }
@@ -376,7 +405,7 @@ pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Boun
 #[pyfunction]
 #[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
                     u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
-                    verbose=false, options=None))]
+                    verbose=false, options=None, initial_control=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve<'py>(
     py: Python<'py>,
@@ -390,19 +419,30 @@ pub fn solve<'py>(
     u_init: Option<&Bound<'py, PyAny>>,
     method: &str,
     max_iter: Option<&Bound<'py, PyAny>>,
-    tol: Option<f64>,
+    tol: Option<&Bound<'py, PyAny>>,
     callback: Option<&Bound<'py, PyAny>>,
     verbose: bool,
     options: Option<&Bound<'py, PyDict>>,
+    initial_control: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let m = problem.control_dim();
     let u0 = match u_init {
-        Some(u) if !u.is_none() => Some(controls(
-            u,
-            "u_init",
-            problem.horizon,
-            problem.control_dim(),
-        )?),
+        Some(u) if !u.is_none() => Some(controls(u, "u_init", problem.horizon, m)?),
+        _ => None,
+    };
+    // the problem's constant initial control, used when no u_init is given;
+    // repeated over the horizon only once the solver has accepted the horizon
+    let constant = match initial_control {
+        Some(c) if !c.is_none() && u0.is_none() => {
+            let c = vector_or_scalar(c, "initial_control", m)?;
+            if let Some(v) = c.iter().find(|v| !v.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "initial_control: must be finite, got {v}"
+                )));
+            }
+            Some(c)
+        }
         _ => None,
     };
     let opts = self::options(method, max_iter, tol, options)?;
@@ -423,8 +463,14 @@ pub fn solve<'py>(
         verbose,
         error: None,
     };
-    let result = py
-        .detach(|| Solver::new(&problem)?.solve_with_observer(u0.as_deref(), &opts, &mut observer));
+    let result = py.detach(|| {
+        let mut solver = Solver::new(&problem)?;
+        let u0 = match constant {
+            Some(c) => Some(c.repeat(problem.horizon)),
+            None => u0,
+        };
+        solver.solve_with_observer(u0.as_deref(), &opts, &mut observer)
+    });
     if let Some(e) = observer.error.take() {
         return Err(e);
     }
