@@ -7,9 +7,10 @@ use ilqr_core::{ContinuousDynamics, Dynamics, LinearDynamics, QuadraticCost};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
 
 use crate::callables::{PyCallableCost, PyContinuous, PyContinuousJac, PyDiscrete, PyDiscreteJac};
-use crate::convert::{count, dense, fmt_shape, vector, CoreResultExt};
+use crate::convert::{count, dense, fmt_shape, vector, CoreResultExt, Dense};
 use crate::type_name;
 
 /// Shared core dynamics.
@@ -62,6 +63,8 @@ pub struct PyLinearDynamics {
     pub(crate) time_varying_steps: Option<usize>,
     n: usize,
     m: usize,
+    /// The arguments as converted (float64, logical order), for pickling.
+    args: [Option<Dense>; 3],
 }
 
 #[pymethods]
@@ -102,8 +105,9 @@ impl PyLinearDynamics {
                 )))
             }
         };
-        let mut sys = LinearDynamics::new(a.data, b.data, n, m).py()?;
-        if let Some(c) = c {
+        let mut sys = LinearDynamics::new(a.data.clone(), b.data.clone(), n, m).py()?;
+        let mut c_arg = None;
+        if let Some(c) = c.filter(|c| !c.is_none()) {
             let cd = dense(c, "c")?;
             let ok = match (cd.shape.as_slice(), steps) {
                 ([l], _) => *l == n,
@@ -117,14 +121,35 @@ impl PyLinearDynamics {
                     fmt_shape(&cd.shape)
                 )));
             }
-            sys = sys.with_offset(cd.data).py()?;
+            sys = sys.with_offset(cd.data.clone()).py()?;
+            c_arg = Some(cd);
         }
         Ok(Self {
             inner: Arc::new(sys),
             time_varying_steps: steps,
             n,
             m,
+            args: [Some(a), Some(b), c_arg],
         })
+    }
+
+    /// Pickling: the class and its arguments `(A, B, c)` as given (as float64).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let args = slf
+            .get()
+            .args
+            .iter()
+            .map(|d| match d {
+                Some(d) => Ok(PyArray1::from_slice(py, &d.data)
+                    .reshape(d.shape.as_slice())?
+                    .into_any()),
+                None => Ok(py.None().into_bound(py)),
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok((slf.get_type().into_any(), PyTuple::new(py, args)?))
     }
 
     /// State dimension n.
@@ -159,6 +184,9 @@ pub struct PyDiscreteDynamics {
     pub(crate) inner: SharedDynamics,
     n: usize,
     m: usize,
+    /// `f` and `jacobian` as given, for pickling.
+    f: Py<PyAny>,
+    jacobian: Option<Py<PyAny>>,
 }
 
 #[pymethods]
@@ -181,6 +209,7 @@ impl PyDiscreteDynamics {
             n,
             m,
         };
+        let jacobian = jacobian.filter(|j| !j.is_none());
         let inner: SharedDynamics = match jacobian {
             Some(j) => {
                 check_callable(j, "jacobian")?;
@@ -191,7 +220,28 @@ impl PyDiscreteDynamics {
             }
             None => Arc::new(base),
         };
-        Ok(Self { inner, n, m })
+        Ok(Self {
+            inner,
+            n,
+            m,
+            f: f.clone().unbind(),
+            jacobian: jacobian.map(|j| j.clone().unbind()),
+        })
+    }
+
+    /// Pickling: the class and `(f, state_dim, control_dim, jacobian)`; it
+    /// pickles if the callables do (module-level functions, not lambdas).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, d) = (slf.py(), slf.get());
+        let args = (
+            d.f.clone_ref(py),
+            d.n,
+            d.m,
+            d.jacobian.as_ref().map(|j| j.clone_ref(py)),
+        );
+        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }
     /// State dimension n.
     #[getter]
@@ -218,6 +268,9 @@ pub struct PyContinuousDynamics {
     pub(crate) nq: Option<usize>,
     n: usize,
     m: usize,
+    /// `f` and `jacobian` as given, for pickling.
+    f: Py<PyAny>,
+    jacobian: Option<Py<PyAny>>,
 }
 
 #[pymethods]
@@ -242,6 +295,7 @@ impl PyContinuousDynamics {
             n,
             m,
         };
+        let jacobian = jacobian.filter(|j| !j.is_none());
         let inner: SharedContinuous = match jacobian {
             Some(j) => {
                 check_callable(j, "jacobian")?;
@@ -252,7 +306,30 @@ impl PyContinuousDynamics {
             }
             None => Arc::new(base),
         };
-        Ok(Self { inner, nq, n, m })
+        Ok(Self {
+            inner,
+            nq,
+            n,
+            m,
+            f: f.clone().unbind(),
+            jacobian: jacobian.map(|j| j.clone().unbind()),
+        })
+    }
+
+    /// Pickling: the class and `(f, state_dim, control_dim, jacobian, nq)`;
+    /// it pickles if the callables do (module-level functions, not lambdas).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, d) = (slf.py(), slf.get());
+        let args = (
+            d.f.clone_ref(py),
+            d.n,
+            d.m,
+            d.jacobian.as_ref().map(|j| j.clone_ref(py)),
+            d.nq,
+        );
+        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }
     /// State dimension n.
     #[getter]
@@ -366,6 +443,15 @@ impl PyQuadraticCost {
         Ok(cost)
     }
 
+    /// Pickling: the class and `(Q, R, Qf, x_target, dt)` (full matrices).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, c) = (slf.py(), slf.get());
+        let args = (c.q(py)?, c.r(py)?, c.qf(py)?, c.x_target(py), c.dt);
+        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
+    }
+
     /// Running state weight Q (n, n).
     #[getter(Q)]
     fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -434,6 +520,15 @@ impl PyCost {
                 terminal: terminal.clone().unbind(),
             },
         })
+    }
+    /// Pickling: the class and `(running, terminal)`; it pickles if the
+    /// callables do (module-level functions, not lambdas).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, c) = (slf.py(), &slf.get().inner);
+        let args = (c.running.clone_ref(py), c.terminal.clone_ref(py));
+        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }
     fn __repr__(&self) -> String {
         "Cost(running=..., terminal=...)".into()

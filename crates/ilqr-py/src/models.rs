@@ -17,7 +17,7 @@ use ilqr_core::{Dynamics, Problem, QuadraticCost};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::classes::SharedContinuous;
 use crate::convert::{core_err, real, shaped};
@@ -88,6 +88,18 @@ fn params_dict<'py, P>(py: Python<'py>, table: &[Param<P>], p: &P) -> PyResult<B
     Ok(d)
 }
 
+/// `(copyreg.__newobj_ex__, (type(obj), (), params))`: pickle rebuilds a
+/// model by calling its class with the parameters as keywords.
+fn reduce<'py>(
+    obj: &Bound<'py, PyAny>,
+    params: Bound<'py, PyDict>,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+    let py = obj.py();
+    let newobj = py.import("copyreg")?.getattr("__newobj_ex__")?;
+    let args = (obj.get_type(), PyTuple::empty(py), params).into_pyobject(py)?;
+    Ok((newobj, args))
+}
+
 fn repr_of(name: &str, d: &Bound<'_, PyDict>) -> PyResult<String> {
     let parts: PyResult<Vec<String>> = d
         .iter()
@@ -131,6 +143,13 @@ impl PyPendulum {
     fn control_dim(&self) -> usize {
         1
     }
+    /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls, (),
+    /// params)`, that is `Pendulum(**params)`).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        reduce(slf.as_any(), slf.get().params(slf.py())?)
+    }
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         repr_of("Pendulum", &self.params(py)?)
     }
@@ -170,6 +189,13 @@ impl PyTorqueArm {
     #[getter]
     fn control_dim(&self) -> usize {
         2
+    }
+    /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls, (),
+    /// params)`, that is `TorqueArm(**params)`).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        reduce(slf.as_any(), slf.get().params(slf.py())?)
     }
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         repr_of("TorqueArm", &self.params(py)?)
@@ -217,6 +243,13 @@ impl PyMuscleArm {
     #[getter]
     fn control_dim(&self) -> usize {
         MUSCLES
+    }
+    /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls, (),
+    /// params)`, that is `MuscleArm(**params)`).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        reduce(slf.as_any(), slf.get().params(slf.py())?)
     }
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
         repr_of("MuscleArm", &self.params(py)?)
