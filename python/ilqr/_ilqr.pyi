@@ -1,10 +1,36 @@
 """Type stubs of the compiled module ``ilqr._ilqr``."""
 
 from types import ModuleType
-from typing import Any, Callable
+from typing import Any, Callable, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import Self
+
+# the names pyo3 exports, in its order
+__all__ = [
+    "ContinuousDynamics",
+    "Cost",
+    "DiscreteDynamics",
+    "LinearDynamics",
+    "QuadraticCost",
+    "paper_problem",
+    "MuscleArm",
+    "Pendulum",
+    "TorqueArm",
+    "rollout",
+    "solve",
+    "total_cost",
+    "_testing",
+    "__version__",
+    "build_profile",
+    "METHODS",
+    "STATUSES",
+    "OPTIONS",
+    "OPTION_DEFAULTS",
+    "INTEGRATORS",
+    "RECORD_FIELDS",
+]
 
 __version__: str
 build_profile: str
@@ -25,8 +51,9 @@ RECORD_FIELDS: tuple[str, ...]
 
 _F = NDArray[np.float64]
 
+@final
 class LinearDynamics:
-    def __init__(self, A: ArrayLike, B: ArrayLike, c: ArrayLike | None = None) -> None: ...
+    def __new__(cls, A: ArrayLike, B: ArrayLike, c: ArrayLike | None = None) -> Self: ...
     @property
     def state_dim(self) -> int: ...
     @property
@@ -34,42 +61,45 @@ class LinearDynamics:
     @property
     def steps(self) -> int: ...
 
+@final
 class DiscreteDynamics:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         f: Callable[[_F, _F], ArrayLike],
         state_dim: int,
         control_dim: int,
         jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]] | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
     @property
     def control_dim(self) -> int: ...
 
+@final
 class ContinuousDynamics:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         f: Callable[[_F, _F], ArrayLike],
         state_dim: int,
         control_dim: int,
         jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]] | None = None,
         nq: int | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
     @property
     def control_dim(self) -> int: ...
 
+@final
 class QuadraticCost:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         Q: ArrayLike,
         R: ArrayLike,
         Qf: ArrayLike,
         x_target: ArrayLike | None = None,
         dt: float | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     @property
     def Q(self) -> _F: ...
     @property
@@ -85,13 +115,15 @@ class QuadraticCost:
     @property
     def control_dim(self) -> int: ...
 
+@final
 class Cost:
-    def __init__(
-        self, running: Callable[[_F, _F], float], terminal: Callable[[_F], float]
-    ) -> None: ...
+    def __new__(
+        cls, running: Callable[[_F, _F], float], terminal: Callable[[_F], float]
+    ) -> Self: ...
 
+@final
 class Pendulum:
-    def __init__(self, **params: Any) -> None: ...
+    def __new__(cls, **params: Any) -> Self: ...
     @property
     def params(self) -> dict[str, Any]: ...
     @property
@@ -99,8 +131,9 @@ class Pendulum:
     @property
     def control_dim(self) -> int: ...
 
+@final
 class TorqueArm:
-    def __init__(self, **params: Any) -> None: ...
+    def __new__(cls, **params: Any) -> Self: ...
     @property
     def params(self) -> dict[str, Any]: ...
     @property
@@ -108,8 +141,9 @@ class TorqueArm:
     @property
     def control_dim(self) -> int: ...
 
+@final
 class MuscleArm:
-    def __init__(self, **params: Any) -> None: ...
+    def __new__(cls, **params: Any) -> Self: ...
     @property
     def params(self) -> dict[str, Any]: ...
     @property
