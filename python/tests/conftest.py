@@ -41,3 +41,27 @@ def lq_optimum(A, B, c, Q, R, Qf, target, x0, N, dt):
     u = -np.linalg.solve(H, g)
     J = 0.5 * h @ W @ h + g @ u + 0.5 * u @ H @ u
     return u.reshape(N, m), J
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """Prints the fuzz counts (test, method, status) of test_fuzz.py, if it ran."""
+    import sys
+
+    fuzz = sys.modules.get("test_fuzz")
+    counts = getattr(fuzz, "FUZZ_COUNTS", None)
+    if not counts:
+        return
+    tr = terminalreporter
+    tr.section("fuzz counts")
+    # cases: solves of the lq, nonlinear (also with NaN Jacobians) and
+    # bad-input tests; "lq-loose" and "KNOWN-DEFECT" rows re-count some of
+    # them, skipped ones are not cases
+    cases = {"lq", "nonlinear", "nonlinear-nan", "bad-input"}
+    per_method: dict[str, int] = {}
+    for (test, method, status), k in sorted(counts.items()):
+        tr.write_line(f"{test:14} {method:11} {status:40} {k}")
+        if test in cases and not status.startswith("skipped"):
+            per_method[method] = per_method.get(method, 0) + k
+    for method, k in sorted(per_method.items()):
+        tr.write_line(f"cases {method:11} {k}")
+    tr.write_line(f"cases total {sum(per_method.values())}")

@@ -269,3 +269,22 @@ def test_rollout_with_non_finite_controls_raises_like_solve(bad):
 
 def test_double_integrator_still_solves():
     assert ilqr.solve(double_integrator()).success
+
+
+# --- found by test_fuzz.py ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("value", ["abc", True, 1j, [0.1]])
+def test_a_bad_dt_is_a_type_error_naming_dt(value):
+    with pytest.raises(TypeError, match="dt"):
+        ilqr.solve(problem(dt=value))
+    with pytest.raises(TypeError, match="dt"):
+        ilqr.QuadraticCost(Q=[1, 1], R=[1], Qf=[1, 1], dt=value)
+
+
+@pytest.mark.parametrize("name", ["Q", "R", "Qf"])
+def test_an_empty_weight_is_rejected_naming_it(name):
+    parts = dict(Q=[1.0, 1.0], R=[1.0], Qf=[1.0, 1.0])
+    parts[name] = np.ones((0,))
+    with pytest.raises(ValueError, match=name):
+        ilqr.QuadraticCost(**parts)

@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::callables::{PyCallableCost, PyContinuous, PyContinuousJac, PyDiscrete, PyDiscreteJac};
-use crate::convert::{count, dense, fmt_shape, vector, CoreResultExt, Dense};
+use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::type_name;
 
 /// Shared core dynamics.
@@ -380,6 +380,12 @@ fn weight(
             )))
         }
     };
+    if side == 0 {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a non-empty weight, got shape {}",
+            fmt_shape(&d.shape)
+        )));
+    }
     if let Some((k, against)) = k {
         if side != k {
             return Err(PyValueError::new_err(format!(
@@ -424,8 +430,9 @@ impl PyQuadraticCost {
         R: &Bound<'_, PyAny>,
         Qf: &Bound<'_, PyAny>,
         x_target: Option<&Bound<'_, PyAny>>,
-        dt: Option<f64>,
+        dt: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let dt = optional_real(dt, "dt")?;
         let x_target = x_target.map(|t| vector(t, "x_target", None)).transpose()?;
         let (n, q) = weight(Q, "Q", x_target.as_ref().map(|t| (t.len(), "x_target")))?;
         let (_, qf) = weight(Qf, "Qf", Some((n, "Q")))?;

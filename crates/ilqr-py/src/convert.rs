@@ -136,6 +136,13 @@ pub(crate) fn real(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<f64> {
     }
 }
 
+/// [`real`], or `None` for a missing argument or `None`.
+pub(crate) fn optional_real(obj: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<Option<f64>> {
+    obj.filter(|o| !o.is_none())
+        .map(|o| real(o, what))
+        .transpose()
+}
+
 /// A 1-D array of length `len` (any length if `None`).
 pub(crate) fn vector(obj: &Bound<'_, PyAny>, what: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
     let d = dense(obj, what)?;

@@ -17,7 +17,7 @@ use crate::classes::{
     SharedContinuous, SharedDynamics,
 };
 use crate::convert::{
-    count, dense, fmt_shape, real, shaped, vector, vector_or_scalar, CoreResultExt,
+    count, dense, fmt_shape, optional_real, real, shaped, vector, vector_or_scalar, CoreResultExt,
 };
 use crate::type_name;
 
@@ -413,7 +413,7 @@ pub fn solve<'py>(
     objective: &Bound<'py, PyAny>,
     x0: &Bound<'py, PyAny>,
     horizon: &Bound<'py, PyAny>,
-    dt: Option<f64>,
+    dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
     u_init: Option<&Bound<'py, PyAny>>,
@@ -425,6 +425,7 @@ pub fn solve<'py>(
     options: Option<&Bound<'py, PyDict>>,
     initial_control: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let dt = optional_real(dt, "dt")?;
     let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
     let m = problem.control_dim();
     let u0 = match u_init {
@@ -489,10 +490,11 @@ pub fn rollout<'py>(
     objective: &Bound<'py, PyAny>,
     x0: &Bound<'py, PyAny>,
     horizon: &Bound<'py, PyAny>,
-    dt: Option<f64>,
+    dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, f64)> {
+    let dt = optional_real(dt, "dt")?;
     let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let us = controls(u, "u", big_n, m)?;
@@ -515,10 +517,11 @@ pub fn total_cost<'py>(
     objective: &Bound<'py, PyAny>,
     x0: &Bound<'py, PyAny>,
     horizon: &Bound<'py, PyAny>,
-    dt: Option<f64>,
+    dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<f64> {
+    let dt = optional_real(dt, "dt")?;
     let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let xs = shaped(x, "x", &[big_n + 1, n])?;
