@@ -10,6 +10,10 @@ A problem is dynamics + an objective + an initial state + a horizon::
     result = ilqr.solve(problem)
     result.x, result.u, result.K          # (N+1, n), (N, m), (N, m, n)
 
+Problems, their parts and the models pickle and deep-copy (for
+multiprocessing): built-in classes by their values, objects holding Python
+callables if the callables pickle (module-level functions do, lambdas don't).
+
 The numerics run in the compiled module ``ilqr._ilqr`` (Rust crates ``ilqr-core``
 and ``biomech-models``); this package only arranges the arguments.
 """

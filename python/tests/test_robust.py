@@ -135,10 +135,15 @@ def test_a_huge_horizon_is_a_value_error_saying_it_is_too_large(value):
         ilqr.solve(problem(horizon=value))
 
 
-@pytest.mark.parametrize("value", [2**64, 2**70])
+@pytest.mark.parametrize("value", [2**53, 2**53 + 1, 2**63, 2**64, 2**70])
 def test_a_huge_max_iter_is_a_value_error_saying_it_is_too_large(value):
-    with pytest.raises(ValueError, match="max_iter.*too large"):
+    with pytest.raises(ValueError, match="max_iter.*too large") as info:
         ilqr.solve(problem(), max_iter=value)
+    assert str(value) in str(info.value)  # not rounded
+
+
+def test_max_iter_up_to_2_53_minus_1_is_accepted():
+    assert ilqr.solve(problem(), max_iter=2**53 - 1).success
 
 
 @pytest.mark.parametrize("value", [True, False, np.bool_(True)])

@@ -204,6 +204,15 @@ fn options(
     if let Some(mi) = max_iter {
         // an integer, as before; its range is checked by the core
         let n = count(mi, "max_iter")?;
+        // the options are floats: beyond 2^53 a count would be rounded (and
+        // reported rounded), so say here that it is too large
+        // (the core takes 0 to 2^53 - 1)
+        const MAX_EXACT: usize = (1 << 53) - 1;
+        if n > MAX_EXACT {
+            return Err(PyValueError::new_err(format!(
+                "max_iter: {n} is too large (at most 2^53 - 1 = {MAX_EXACT})"
+            )));
+        }
         o.set("max_iter", n as f64).py()?;
     }
     if let Some(t) = tol.filter(|t| !t.is_none()) {
