@@ -220,11 +220,6 @@ def test_random_lq_problems_every_method_against_the_dense_reference(seed, bound
 # --- random smooth nonlinear problems -----------------------------------------
 
 
-#: methods with a known core defect on NaN Jacobians (xfail tests below):
-#: "ode" may end "stalled", "cgd" even "converged_gradient" (gradient_norm 0)
-KNOWN_NAN_DEFECTS = {"ode", "cgd"}
-
-
 class Smooth:
     """xdot = s * tanh(W x + V u + b) + D x, with its exact Jacobian; the
     Jacobian may return NaN from its ``nan_after``-th call on."""
@@ -329,10 +324,6 @@ def test_random_smooth_nonlinear_problems_every_method(seed, bounded, with_jacob
             # NaN derivatives at the returned trajectory: the gradient there is
             # NaN, so the solve ends non_finite
             FUZZ_COUNTS[("nonlinear-nan", r.method, r.status)] += 1
-            if method in KNOWN_NAN_DEFECTS and r.status != "non_finite":
-                # known core defects, reproduced by the xfail tests below
-                FUZZ_COUNTS[("KNOWN-DEFECT", method, f"NaN Jacobian -> {r.status}")] += 1
-                continue
             assert r.status == "non_finite", (method, r.status)
             assert not r.success
             continue
@@ -523,21 +514,15 @@ def _nan_case(seed, nan_after, method):
     return r
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core defect found by test_fuzz: 'ode' ends 'stalled', not 'non_finite', "
-    "when the Jacobian returns NaN during its solve",
-)
 def test_ode_nan_jacobian_is_non_finite():
+    """Found by this fuzz: ode ended "stalled" when the Jacobian turned NaN
+    at the returned controls."""
     assert _nan_case(7, 6, "ode").status == "non_finite"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core defect found by test_fuzz: 'cgd' reports 'converged_gradient' with "
-    "gradient_norm 0 when the Jacobian at the returned controls is NaN",
-)
 def test_cgd_nan_jacobian_is_non_finite():
+    """Found by this fuzz: cgd reported "converged_gradient" (gradient_norm 0)
+    when the Jacobian at the returned controls was NaN."""
     r = _nan_case(510, 12, "cgd")
     assert not r.success
     assert r.status == "non_finite"
