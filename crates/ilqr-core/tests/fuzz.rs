@@ -29,7 +29,7 @@ use ilqr_core::{
     QuadraticCost, Solution, Solver, Status,
 };
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
 fn cases() -> u32 {
     std::env::var("FUZZ_CASES")
@@ -60,12 +60,22 @@ fn report(property: &'static str) {
     }
 }
 
+/// A runner with a fixed seed (`FUZZ_SEED`, default 0), so that a run is
+/// reproducible and CI tests the same cases every time.
 fn runner() -> TestRunner {
-    TestRunner::new(Config {
+    let seed: u64 = std::env::var("FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    let mut bytes = [0u8; 32];
+    bytes[..8].copy_from_slice(&seed.to_le_bytes());
+    let config = Config {
         cases: cases(),
         failure_persistence: None,
         ..Config::default()
-    })
+    };
+    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &bytes);
+    TestRunner::new_with_rng(config, rng)
 }
 
 fn check(ok: bool, what: impl FnOnce() -> String) -> Result<(), TestCaseError> {
@@ -430,4 +440,25 @@ fn nan_in_the_derivatives_ends_non_finite() {
         })
         .unwrap();
     report("nan");
+}
+
+/// A case the nonlinear property once found: ODE took 15.7 s (30 inner
+/// Newton steps per knot against finite-difference noise, at every
+/// residual evaluation).
+#[test]
+fn ode_with_finite_difference_derivatives_is_not_slow() {
+    let (problem, u0) = smooth_case(1986082103544455246, 3, 3, 8, false, false);
+    let start = Instant::now();
+    let sol = solve(&problem, &u0, Method::Ode);
+    println!(
+        "{:?} in {:?}, {} iterations",
+        sol.status,
+        start.elapsed(),
+        sol.iterations
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(3),
+        "{:?}",
+        start.elapsed()
+    );
 }

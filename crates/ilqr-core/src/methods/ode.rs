@@ -194,6 +194,7 @@ fn minimize_hamiltonian<D: Dynamics, C: Cost>(
 ) -> ModelResult<bool> {
     let (n, m) = (x.len(), u.len());
     clamp_controls(&ws.lower, &ws.upper, u);
+    let mut last_step = f64::INFINITY;
     for inner in 1.. {
         p.jacobians(x, u, k, a, b)?;
         let hess = Hessians {
@@ -245,9 +246,12 @@ fn minimize_hamiltonian<D: Dynamics, C: Cost>(
         }
         let step = pt.qp.x.iter().fold(0.0f64, |s, v| s.max(v.abs()));
         let size = u.iter().fold(1.0f64, |s, v| s.max(v.abs()));
-        if step <= 1e-13 * size || inner >= MAX_INNER {
+        // converged, or no longer converging (Newton steps that stop
+        // shrinking: the derivatives' own noise, finite differences say)
+        if step <= 1e-13 * size || inner >= MAX_INNER || (inner > 3 && step >= 0.5 * last_step) {
             break;
         }
+        last_step = step;
         for i in 0..m {
             u[i] += pt.qp.x[i];
         }
