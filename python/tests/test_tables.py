@@ -103,8 +103,8 @@ STATUS_CASES = {
     # the cost stops changing before the gradient is below grad_tol, but it is
     # below sqrt(grad_tol) times its initial value
     "converged_cost": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=1e-12),
-    # grad_tol=0: the cost stops changing, the gradient is never below 0
-    "stalled": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=0.0),
+    # the paper's ILQR clips its full step at active bounds and stops moving
+    "stalled": lambda: ilqr.solve(STALLING, method="ilqr-paper"),
     "max_iterations": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_iter=1),
     "stopped": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), callback=lambda r: True),
     "non_finite": _non_finite,
