@@ -128,10 +128,12 @@ def test_numpy_and_integer_cost_values_stay_accepted():
 # --- counts ------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("value", [2**63, 2**64, 2**70])
+@pytest.mark.parametrize("value", [10**9, 10**10, 2**63, 2**64, 2**70])
 def test_a_huge_horizon_is_a_value_error_saying_it_is_too_large(value):
-    # the core's message (from Solver::new) for what fits a usize
-    with pytest.raises(ValueError, match="horizon.*(too large|more memory than can be addressed)"):
+    # 10**9 used to abort the interpreter in the allocator; the core now
+    # checks the memory first (from Solver::new), naming the horizon
+    pattern = "horizon.*(too large|more memory than can be addressed|GiB)"
+    with pytest.raises(ValueError, match=pattern):
         ilqr.solve(problem(horizon=value))
 
 
