@@ -427,8 +427,6 @@ pub(crate) struct Ode {
     rnorm: f64,
     /// Projected gradient norm of the cost at `u_current`.
     gradient_norm: f64,
-    /// Newton steps taken.
-    steps: usize,
 }
 
 impl Ode {
@@ -440,7 +438,6 @@ impl Ode {
             best: f64::INFINITY,
             rnorm: f64::INFINITY,
             gradient_norm: f64::NAN,
-            steps: 0,
         }
     }
 
@@ -561,7 +558,6 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
             self.best = new_cost;
             self.u_best.copy_from_slice(&self.u_current);
         }
-        self.steps += 1;
         let mut step = Step::accepted(new_cost, alpha, f64::NAN);
         step.cost_test = alpha == 1.0;
         Ok(step)
