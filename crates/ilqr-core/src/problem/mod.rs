@@ -126,7 +126,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     /// it into the bounds.)
     pub fn check_controls(&self, us: &[f64]) -> Result<(), Error> {
         let m = self.control_dim();
-        check_len("u_init", us, self.horizon * m)?;
+        check_len("u_init", us, self.horizon.saturating_mul(m))?;
         check_finite("u_init", us)?;
         Ok(())
     }
@@ -134,8 +134,9 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     /// Total cost of states `xs` (`(N + 1) · n`) and controls `us` (`N · m`).
     pub fn total_cost(&self, xs: &[f64], us: &[f64]) -> Result<f64, Error> {
         let (n, m, big_n) = (self.state_dim(), self.control_dim(), self.horizon);
-        check_len("x", xs, (big_n + 1) * n)?;
-        check_len("u", us, big_n * m)?;
+        // saturating: no slice is that long, so a huge horizon is a length error
+        check_len("x", xs, big_n.saturating_add(1).saturating_mul(n))?;
+        check_len("u", us, big_n.saturating_mul(m))?;
         let mut j = self.cost.terminal(&xs[big_n * n..(big_n + 1) * n])?;
         for k in 0..big_n {
             j += self
@@ -149,11 +150,14 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     /// returns the states and the total cost. A rollout that turns non-finite
     /// (or leaves the model's domain) stops there, with an infinite cost.
     pub fn rollout(&self, us: &[f64]) -> Result<Rollout, Error> {
-        check_len("u", us, self.horizon * self.control_dim())?;
-        check_finite("u", us)?;
         let (n, m) = (self.state_dim(), self.control_dim());
-        let floats = crate::memory::mul_add(self.horizon + 1, n, 0);
+        let floats = self
+            .horizon
+            .checked_add(1)
+            .and_then(|h| crate::memory::mul_add(h, n, 0));
         crate::memory::check(floats, self.horizon, n, m)?;
+        check_len("u", us, self.horizon * m)?;
+        check_finite("u", us)?;
         let mut states = vec![0.0; (self.horizon + 1) * self.state_dim()];
         let mut controls = us.to_vec();
         let cost = rollout(&Counted::new(self), &mut controls, &mut states)?;
