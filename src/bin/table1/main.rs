@@ -5,6 +5,13 @@
 //! terminal error beside the paper's Matlab figures.
 //!
 //! `cargo run --release --bin table1 [-- --repeats R]`
+//!
+//! With `--convergence [R]` it prints instead how many iterations each
+//! method needs to get within 1e-2 … 1e-9 of the best known cost, from the
+//! default start and `R` (default 20) seeded random starts
+//! ([`convergence`]).
+
+mod convergence;
 
 use biomech_models::problems::{MuscleArmReach, PendulumSwingUp, TorqueArmReach};
 use ilqr::core::{Cost, Dynamics, Method, Options, Problem, Solver, Status};
@@ -113,6 +120,15 @@ fn fmt_time(t: f64) -> String {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--convergence") {
+        let random = match args.get(i + 1) {
+            Some(v) if !v.starts_with("--") => v
+                .parse::<usize>()
+                .map_err(|_| "--convergence takes a whole number of random starts")?,
+            _ => 20,
+        };
+        return convergence::run(random, 3000);
+    }
     let repeats = match args.iter().position(|a| a == "--repeats") {
         Some(i) => args
             .get(i + 1)
