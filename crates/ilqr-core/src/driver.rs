@@ -35,6 +35,8 @@ pub(crate) struct Context<'a, 'p, D, C> {
     pub ws: &'a mut Workspace,
     /// The options of this solve.
     pub opts: &'a Options,
+    /// The stopping rule's gradient reference, once it has one.
+    pub gradient_reference: Option<f64>,
     /// Seconds spent in [`Context::linearize`] since the last record.
     derivative_time: f64,
 }
@@ -45,6 +47,7 @@ impl<'a, 'p, D: Dynamics, C: Cost> Context<'a, 'p, D, C> {
             p,
             ws,
             opts,
+            gradient_reference: None,
             derivative_time: 0.0,
         }
     }
@@ -315,6 +318,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     observer: &mut dyn Observer,
 ) -> Result<(End, usize, Option<f64>), Error> {
     let mut rule = StoppingRule::new(cx.opts, warm.gradient_reference);
+    cx.gradient_reference = rule.reference();
     let mut cost = method.start(cx, cost, warm.regularization)?;
     let mut iterations = 0;
     let mut last_change = None;
@@ -329,7 +333,9 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
             last_change,
             direction,
         };
-        if let Some(status) = rule.check(&progress) {
+        let stop = rule.check(&progress);
+        cx.gradient_reference = rule.reference();
+        if let Some(status) = stop {
             break status;
         }
         iterations += 1;

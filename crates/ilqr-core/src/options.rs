@@ -37,15 +37,29 @@ pub struct Options {
     /// against a cost that stops changing away from a minimum (a stalled
     /// method, a tiny regularised step).
     pub cost_grad_tol: f64,
-    /// Initial Levenberg–Marquardt regularisation μ added to `Q_uu`
-    /// (default 0; at most `mu_max`).
+    /// Initial Levenberg–Marquardt regularisation μ (default 0; at most
+    /// `mu_max`). ILQR and DDP add `μ · s` to the diagonal of `Q_uu`, where
+    /// `s` is the mean diagonal of the control cost's Hessian `l_uu` along
+    /// the solve's first trajectory (1 if that is zero): μ is relative to the
+    /// cost of control, so that scaling the cost scales nothing else.
     pub mu_init: f64,
-    /// Smallest non-zero μ; a decrease below it sets μ to 0 (default 1e-6).
+    /// Smallest non-zero μ, relative like `mu_init`; a decrease below it
+    /// sets μ to 0 (default 1).
     pub mu_min: f64,
-    /// Largest μ; exceeding it ends the solve (default 1e10).
+    /// Largest μ, relative like `mu_init`; exceeding it ends the solve
+    /// (default 1e10).
     pub mu_max: f64,
     /// Base factor of μ's adaptive schedule (default 2; Tassa et al. 2012).
     pub mu_factor: f64,
+    /// ILQR only: once the projected gradient has fallen below this
+    /// fraction of its reference, the backward pass adds the dynamics'
+    /// second-order terms (DDP's expansion) for the rest of the solve, so
+    /// that the last iterations converge like Newton's method instead of
+    /// linearly like Gauss–Newton's (default 1e-5; 0 keeps Gauss–Newton
+    /// throughout). Costs the dynamics' second derivatives per iteration
+    /// from then on (finite differences of the Jacobians unless the model
+    /// provides them).
+    pub second_order_below: f64,
     /// Line search: first step 1, multiplied by `alpha_factor` (default 0.5)
     /// down to `alpha_min` (default 1e-4).
     pub alpha_factor: f64,
@@ -66,9 +80,10 @@ impl Default for Options {
             grad_tol: 1e-9,
             cost_grad_tol: 1e-6,
             mu_init: 0.0,
-            mu_min: 1e-6,
+            mu_min: 1.0,
             mu_max: 1e10,
             mu_factor: 2.0,
+            second_order_below: 1e-5,
             alpha_factor: 0.5,
             alpha_min: 1e-4,
             accept_ratio: 1e-4,
@@ -86,6 +101,7 @@ impl Options {
             ("cost_grad_tol", self.cost_grad_tol),
             ("mu_init", self.mu_init),
             ("accept_ratio", self.accept_ratio),
+            ("second_order_below", self.second_order_below),
         ];
         for (what, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -146,7 +162,7 @@ impl Options {
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 11] = [
+const FIELDS: [Field; 12] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -163,6 +179,11 @@ const FIELDS: [Field; 11] = [
     ("mu_min", |o| o.mu_min, |o, v| o.mu_min = v),
     ("mu_max", |o| o.mu_max, |o, v| o.mu_max = v),
     ("mu_factor", |o| o.mu_factor, |o, v| o.mu_factor = v),
+    (
+        "second_order_below",
+        |o| o.second_order_below,
+        |o, v| o.second_order_below = v,
+    ),
     (
         "alpha_factor",
         |o| o.alpha_factor,

@@ -132,7 +132,11 @@ fn every_method_reaches_the_same_optimum() {
             // CGD and ODE get feedback gains from a final backward pass (with
             // bounds the optimum is bang-bang: every row is clamped, K = 0)
             if bounded {
-                assert!(sol.controls.iter().all(|u| u.abs() == 4.0));
+                assert!(
+                    sol.controls.iter().all(|u| u.abs() == 4.0),
+                    "{method:?}: {:?}",
+                    sol.controls
+                );
                 assert!(sol.gains.iter().all(|k| *k == 0.0), "{method:?}");
             } else {
                 assert!(sol.gains.iter().any(|k| *k != 0.0), "{method:?}");

@@ -42,15 +42,14 @@ impl Run {
 fn solve_runs<D: Dynamics, C: Cost>(
     problem: &Problem<D, C>,
     starts: &[Vec<f64>],
-    max_iter: usize,
+    base: &Options,
 ) -> Result<Vec<Vec<Run>>, ilqr::core::Error> {
     let mut solver = Solver::new(problem)?;
     let mut runs = Vec::new();
     for method in Method::ALL {
         let opts = Options {
             method,
-            max_iter,
-            ..Options::default()
+            ..base.clone()
         };
         let mut per_start = Vec::new();
         for u0 in starts {
@@ -153,11 +152,17 @@ fn report(name: &str, runs: &[Vec<Run>]) {
     println!();
 }
 
-/// Runs the convergence table with `random` random starts per problem.
-pub fn run(random: usize, max_iter: usize) -> Result<(), Box<dyn std::error::Error>> {
+/// Runs the convergence table with `random` random starts per problem,
+/// every method with the options `base`.
+pub fn run(random: usize, base: &Options) -> Result<(), Box<dyn std::error::Error>> {
+    let changed: Vec<String> = Options::names()
+        .filter(|n| base.get(n) != Options::default().get(n))
+        .map(|n| format!("{n} = {}", base.get(n).unwrap_or(f64::NAN)))
+        .collect();
     println!(
         "Convergence from the default start and {random} seeded random starts (seed {SEED} + i), \
-         every method with default options (max_iter {max_iter})."
+         every method with default options except {}.",
+        changed.join(", ")
     );
     println!(
         "its to 1e-k: iterations until the cost is within 1e-k (relative) of the best final cost \
@@ -173,7 +178,7 @@ pub fn run(random: usize, max_iter: usize) -> Result<(), Box<dyn std::error::Err
     starts.extend((0..random as u64).map(|i| muscle.random_initial_controls(SEED + i)));
     report(
         "muscle arm (random u uniform in the bounds [0, 1])",
-        &solve_runs(&muscle.problem()?, &starts, max_iter)?,
+        &solve_runs(&muscle.problem()?, &starts, base)?,
     );
     let torque = TorqueArmReach::default();
     let mut starts = vec![torque.initial_controls()];
@@ -181,7 +186,7 @@ pub fn run(random: usize, max_iter: usize) -> Result<(), Box<dyn std::error::Err
     starts.extend((0..random as u64).map(|i| random_controls(len, -1.0, 1.0, SEED + i)));
     report(
         "torque arm (random u uniform in [-1, 1] N m)",
-        &solve_runs(&torque.problem()?, &starts, max_iter)?,
+        &solve_runs(&torque.problem()?, &starts, base)?,
     );
     let pendulum = PendulumSwingUp::default();
     let mut starts = vec![pendulum.initial_controls()];
@@ -189,7 +194,7 @@ pub fn run(random: usize, max_iter: usize) -> Result<(), Box<dyn std::error::Err
     starts.extend((0..random as u64).map(|i| random_controls(len, -1.0, 1.0, SEED + i)));
     report(
         "pendulum (random u uniform in [-1, 1] N m)",
-        &solve_runs(&pendulum.problem()?, &starts, max_iter)?,
+        &solve_runs(&pendulum.problem()?, &starts, base)?,
     );
     Ok(())
 }

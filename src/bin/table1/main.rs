@@ -4,7 +4,10 @@
 //! median solve time over repeated solves, iterations, final cost and
 //! terminal error beside the paper's Matlab figures.
 //!
-//! `cargo run --release --bin table1 [-- --repeats R]`
+//! `cargo run --release --bin table1 [-- --repeats R] [--set name=value …]`
+//!
+//! `--set` changes a numeric option of every solve (names as in
+//! `Options::names`), e.g. `--set mu_init=1`.
 //!
 //! With `--convergence [R]` it prints instead how many iterations each
 //! method needs to get within 1e-2 … 1e-9 of the best known cost, from the
@@ -75,12 +78,12 @@ fn run<D: Dynamics, C: Cost>(
     u0: &[f64],
     method: Method,
     repeats: usize,
+    base: &Options,
     error: impl Fn(&[f64]) -> f64,
 ) -> Result<Row, ilqr::core::Error> {
     let options = Options {
         method,
-        max_iter: 3000,
-        ..Options::default()
+        ..base.clone()
     };
     let mut solver = Solver::new(problem)?;
     let mut times = Vec::with_capacity(repeats);
@@ -120,6 +123,23 @@ fn fmt_time(t: f64) -> String {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
+    let mut base = Options {
+        max_iter: 3000,
+        ..Options::default()
+    };
+    for (i, a) in args.iter().enumerate() {
+        if a == "--set" {
+            let (name, value) = args
+                .get(i + 1)
+                .and_then(|kv| kv.split_once('='))
+                .ok_or("--set takes name=value")?;
+            let value: f64 = value
+                .parse()
+                .map_err(|_| format!("--set {name}: {value:?} is not a number"))?;
+            base.set(name, value)?;
+        }
+    }
+    base.validate()?;
     if let Some(i) = args.iter().position(|a| a == "--convergence") {
         let random = match args.get(i + 1) {
             Some(v) if !v.starts_with("--") => v
@@ -127,7 +147,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .map_err(|_| "--convergence takes a whole number of random starts")?,
             _ => 20,
         };
-        return convergence::run(random, 3000);
+        return convergence::run(random, &base);
     }
     let repeats = match args.iter().position(|a| a == "--repeats") {
         Some(i) => args
@@ -153,6 +173,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     &torque.initial_controls(),
                     method,
                     repeats,
+                    &base,
                     posture([torque.target[0], torque.target[1]]),
                 )?,
                 "muscle arm" => run(
@@ -160,6 +181,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     &muscle.initial_controls(),
                     method,
                     repeats,
+                    &base,
                     posture([muscle.target[0], muscle.target[1]]),
                 )?,
                 _ => run(
@@ -167,6 +189,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     &pendulum.initial_controls(),
                     method,
                     repeats,
+                    &base,
                     |x: &[f64]| x[0].abs().max(x[1].abs()),
                 )?,
             };

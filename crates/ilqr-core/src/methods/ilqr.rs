@@ -12,9 +12,18 @@ use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Expecte
 use crate::stages::forward_pass::line_search;
 use crate::stages::regularization::Regularization;
 
-/// ILQR (Gauss–Newton expansion) or DDP (second-order expansion).
+/// ILQR (Gauss–Newton expansion, switching to the second-order one near a
+/// minimum, [`Options::second_order_below`]) or DDP (second-order
+/// expansion throughout).
+///
+/// [`Options::second_order_below`]: crate::Options::second_order_below
 pub(crate) struct Ilqr {
+    /// The expansion the solve starts with.
     expansion: Expansion,
+    /// The expansion in use.
+    current: Expansion,
+    /// Whether μ's scale was set from this solve's first linearisation.
+    scaled: bool,
     reg: Regularization,
     /// Whether the nominal moved since it was last linearised.
     stale: bool,
@@ -26,6 +35,8 @@ impl Ilqr {
     pub(crate) fn new(expansion: Expansion) -> Self {
         Self {
             expansion,
+            current: expansion,
+            scaled: false,
             reg: Regularization::from_options(&crate::Options::default()),
             stale: true,
             gradient_norm: f64::NAN,
@@ -46,19 +57,35 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
         if keep_regularization {
             self.reg.mu = kept;
         }
+        self.current = self.expansion;
+        self.scaled = false;
         self.stale = true;
         Ok(cost)
     }
 
     /// Linearisation (if the nominal moved) and the regularised backward
     /// pass, whose gains belong to the current nominal even when the
-    /// solve stops here.
+    /// solve stops here. The Gauss–Newton expansion turns second-order
+    /// once the gradient is below `second_order_below` of its reference.
     fn direction(&mut self, cx: &mut Context<'_, '_, D, C>, _: f64) -> Result<Direction, Error> {
         if self.stale {
             self.gradient_norm = cx.linearize()?;
             self.stale = false;
         }
-        let expected = regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.expansion)?;
+        if !self.scaled {
+            self.reg.relative_to_control_cost(cx.ws);
+            self.scaled = true;
+        }
+        // near a minimum, but not at one (where the solve stops and the
+        // second derivatives would be wasted)
+        let (switch, done) = (cx.opts.second_order_below, cx.opts.grad_tol);
+        if let Some(g_ref) = cx.gradient_reference {
+            let g = self.gradient_norm;
+            if g <= switch * g_ref && g > done * g_ref {
+                self.current = Expansion::SecondOrder;
+            }
+        }
+        let expected = regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.current)?;
         let mut dir = Direction::at(self.gradient_norm);
         dir.regularization = self.reg.mu;
         match expected {

@@ -110,6 +110,26 @@ pub(crate) fn clamp_controls(lower: &[f64], upper: &[f64], us: &mut [f64]) {
     }
 }
 
+/// [`clamp_controls`], and a control within rounding (4 ulps) of a bound
+/// put on it: the forward pass's `ū + α k` for a component the box QP
+/// stopped at the bound (`k = bound − ū`) rounds to either side of the
+/// bound, and is meant to be on it.
+pub(crate) fn clamp_controls_onto(lower: &[f64], upper: &[f64], us: &mut [f64]) {
+    const ROUNDING: f64 = 4.0 * f64::EPSILON;
+    for u in us.chunks_mut(lower.len()) {
+        for ((v, &lo), &hi) in u.iter_mut().zip(lower).zip(upper) {
+            // an infinite bound is never within rounding
+            *v = if *v <= lo || (lo.is_finite() && *v - lo <= ROUNDING * lo.abs()) {
+                lo
+            } else if *v >= hi || (hi.is_finite() && hi - *v <= ROUNDING * hi.abs()) {
+                hi
+            } else {
+                *v
+            };
+        }
+    }
+}
+
 /// The active-set test: a component at value `v` in `[lo, hi]` is
 /// *blocked* when it sits on a bound and the gradient `g` pushes it outward.
 /// Blocked components are held fixed by the box QP, left out of the
@@ -117,4 +137,22 @@ pub(crate) fn clamp_controls(lower: &[f64], upper: &[f64], us: &mut [f64]) {
 /// sensitivities.
 pub(crate) fn is_blocked(v: f64, lo: f64, hi: f64, g: f64) -> bool {
     (v <= lo && g > 0.0) || (v >= hi && g < 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clamp_onto_puts_rounded_values_on_finite_bounds_only() {
+        let (lo, hi) = ([-4.0, f64::NEG_INFINITY], [4.0, f64::INFINITY]);
+        let below = -3.999_999_999_999_999_6; // one rounding off −4
+        let mut u = [below, -1e300, 5.0, 1e300, 3.9, 0.0];
+        clamp_controls_onto(&lo, &hi, &mut u);
+        assert_eq!(u, [-4.0, -1e300, 4.0, 1e300, 3.9, 0.0]);
+        let mut far = [-3.99, f64::NAN];
+        clamp_controls_onto(&lo, &hi, &mut far);
+        assert_eq!(far[0], -3.99);
+        assert!(far[1].is_nan());
+    }
 }

@@ -239,7 +239,8 @@ pub(crate) enum Regularized {
 }
 
 /// The backward pass with regularisation retries: raises μ until every
-/// `Q_uu + μI` is positive definite, or μ exceeds its maximum.
+/// `Q_uu + μ s I` is positive definite (`s` the scale of
+/// [`Regularization::added`]), or μ exceeds its maximum.
 pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     ws: &mut Workspace,
@@ -248,7 +249,7 @@ pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
 ) -> Result<Regularized, Error> {
     loop {
         let cfg = BackwardConfig {
-            mu: reg.mu,
+            mu: reg.added(),
             expansion,
             use_bounds: true,
         };
@@ -276,6 +277,7 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
     crate::stages::linearize::linearize(p, ws)?;
     ws.ff.fill(0.0);
     let mut reg = Regularization::from_options(opts);
+    reg.relative_to_control_cost(ws);
     if !matches!(
         regularized_backward_pass(p, ws, &mut reg, Expansion::GaussNewton)?,
         Regularized::Done(_)

@@ -35,7 +35,9 @@ pub(crate) struct BoxQp {
 pub(crate) struct NotPositiveDefinite;
 
 const MAX_ITER: usize = 100;
-const MIN_GRAD: f64 = 1e-13;
+/// Stop when the free gradient's norm is below this fraction of `‖g‖`
+/// (relative, so that scaling the QP scales nothing else).
+const MIN_REL_GRAD: f64 = 1e-12;
 const MIN_REL_IMPROVE: f64 = 1e-15;
 const STEP_DEC: f64 = 0.6;
 const MIN_STEP: f64 = 1e-22;
@@ -123,6 +125,7 @@ pub(crate) fn box_qp(
         w.free[i] = true;
     }
     let mut value = w.value(h, g, &w.x);
+    let min_grad = MIN_REL_GRAD * linalg::dot(g, g).sqrt();
     let mut factored = false;
     for iter in 0..MAX_ITER {
         w.gradient(h, g);
@@ -139,7 +142,7 @@ pub(crate) fn box_qp(
             .map(|a| w.grad[w.free_idx[a]].powi(2))
             .sum::<f64>()
             .sqrt();
-        if gnorm < MIN_GRAD {
+        if gnorm <= min_grad {
             break;
         }
         // Newton step on the free set with the clamped components held:

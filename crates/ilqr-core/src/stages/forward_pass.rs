@@ -5,7 +5,7 @@
 use crate::error::{outside_domain, ModelResult};
 use crate::linalg;
 use crate::options::Options;
-use crate::problem::bounds::clamp_controls;
+use crate::problem::bounds::clamp_controls_onto;
 use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics};
 use crate::stages::backward_pass::Expected;
@@ -61,7 +61,8 @@ pub(crate) fn rollout<D: Dynamics, C: Cost>(
     simulate(p, xs, us, |_, _, _| {})
 }
 
-/// Rolls out `u = ū + α k + K (x − x̄)` (clamped to the bounds) on the
+/// Rolls out `u = ū + α k + K (x − x̄)` (clamped to the bounds,
+/// [`clamp_controls_onto`]) on the
 /// nonlinear system into `ws.xs_new`, `ws.us_new` ([`simulate`]); returns
 /// the total cost, or +∞ if the trajectory turned non-finite.
 pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
@@ -92,7 +93,7 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
         }
         linalg::add_matvec(u, &gains[k * m * n..(k + 1) * m * n], dx, m, n);
         if *bounded {
-            clamp_controls(lower, upper, u);
+            clamp_controls_onto(lower, upper, u);
         }
     })
 }

@@ -3,6 +3,7 @@
 //! positive definite, and its schedule.
 
 use crate::options::Options;
+use crate::workspace::Workspace;
 
 /// How μ grows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,8 +18,10 @@ pub(crate) enum Schedule {
 /// The regularisation μ and its schedule.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Regularization {
-    /// The current μ.
+    /// The current μ, relative to `scale`.
     pub mu: f64,
+    /// What μ is relative to: the diagonal added is `μ · scale`.
+    scale: f64,
     delta: f64,
     factor: f64,
     min: f64,
@@ -43,12 +46,35 @@ impl Regularization {
     pub(crate) fn new(init: f64, min: f64, max: f64, factor: f64, schedule: Schedule) -> Self {
         Self {
             mu: init,
+            scale: 1.0,
             delta: 1.0,
             factor,
             min,
             max,
             schedule,
         }
+    }
+
+    /// Makes μ relative to the control cost of the linearisation in `ws`:
+    /// the mean diagonal of `l_uu` over the knots (1 if it is not positive),
+    /// so that μ scales with the cost (the options' μ are relative).
+    pub(crate) fn relative_to_control_cost(&mut self, ws: &Workspace) {
+        let m = ws.m;
+        let mut sum = 0.0;
+        for luu in ws.luu.chunks_exact(m * m).take(ws.horizon) {
+            sum += (0..m).map(|i| luu[i * m + i]).sum::<f64>();
+        }
+        let mean = sum / (m * ws.horizon).max(1) as f64;
+        self.scale = if mean.is_finite() && mean > 0.0 {
+            mean
+        } else {
+            1.0
+        };
+    }
+
+    /// The value added to the Hessian's diagonal, `μ · scale`.
+    pub(crate) fn added(&self) -> f64 {
+        self.mu * self.scale
     }
 
     /// Increases μ; returns false once it exceeds its maximum.
