@@ -145,7 +145,16 @@ def box_qp(H, g, lo, hi):
 
 
 def projected_gradient(u, grad, lo, hi):
-    return float(np.max(np.abs(np.clip(u - grad, lo, hi) - u), initial=0.0))
+    """The core's criticality measure: the gradient's largest entry, a
+    component pushed toward a finite bound discounted by
+    min(1, distance / (1e-8 max(1, |bound|)))."""
+    bound = np.where(grad > 0, lo, hi)
+    finite = np.isfinite(bound)
+    safe = np.where(finite, bound, 0.0)
+    share = np.where(
+        finite, np.minimum(1.0, np.abs(u - safe) / (1e-8 * np.maximum(1.0, np.abs(safe)))), 1.0
+    )
+    return float(np.max(np.abs(grad) * share, initial=0.0))
 
 
 def timed_solve(problem, method, **kw):

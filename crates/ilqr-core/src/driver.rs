@@ -318,6 +318,10 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     observer: &mut dyn Observer,
 ) -> Result<(End, usize, Option<f64>), Error> {
     let mut rule = StoppingRule::new(cx.opts, warm.gradient_reference);
+    if warm.gradient_reference.is_none() {
+        // a new solve: its first linearisation sets the scale
+        cx.ws.control_scale = f64::NAN;
+    }
     cx.gradient_reference = rule.reference();
     let mut cost = method.start(cx, cost, warm.regularization)?;
     let mut iterations = 0;

@@ -42,6 +42,9 @@ pub(crate) struct Workspace {
     pub qxx: Vec<f64>,
     pub quu: Vec<f64>,
     pub quu_reg: Vec<f64>,
+    /// The solve's control scale (NaN until its first linearisation):
+    /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale).
+    pub control_scale: f64,
     pub qux: Vec<f64>,
     /// `V_xx A` (n × n) and `V_xx B` (n × m).
     pub vxx_a: Vec<f64>,
@@ -123,6 +126,7 @@ impl Workspace {
             qxx: z(n * n),
             quu: z(m * m),
             quu_reg: z(m * m),
+            control_scale: f64::NAN,
             qux: z(m * n),
             vxx_a: z(n * n),
             vxx_b: z(n * m),

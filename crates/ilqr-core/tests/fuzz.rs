@@ -86,7 +86,9 @@ fn check(ok: bool, what: impl FnOnce() -> String) -> Result<(), TestCaseError> {
     }
 }
 
-/// `‖P(u − g) − u‖∞`, written out independently of the library.
+/// The ∞-norm of the gradient, a component pushed toward a finite bound
+/// discounted by `min(1, distance / (1e-8 max(1, |bound|)))`, written out
+/// independently of the library.
 fn criticality(g: &[f64], u: &[f64], bounds: Option<&Bounds>) -> f64 {
     let mut norm = 0.0f64;
     for i in 0..g.len() {
@@ -97,8 +99,13 @@ fn criticality(g: &[f64], u: &[f64], bounds: Option<&Bounds>) -> f64 {
             }
             None => (f64::NEG_INFINITY, f64::INFINITY),
         };
-        let moved = (u[i] - g[i]).clamp(lo, hi) - u[i];
-        norm = norm.max(moved.abs());
+        let bound = if g[i] > 0.0 { lo } else { hi };
+        let share = if bound.is_finite() {
+            ((u[i] - bound).abs() / (1e-8 * bound.abs().max(1.0))).min(1.0)
+        } else {
+            1.0
+        };
+        norm = norm.max(g[i].abs() * share);
     }
     norm
 }
@@ -180,7 +187,7 @@ fn properties<D: Dynamics, C: Cost>(
         // 1e-12 · (1 + g0) covers the rounding of the two gradient evaluations
         check(g <= tol * g0 * (1.0 + 1e-6) + 1e-12 * (1.0 + g0), || {
             format!(
-                "{}: claims convergence at |P(u−g)−u| = {g:e}, start {g0:e}",
+                "{}: claims convergence at a projected gradient of {g:e}, start {g0:e}",
                 name()
             )
         })?;

@@ -226,8 +226,7 @@ impl Cgd {
                 self.grad_current[i] = 0.0;
             }
         }
-        self.gradient_norm =
-            projected_norm_of(&self.grad_current, &self.us_current, &ws.lower, &ws.upper);
+        self.gradient_norm = projected_norm_of(&self.grad_current, &self.us_current, ws);
         changed
     }
 

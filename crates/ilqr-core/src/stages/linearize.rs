@@ -9,7 +9,8 @@ use crate::problem::{Cost, Dynamics, Hessians};
 use crate::workspace::Workspace;
 
 /// Fills `A[k]`, `B[k]` (eq. 3) and the cost derivatives at every knot of
-/// the nominal trajectory `ws.xs`, `ws.us`.
+/// the nominal trajectory `ws.xs`, `ws.us`; the first linearisation of a
+/// solve also fixes its control scale ([`control_cost_scale`]).
 pub(crate) fn linearize<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     ws: &mut Workspace,
@@ -42,7 +43,30 @@ pub(crate) fn linearize<D: Dynamics, C: Cost>(
         &ws.xs[knots * n..],
         &mut ws.lx[knots * n..],
         &mut ws.lxx[knots * n * n..],
-    )
+    )?;
+    if ws.control_scale.is_nan() {
+        ws.control_scale = control_cost_scale(ws);
+    }
+    Ok(())
+}
+
+/// The scale of the control cost in the linearisation in `ws`: the mean
+/// diagonal of `l_uu` over the knots, or 1 if that is not positive (no
+/// control cost). It has the units of cost per control squared and scales
+/// with the cost, so that the regularisation μ measured against it is
+/// scale-free.
+pub(crate) fn control_cost_scale(ws: &Workspace) -> f64 {
+    let m = ws.m;
+    let mut sum = 0.0;
+    for luu in ws.luu.chunks_exact(m * m).take(ws.horizon) {
+        sum += (0..m).map(|i| luu[i * m + i]).sum::<f64>();
+    }
+    let mean = sum / (m * ws.horizon).max(1) as f64;
+    if mean.is_finite() && mean > 0.0 {
+        mean
+    } else {
+        1.0
+    }
 }
 
 /// Gradient of the total cost with respect to every control by the adjoint
@@ -80,16 +104,25 @@ pub(crate) fn adjoint(ws: &mut Workspace, mut costate: impl FnMut(usize, &[f64])
 
 /// The projected gradient norm at `ws.us` ([`projected_norm_of`]).
 pub(crate) fn projected_norm(ws: &Workspace) -> f64 {
-    projected_norm_of(&ws.grad, &ws.us, &ws.lower, &ws.upper)
+    projected_norm_of(&ws.grad, &ws.us, ws)
 }
 
-/// The first-order criticality measure of bound-constrained minimisation,
-/// `‖P(u − g) − u‖∞` for the gradient `grad` at the controls `us`, with `P`
-/// the projection onto the bounds `lower`, `upper` (of one control): away
-/// from the bounds it is the gradient's ∞-norm; a component the gradient
-/// pushes toward a bound counts at most its distance to it (0 when it is on
-/// the bound: blocked, `is_blocked`). NaN if a component is NaN.
-pub(crate) fn projected_norm_of(grad: &[f64], us: &[f64], lower: &[f64], upper: &[f64]) -> f64 {
+/// Distance to a bound below which a control counts as on it, relative to
+/// `max(1, |bound|)` ([`projected_norm_of`]).
+pub(crate) const ON_BOUND: f64 = 1e-8;
+
+/// The first-order criticality measure of bound-constrained minimisation:
+/// the ∞-norm of the gradient `grad` at the controls `us`, each component
+/// the gradient pushes toward a bound of `ws` discounted by
+/// `min(1, d / δ)`, `d` its distance to that bound and
+/// `δ = ON_BOUND · max(1, |bound|)`: a component on its bound and pushed
+/// outward (blocked, `is_blocked`) counts 0, one within δ of it a fraction,
+/// every other one in full. It vanishes exactly at a KKT point and is linear
+/// in the gradient, so that it scales with the cost and nothing else (the
+/// projected step `‖P(u − g) − u‖∞` compares a gradient with a distance,
+/// quantities of different units). NaN if a component is NaN.
+pub(crate) fn projected_norm_of(grad: &[f64], us: &[f64], ws: &Workspace) -> f64 {
+    let (lower, upper) = (&ws.lower, &ws.upper);
     let m = lower.len();
     let mut norm = 0.0f64;
     for (i, (&g, &u)) in grad.iter().zip(us).enumerate() {
@@ -97,8 +130,14 @@ pub(crate) fn projected_norm_of(grad: &[f64], us: &[f64], lower: &[f64], upper: 
         if g.is_nan() {
             return f64::NAN;
         }
-        let room = if g > 0.0 { u - lower[j] } else { upper[j] - u };
-        norm = norm.max(g.abs().min(room.max(0.0)));
+        let bound = if g > 0.0 { lower[j] } else { upper[j] };
+        let share = if bound.is_finite() {
+            let room = (u - bound).abs();
+            (room / (ON_BOUND * bound.abs().max(1.0))).min(1.0)
+        } else {
+            1.0
+        };
+        norm = norm.max(g.abs() * share);
     }
     norm
 }

@@ -55,20 +55,16 @@ impl Regularization {
         }
     }
 
-    /// Makes μ relative to the control cost of the linearisation in `ws`:
-    /// the mean diagonal of `l_uu` over the knots (1 if it is not positive),
-    /// so that μ scales with the cost (the options' μ are relative).
+    /// Makes μ relative to the control cost of the solve (`ws.control_scale`,
+    /// fixed by its first linearisation,
+    /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale)),
+    /// so that the options' μ are relative and scaling the cost scales
+    /// nothing else.
     pub(crate) fn relative_to_control_cost(&mut self, ws: &Workspace) {
-        let m = ws.m;
-        let mut sum = 0.0;
-        for luu in ws.luu.chunks_exact(m * m).take(ws.horizon) {
-            sum += (0..m).map(|i| luu[i * m + i]).sum::<f64>();
-        }
-        let mean = sum / (m * ws.horizon).max(1) as f64;
-        self.scale = if mean.is_finite() && mean > 0.0 {
-            mean
-        } else {
+        self.scale = if ws.control_scale.is_nan() {
             1.0
+        } else {
+            ws.control_scale
         };
     }
 

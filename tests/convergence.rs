@@ -1,0 +1,166 @@
+//! How fast ILQR's defaults converge on the paper's problems, and that its
+//! globalisation is scale-free: multiplying the cost by a constant changes
+//! no iteration.
+
+use biomech_models::problems::{MuscleArmReach, PendulumSwingUp, TorqueArmReach};
+use ilqr::core::{
+    solve, Cost, Dynamics, Hessians, ModelResult, Options, Problem, Solution, Status,
+};
+
+/// A cost multiplied by a constant.
+struct Scaled<C> {
+    inner: C,
+    factor: f64,
+}
+
+impl<C: Cost> Cost for Scaled<C> {
+    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+        Ok(self.factor * self.inner.running(x, u, k)?)
+    }
+    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+        Ok(self.factor * self.inner.terminal(x)?)
+    }
+    fn running_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let Hessians { xx, ux, uu } = hess;
+        self.inner
+            .running_derivatives(x, u, k, lx, lu, Hessians { xx, ux, uu })?;
+        for v in lx.iter_mut().chain(lu.iter_mut()) {
+            *v *= self.factor;
+        }
+        for v in xx.iter_mut().chain(ux.iter_mut()).chain(uu.iter_mut()) {
+            *v *= self.factor;
+        }
+        Ok(())
+    }
+    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
+        self.inner.terminal_derivatives(x, vx, vxx)?;
+        for v in vx.iter_mut().chain(vxx.iter_mut()) {
+            *v *= self.factor;
+        }
+        Ok(())
+    }
+}
+
+/// `p` with its cost multiplied by `factor`.
+fn scaled<D: Dynamics, C: Cost>(p: Problem<D, C>, factor: f64) -> Problem<D, Scaled<C>> {
+    let bounds = p.bounds.clone();
+    let cost = Scaled {
+        inner: p.cost,
+        factor,
+    };
+    let q = Problem::new(p.dynamics, cost, p.x0, p.horizon).expect("same problem");
+    match bounds {
+        Some(b) => q.with_bounds(b).expect("same bounds"),
+        None => q,
+    }
+}
+
+/// The first iteration whose cost is within `tol` (relative) of the final.
+fn iterations_to(sol: &Solution, tol: f64) -> usize {
+    sol.cost_history
+        .iter()
+        .position(|&c| c - sol.cost <= tol * sol.cost.abs())
+        .expect("the final cost is in the history")
+}
+
+fn default_solve<D: Dynamics, C: Cost>(p: &Problem<D, C>, u0: &[f64]) -> Solution {
+    let sol = solve(p, Some(u0), &Options::default()).expect("solve runs");
+    assert!(sol.status.is_converged(), "{:?}", sol.status);
+    sol
+}
+
+/// Scaling the cost by about 1e-6 or 1e6 takes exactly the iterations,
+/// steps and (relative) regularisation of the unscaled problem, on all three
+/// paper problems. Fails if any tolerance or regularisation is absolute (μ
+/// was, with `mu_min = 1e-6` against the muscle arm's `R·dt = 1e-6`). The
+/// factors are powers of two (2^∓20 ≈ 1e∓6), so that scaling is exact in
+/// floating point and nothing but an absolute threshold can change a
+/// decision.
+#[test]
+fn globalisation_is_scale_free() {
+    fn check<D: Dynamics + Clone, C: Cost + Clone>(name: &str, p: &Problem<D, C>, u0: &[f64]) {
+        let opts = Options {
+            // regularised from the start, so that μ's scale matters
+            mu_init: 4.0,
+            ..Options::default()
+        };
+        let reference = solve(p, Some(u0), &opts).expect("solve runs");
+        assert!(reference.iterations > 3, "{name}");
+        for factor in [2f64.powi(-20), 2f64.powi(20)] {
+            let q = scaled(p.clone(), factor);
+            let sol = solve(&q, Some(u0), &opts).expect("solve runs");
+            for (a, b) in sol.trace.iter().zip(&reference.trace) {
+                let at = format!("{name} × {factor}, iteration {}", a.iteration);
+                assert_eq!(a.step, b.step, "{at}");
+                assert_eq!(a.regularization, b.regularization, "{at}");
+                assert_eq!(a.cost / factor, b.cost, "{at}");
+                assert_eq!(a.gradient_norm / factor, b.gradient_norm, "{at}");
+            }
+            assert_eq!(sol.status, reference.status, "{name} × {factor}");
+            assert_eq!(sol.iterations, reference.iterations, "{name} × {factor}");
+            assert_eq!(sol.cost / factor, reference.cost, "{name} × {factor}");
+        }
+    }
+    let m = MuscleArmReach::default();
+    check("muscle arm", &m.problem().unwrap(), &m.initial_controls());
+    let t = TorqueArmReach::default();
+    check("torque arm", &t.problem().unwrap(), &t.initial_controls());
+    let s = PendulumSwingUp::default();
+    check("pendulum", &s.problem().unwrap(), &s.initial_controls());
+}
+
+/// The second-order terms near a minimum make the last iterations
+/// Newton-like: the pendulum reaches 1e-6 of its optimum in 7 iterations
+/// (13 with Gauss–Newton throughout) and stops after 8 (22); the torque
+/// arm after 6 (7).
+#[test]
+fn second_order_terms_shorten_the_tail() {
+    let s = PendulumSwingUp::default();
+    let p = s.problem().unwrap();
+    let sol = default_solve(&p, &s.initial_controls());
+    assert!(
+        iterations_to(&sol, 1e-6) <= 7,
+        "{}",
+        iterations_to(&sol, 1e-6)
+    );
+    assert!(sol.iterations <= 8, "{}", sol.iterations);
+    assert!(sol.evaluations.second_derivatives > 0);
+    let gauss_newton = Options {
+        second_order_below: 0.0,
+        ..Options::default()
+    };
+    let gn = solve(&p, Some(&s.initial_controls()), &gauss_newton).unwrap();
+    assert_eq!(gn.evaluations.second_derivatives, 0);
+    assert!(gn.iterations > sol.iterations + 5);
+    assert!((gn.cost - sol.cost).abs() <= 1e-9 * sol.cost);
+
+    let t = TorqueArmReach::default();
+    let sol = default_solve(&t.problem().unwrap(), &t.initial_controls());
+    assert!(sol.iterations <= 6, "{}", sol.iterations);
+}
+
+/// The muscle arm from u = 0.1 with default options: within 1e-6 of the
+/// final cost after at most 50 iterations (61 before the second-order
+/// terms; the target of 15 is not met, see BENCHMARKS.md), converged, in
+/// the bounds.
+#[test]
+fn muscle_arm_default_convergence() {
+    let m = MuscleArmReach::default();
+    let sol = default_solve(&m.problem().unwrap(), &m.initial_controls());
+    assert!(
+        iterations_to(&sol, 1e-6) <= 50,
+        "{}",
+        iterations_to(&sol, 1e-6)
+    );
+    assert_eq!(sol.status, Status::ConvergedGradient);
+    assert!(sol.cost < 3.59e-6, "{:e}", sol.cost);
+    assert!(sol.controls.iter().all(|u| (0.0..=1.0).contains(u)));
+}
