@@ -36,9 +36,14 @@ def solve(
     ``max_iter`` defaults to 200; ``tol`` is the relative cost-change tolerance
     ``cost_tol`` (default 1e-12; giving both ``tol`` and ``cost_tol`` raises
     TypeError). Other solver options as keywords:
-    ``grad_tol``, ``mu_init``, ``mu_min``, ``mu_max``, ``mu_factor``,
-    ``alpha_factor``, ``alpha_min``, ``accept_ratio`` (all names:
-    ``ilqr._ilqr.OPTIONS``); another keyword raises TypeError.
+    ``grad_tol``, ``cost_grad_tol``, ``mu_init``, ``mu_min``, ``mu_max``,
+    ``mu_factor`` (μ relative to the control cost: ``μ · mean diag l_uu`` is
+    added to ``Q_uu``), ``second_order_below`` (ILQR adds the dynamics'
+    second-order terms once the projected gradient is below this fraction of
+    its initial value; default 1e-5, 0 turns it off), ``alpha_factor``,
+    ``alpha_min``, ``accept_ratio`` (all names and defaults:
+    ``ilqr._ilqr.OPTIONS``, ``ilqr._ilqr.OPTION_DEFAULTS``); another keyword
+    raises TypeError.
 
     The result's ``status`` is one of ``ilqr._ilqr.STATUSES``; ``success`` is True
     for ``"converged_cost"`` and ``"converged_gradient"``.

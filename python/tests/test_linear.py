@@ -187,7 +187,8 @@ def test_an_empty_trace_keeps_its_columns_and_dtypes():
 
 def test_max_iter_and_options():
     p = double_integrator(horizon=10, bounds=(-0.1, 0.1))
-    r = ilqr.solve(p, max_iter=1, tol=1e-3, mu_init=1.0, grad_tol=1e-12)
+    # a heavily regularised first step cannot be the exact one
+    r = ilqr.solve(p, max_iter=1, tol=1e-9, mu_init=1e6, grad_tol=1e-12)
     assert r.nit == 1 and r.status == "max_iterations"
 
 

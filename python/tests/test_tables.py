@@ -100,16 +100,18 @@ STALLING = ilqr.Problem(
 # one case for every status the core can end with
 STATUS_CASES = {
     "converged_gradient": lambda: ilqr.solve(ilqr.problems.torque_arm_reach()),
-    # the cost stops changing before the gradient is below grad_tol, but it is
-    # below sqrt(grad_tol) times its initial value
-    "converged_cost": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), grad_tol=1e-12),
+    # Gauss-Newton throughout: the cost stops changing before the gradient is
+    # below grad_tol, but it is below sqrt(grad_tol) times its initial value
+    "converged_cost": lambda: ilqr.solve(
+        ilqr.problems.torque_arm_reach(), grad_tol=1e-12, second_order_below=0.0
+    ),
     # the paper's ILQR clips its full step at active bounds and stops moving
     "stalled": lambda: ilqr.solve(STALLING, method="ilqr-paper"),
     "max_iterations": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_iter=1),
     "stopped": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), callback=lambda r: True),
     "non_finite": _non_finite,
     "diverged": lambda: ilqr.solve(CONCAVE, method="ilqr-paper"),
-    "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1e-6),
+    "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1.0),
     "unbounded": lambda: ilqr.solve(CONCAVE, method="ilqr", max_iter=1000),
 }
 

@@ -12,6 +12,56 @@ pub use crate::methods::Method;
 /// let opts = Options { max_iter: 50, method: Method::Ilqr, ..Options::default() };
 /// assert!(opts.validate().is_ok());
 /// ```
+///
+/// # Globalisation of ILQR and DDP
+///
+/// Far from a minimum the Gauss–Newton model of an iteration may promise
+/// more than the nonlinear system gives; three settings decide what ILQR
+/// does then, and near a minimum:
+///
+/// - **Line search** (`alpha_factor`, `alpha_min`, `accept_ratio`): the
+///   forward pass tries α = 1, ½, ¼, … and takes the first step whose actual
+///   reduction is positive and at least `accept_ratio` of the predicted one.
+/// - **Levenberg–Marquardt μ** (`mu_init`, `mu_min`, `mu_max`, `mu_factor`):
+///   `μ · s` is added to the diagonal of `Q_uu`, `s` the mean diagonal of the
+///   control cost's Hessian `l_uu` along the first trajectory, so μ = 1
+///   doubles the cost of control. μ grows by Tassa et al.'s accelerating
+///   schedule when `Q_uu + μ s I` is not positive definite or no step is
+///   accepted, and shrinks after every accepted step (to 0 below `mu_min`).
+///   Being relative, it makes a solve scale-free: multiplying the cost by a
+///   constant changes no iteration.
+/// - **Second-order terms near a minimum** (`second_order_below`): once
+///   the projected gradient is below this fraction of its reference, the
+///   backward pass adds the dynamics' second derivatives contracted with
+///   `V_x` (DDP's expansion), turning Gauss–Newton's linear convergence
+///   into Newton's.
+///
+/// How the defaults were chosen (`cargo run --release --bin table1 --
+/// --convergence`: iterations until within 1e-6 of the run's final cost,
+/// from the default start and the median over 20 seeded random starts,
+/// and the share of the 21 starts ending within 1e-3 of the best cost found
+/// on the muscle arm):
+///
+/// | setting | muscle arm | random median | best minimum | torque arm | pendulum |
+/// |---|---|---|---|---|---|
+/// | before (`second_order_below = 0`, μ absolute) | 61 | 47 | 14/21 | 5 | 13 |
+/// | defaults (`second_order_below = 1e-5`) | 50 | 47 | 14/21 | 5 | 7 |
+/// | defaults and `mu_init = 1` | 27 | 45 | 20/21 | 5 | 6 |
+///
+/// The switch to second-order terms is on by default: it shortens the tail
+/// on every paper problem, at the price of second derivatives (finite
+/// differences of the Jacobians unless the model provides them — on the
+/// muscle arm a second-order backward pass took 1.5 ms against 0.07 ms, an
+/// iteration about 7× a Gauss–Newton one, so the default solve takes 24 ms
+/// instead of 15 despite 14 fewer iterations). Set
+/// `second_order_below = 0` for Gauss–Newton throughout. Switching earlier
+/// (1e-3) let DDP's indefinite Hessian slow the muscle arm down.
+///
+/// `mu_init = 1` (regularising the first iteration) is the better setting
+/// for musculoskeletal models: on the muscle arm it reaches the lower
+/// minimum from the default start (3.5189e-6 against 3.5813e-6) and from
+/// 20 of 21 starts. It is not the default because a linear-quadratic
+/// problem is then no longer solved exactly in one iteration (it takes two).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// Method (default [`Method::Ilqr`]).
