@@ -73,3 +73,45 @@ fn status_word(line: &str) -> &str {
         .find(|w| ilqr::core::Status::ALL.iter().any(|s| s.name() == *w))
         .unwrap_or("")
 }
+
+/// `--convergence R` prints a row per method for each problem, with the
+/// best-minimum count over the R + 1 starts; `--set` changes an option
+/// (and names a wrong one).
+#[test]
+fn convergence_mode_prints_every_method_and_takes_options() {
+    let out = Command::new(env!("CARGO_BIN_EXE_table1"))
+        .args(["--convergence", "1", "--set", "max_iter=300"])
+        .output()
+        .expect("table1 runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("max_iter = 300"), "{text}");
+    for method in ilqr::core::Method::ALL.map(|m| m.name()) {
+        let rows: Vec<_> = text
+            .lines()
+            .filter(|l| l.split_whitespace().next() == Some(method))
+            .collect();
+        assert_eq!(rows.len(), 3, "{method}:\n{text}");
+        // the last column counts the starts in the best minimum, of 2
+        assert!(
+            rows.iter().all(|r| r.trim_end().ends_with("/2")),
+            "{rows:?}"
+        );
+    }
+    // ILQR reaches the torque arm's and the pendulum's optimum from both
+    let ilqr: Vec<_> = text.lines().filter(|l| l.starts_with("ilqr ")).collect();
+    assert!(
+        ilqr[1..].iter().all(|r| r.trim_end().ends_with("2/2")),
+        "{ilqr:?}"
+    );
+    let bad = Command::new(env!("CARGO_BIN_EXE_table1"))
+        .args(["--convergence", "1", "--set", "speed=3"])
+        .output()
+        .expect("table1 runs");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("speed"));
+}
