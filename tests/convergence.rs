@@ -148,19 +148,36 @@ fn second_order_terms_shorten_the_tail() {
 }
 
 /// The muscle arm from u = 0.1 with default options: within 1e-6 of the
-/// final cost after at most 50 iterations (61 before the second-order
-/// terms; the target of 15 is not met, see BENCHMARKS.md), converged, in
-/// the bounds.
+/// final cost after at most 30 iterations (measured 28; 61 before issue 11,
+/// 50 with the second-order terms alone; the issue's target of 15 is not
+/// met, see BENCHMARKS.md), converged, in the better minimum (at or below
+/// 3.52e-6: measured 3.51891e-6, where the unregularised first step leads
+/// to 3.58127e-6), in the bounds.
 #[test]
 fn muscle_arm_default_convergence() {
     let m = MuscleArmReach::default();
-    let sol = default_solve(&m.problem().unwrap(), &m.initial_controls());
+    let p = m.problem().unwrap();
+    let sol = default_solve(&p, &m.initial_controls());
     assert!(
-        iterations_to(&sol, 1e-6) <= 50,
+        iterations_to(&sol, 1e-6) <= 30,
         "{}",
         iterations_to(&sol, 1e-6)
     );
     assert_eq!(sol.status, Status::ConvergedGradient);
-    assert!(sol.cost < 3.59e-6, "{:e}", sol.cost);
+    assert!(sol.cost <= 3.52e-6, "{:e}", sol.cost);
     assert!(sol.controls.iter().all(|u| (0.0..=1.0).contains(u)));
+    // the first step was rejected: its actual reduction (0.71) fell short
+    // of 0.9 of the predicted one (1.02); the repeated one is regularised
+    assert!(!sol.trace[0].accepted && sol.trace[1].regularization > 0.0);
+    // without the first-step test the solve lands in the worse minimum
+    let accept_any = Options {
+        first_step_ratio: 0.0,
+        ..Options::default()
+    };
+    let plain = solve(&p, Some(&m.initial_controls()), &accept_any).unwrap();
+    assert!(
+        plain.cost > 3.58e-6 && plain.trace[0].accepted,
+        "{:e}",
+        plain.cost
+    );
 }

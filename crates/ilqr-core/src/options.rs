@@ -110,6 +110,13 @@ pub struct Options {
     /// from then on (finite differences of the Jacobians unless the model
     /// provides them).
     pub second_order_below: f64,
+    /// ILQR only: the first step of a solve (not of a warm start) is taken
+    /// only if its actual cost reduction is at least this fraction of the
+    /// predicted one; otherwise it is rejected and the iteration repeated
+    /// with μ raised to `mu_min` (default 0.9; 0 accepts it as the line
+    /// search does). On a linear-quadratic problem the ratio is 1 and the
+    /// first step stays exact.
+    pub first_step_ratio: f64,
     /// Line search: first step 1, multiplied by `alpha_factor` (default 0.5)
     /// down to `alpha_min` (default 1e-4).
     pub alpha_factor: f64,
@@ -134,6 +141,7 @@ impl Default for Options {
             mu_max: 1e10,
             mu_factor: 2.0,
             second_order_below: 1e-5,
+            first_step_ratio: 0.9,
             alpha_factor: 0.5,
             alpha_min: 1e-4,
             accept_ratio: 1e-4,
@@ -198,6 +206,12 @@ impl Options {
                 ),
             );
         }
+        if !(self.first_step_ratio >= 0.0 && self.first_step_ratio < 1.0) {
+            return bad(
+                "first_step_ratio",
+                format!("must be in [0, 1), got {}", self.first_step_ratio),
+            );
+        }
         if !(self.alpha_min > 0.0 && self.alpha_min <= 1.0) {
             return bad(
                 "alpha_min",
@@ -212,7 +226,7 @@ impl Options {
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 12] = [
+const FIELDS: [Field; 13] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -233,6 +247,11 @@ const FIELDS: [Field; 12] = [
         "second_order_below",
         |o| o.second_order_below,
         |o, v| o.second_order_below = v,
+    ),
+    (
+        "first_step_ratio",
+        |o| o.first_step_ratio,
+        |o, v| o.first_step_ratio = v,
     ),
     (
         "alpha_factor",

@@ -24,6 +24,9 @@ pub(crate) struct Ilqr {
     current: Expansion,
     /// Whether μ's scale was set from this solve's first linearisation.
     scaled: bool,
+    /// Whether the first step of the solve is still to be tested against
+    /// `first_step_ratio`.
+    test_first: bool,
     reg: Regularization,
     /// Whether the nominal moved since it was last linearised.
     stale: bool,
@@ -37,6 +40,7 @@ impl Ilqr {
             expansion,
             current: expansion,
             scaled: false,
+            test_first: false,
             reg: Regularization::from_options(&crate::Options::default()),
             stale: true,
             gradient_norm: f64::NAN,
@@ -59,6 +63,8 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
         }
         self.current = self.expansion;
         self.scaled = false;
+        // a fresh ILQR solve tests its first step (a warm start keeps μ)
+        self.test_first = self.expansion == Expansion::GaussNewton && !keep_regularization;
         self.stale = true;
         Ok(cost)
     }
@@ -100,9 +106,18 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
     }
 
     /// The line search; μ shrinks after an accepted step and grows after a
-    /// rejected one, until it exceeds its maximum.
+    /// rejected one, until it exceeds its maximum. The first step of a fresh
+    /// ILQR solve is also rejected (and μ raised) if its actual reduction is
+    /// below `first_step_ratio` of the predicted one.
     fn step(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64) -> Result<Step, Error> {
         let search = line_search(cx.p, cx.ws, cost, self.expected, cx.opts)?;
+        if std::mem::take(&mut self.test_first) && search.alpha.is_some() {
+            let ratio = (cost - search.cost) / search.expected;
+            if ratio < cx.opts.first_step_ratio {
+                let failure = (!self.reg.increase()).then_some(Status::NoDescent);
+                return Ok(Step::rejected(cost, search.expected, failure));
+            }
+        }
         Ok(match search.alpha {
             Some(alpha) => {
                 std::mem::swap(&mut cx.ws.xs, &mut cx.ws.xs_new);
