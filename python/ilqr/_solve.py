@@ -40,7 +40,10 @@ def solve(
     ``mu_factor`` (μ relative to the control cost: ``μ · mean diag l_uu`` is
     added to ``Q_uu``), ``second_order_below`` (ILQR adds the dynamics'
     second-order terms once the projected gradient is below this fraction of
-    its initial value; default 1e-5, 0 turns it off), ``alpha_factor``,
+    its initial value; default 1e-5, 0 turns it off), ``first_step_ratio``
+    (ILQR takes the first step only if it achieves this fraction of its
+    predicted reduction, else repeats it regularised; default 0.9),
+    ``alpha_factor``,
     ``alpha_min``, ``accept_ratio`` (all names and defaults:
     ``ilqr._ilqr.OPTIONS``, ``ilqr._ilqr.OPTION_DEFAULTS``); another keyword
     raises TypeError.

@@ -16,7 +16,7 @@ pub use crate::methods::Method;
 /// # Globalisation of ILQR and DDP
 ///
 /// Far from a minimum the Gauss–Newton model of an iteration may promise
-/// more than the nonlinear system gives; three settings decide what ILQR
+/// more than the nonlinear system gives; four settings decide what ILQR
 /// does then, and near a minimum:
 ///
 /// - **Line search** (`alpha_factor`, `alpha_min`, `accept_ratio`): the
@@ -30,6 +30,11 @@ pub use crate::methods::Method;
 ///   accepted, and shrinks after every accepted step (to 0 below `mu_min`).
 ///   Being relative, it makes a solve scale-free: multiplying the cost by a
 ///   constant changes no iteration.
+/// - **The first step** (`first_step_ratio`): a fresh solve's first step is
+///   taken only if it achieves this fraction of its predicted reduction;
+///   otherwise it is repeated with μ = `mu_min`. Where the first Gauss–Newton
+///   step is far off (on the muscle arm it achieves 70% of its prediction),
+///   that first step decides which local minimum the solve ends in.
 /// - **Second-order terms near a minimum** (`second_order_below`): once
 ///   the projected gradient is below this fraction of its reference, the
 ///   backward pass adds the dynamics' second derivatives contracted with
@@ -42,26 +47,30 @@ pub use crate::methods::Method;
 /// and the share of the 21 starts ending within 1e-3 of the best cost found
 /// on the muscle arm):
 ///
-/// | setting | muscle arm | random median | best minimum | torque arm | pendulum |
-/// |---|---|---|---|---|---|
-/// | before (`second_order_below = 0`, μ absolute) | 61 | 47 | 14/21 | 5 | 13 |
-/// | defaults (`second_order_below = 1e-5`) | 50 | 47 | 14/21 | 5 | 7 |
-/// | defaults and `mu_init = 1` | 27 | 45 | 20/21 | 5 | 6 |
+/// | setting | muscle arm | its final cost | random median | best minimum | torque arm | pendulum |
+/// |---|---|---|---|---|---|---|
+/// | before issue 11 (μ absolute, no first-step test, Gauss–Newton) | 61 | 3.58128e-6 | 47 | 14/21 | 5 | 13 |
+/// | `second_order_below = 1e-5` alone | 50 | 3.58127e-6 | 47 | 14/21 | 5 | 7 |
+/// | defaults (and `first_step_ratio = 0.9`) | 28 | 3.51891e-6 | 46 | 16/21 | 5 | 7 |
+/// | `mu_init = 1, first_step_ratio = 0` | 27 | 3.51891e-6 | 45 | 20/21 | 5 | 6 |
 ///
-/// The switch to second-order terms is on by default: it shortens the tail
-/// on every paper problem, at the price of second derivatives (finite
-/// differences of the Jacobians unless the model provides them — on the
-/// muscle arm a second-order backward pass took 1.5 ms against 0.07 ms, an
-/// iteration about 7× a Gauss–Newton one, so the default solve takes 24 ms
-/// instead of 15 despite 14 fewer iterations). Set
-/// `second_order_below = 0` for Gauss–Newton throughout. Switching earlier
-/// (1e-3) let DDP's indefinite Hessian slow the muscle arm down.
+/// The switch to second-order terms shortens the tail on every paper
+/// problem, at the price of second derivatives (finite differences of the
+/// Jacobians unless the model provides them — on the muscle arm a
+/// second-order backward pass took 1.5 ms against 0.07 ms, an iteration
+/// about 7× a Gauss–Newton one). Set `second_order_below = 0` for
+/// Gauss–Newton throughout. Switching earlier (1e-3) let DDP's indefinite
+/// Hessian slow the muscle arm down. The first-step test only ever
+/// changed the first iteration (testing the first three steps, or every
+/// step at 0.25, measured worse).
 ///
-/// `mu_init = 1` (regularising the first iteration) is the better setting
-/// for musculoskeletal models: on the muscle arm it reaches the lower
-/// minimum from the default start (3.5189e-6 against 3.5813e-6) and from
-/// 20 of 21 starts. It is not the default because a linear-quadratic
-/// problem is then no longer solved exactly in one iteration (it takes two).
+/// `mu_init = 1, first_step_ratio = 0` (regularising the first iteration
+/// whatever it does) is the better setting for musculoskeletal models: on
+/// the muscle arm 20 of 21 starts end in the best minimum (with the test
+/// left on, `mu_init = 1` alone repeats that first step at μ = 4 and takes
+/// 42 iterations). It is not the default because a linear-quadratic problem
+/// is then no longer solved exactly in one iteration (it takes two); the
+/// first-step test keeps that (the ratio is 1 there).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// Method (default [`Method::Ilqr`]).
