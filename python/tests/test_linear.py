@@ -233,5 +233,8 @@ def test_random_lq_one_iteration_reaches_closed_form(prob):
     u, J = lq_optimum([A] * N, [B] * N, [np.zeros(len(x0))] * N, Q, R, Qf, target, x0, N, dt)
     assert r.nit == 1
     assert r.success
-    assert r.cost == pytest.approx(J, rel=1e-9, abs=1e-12)
+    # the step removes the initial cost J0: rounding leaves an error of order
+    # eps * J0 (found: J0 = 3.65e6 from an unstable A, J = 0.79, error 4.3e-10)
+    j0 = r.cost_history[0]
+    assert r.cost == pytest.approx(J, rel=1e-9, abs=1e-12 + 1e-14 * j0)
     np.testing.assert_allclose(r.u, u, rtol=1e-6, atol=1e-8 * max(1.0, np.abs(u).max()))
