@@ -15,24 +15,15 @@ pub const LQ_SIZES: [(usize, usize, usize); 7] = [
 ];
 
 /// Seeded, reproducible values in [-1, 1): SplitMix64 from `seed`, the top
-/// 53 bits of each output `z` mapped to `2 z / 2⁵³ − 1`.
+/// 53 bits of each output `z` mapped to `2 z / 2⁵³ − 1`
+/// ([`random_controls`](biomech_models::problems::random_controls)).
 ///
 /// ```
 /// let v = ilqr::bench_problems::values(1, 3);
 /// assert!(v.iter().all(|x| (-1.0..1.0).contains(x)));
 /// ```
 pub fn values(seed: u64, len: usize) -> Vec<f64> {
-    let mut s = seed;
-    (0..len)
-        .map(|_| {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            2.0 * (z >> 11) as f64 / (1u64 << 53) as f64 - 1.0
-        })
-        .collect()
+    biomech_models::problems::random_controls(len, -1.0, 1.0, seed)
 }
 
 /// A stable random LQ problem of size (n, m, N), the one the benches and

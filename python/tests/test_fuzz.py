@@ -294,6 +294,35 @@ def euler_gradient(sys, Q, R, Qf, target, x0, dt, u):
     nan_after=st.one_of(st.none(), st.integers(0, 20)),
 )
 def test_random_smooth_nonlinear_problems_every_method(seed, bounded, with_jacobian, nan_after):
+    if not with_jacobian:
+        nan_after = None
+    for method in ilqr.METHODS:
+        if method == "ode" and not with_jacobian:
+            # known: "ode" with finite-difference derivatives of Python
+            # callables makes thousands of second-derivative evaluations per
+            # iteration (up to ~16 s for n = 4, N = 7); not fuzzed here
+            FUZZ_COUNTS[("nonlinear", method, "skipped (no jacobian)")] += 1
+            continue
+        problem, sys, (Q, R, Qf, target, x0, dt, N, lo, hi) = _smooth_problem(
+            seed, bounded, with_jacobian, nan_after
+        )
+        r = timed_solve(problem, method, max_iter=50)
+        if sys.nan_on(r.x, r.u):
+            # NaN derivatives at the returned trajectory: the gradient there is
+            # NaN, so the solve ends non_finite
+            FUZZ_COUNTS[("nonlinear-nan", r.method, r.status)] += 1
+            assert r.status == "non_finite", (method, r.status)
+            assert not r.success
+            continue
+        grad = euler_gradient(sys, Q, R, Qf, target, x0, dt, r.u)
+        check_common(problem, r, grad, np.tile(lo, N), np.tile(hi, N), "nonlinear")
+
+
+def _smooth_problem(seed, bounded, with_jacobian, nan_after):
+    """The random smooth nonlinear problem of ``seed`` (explicit Euler), a
+    fresh ``Smooth`` system behind it (its Jacobian given if
+    ``with_jacobian``, NaN from its ``nan_after``-th call on), and the cost
+    terms and bounds ``(Q, R, Qf, target, x0, dt, N, lo, hi)``."""
     rng = np.random.default_rng(seed)
     n, m, N = int(rng.integers(1, 5)), int(rng.integers(1, 4)), int(rng.integers(1, 9))
     Q = np.diag(rng.uniform(0, 1, n))
@@ -308,36 +337,18 @@ def test_random_smooth_nonlinear_problems_every_method(seed, bounded, with_jacob
         lo = rng.uniform(-2, 0, m)
         hi = lo + rng.uniform(0.1, 3, m)
         bounds = (lo, hi)
-    if not with_jacobian:
-        nan_after = None
-    for method in ilqr.METHODS:
-        if method == "ode" and not with_jacobian:
-            # known: "ode" with finite-difference derivatives of Python
-            # callables makes thousands of second-derivative evaluations per
-            # iteration (up to ~16 s for n = 4, N = 7); not fuzzed here
-            FUZZ_COUNTS[("nonlinear", method, "skipped (no jacobian)")] += 1
-            continue
-        sys = Smooth(np.random.default_rng(seed + 1), n, m, nan_after)
-        dyn = ilqr.ContinuousDynamics(sys.f, n, m, jacobian=sys.jacobian if with_jacobian else None)
-        problem = ilqr.Problem(
-            dyn,
-            ilqr.QuadraticCost(Q=Q, R=R, Qf=Qf, x_target=target),
-            x0=x0,
-            horizon=N,
-            dt=dt,
-            integrator="euler",
-            bounds=bounds,
-        )
-        r = timed_solve(problem, method, max_iter=50)
-        if sys.nan_on(r.x, r.u):
-            # NaN derivatives at the returned trajectory: the gradient there is
-            # NaN, so the solve ends non_finite
-            FUZZ_COUNTS[("nonlinear-nan", r.method, r.status)] += 1
-            assert r.status == "non_finite", (method, r.status)
-            assert not r.success
-            continue
-        grad = euler_gradient(sys, Q, R, Qf, target, x0, dt, r.u)
-        check_common(problem, r, grad, np.tile(lo, N), np.tile(hi, N), "nonlinear")
+    sys = Smooth(np.random.default_rng(seed + 1), n, m, nan_after)
+    dyn = ilqr.ContinuousDynamics(sys.f, n, m, jacobian=sys.jacobian if with_jacobian else None)
+    problem = ilqr.Problem(
+        dyn,
+        ilqr.QuadraticCost(Q=Q, R=R, Qf=Qf, x_target=target),
+        x0=x0,
+        horizon=N,
+        dt=dt,
+        integrator="euler",
+        bounds=bounds,
+    )
+    return problem, sys, (Q, R, Qf, target, x0, dt, N, lo, hi)
 
 
 # --- random bad inputs --------------------------------------------------------
@@ -504,25 +515,7 @@ def test_random_bad_inputs_raise_type_or_value_errors_naming_the_argument(case, 
 def _nan_case(seed, nan_after, method):
     """The nonlinear fuzz test's problem for ``seed`` (bounded, with a
     Jacobian that returns NaN from its ``nan_after``-th call on), solved."""
-    rng = np.random.default_rng(seed)
-    n, m, N = int(rng.integers(1, 5)), int(rng.integers(1, 4)), int(rng.integers(1, 9))
-    Q = np.diag(rng.uniform(0, 1, n))
-    R = np.diag(rng.uniform(0.05, 1, m))
-    Qf = np.diag(rng.uniform(0.5, 3, n))
-    target = rng.uniform(-1, 1, n)
-    x0 = rng.uniform(-1, 1, n)
-    dt = float(rng.uniform(0.05, 0.5))
-    lo = rng.uniform(-2, 0, m)
-    hi = lo + rng.uniform(0.1, 3, m)
-    sys = Smooth(np.random.default_rng(seed + 1), n, m, nan_after=nan_after)
-    problem = ilqr.Problem(
-        ilqr.ContinuousDynamics(sys.f, n, m, jacobian=sys.jacobian),
-        ilqr.QuadraticCost(Q=Q, R=R, Qf=Qf, x_target=target),
-        x0=x0,
-        horizon=N,
-        dt=dt,
-        bounds=(lo, hi),
-    )
+    problem, sys, _ = _smooth_problem(seed, True, True, nan_after)
     r = ilqr.solve(problem, method=method, max_iter=50)
     assert sys.nan_on(r.x, r.u)
     return r

@@ -22,8 +22,6 @@ pub(crate) struct Ilqr {
     expansion: Expansion,
     /// The expansion in use.
     current: Expansion,
-    /// Whether μ's scale was set from this solve's first linearisation.
-    scaled: bool,
     /// Whether the first step of the solve is still to be tested against
     /// `first_step_ratio`.
     test_first: bool,
@@ -39,7 +37,6 @@ impl Ilqr {
         Self {
             expansion,
             current: expansion,
-            scaled: false,
             test_first: false,
             reg: Regularization::from_options(&crate::Options::default()),
             stale: true,
@@ -62,7 +59,6 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
             self.reg.mu = kept;
         }
         self.current = self.expansion;
-        self.scaled = false;
         // a fresh ILQR solve tests its first step (a warm start keeps μ)
         self.test_first = self.expansion == Expansion::GaussNewton && !keep_regularization;
         self.stale = true;
@@ -78,10 +74,8 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
             self.gradient_norm = cx.linearize()?;
             self.stale = false;
         }
-        if !self.scaled {
-            self.reg.relative_to_control_cost(cx.ws);
-            self.scaled = true;
-        }
+        // the solve's scale, fixed by its first linearisation
+        self.reg.relative_to_control_cost(cx.ws);
         // near a minimum, but not at one (where the solve stops and the
         // second derivatives would be wasted)
         let (switch, done) = (cx.opts.second_order_below, cx.opts.grad_tol);
