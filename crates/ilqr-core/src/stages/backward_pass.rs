@@ -186,14 +186,20 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         } else {
             linalg::cholesky(&mut ws.quu_reg, m)
                 .map_err(|_| BackwardFailure::NotPositiveDefinite)?;
+            // [k K] = −(Q_uu + μI)⁻¹ [Q_u Q_ux] in one solve
+            let w = n + 1;
             for i in 0..m {
-                ff[i] = -ws.qu[i];
+                let row = &mut ws.rhs[i * w..(i + 1) * w];
+                row[0] = -ws.qu[i];
+                for (r, q) in row[1..].iter_mut().zip(&ws.qux[i * n..(i + 1) * n]) {
+                    *r = -q;
+                }
             }
-            linalg::cholesky_solve(&ws.quu_reg, m, ff);
-            for (g, q) in gain.iter_mut().zip(&ws.qux) {
-                *g = -q;
+            linalg::cholesky_solve_rows(&ws.quu_reg, m, &mut ws.rhs, w);
+            for i in 0..m {
+                ff[i] = ws.rhs[i * w];
+                gain[i * n..(i + 1) * n].copy_from_slice(&ws.rhs[i * w + 1..(i + 1) * w]);
             }
-            linalg::cholesky_solve_rows(&ws.quu_reg, m, gain, n);
         }
         // expected reduction terms
         let ff = &ws.ff[k * m..(k + 1) * m];
@@ -210,14 +216,19 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         ws.vx.copy_from_slice(&ws.qx);
         linalg::add_matvec_t(&mut ws.vx, gain, &ws.tmp_m, m, n);
         linalg::add_matvec_t(&mut ws.vx, &ws.qux, ff, m, n);
-        // V_xx = Q_xx + Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K
+        // V_xx = Q_xx + Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K = Q_xx + [K; Q_ux]ᵀ [W; K]
+        // with W = Q_uu K + Q_ux: one symmetric product (its lower triangle)
+        let mn = m * n;
         linalg::matmul(&mut ws.tmp_mn, &ws.quu, gain, m, m, n);
         for (w, q) in ws.tmp_mn.iter_mut().zip(&ws.qux) {
             *w += q;
         }
+        ws.stack_l[..mn].copy_from_slice(gain);
+        ws.stack_l[mn..].copy_from_slice(&ws.qux);
+        ws.stack_r[..mn].copy_from_slice(&ws.tmp_mn);
+        ws.stack_r[mn..].copy_from_slice(gain);
         ws.vxx.copy_from_slice(&ws.qxx);
-        linalg::add_matmul_tn(&mut ws.vxx, gain, &ws.tmp_mn, m, n, n);
-        linalg::add_matmul_tn(&mut ws.vxx, &ws.qux, gain, m, n, n);
+        linalg::add_matmul_tn(&mut ws.vxx, &ws.stack_l, &ws.stack_r, 2 * m, n, n);
         symmetrize(&mut ws.vxx, n);
     }
     let finite = linalg::all_finite;
