@@ -58,7 +58,7 @@ pub use error::{Error, ModelError, ModelResult};
 pub use options::{Method, Options};
 pub use problem::{
     Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians, Integrator,
-    LinearDynamics, Problem, QuadraticCost, Rk4, Rollout, SemiImplicitEuler,
+    LinearDynamics, Parallel, Problem, QuadraticCost, Rk4, Rollout, SemiImplicitEuler,
 };
 pub use solution::{
     Evaluations, Field, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,

@@ -78,6 +78,19 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         bump(&self.jacobian_calls);
         self.dynamics.jacobians(x, u, k, a, b)
     }
+    /// [`Dynamics::jacobians_along`] from knot 0 over the knots of `xs`
+    /// (`xs.len() / n` of them), counted as that many Jacobian evaluations.
+    pub(crate) fn jacobians_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        let knots = xs.len().checked_div(self.state_dim()).unwrap_or(0);
+        self.jacobian_calls.set(self.jacobian_calls.get() + knots);
+        self.dynamics.jacobians_along(0, xs, us, a, b)
+    }
     /// [`Dynamics::second_derivatives`].
     pub(crate) fn second_derivatives(
         &self,

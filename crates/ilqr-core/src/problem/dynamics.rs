@@ -12,7 +12,7 @@
 //! `b[i * m + j] = ∂f_i/∂u_j`, and a mixed second derivative block `∂²/∂u∂x`
 //! (m × n) has entry `(i, j) = ∂²/∂u_i∂x_j`.
 
-use crate::error::ModelResult;
+use crate::error::{ModelError, ModelResult};
 use crate::problem::finite_diff;
 
 /// Second-derivative blocks of a scalar function of `(x, u)`, written by the
@@ -82,6 +82,65 @@ pub trait Dynamics {
             a,
             b,
         )
+    }
+
+    /// Writes the Jacobians (eq. 3) of the consecutive knots `first`,
+    /// `first + 1`, … at the states `xs` and controls `us` (K knots, flat:
+    /// `xs` holds K · n values, `us` K · m) into `a` (K · n · n) and `b`
+    /// (K · n · m), knot after knot, each block as
+    /// [`jacobians`](Dynamics::jacobians) writes it.
+    ///
+    /// The linearisation calls this once per iteration for all N knots.
+    /// Override it when one call for all knots is cheaper than N calls (a
+    /// model behind an interpreter, a vectorized library) or to split the
+    /// knots over threads ([`Parallel`](crate::Parallel)); it must give what
+    /// `jacobians` gives knot by knot. Each call counts as K Jacobian
+    /// evaluations in [`Evaluations`](crate::Evaluations). Default: that
+    /// loop, stopping at the first error. Slices of inconsistent lengths are
+    /// an error.
+    ///
+    /// ```
+    /// use ilqr_core::{Dynamics, ModelResult};
+    /// /// x[k+1] = x[k] + x[k]² u[k]
+    /// struct Quad;
+    /// impl Dynamics for Quad {
+    ///     fn state_dim(&self) -> usize { 1 }
+    ///     fn control_dim(&self) -> usize { 1 }
+    ///     fn step(&self, x: &[f64], u: &[f64], _k: usize, next: &mut [f64]) -> ModelResult<()> {
+    ///         next[0] = x[0] + x[0] * x[0] * u[0];
+    ///         Ok(())
+    ///     }
+    ///     fn jacobians(&self, x: &[f64], u: &[f64], _k: usize, a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+    ///         a[0] = 1.0 + 2.0 * x[0] * u[0];
+    ///         b[0] = x[0] * x[0];
+    ///         Ok(())
+    ///     }
+    /// }
+    /// let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
+    /// Quad.jacobians_along(0, &[1.0, 2.0, 3.0], &[0.5, 0.0, 1.0], &mut a, &mut b)?;
+    /// assert_eq!((a, b), ([2.0, 1.0, 7.0], [1.0, 4.0, 9.0]));
+    /// # Ok::<(), ilqr_core::ModelError>(())
+    /// ```
+    fn jacobians_along(
+        &self,
+        first: usize,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m) = (self.state_dim(), self.control_dim());
+        let knots = check_along(n, m, xs, us, a, b)?;
+        for k in 0..knots {
+            self.jacobians(
+                &xs[k * n..(k + 1) * n],
+                &us[k * m..(k + 1) * m],
+                first + k,
+                &mut a[k * n * n..(k + 1) * n * n],
+                &mut b[k * n * m..(k + 1) * n * m],
+            )?;
+        }
+        Ok(())
     }
 
     /// Writes the second derivatives of `w · f(x, u, k)` (the dynamics
@@ -156,9 +215,55 @@ pub trait ContinuousDynamics {
         )
     }
 
+    /// `∂F/∂x` and `∂F/∂u` at K points at once: `xs` (K · n), `us` (K · m)
+    /// into `fx` (K · n · n) and `fu` (K · n · m), point after point; see
+    /// [`Dynamics::jacobians_along`]. [`Euler`](crate::Euler) and
+    /// [`SemiImplicitEuler`](crate::SemiImplicitEuler) call it once per
+    /// linearisation; [`Rk4`](crate::Rk4), whose stage points depend on
+    /// the stages before, calls [`jacobians`](ContinuousDynamics::jacobians)
+    /// point by point. Default: that loop.
+    ///
+    /// ```
+    /// use ilqr_core::{ContinuousDynamics, ModelResult};
+    /// struct Decay;
+    /// impl ContinuousDynamics for Decay {
+    ///     fn state_dim(&self) -> usize { 1 }
+    ///     fn control_dim(&self) -> usize { 1 }
+    ///     fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+    ///         xd[0] = -x[0] + u[0];
+    ///         Ok(())
+    ///     }
+    /// }
+    /// let (mut fx, mut fu) = ([0.0; 2], [0.0; 2]);
+    /// Decay.jacobians_along(&[1.0, 2.0], &[0.0, 0.0], &mut fx, &mut fu)?;
+    /// assert!(fx.iter().all(|v| (v + 1.0).abs() < 1e-8));
+    /// assert!(fu.iter().all(|v| (v - 1.0).abs() < 1e-8));
+    /// # Ok::<(), ilqr_core::ModelError>(())
+    /// ```
+    fn jacobians_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m) = (self.state_dim(), self.control_dim());
+        let knots = check_along(n, m, xs, us, fx, fu)?;
+        for k in 0..knots {
+            self.jacobians(
+                &xs[k * n..(k + 1) * n],
+                &us[k * m..(k + 1) * m],
+                &mut fx[k * n * n..(k + 1) * n * n],
+                &mut fu[k * n * m..(k + 1) * n * m],
+            )?;
+        }
+        Ok(())
+    }
+
     /// Second derivatives of `w · F(x, u)`; see
     /// [`Dynamics::second_derivatives`]. Default: central differences of
-    /// [`jacobians`](ContinuousDynamics::jacobians).
+    /// the Jacobians at the 2 (n + m) perturbed points, all from one
+    /// [`jacobians_along`](ContinuousDynamics::jacobians_along) call.
     fn second_derivatives(
         &self,
         x: &[f64],
@@ -166,14 +271,44 @@ pub trait ContinuousDynamics {
         w: &[f64],
         out: Hessians<'_>,
     ) -> ModelResult<()> {
-        finite_diff::contracted_second_derivatives(
+        finite_diff::contracted_second_derivatives_along(
             self.state_dim(),
             x,
             u,
             w,
-            |x, u, a, b| self.jacobians(x, u, a, b),
+            |xs, us, a, b| self.jacobians_along(xs, us, a, b),
             out,
         )
+    }
+}
+
+/// The number of knots K of a batch of Jacobians, checking that `xs`
+/// (K · n), `us` (K · m), `a` (K · n · n) and `b` (K · n · m) agree.
+pub(crate) fn check_along(
+    n: usize,
+    m: usize,
+    xs: &[f64],
+    us: &[f64],
+    a: &[f64],
+    b: &[f64],
+) -> ModelResult<usize> {
+    let knots = xs.len().checked_div(n).unwrap_or(0);
+    let fits = |len: usize, per: usize| knots.checked_mul(per) == Some(len);
+    if fits(xs.len(), n)
+        && fits(us.len(), m)
+        && n.checked_mul(n).is_some_and(|nn| fits(a.len(), nn))
+        && n.checked_mul(m).is_some_and(|nm| fits(b.len(), nm))
+    {
+        Ok(knots)
+    } else {
+        Err(ModelError::msg(format!(
+            "jacobians_along: slices of inconsistent lengths for n = {n}, m = {m}: \
+             xs {}, us {}, a {}, b {}",
+            xs.len(),
+            us.len(),
+            a.len(),
+            b.len()
+        )))
     }
 }
 
@@ -188,6 +323,9 @@ macro_rules! forward_dynamics {
             fn jacobians(&self, x: &[f64], u: &[f64], k: usize, a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
                 (**self).jacobians(x, u, k, a, b)
             }
+            fn jacobians_along(&self, first: usize, xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+                (**self).jacobians_along(first, xs, us, a, b)
+            }
             fn second_derivatives(&self, x: &[f64], u: &[f64], k: usize, w: &[f64], out: Hessians<'_>) -> ModelResult<()> {
                 (**self).second_derivatives(x, u, k, w, out)
             }
@@ -200,6 +338,9 @@ macro_rules! forward_dynamics {
             }
             fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
                 (**self).jacobians(x, u, fx, fu)
+            }
+            fn jacobians_along(&self, xs: &[f64], us: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+                (**self).jacobians_along(xs, us, fx, fu)
             }
             fn second_derivatives(&self, x: &[f64], u: &[f64], w: &[f64], out: Hessians<'_>) -> ModelResult<()> {
                 (**self).second_derivatives(x, u, w, out)

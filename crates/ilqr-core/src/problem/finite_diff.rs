@@ -63,7 +63,7 @@ pub(crate) fn jacobians(
 }
 
 /// Second derivatives of `w · g(x, u)` by central differences of the
-/// Jacobians `jac(x, u, A, B)` of `g` (`n_out` outputs).
+/// Jacobians `jac(x, u, A, B)` of `g` (`n_out` outputs), one point at a time.
 pub(crate) fn contracted_second_derivatives(
     n_out: usize,
     x: &[f64],
@@ -73,19 +73,60 @@ pub(crate) fn contracted_second_derivatives(
     out: Hessians<'_>,
 ) -> ModelResult<()> {
     let (n, m) = (x.len(), u.len());
-    let len = n + m + 2 * n_out * (n + m) + 2 * (n + m);
+    let along = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
+        let points = xs.chunks_exact(n.max(1)).zip(us.chunks_exact(m.max(1)));
+        let blocks = a
+            .chunks_exact_mut((n_out * n).max(1))
+            .zip(b.chunks_exact_mut((n_out * m).max(1)));
+        for ((x, u), (a, b)) in points.zip(blocks) {
+            jac(x, u, a, b)?;
+        }
+        Ok(())
+    };
+    contracted_second_derivatives_along(n_out, x, u, w, along, out)
+}
+
+/// [`contracted_second_derivatives`] with the Jacobians at all 2 (n + m)
+/// perturbed points from one call `jac_along(xs, us, A, B)` (points
+/// `x ± h_j e_j`, then `u ± h_j e_j`, each `+` before its `−`; `A`, `B`
+/// point after point), so that a vectorized model is called once.
+pub(crate) fn contracted_second_derivatives_along(
+    n_out: usize,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    mut jac_along: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    let (n, m) = (x.len(), u.len());
+    let points = 2 * (n + m);
+    let len = points * (n + m + n_out * (n + m)) + 2 * (n + m) + (n + m);
     with_scratch(len, |s| {
-        let (xp, s) = s.split_at_mut(n);
-        let (up, s) = s.split_at_mut(m);
-        let (ap, s) = s.split_at_mut(n_out * n);
-        let (bp, s) = s.split_at_mut(n_out * m);
-        let (am, s) = s.split_at_mut(n_out * n);
-        let (bm, s) = s.split_at_mut(n_out * m);
-        let (gp, gm) = s.split_at_mut(n + m);
-        xp.copy_from_slice(x);
-        up.copy_from_slice(u);
+        let (xs, s) = s.split_at_mut(points * n);
+        let (us, s) = s.split_at_mut(points * m);
+        let (a, s) = s.split_at_mut(points * n_out * n);
+        let (b, s) = s.split_at_mut(points * n_out * m);
+        let (gp, s) = s.split_at_mut(n + m);
+        let (gm, steps) = s.split_at_mut(n + m);
+        for j in 0..n + m {
+            let h = step_for(if j < n { x[j] } else { u[j - n] }, STEP_SECOND);
+            steps[j] = h;
+            for (p, sign) in [(2 * j, 1.0), (2 * j + 1, -1.0)] {
+                let (xp, up) = (&mut xs[p * n..(p + 1) * n], &mut us[p * m..(p + 1) * m]);
+                xp.copy_from_slice(x);
+                up.copy_from_slice(u);
+                if j < n {
+                    xp[j] = x[j] + sign * h;
+                } else {
+                    up[j - n] = u[j - n] + sign * h;
+                }
+            }
+        }
+        jac_along(xs, us, a, b)?;
         // ∇(w·g) = [Aᵀw; Bᵀw]; differentiate it along each coordinate.
-        let contract = |a: &[f64], b: &[f64], grad: &mut [f64]| {
+        let contract = |p: usize, grad: &mut [f64]| {
+            let a = &a[p * n_out * n..(p + 1) * n_out * n];
+            let b = &b[p * n_out * m..(p + 1) * n_out * m];
             grad.fill(0.0);
             for i in 0..n_out {
                 let wi = w[i];
@@ -98,29 +139,9 @@ pub(crate) fn contracted_second_derivatives(
             }
         };
         for j in 0..n + m {
-            let (v, h) = if j < n {
-                let h = step_for(x[j], STEP_SECOND);
-                xp[j] = x[j] + h;
-                (x[j], h)
-            } else {
-                let h = step_for(u[j - n], STEP_SECOND);
-                up[j - n] = u[j - n] + h;
-                (u[j - n], h)
-            };
-            jac(xp, up, ap, bp)?;
-            if j < n {
-                xp[j] = v - h;
-            } else {
-                up[j - n] = v - h;
-            }
-            jac(xp, up, am, bm)?;
-            if j < n {
-                xp[j] = v;
-            } else {
-                up[j - n] = v;
-            }
-            contract(ap, bp, gp);
-            contract(am, bm, gm);
+            let h = steps[j];
+            contract(2 * j, gp);
+            contract(2 * j + 1, gm);
             if j < n {
                 for i in 0..n {
                     out.xx[i * n + j] = (gp[i] - gm[i]) / (2.0 * h);

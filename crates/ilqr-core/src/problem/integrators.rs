@@ -7,7 +7,7 @@
 
 use crate::error::{Error, ModelResult};
 use crate::linalg;
-use crate::problem::dynamics::{ContinuousDynamics, Dynamics, Hessians};
+use crate::problem::dynamics::{check_along, ContinuousDynamics, Dynamics, Hessians};
 use crate::scratch::with_scratch;
 
 fn check_dt(dt: f64) -> Result<(), Error> {
@@ -80,12 +80,29 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        let n = x.len();
         self.system.jacobians(x, u, a, b)?;
-        a.iter_mut().for_each(|v| *v *= self.dt);
-        b.iter_mut().for_each(|v| *v *= self.dt);
-        for i in 0..n {
-            a[i * n + i] += 1.0;
+        euler_jacobians(self.dt, x.len(), a, b);
+        Ok(())
+    }
+    /// One call of [`ContinuousDynamics::jacobians_along`] for all knots.
+    fn jacobians_along(
+        &self,
+        _first: usize,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m) = (self.system.state_dim(), self.system.control_dim());
+        let knots = check_along(n, m, xs, us, a, b)?;
+        self.system.jacobians_along(xs, us, a, b)?;
+        for k in 0..knots {
+            euler_jacobians(
+                self.dt,
+                n,
+                &mut a[k * n * n..(k + 1) * n * n],
+                &mut b[k * n * m..(k + 1) * n * m],
+            );
         }
         Ok(())
     }
@@ -107,7 +124,20 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
     }
 }
 
+/// `A = I + dt F_x`, `B = dt F_u` in place of `F_x` (n × n) and `F_u`.
+fn euler_jacobians(dt: f64, n: usize, a: &mut [f64], b: &mut [f64]) {
+    a.iter_mut().for_each(|v| *v *= dt);
+    b.iter_mut().for_each(|v| *v *= dt);
+    for i in 0..n {
+        a[i * n + i] += 1.0;
+    }
+}
+
 /// Classic fourth-order Runge–Kutta with the control held over the step.
+///
+/// Its Jacobians evaluate the system's at the four stage points of each
+/// knot, which depend on the stages before: [`Dynamics::jacobians_along`]
+/// is the knot-by-knot default here.
 ///
 /// ```
 /// use ilqr_core::{ContinuousDynamics, Dynamics, ModelResult, Rk4};
@@ -322,23 +352,29 @@ impl<F: ContinuousDynamics> Dynamics for SemiImplicitEuler<F> {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        let (n, m, nq, dt) = (x.len(), u.len(), self.nq, self.dt);
         self.system.jacobians(x, u, a, b)?;
-        for i in nq..n {
-            a[i * n..(i + 1) * n].iter_mut().for_each(|v| *v *= dt);
-            a[i * n + i] += 1.0;
-            b[i * m..(i + 1) * m].iter_mut().for_each(|v| *v *= dt);
-        }
-        // q[k+1] = q + dt q̇[k+1]: its rows are E_q + dt · (rows of q̇[k+1])
-        for i in 0..nq {
-            let v = nq + i;
-            for j in 0..n {
-                a[i * n + j] = dt * a[v * n + j];
-            }
-            a[i * n + i] += 1.0;
-            for j in 0..m {
-                b[i * m + j] = dt * b[v * m + j];
-            }
+        self.finish_jacobians(x.len(), u.len(), a, b);
+        Ok(())
+    }
+    /// One call of [`ContinuousDynamics::jacobians_along`] for all knots.
+    fn jacobians_along(
+        &self,
+        _first: usize,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m) = (self.system.state_dim(), self.system.control_dim());
+        let knots = check_along(n, m, xs, us, a, b)?;
+        self.system.jacobians_along(xs, us, a, b)?;
+        for k in 0..knots {
+            self.finish_jacobians(
+                n,
+                m,
+                &mut a[k * n * n..(k + 1) * n * n],
+                &mut b[k * n * m..(k + 1) * n * m],
+            );
         }
         Ok(())
     }
@@ -363,6 +399,30 @@ impl<F: ContinuousDynamics> Dynamics for SemiImplicitEuler<F> {
             }
             self.system.second_derivatives(x, u, wd, out)
         })
+    }
+}
+
+impl<F> SemiImplicitEuler<F> {
+    /// The Jacobians of one step in place of the system's `F_x` (n × n)
+    /// and `F_u` (n × m).
+    fn finish_jacobians(&self, n: usize, m: usize, a: &mut [f64], b: &mut [f64]) {
+        let (nq, dt) = (self.nq, self.dt);
+        for i in nq..n {
+            a[i * n..(i + 1) * n].iter_mut().for_each(|v| *v *= dt);
+            a[i * n + i] += 1.0;
+            b[i * m..(i + 1) * m].iter_mut().for_each(|v| *v *= dt);
+        }
+        // q[k+1] = q + dt q̇[k+1]: its rows are E_q + dt · (rows of q̇[k+1])
+        for i in 0..nq {
+            let v = nq + i;
+            for j in 0..n {
+                a[i * n + j] = dt * a[v * n + j];
+            }
+            a[i * n + i] += 1.0;
+            for j in 0..m {
+                b[i * m + j] = dt * b[v * m + j];
+            }
+        }
     }
 }
 
@@ -553,6 +613,16 @@ impl<F: ContinuousDynamics> Dynamics for Discretized<F> {
         b: &mut [f64],
     ) -> ModelResult<()> {
         dispatch!(self, d => d.jacobians(x, u, k, a, b))
+    }
+    fn jacobians_along(
+        &self,
+        first: usize,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        dispatch!(self, d => d.jacobians_along(first, xs, us, a, b))
     }
     fn second_derivatives(
         &self,

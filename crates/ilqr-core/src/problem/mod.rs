@@ -1,7 +1,7 @@
 //! Problem definition: the system ([`dynamics`], discretised by
 //! [`integrators`], or [`linear`]), the [`cost`], control [`bounds`], and
 //! [`Problem`], which holds them together with the initial state and the
-//! horizon.
+//! horizon; [`parallel`] linearises on several threads.
 
 pub mod bounds;
 pub mod cost;
@@ -10,12 +10,14 @@ pub mod dynamics;
 pub(crate) mod finite_diff;
 pub mod integrators;
 pub mod linear;
+pub mod parallel;
 
 pub use bounds::Bounds;
 pub use cost::{Cost, QuadraticCost};
 pub use dynamics::{ContinuousDynamics, Dynamics, Hessians};
 pub use integrators::{Discretized, Euler, Integrator, Rk4, SemiImplicitEuler};
 pub use linear::LinearDynamics;
+pub use parallel::Parallel;
 
 use crate::error::{check_finite, check_len, Error};
 use crate::stages::forward_pass::rollout;

@@ -8,27 +8,26 @@ use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics, Hessians};
 use crate::workspace::Workspace;
 
-/// Fills `A[k]`, `B[k]` (eq. 3) and the cost derivatives at every knot of
-/// the nominal trajectory `ws.xs`, `ws.us`; the first linearisation of a
-/// solve also fixes its control scale ([`control_cost_scale`]).
+/// Fills `A[k]`, `B[k]` (eq. 3) — in one [`Dynamics::jacobians_along`]
+/// call for all knots — and the cost derivatives at every knot of the
+/// nominal trajectory `ws.xs`, `ws.us`; the first linearisation of a solve
+/// also fixes its control scale ([`control_cost_scale`]).
 pub(crate) fn linearize<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     ws: &mut Workspace,
 ) -> ModelResult<()> {
     let (n, m, knots) = (ws.n, ws.m, ws.horizon);
+    // one call for all knots: a model may vectorize it or split it over threads
+    p.jacobians_along(
+        &ws.xs[..knots * n],
+        &ws.us[..knots * m],
+        &mut ws.a[..knots * n * n],
+        &mut ws.b[..knots * n * m],
+    )?;
     for k in 0..knots {
-        let x = &ws.xs[k * n..(k + 1) * n];
-        let u = &ws.us[k * m..(k + 1) * m];
-        p.jacobians(
-            x,
-            u,
-            k,
-            &mut ws.a[k * n * n..(k + 1) * n * n],
-            &mut ws.b[k * n * m..(k + 1) * n * m],
-        )?;
         p.running_derivatives(
-            x,
-            u,
+            &ws.xs[k * n..(k + 1) * n],
+            &ws.us[k * m..(k + 1) * m],
             k,
             &mut ws.lx[k * n..(k + 1) * n],
             &mut ws.lu[k * m..(k + 1) * m],
