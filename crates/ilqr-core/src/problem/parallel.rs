@@ -16,12 +16,13 @@ use crate::problem::dynamics::{check_along, Dynamics, Hessians};
 /// threads as cores, or `RAYON_NUM_THREADS`), or the pool of an enclosing
 /// `rayon::ThreadPool::install`.
 ///
-/// Whether it pays depends on the cost of one knot's Jacobians: splitting
-/// costs a few microseconds per solve iteration, so it is off unless asked
-/// for, and fewer than `2 · min_knots` knots stay on the calling thread.
-/// The default [`DEFAULT_MIN_KNOTS`](Parallel::DEFAULT_MIN_KNOTS) was
-/// measured on a 2-core machine (the `parallel_derivatives` bench); see
-/// its doc for the numbers.
+/// Whether it pays depends on the cost of one knot's Jacobians and on
+/// free cores: splitting costs microseconds per linearisation, so it is
+/// off unless asked for, and fewer than `2 · min_knots` knots stay on the
+/// calling thread. The default
+/// [`DEFAULT_MIN_KNOTS`](Parallel::DEFAULT_MIN_KNOTS) was measured on a
+/// 2-core machine (the `parallel_derivatives` bench), where it did not pay
+/// for whole solves; see its doc for the numbers.
 ///
 /// ```
 /// use ilqr_core::{ContinuousDynamics, Dynamics, Euler, ModelResult, Parallel};
@@ -54,7 +55,17 @@ pub struct Parallel<D> {
 impl<D> Parallel<D> {
     /// The default smallest block of knots a thread gets: problems of
     /// fewer than twice as many knots are linearised on one thread.
-    pub const DEFAULT_MIN_KNOTS: usize = 16;
+    ///
+    /// Measured with `benches/parallel_derivatives.rs` on a 2-core machine
+    /// shared with other jobs (load ≈ 4): the muscle arm's linearisation
+    /// (n = 10, m = 6, about 1.8 µs a knot) on 2 threads took 72 µs against
+    /// 91 µs sequential at N = 50 (blocks of 25), but was slower at N = 32
+    /// (52 against 49 µs) and below. So a block should hold some 40 µs of
+    /// work; for cheaper knots raise it. Whole muscle-arm solves were
+    /// *slower* on 2 threads there (29 against 23 ms): the linearisation is
+    /// a small part of an iteration, and an idle rayon worker spinning for
+    /// work competes with the rest of the iteration on a busy machine.
+    pub const DEFAULT_MIN_KNOTS: usize = 25;
 
     /// `inner` with its Jacobians split over threads, blocks of at least
     /// [`DEFAULT_MIN_KNOTS`](Parallel::DEFAULT_MIN_KNOTS) knots.
