@@ -69,11 +69,14 @@ class DiscreteDynamics:
         state_dim: int,
         control_dim: int,
         jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]] | None = None,
+        vectorized: bool = False,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
     @property
     def control_dim(self) -> int: ...
+    @property
+    def vectorized(self) -> bool: ...
 
 @final
 class ContinuousDynamics:
@@ -84,11 +87,14 @@ class ContinuousDynamics:
         control_dim: int,
         jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]] | None = None,
         nq: int | None = None,
+        vectorized: bool = False,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
     @property
     def control_dim(self) -> int: ...
+    @property
+    def vectorized(self) -> bool: ...
 
 @final
 class QuadraticCost:

@@ -25,7 +25,11 @@ class Problem:
     dynamics
         ``LinearDynamics``, ``DiscreteDynamics``, ``ContinuousDynamics`` or a
         model from :mod:`ilqr.models`. Time-varying ``LinearDynamics`` (``A`` of
-        shape (N, n, n)) must have exactly ``horizon`` steps.
+        shape (N, n, n)) must have exactly ``horizon`` steps. The callables of
+        ``DiscreteDynamics`` and ``ContinuousDynamics`` are called once per
+        knot, except a Jacobian callable given with ``vectorized=True``:
+        ``jacobian(xs, us)`` with ``xs`` (N, n), ``us`` (N, m) returns ``A``
+        (N, n, n) and ``B`` (N, n, m) for all knots in one call.
     objective
         ``QuadraticCost`` or ``Cost``.
     x0

@@ -30,6 +30,11 @@ def xdot_jacobian(x, u):
     return np.array([[0.0, 1.0], [0.0, -0.1]]), np.array([[0.0], [1.0]])
 
 
+def xdot_jacobian_along(xs, us):
+    fx, fu = xdot_jacobian(xs[0], us[0])
+    return np.broadcast_to(fx, (len(xs), 2, 2)), np.broadcast_to(fu, (len(xs), 2, 1))
+
+
 def running(x, u):
     return float(0.01 * u @ u)
 
@@ -67,6 +72,10 @@ PROBLEMS = {
         dt=0.1,
         integrator="semi-implicit-euler",
         bounds=(-2.0, [3.0]),
+    ),
+    "ContinuousDynamics vectorized jacobian": lambda: _problem(
+        ilqr.ContinuousDynamics(xdot, 2, 1, jacobian=xdot_jacobian_along, vectorized=True),
+        dt=0.1,
     ),
     "Pendulum": lambda: ilqr.problems.pendulum_swing_up(
         dynamics=ilqr.models.Pendulum(mass=1.3, friction=0.02), horizon=60

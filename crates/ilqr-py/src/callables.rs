@@ -1,10 +1,11 @@
 //! Adapters that make Python callables a core `Dynamics`, `ContinuousDynamics`
-//! or `Cost`. Each call attaches to the interpreter for its duration; a
+//! or `Cost`; a vectorized Jacobian callable (`vectorized=True`) becomes the
+//! core's `jacobians_along`, one call per linearisation. Each call attaches to the interpreter for its duration; a
 //! Python exception travels through the core inside `ModelError` and is
 //! re-raised unchanged by [`crate::convert::core_err`].
 
 use ilqr_core::{ContinuousDynamics, Cost, Dynamics, ModelError, ModelResult};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
@@ -54,17 +55,74 @@ fn call_jacobian(
     let (n, m) = (x.len(), u.len());
     Python::attach(|py| {
         let r = call(py, jac, x, Some(u))?;
-        let (ra, rb): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "{what} must return a pair (A, B) of arrays, got {}",
-                type_name(&r)
-            ))
-        })?;
+        let (ra, rb) = pair(&r, what)?;
         a.copy_from_slice(&shaped(&ra, &format!("{what}[0] (A = df/dx)"), &[n, n])?);
         b.copy_from_slice(&shaped(&rb, &format!("{what}[1] (B = df/du)"), &[n, m])?);
         Ok::<(), PyErr>(())
     })
     .map_err(ModelError::new)
+}
+
+/// Names of the Jacobian callable in its two forms, for error messages.
+const PER_KNOT: &str = "jacobian(x, u)";
+const ALONG: &str = "jacobian(xs, us)";
+
+/// `jac(xs, us)` with `xs` (K, n) and `us` (K, m), the states and controls
+/// of K knots → `(A, B)` of shapes (K, n, n) and (K, n, m), written knot
+/// after knot: one Python call for all knots of a linearisation.
+fn call_jacobians_along(
+    jac: &Py<PyAny>,
+    (n, m): (usize, usize),
+    xs: &[f64],
+    us: &[f64],
+    a: &mut [f64],
+    b: &mut [f64],
+) -> ModelResult<()> {
+    let knots = xs.len().checked_div(n).unwrap_or(0);
+    if [
+        (xs.len(), n),
+        (us.len(), m),
+        (a.len(), n * n),
+        (b.len(), n * m),
+    ]
+    .iter()
+    .any(|&(len, per)| knots.checked_mul(per) != Some(len))
+    {
+        return Err(ModelError::msg(format!(
+            "{ALONG}: slices of inconsistent lengths for n = {n}, m = {m}"
+        )));
+    }
+    Python::attach(|py| {
+        let xa = PyArray1::from_slice(py, xs).reshape([knots, n])?;
+        let ua = PyArray1::from_slice(py, us).reshape([knots, m])?;
+        let r = jac.bind(py).call1((xa, ua))?;
+        let (ra, rb) = pair(&r, ALONG)?;
+        a.copy_from_slice(&shaped(
+            &ra,
+            &format!("{ALONG}[0] (A = df/dx at every knot)"),
+            &[knots, n, n],
+        )?);
+        b.copy_from_slice(&shaped(
+            &rb,
+            &format!("{ALONG}[1] (B = df/du at every knot)"),
+            &[knots, n, m],
+        )?);
+        Ok::<(), PyErr>(())
+    })
+    .map_err(ModelError::new)
+}
+
+/// A Jacobian callable's result as the pair `(A, B)`.
+fn pair<'py>(
+    r: &Bound<'py, PyAny>,
+    what: &str,
+) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    r.extract().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "{what} must return a pair (A, B) of arrays, got {}",
+            type_name(r)
+        ))
+    })
 }
 
 /// `f(x, u) -> x_next`, Jacobians by finite differences.
@@ -110,7 +168,47 @@ impl Dynamics for PyDiscreteJac {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        call_jacobian(&self.jac, "jacobian(x, u)", x, u, a, b)
+        call_jacobian(&self.jac, PER_KNOT, x, u, a, b)
+    }
+}
+
+/// `f(x, u) -> x_next` with a vectorized `jacobian(xs, us) -> (A, B)`,
+/// called once for all knots of a linearisation (and with one row where a
+/// single knot is asked for).
+pub(crate) struct PyDiscreteJacAlong {
+    pub base: PyDiscrete,
+    pub jac: Py<PyAny>,
+}
+
+impl Dynamics for PyDiscreteJacAlong {
+    fn state_dim(&self) -> usize {
+        self.base.n
+    }
+    fn control_dim(&self) -> usize {
+        self.base.m
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        self.base.step(x, u, k, x_next)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        _k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        call_jacobians_along(&self.jac, (self.base.n, self.base.m), x, u, a, b)
+    }
+    fn jacobians_along(
+        &self,
+        _first: usize,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, a, b)
     }
 }
 
@@ -150,7 +248,38 @@ impl ContinuousDynamics for PyContinuousJac {
         self.base.derivative(x, u, xdot)
     }
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
-        call_jacobian(&self.jac, "jacobian(x, u)", x, u, fx, fu)
+        call_jacobian(&self.jac, PER_KNOT, x, u, fx, fu)
+    }
+}
+
+/// `f(x, u) -> xdot` with a vectorized `jacobian(xs, us) -> (dF/dx, dF/du)`
+/// (see [`PyDiscreteJacAlong`]).
+pub(crate) struct PyContinuousJacAlong {
+    pub base: PyContinuous,
+    pub jac: Py<PyAny>,
+}
+
+impl ContinuousDynamics for PyContinuousJacAlong {
+    fn state_dim(&self) -> usize {
+        self.base.n
+    }
+    fn control_dim(&self) -> usize {
+        self.base.m
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        self.base.derivative(x, u, xdot)
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        call_jacobians_along(&self.jac, (self.base.n, self.base.m), x, u, fx, fu)
+    }
+    fn jacobians_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, fx, fu)
     }
 }
 

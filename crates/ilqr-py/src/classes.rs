@@ -9,7 +9,10 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::callables::{PyCallableCost, PyContinuous, PyContinuousJac, PyDiscrete, PyDiscreteJac};
+use crate::callables::{
+    PyCallableCost, PyContinuous, PyContinuousJac, PyContinuousJacAlong, PyDiscrete, PyDiscreteJac,
+    PyDiscreteJacAlong,
+};
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::type_name;
 
@@ -36,6 +39,26 @@ fn check_callable(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<()> {
             type_name(obj)
         )))
     }
+}
+
+/// The Jacobian callable if one is given (not None), checked callable;
+/// `vectorized` needs one.
+fn jacobian_arg<'a, 'py>(
+    jacobian: Option<&'a Bound<'py, PyAny>>,
+    vectorized: bool,
+) -> PyResult<Option<&'a Bound<'py, PyAny>>> {
+    let jacobian = jacobian.filter(|j| !j.is_none());
+    match jacobian {
+        Some(j) => check_callable(j, "jacobian")?,
+        None if vectorized => {
+            return Err(PyValueError::new_err(
+                "vectorized: True needs a jacobian callable (jacobian(xs, us) for all knots); \
+                 without one the Jacobians are finite differences of f",
+            ))
+        }
+        None => {}
+    }
+    Ok(jacobian)
 }
 
 fn dim(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
@@ -179,25 +202,30 @@ impl PyLinearDynamics {
 
 /// Discrete dynamics `x_next = f(x, u)` given by a Python callable, with an
 /// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
+/// With `vectorized=True` the Jacobian callable takes every knot at once:
+/// `jacobian(xs, us) -> (A, B)` with `xs` (N, n), `us` (N, m), `A`
+/// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N.
 #[pyclass(frozen, name = "DiscreteDynamics", module = "ilqr._ilqr")]
 pub struct PyDiscreteDynamics {
     pub(crate) inner: SharedDynamics,
     n: usize,
     m: usize,
-    /// `f` and `jacobian` as given, for pickling.
+    /// `f`, `jacobian` and `vectorized` as given, for pickling.
     f: Py<PyAny>,
     jacobian: Option<Py<PyAny>>,
+    vectorized: bool,
 }
 
 #[pymethods]
 impl PyDiscreteDynamics {
     #[new]
-    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None))]
+    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, vectorized=false))]
     fn new(
         f: &Bound<'_, PyAny>,
         state_dim: &Bound<'_, PyAny>,
         control_dim: &Bound<'_, PyAny>,
         jacobian: Option<&Bound<'_, PyAny>>,
+        vectorized: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
         let (n, m) = (
@@ -209,15 +237,16 @@ impl PyDiscreteDynamics {
             n,
             m,
         };
-        let jacobian = jacobian.filter(|j| !j.is_none());
+        let jacobian = jacobian_arg(jacobian, vectorized)?;
         let inner: SharedDynamics = match jacobian {
-            Some(j) => {
-                check_callable(j, "jacobian")?;
-                Arc::new(PyDiscreteJac {
-                    base,
-                    jac: j.clone().unbind(),
-                })
-            }
+            Some(j) if vectorized => Arc::new(PyDiscreteJacAlong {
+                base,
+                jac: j.clone().unbind(),
+            }),
+            Some(j) => Arc::new(PyDiscreteJac {
+                base,
+                jac: j.clone().unbind(),
+            }),
             None => Arc::new(base),
         };
         Ok(Self {
@@ -226,11 +255,13 @@ impl PyDiscreteDynamics {
             m,
             f: f.clone().unbind(),
             jacobian: jacobian.map(|j| j.clone().unbind()),
+            vectorized,
         })
     }
 
-    /// Pickling: the class and `(f, state_dim, control_dim, jacobian)`; it
-    /// pickles if the callables do (module-level functions, not lambdas).
+    /// Pickling: the class and `(f, state_dim, control_dim, jacobian,
+    /// vectorized)`; it pickles if the callables do (module-level functions,
+    /// not lambdas).
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
@@ -240,6 +271,7 @@ impl PyDiscreteDynamics {
             d.n,
             d.m,
             d.jacobian.as_ref().map(|j| j.clone_ref(py)),
+            d.vectorized,
         );
         Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }
@@ -253,8 +285,22 @@ impl PyDiscreteDynamics {
     fn control_dim(&self) -> usize {
         self.m
     }
+    /// Whether the Jacobian callable takes all knots at once.
+    #[getter]
+    fn vectorized(&self) -> bool {
+        self.vectorized
+    }
     fn __repr__(&self) -> String {
-        format!("DiscreteDynamics(n={}, m={})", self.n, self.m)
+        format!(
+            "DiscreteDynamics(n={}, m={}{})",
+            self.n,
+            self.m,
+            if self.vectorized {
+                ", vectorized=True"
+            } else {
+                ""
+            }
+        )
     }
 }
 
@@ -262,27 +308,33 @@ impl PyDiscreteDynamics {
 /// optional `jacobian(x, u) -> (dF/dx, dF/du)` (finite differences
 /// otherwise); the problem's `dt` and `integrator` discretise it. `nq` (the
 /// number of positions) is needed only by the semi-implicit Euler integrator.
+/// With `vectorized=True` the Jacobian callable takes every knot at once,
+/// as for `DiscreteDynamics`; the Euler integrators then call it once per
+/// linearisation, RK4 (whose stage points depend on each other) once per
+/// stage point, with arrays of one row.
 #[pyclass(frozen, name = "ContinuousDynamics", module = "ilqr._ilqr")]
 pub struct PyContinuousDynamics {
     pub(crate) inner: SharedContinuous,
     pub(crate) nq: Option<usize>,
     n: usize,
     m: usize,
-    /// `f` and `jacobian` as given, for pickling.
+    /// `f`, `jacobian` and `vectorized` as given, for pickling.
     f: Py<PyAny>,
     jacobian: Option<Py<PyAny>>,
+    vectorized: bool,
 }
 
 #[pymethods]
 impl PyContinuousDynamics {
     #[new]
-    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, nq=None))]
+    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, nq=None, vectorized=false))]
     fn new(
         f: &Bound<'_, PyAny>,
         state_dim: &Bound<'_, PyAny>,
         control_dim: &Bound<'_, PyAny>,
         jacobian: Option<&Bound<'_, PyAny>>,
         nq: Option<&Bound<'_, PyAny>>,
+        vectorized: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
         let (n, m) = (
@@ -295,15 +347,16 @@ impl PyContinuousDynamics {
             n,
             m,
         };
-        let jacobian = jacobian.filter(|j| !j.is_none());
+        let jacobian = jacobian_arg(jacobian, vectorized)?;
         let inner: SharedContinuous = match jacobian {
-            Some(j) => {
-                check_callable(j, "jacobian")?;
-                Arc::new(PyContinuousJac {
-                    base,
-                    jac: j.clone().unbind(),
-                })
-            }
+            Some(j) if vectorized => Arc::new(PyContinuousJacAlong {
+                base,
+                jac: j.clone().unbind(),
+            }),
+            Some(j) => Arc::new(PyContinuousJac {
+                base,
+                jac: j.clone().unbind(),
+            }),
             None => Arc::new(base),
         };
         Ok(Self {
@@ -313,11 +366,13 @@ impl PyContinuousDynamics {
             m,
             f: f.clone().unbind(),
             jacobian: jacobian.map(|j| j.clone().unbind()),
+            vectorized,
         })
     }
 
-    /// Pickling: the class and `(f, state_dim, control_dim, jacobian, nq)`;
-    /// it pickles if the callables do (module-level functions, not lambdas).
+    /// Pickling: the class and `(f, state_dim, control_dim, jacobian, nq,
+    /// vectorized)`; it pickles if the callables do (module-level functions,
+    /// not lambdas).
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
@@ -328,6 +383,7 @@ impl PyContinuousDynamics {
             d.m,
             d.jacobian.as_ref().map(|j| j.clone_ref(py)),
             d.nq,
+            d.vectorized,
         );
         Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }
@@ -341,8 +397,22 @@ impl PyContinuousDynamics {
     fn control_dim(&self) -> usize {
         self.m
     }
+    /// Whether the Jacobian callable takes all knots at once.
+    #[getter]
+    fn vectorized(&self) -> bool {
+        self.vectorized
+    }
     fn __repr__(&self) -> String {
-        format!("ContinuousDynamics(n={}, m={})", self.n, self.m)
+        format!(
+            "ContinuousDynamics(n={}, m={}{})",
+            self.n,
+            self.m,
+            if self.vectorized {
+                ", vectorized=True"
+            } else {
+                ""
+            }
+        )
     }
 }
 
