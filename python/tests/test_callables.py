@@ -198,6 +198,7 @@ def pendulum_problem(vectorized: bool, form: str = "continuous", **kw) -> ilqr.P
         ("continuous", "euler", "ode"),
         ("discrete", None, "ilqr"),
         ("discrete", None, "cgd"),
+        ("discrete", None, "ddp"),
     ],
 )
 def test_vectorized_jacobian_gives_the_per_knot_solution(form, integrator, method):
@@ -293,3 +294,25 @@ def test_a_nan_jacobian_ends_the_solve_as_it_does_per_knot():
     ref, r = results
     assert (r.status, r.nit, r.message) == (ref.status, ref.nit, ref.message)
     np.testing.assert_array_equal(r.u, ref.u)
+
+
+@pytest.mark.parametrize("form", ["discrete", "continuous"])
+def test_second_order_terms_take_one_vectorized_call_per_knot(form):
+    # DDP's finite-difference second derivatives: the 2 (n + m) = 6 points of
+    # a knot in one call of 6 rows, besides one call per linearisation
+    rows = []
+    along = euler_jacobian_along if form == "discrete" else pendulum_jacobian_along
+
+    def jac(xs, us):
+        rows.append(len(xs))
+        return along(xs, us)
+
+    p = pendulum_problem(True, form)
+    if form == "discrete":
+        p.dynamics = ilqr.DiscreteDynamics(euler_step, 2, 1, jac, vectorized=True)
+    else:
+        p.dynamics = ilqr.ContinuousDynamics(pendulum_xdot, 2, 1, jac, vectorized=True)
+    r = ilqr.solve(p, method="ddp", max_iter=5)
+    assert r.nhev > 0
+    assert rows.count(6) == r.nhev and rows.count(200) * 200 == r.njev
+    assert len(rows) == r.nhev + r.njev // 200

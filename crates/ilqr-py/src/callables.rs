@@ -4,7 +4,7 @@
 //! Python exception travels through the core inside `ModelError` and is
 //! re-raised unchanged by [`crate::convert::core_err`].
 
-use ilqr_core::{ContinuousDynamics, Cost, Dynamics, ModelError, ModelResult};
+use ilqr_core::{ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -209,6 +209,48 @@ impl Dynamics for PyDiscreteJacAlong {
         b: &mut [f64],
     ) -> ModelResult<()> {
         call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, a, b)
+    }
+    /// The core's finite differences of the Jacobians, taking the 2 (n + m)
+    /// perturbed points from one call (a Python callable has no knot index,
+    /// so the points of one knot may share a call).
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        _k: usize,
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        ContinuousDynamics::second_derivatives(&Points(self), x, u, w, out)
+    }
+}
+
+/// A vectorized discrete system seen as a function of points `(x, u)`, so
+/// that the core's [`ContinuousDynamics::second_derivatives`] default
+/// (finite differences of one `jacobians_along` call) serves it.
+struct Points<'a>(&'a PyDiscreteJacAlong);
+
+impl ContinuousDynamics for Points<'_> {
+    fn state_dim(&self) -> usize {
+        self.0.base.n
+    }
+    fn control_dim(&self) -> usize {
+        self.0.base.m
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], out: &mut [f64]) -> ModelResult<()> {
+        self.0.step(x, u, 0, out)
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+        self.0.jacobians(x, u, 0, a, b)
+    }
+    fn jacobians_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        self.0.jacobians_along(0, xs, us, a, b)
     }
 }
 

@@ -204,7 +204,9 @@ impl PyLinearDynamics {
 /// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
 /// With `vectorized=True` the Jacobian callable takes every knot at once:
 /// `jacobian(xs, us) -> (A, B)` with `xs` (N, n), `us` (N, m), `A`
-/// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N.
+/// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N, and
+/// one per knot (2 (n + m) rows) for the finite-difference second-order
+/// terms instead of 2 (n + m).
 #[pyclass(frozen, name = "DiscreteDynamics", module = "ilqr._ilqr")]
 pub struct PyDiscreteDynamics {
     pub(crate) inner: SharedDynamics,
@@ -311,7 +313,8 @@ impl PyDiscreteDynamics {
 /// With `vectorized=True` the Jacobian callable takes every knot at once,
 /// as for `DiscreteDynamics`; the Euler integrators then call it once per
 /// linearisation, RK4 (whose stage points depend on each other) once per
-/// stage point, with arrays of one row.
+/// stage point, with arrays of one row; the finite-difference second-order
+/// terms once per knot, with 2 (n + m) rows.
 #[pyclass(frozen, name = "ContinuousDynamics", module = "ilqr._ilqr")]
 pub struct PyContinuousDynamics {
     pub(crate) inner: SharedContinuous,
