@@ -57,14 +57,17 @@ impl<D> Parallel<D> {
     /// fewer than twice as many knots are linearised on one thread.
     ///
     /// Measured with `benches/parallel_derivatives.rs` on a 2-core machine
-    /// shared with other jobs (load ≈ 4): the muscle arm's linearisation
-    /// (n = 10, m = 6, about 1.8 µs a knot) on 2 threads took 72 µs against
-    /// 91 µs sequential at N = 50 (blocks of 25), but was slower at N = 32
-    /// (52 against 49 µs) and below. So a block should hold some 40 µs of
-    /// work; for cheaper knots raise it. Whole muscle-arm solves were
-    /// *slower* on 2 threads there (29 against 23 ms): the linearisation is
-    /// a small part of an iteration, and an idle rayon worker spinning for
-    /// work competes with the rest of the iteration on a busy machine.
+    /// shared with other jobs (load 3–4, so never two free cores), two runs:
+    /// the muscle arm's linearisation (n = 10, m = 6, about 1.8 µs a knot)
+    /// on 2 threads took 72 and 88 µs against 91 and 93 µs sequential at
+    /// N = 50 (blocks of 25), and was no faster at N = 32 (52 and 59 against
+    /// 49 and 51 µs) or below. So a block should hold some 40 µs of work;
+    /// for cheaper knots raise it. The LQ problems (Jacobians that are
+    /// copies) gained nothing at (10, 6, 500) in the second run and lost at
+    /// (50, 20, 100). Whole muscle-arm solves were not faster on 2 threads
+    /// (29 and 31 against 23 and 30 ms): the linearisation is a small part
+    /// of an iteration, and an idle rayon worker spinning for work competes
+    /// with the rest of the iteration on a busy machine.
     pub const DEFAULT_MIN_KNOTS: usize = 25;
 
     /// `inner` with its Jacobians split over threads, blocks of at least
