@@ -3,6 +3,12 @@
 //! below 256 multiply–adds, faer above), and the same recursion written with
 //! nalgebra — `DMatrix` with its operators (as a nalgebra user writes it)
 //! and fixed-size `SMatrix`. N = 100, unconstrained, μ = 0.
+//!
+//! `peak`: the reference rate for small dense kernels on this machine, one
+//! square product `C = A B` (n × n) with faer (the backward pass's own
+//! kernel), throughput in multiply–adds (n³ per product), to compare the
+//! backward pass's achieved rate with (BENCHMARKS.md counts its
+//! multiply–adds per knot).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use ilqr::bench_problems::{lq_problem, values};
@@ -100,7 +106,7 @@ macro_rules! fixed {
 fn kernels(c: &mut Criterion) {
     let mut group = c.benchmark_group("backward_pass");
     group.throughput(Throughput::Elements(N as u64));
-    for (n, m) in [(2, 1), (4, 2), (10, 6), (20, 10)] {
+    for (n, m) in [(2, 1), (4, 2), (10, 6), (20, 10), (50, 20)] {
         let problem = lq_problem(n, m, N).unwrap();
         let mut st = IterationStages::new(&problem, &vec![0.0; N * m], Options::default()).unwrap();
         st.linearize().unwrap();
@@ -120,5 +126,30 @@ fn kernels(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernels);
+fn peak(c: &mut Criterion) {
+    use faer::{Accum, MatMut, MatRef, Par};
+    let mut group = c.benchmark_group("peak");
+    for n in [10usize, 20, 50] {
+        let a = values(1, n * n);
+        let b = values(2, n * n);
+        let mut out = vec![0.0; n * n];
+        group.throughput(Throughput::Elements((n * n * n) as u64));
+        group.bench_function(BenchmarkId::new("faer_matmul", format!("n{n}")), |bch| {
+            bch.iter(|| {
+                faer::linalg::matmul::matmul(
+                    MatMut::from_row_major_slice_mut(&mut out, n, n),
+                    Accum::Replace,
+                    MatRef::from_row_major_slice(&a, n, n),
+                    MatRef::from_row_major_slice(&b, n, n),
+                    1.0,
+                    Par::Seq,
+                );
+                black_box(out[0])
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernels, peak);
 criterion_main!(benches);

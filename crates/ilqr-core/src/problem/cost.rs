@@ -117,6 +117,14 @@ pub struct QuadraticCost {
     qf: Vec<f64>,
     x_target: Vec<f64>,
     dt: f64,
+    /// Whether `q`, `r`, `qf` are diagonal: the values and gradients then
+    /// take O(n) instead of O(n²) (the same numbers: only zeros are skipped).
+    diagonal: [bool; 3],
+}
+
+/// Whether the row-major k × k matrix `a` is diagonal.
+fn is_diagonal(a: &[f64], k: usize) -> bool {
+    (0..k).all(|i| (0..k).all(|j| i == j || a[i * k + j] == 0.0))
 }
 
 fn check_symmetric(what: &'static str, a: &[f64], n: usize) -> Result<(), Error> {
@@ -208,6 +216,7 @@ impl QuadraticCost {
         check_psd("Q", &q, n)?;
         check_psd("Q_f", &qf, n)?;
         check_pd("R", &r, m)?;
+        let diagonal = [is_diagonal(&q, n), is_diagonal(&r, m), is_diagonal(&qf, n)];
         Ok(Self {
             n,
             m,
@@ -216,6 +225,7 @@ impl QuadraticCost {
             qf,
             x_target,
             dt,
+            diagonal,
         })
     }
 
@@ -269,36 +279,50 @@ impl QuadraticCost {
         self.dt
     }
 
-    /// `½ (x − x*)ᵀ W (x − x*)` and optionally its gradient `W (x − x*)`.
-    fn quad_state(&self, w: &[f64], x: &[f64], grad: Option<&mut [f64]>) -> f64 {
+    /// `½ (x − x*)ᵀ W (x − x*)` and optionally its gradient `W (x − x*)`;
+    /// `diagonal` says that `W` is.
+    fn quad_state(&self, w: &[f64], diagonal: bool, x: &[f64], grad: Option<&mut [f64]>) -> f64 {
         let n = self.n;
         let mut val = 0.0;
         let mut grad = grad;
         for i in 0..n {
-            let mut wi = 0.0;
-            for j in 0..n {
-                wi += w[i * n + j] * (x[j] - self.x_target[j]);
-            }
-            val += 0.5 * wi * (x[i] - self.x_target[i]);
+            let di = x[i] - self.x_target[i];
+            let wi = if diagonal {
+                w[i * n + i] * di
+            } else {
+                let row = &w[i * n..(i + 1) * n];
+                row.iter()
+                    .zip(x)
+                    .zip(&self.x_target)
+                    .map(|((w, x), t)| w * (x - t))
+                    .sum()
+            };
+            val += 0.5 * wi * di;
             if let Some(g) = grad.as_deref_mut() {
                 g[i] = wi;
             }
         }
         val
     }
+
+    /// `R u`, entry `i`.
+    fn r_times(&self, u: &[f64], i: usize) -> f64 {
+        let m = self.m;
+        if self.diagonal[1] {
+            self.r[i * m + i] * u[i]
+        } else {
+            linalg::dot(&self.r[i * m..(i + 1) * m], u)
+        }
+    }
 }
 
 impl Cost for QuadraticCost {
     fn running(&self, x: &[f64], u: &[f64], _k: usize) -> ModelResult<f64> {
-        let m = self.m;
-        let mut uru = 0.0;
-        for i in 0..m {
-            uru += u[i] * linalg::dot(&self.r[i * m..(i + 1) * m], u);
-        }
-        Ok(self.dt * (self.quad_state(&self.q, x, None) + 0.5 * uru))
+        let uru: f64 = (0..self.m).map(|i| u[i] * self.r_times(u, i)).sum();
+        Ok(self.dt * (self.quad_state(&self.q, self.diagonal[0], x, None) + 0.5 * uru))
     }
     fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        Ok(self.quad_state(&self.qf, x, None))
+        Ok(self.quad_state(&self.qf, self.diagonal[2], x, None))
     }
     fn running_derivatives(
         &self,
@@ -310,10 +334,10 @@ impl Cost for QuadraticCost {
         hess: Hessians<'_>,
     ) -> ModelResult<()> {
         let (m, dt) = (self.m, self.dt);
-        self.quad_state(&self.q, x, Some(lx));
+        self.quad_state(&self.q, self.diagonal[0], x, Some(lx));
         lx.iter_mut().for_each(|v| *v *= dt);
         for i in 0..m {
-            lu[i] = dt * linalg::dot(&self.r[i * m..(i + 1) * m], u);
+            lu[i] = dt * self.r_times(u, i);
         }
         for (h, q) in hess.xx.iter_mut().zip(&self.q) {
             *h = dt * q;
@@ -325,8 +349,53 @@ impl Cost for QuadraticCost {
         Ok(())
     }
     fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
-        self.quad_state(&self.qf, x, Some(vx));
+        self.quad_state(&self.qf, self.diagonal[2], x, Some(vx));
         vxx.copy_from_slice(&self.qf);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The O(n) diagonal path gives bit for bit what the full products give.
+    #[test]
+    fn diagonal_weights_take_the_short_path_with_the_same_numbers() {
+        let c = QuadraticCost::diagonal(
+            &[1.0, 0.0, 2.5],
+            &[0.1, 0.3],
+            &[10.0, 3.0, 0.5],
+            &[0.2, -1.0, 0.7],
+            0.01,
+        )
+        .unwrap();
+        assert_eq!(c.diagonal, [true, true, true]);
+        let mut full = c.clone();
+        full.diagonal = [false; 3];
+        let (x, u) = ([0.3, 1.7, -2.2], [0.4, -0.9]);
+        let derivs = |c: &QuadraticCost| {
+            let (mut lx, mut lu) = ([0.0; 3], [0.0; 2]);
+            let (mut xx, mut ux, mut uu) = ([0.0; 9], [0.0; 6], [0.0; 4]);
+            let hess = Hessians {
+                xx: &mut xx,
+                ux: &mut ux,
+                uu: &mut uu,
+            };
+            c.running_derivatives(&x, &u, 0, &mut lx, &mut lu, hess)
+                .unwrap();
+            let (mut vx, mut vxx) = ([0.0; 3], [0.0; 9]);
+            c.terminal_derivatives(&x, &mut vx, &mut vxx).unwrap();
+            let value = (c.running(&x, &u, 0).unwrap(), c.terminal(&x).unwrap());
+            (value, lx, lu, xx, uu, vx, vxx)
+        };
+        assert_eq!(derivs(&c), derivs(&full));
+        // ½ Σ q_i d_i² + ½ Σ r_i u_i², weighted by dt
+        let expect = 0.01 * (0.5 * (0.01 + 2.5 * 2.9f64.powi(2)) + 0.5 * (0.1 * 0.16 + 0.3 * 0.81));
+        assert!((derivs(&c).0 .0 - expect).abs() < 1e-15);
+        // a full weight is not taken for a diagonal one
+        let q = vec![1.0, 0.1, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0];
+        let dense = QuadraticCost::new(q.clone(), vec![1.0], q, vec![0.0; 3], 0.1).unwrap();
+        assert_eq!(dense.diagonal, [false, true, false]);
     }
 }
