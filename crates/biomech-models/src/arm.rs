@@ -234,6 +234,8 @@ pub(crate) struct ArmEval {
     pub(crate) minv: [f64; 4],
     /// `θ̈`.
     pub(crate) acc: [f64; 2],
+    /// `(sin θ2, cos θ2)`.
+    pub(crate) sc2: (f64, f64),
 }
 
 impl ArmCore {
@@ -249,7 +251,7 @@ impl ArmCore {
     /// `θ̈ = M⁻¹ (τ − C − B θ̇)` (eq. 27).
     #[inline]
     pub(crate) fn eval(&self, x: &[f64], tau: [f64; 2]) -> ArmEval {
-        let (c2, s2) = (x[1].cos(), x[1].sin());
+        let (s2, c2) = x[1].sin_cos();
         let (w1, w2) = (x[2], x[3]);
         let m11 = self.a1 + 2.0 * self.a2 * c2;
         let m12 = self.a3 + self.a2 * c2;
@@ -267,6 +269,7 @@ impl ArmCore {
                 minv[0] * h[0] + minv[1] * h[1],
                 minv[2] * h[0] + minv[3] * h[1],
             ],
+            sc2: (s2, c2),
         }
     }
 
@@ -275,7 +278,7 @@ impl ArmCore {
     /// left untouched (must be zeroed by the caller).
     #[inline]
     pub(crate) fn jacobian_rows(&self, x: &[f64], e: &ArmEval, fx: &mut [f64], n: usize) {
-        let (c2, s2) = (x[1].cos(), x[1].sin());
+        let (s2, c2) = e.sc2;
         let (w1, w2) = (x[2], x[3]);
         for j in 0..4 {
             fx[j] = 0.0;

@@ -39,6 +39,7 @@
 
 pub mod arm;
 pub mod error;
+mod fastmath;
 pub mod muscle;
 pub mod params;
 pub mod pendulum;

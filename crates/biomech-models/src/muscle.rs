@@ -8,6 +8,7 @@ use ilqr_core::{ContinuousDynamics, ModelResult};
 
 use crate::arm::{ArmCore, ArmParams};
 use crate::error::{check_len, finite, negative, non_negative, positive, BiomechError};
+use crate::fastmath;
 use crate::params::{array, number, Param};
 
 /// Number of muscle groups.
@@ -64,19 +65,6 @@ impl MomentArm {
         } else {
             self.a * theta + self.b / self.c * (self.c * theta).sin()
         }
-    }
-    /// `(r(θ), dr/dθ, ∫₀^θ r)` with one `sin_cos`.
-    #[inline]
-    fn eval(&self, theta: f64) -> (f64, f64, f64) {
-        if self.c == 0.0 {
-            return (self.a + self.b, 0.0, (self.a + self.b) * theta);
-        }
-        let (s, c) = (self.c * theta).sin_cos();
-        (
-            self.a + self.b * c,
-            -self.b * self.c * s,
-            self.a * theta + self.b / self.c * s,
-        )
     }
 }
 
@@ -282,27 +270,40 @@ impl TensionParams {
     }
 
     /// `(FV, ∂FV/∂l, ∂FV/∂v)`; at `v = 0` the shortening branch is used.
+    /// Both branches are written as selects of their parts (one division),
+    /// so that a loop over muscles has no branch.
+    #[inline(always)]
     fn fv_derivatives(&self, l: f64, v: f64) -> (f64, f64, f64) {
-        if v <= 0.0 {
-            let c = self.cv0 + self.cv1 * l;
-            let num = self.vmax - v;
-            let den = self.vmax + c * v;
-            let fv = num / den;
-            (
-                fv,
-                -num * self.cv1 * v / (den * den),
-                (-den - num * c) / (den * den),
-            )
+        let short = v <= 0.0;
+        // shortening: (vmax − v) / (vmax + c v), c = cv0 + cv1 l
+        let c = self.cv0 + self.cv1 * l;
+        // lengthening: (bv − d v) / (bv + v), d = av0 + av1 l + av2 l²
+        let d = self.av0 + self.av1 * l + self.av2 * l * l;
+        let num = if short {
+            self.vmax - v
         } else {
-            let d = self.av0 + self.av1 * l + self.av2 * l * l;
-            let num = self.bv - d * v;
-            let den = self.bv + v;
-            (
-                num / den,
-                -(self.av1 + 2.0 * self.av2 * l) * v / den,
-                (-d * den - num) / (den * den),
-            )
-        }
+            self.bv - d * v
+        };
+        let den = if short {
+            self.vmax + c * v
+        } else {
+            self.bv + v
+        };
+        let inv = 1.0 / den;
+        let fv = num * inv;
+        // ∂/∂l: −num cv1 v / den² resp. −(av1 + 2 av2 l) v / den
+        let fv_l = if short {
+            -num * self.cv1 * v * inv * inv
+        } else {
+            -(self.av1 + 2.0 * self.av2 * l) * v * inv
+        };
+        // ∂/∂v: (−den − num c) / den² resp. (−d den − num) / den²
+        let fv_v = if short {
+            (-den - num * c) * inv * inv
+        } else {
+            (-d * den - num) * inv * inv
+        };
+        (fv, fv_l, fv_v)
     }
 
     /// The unitless tension `T(a, l, v)`.
@@ -315,7 +316,7 @@ impl TensionParams {
     /// # Ok::<(), biomech_models::BiomechError>(())
     /// ```
     pub fn tension(&self, a: f64, l: f64, v: f64) -> Result<f64, BiomechError> {
-        Ok(self.eval(a, l, v, 0)?.t)
+        Ok(self.eval(a, l, v)?.t)
     }
 
     /// `T` and its partial derivatives. Conventions where the formula has
@@ -337,60 +338,140 @@ impl TensionParams {
         l: f64,
         v: f64,
     ) -> Result<TensionDerivatives, BiomechError> {
-        self.eval(a, l, v, 0)
+        self.eval(a, l, v)
     }
 
     #[inline]
-    pub(crate) fn eval(
+    pub(crate) fn eval(&self, a: f64, l: f64, v: f64) -> Result<TensionDerivatives, BiomechError> {
+        TensionConsts::new(self).eval(a, l, v)
+    }
+}
+
+/// [`TensionParams`] with the constants that the curves combine, computed
+/// once (per model, or per call of the public [`TensionParams`] methods).
+#[derive(Debug, Clone, Copy)]
+struct TensionConsts {
+    p: TensionParams,
+    /// `1 / af`.
+    inv_af: f64,
+    /// `1 / ω`.
+    inv_omega: f64,
+    /// `ρ β / ω`, the constant factor of `∂FL/∂l`.
+    fl_gain: f64,
+}
+
+impl TensionConsts {
+    fn new(p: &TensionParams) -> Self {
+        Self {
+            p: *p,
+            inv_af: 1.0 / p.af,
+            inv_omega: 1.0 / p.fl_omega,
+            fl_gain: p.fl_rho * p.fl_beta / p.fl_omega,
+        }
+    }
+
+    /// `T` and, if `D`, its partial derivatives (else they are 0) of `L`
+    /// muscles at once (lane `i` is muscle `i` in errors), with the
+    /// conventions and errors of [`TensionParams::tension_derivatives`].
+    /// Each step runs over all lanes, without branches, so that the
+    /// compiler can run the lanes side by side.
+    ///
+    /// With `s = a / (af Nf)`, `p = s^Nf = exp(Nf ln s)`, `e = exp(−p)`:
+    /// `A = 1 − e`, `∂A/∂a = e p Nf / a`, `∂A/∂l = e p (ln s − 1) dNf/dl`
+    /// (`dNf/dl = −nf1 / l²`). With `q = (l^β − 1) / ω`, `l^β = exp(β ln l)`,
+    /// `|q|^ρ = exp(ρ ln |q|)`: `FL = exp(−|q|^ρ)`,
+    /// `∂FL/∂l = −FL ρ |q|^(ρ−1) sign(q) β l^(β−1) / ω`.
+    /// `T = A (FL FV + FP)`: nine `exp`/`ln` per muscle.
+    #[inline(always)]
+    fn eval_all<const L: usize, const D: bool>(
         &self,
-        a: f64,
-        l: f64,
-        v: f64,
-        muscle: usize,
-    ) -> Result<TensionDerivatives, BiomechError> {
-        if l.is_nan() || l <= 0.0 {
-            return Err(BiomechError::NonPositiveLength { muscle, length: l });
+        a: &[f64; L],
+        l: &[f64; L],
+        v: &[f64; L],
+    ) -> Result<Tensions<L>, BiomechError> {
+        let p = &self.p;
+        let mut inv_l = [0.0; L];
+        let mut nf = [0.0; L];
+        for i in 0..L {
+            if l[i].is_nan() || l[i] <= 0.0 {
+                return Err(BiomechError::NonPositiveLength {
+                    muscle: i,
+                    length: l[i],
+                });
+            }
+            inv_l[i] = 1.0 / l[i];
+            nf[i] = p.nf0 + p.nf1 * (inv_l[i] - 1.0);
+            if nf[i].is_nan() || nf[i] <= 0.0 {
+                return Err(BiomechError::ExponentOutOfRange {
+                    muscle: i,
+                    length: l[i],
+                    nf: nf[i],
+                });
+            }
         }
-        let nf = self.nf(l);
-        if nf.is_nan() || nf <= 0.0 {
-            return Err(BiomechError::ExponentOutOfRange {
-                muscle,
-                length: l,
-                nf,
-            });
+        // lanes with a ≤ 0 (A = 0) compute with a = 1 and are masked below
+        let on: [bool; L] = std::array::from_fn(|i| a[i] > 0.0);
+        let a_on: [f64; L] = std::array::from_fn(|i| if on[i] { a[i] } else { 1.0 });
+        let ln_s = fastmath::ln_all::<L>(std::array::from_fn(|i| a_on[i] * self.inv_af / nf[i]));
+        let ln_l = fastmath::ln_all(*l);
+        let pw = fastmath::exp_all::<L>(std::array::from_fn(|i| nf[i] * ln_s[i]));
+        let lb = fastmath::exp_all::<L>(std::array::from_fn(|i| p.fl_beta * ln_l[i]));
+        let fp_e = fastmath::exp_all::<L>(std::array::from_fn(|i| p.fp_offset - p.fp_slope * l[i]));
+        let e = fastmath::exp_all::<L>(std::array::from_fn(|i| -pw[i]));
+        // force-length: q and |q|^ρ (0 at q = 0)
+        let q: [f64; L] = std::array::from_fn(|i| (lb[i] - 1.0) * self.inv_omega);
+        let qa: [f64; L] = std::array::from_fn(|i| q[i].abs());
+        let qa_on: [f64; L] = std::array::from_fn(|i| if qa[i] > 0.0 { qa[i] } else { 1.0 });
+        let ln_qa = fastmath::ln_all(qa_on);
+        let qr = fastmath::exp_all::<L>(std::array::from_fn(|i| p.fl_rho * ln_qa[i]));
+        let qr: [f64; L] = std::array::from_fn(|i| if qa[i] > 0.0 { qr[i] } else { 0.0 });
+        let fl = fastmath::exp_all::<L>(std::array::from_fn(|i| -qr[i]));
+        let mut out = Tensions {
+            t: [0.0; L],
+            t_a: [0.0; L],
+            t_l: [0.0; L],
+            t_v: [0.0; L],
+        };
+        for i in 0..L {
+            let act = if on[i] { 1.0 - e[i] } else { 0.0 };
+            let fp = p.fp_scale * fp_e[i];
+            let (fv, fv_l, fv_v) = p.fv_derivatives(l[i], v[i]);
+            let g = fl[i] * fv + fp;
+            out.t[i] = act * g;
+            if D {
+                let ep = if on[i] { e[i] * pw[i] } else { 0.0 };
+                let act_a = ep * nf[i] / a_on[i];
+                let act_l = ep * (ln_s[i] - 1.0) * (-p.nf1 * inv_l[i] * inv_l[i]);
+                // |q|^(ρ−1) = |q|^ρ / |q|
+                let qr1 = qr[i] / qa_on[i];
+                let fl_l = -fl[i] * self.fl_gain * qr1 * q[i].signum() * lb[i] * inv_l[i];
+                let fp_l = -p.fp_slope * fp;
+                out.t_a[i] = act_a * g;
+                out.t_l[i] = act_l * g + act * (fl_l * fv + fl[i] * fv_l + fp_l);
+                out.t_v[i] = act * fl[i] * fv_v;
+            }
         }
-        // activation-frequency curve A(a, l)
-        let (act, act_a, act_l) = if a > 0.0 {
-            let ln_s = (a / (self.af * nf)).ln();
-            let p = (nf * ln_s).exp();
-            let e = (-p).exp();
-            let dnf_dl = -self.nf1 / (l * l);
-            (1.0 - e, e * p * nf / a, e * p * (ln_s - 1.0) * dnf_dl)
-        } else {
-            (0.0, 0.0, 0.0)
-        };
-        // force-length
-        let lb = l.powf(self.fl_beta);
-        let q = (lb - 1.0) / self.fl_omega;
-        let qa = q.abs();
-        let qr1 = if qa > 0.0 {
-            qa.powf(self.fl_rho - 1.0)
-        } else {
-            0.0
-        };
-        let fl = (-(qa * qr1)).exp();
-        let fl_l = -fl * self.fl_rho * qr1 * q.signum() * self.fl_beta * lb / l / self.fl_omega;
-        let (fv, fv_l, fv_v) = self.fv_derivatives(l, v);
-        let fp = self.fp(l);
-        let fp_l = -self.fp_slope * fp;
-        let g = fl * fv + fp;
+        Ok(out)
+    }
+
+    /// [`TensionConsts::eval_all`] of one muscle.
+    fn eval(&self, a: f64, l: f64, v: f64) -> Result<TensionDerivatives, BiomechError> {
+        let t = self.eval_all::<1, true>(&[a], &[l], &[v])?;
         Ok(TensionDerivatives {
-            t: act * g,
-            t_a: act_a * g,
-            t_l: act_l * g + act * (fl_l * fv + fl * fv_l + fp_l),
-            t_v: act * fl * fv_v,
+            t: t.t[0],
+            t_a: t.t_a[0],
+            t_l: t.t_l[0],
+            t_v: t.t_v[0],
         })
     }
+}
+
+/// `T` and its partial derivatives of several muscles, lane by lane.
+struct Tensions<const L: usize> {
+    t: [f64; L],
+    t_a: [f64; L],
+    t_l: [f64; L],
+    t_v: [f64; L],
 }
 
 /// Muscle data of the 6-muscle arm: geometry, strength, operating ranges,
@@ -660,6 +741,35 @@ pub struct MuscleArm {
     offset: [f64; MUSCLES],
     /// Maximal forces specific_tension · PCSA_i.
     f0: [f64; MUSCLES],
+    /// f0_i k_i.
+    f0k: [f64; MUSCLES],
+    /// The tension curves' constants.
+    tension: TensionConsts,
+    /// Each moment arm's constants, `[muscle][joint]`.
+    terms: [[ArmTerm; 2]; MUSCLES],
+    /// The distinct `(joint, c)` with `c ≠ 0` among the moment arms: one
+    /// `sin_cos(c θ_joint)` each per state. Slot 0 stands for the constant
+    /// arms (`sin = 0`, `cos = 1`); slots `1..slots` are these.
+    waves: [(usize, f64); 2 * MUSCLES + 1],
+    /// Number of used slots of `waves` (at least 1).
+    slots: usize,
+}
+
+/// A moment arm `a + b cos(c θ)` as evaluated from `(s, co) = sin_cos(c θ)`
+/// (`(0, 1)` for a constant arm): `r = a + b co`, `dr/dθ = dr s`,
+/// excursion `ea θ + eb s`.
+#[derive(Debug, Clone, Copy)]
+struct ArmTerm {
+    a: f64,
+    b: f64,
+    /// `−b c`.
+    dr: f64,
+    /// `a`, or `a + b` for a constant arm.
+    ea: f64,
+    /// `b / c`, or 0 for a constant arm.
+    eb: f64,
+    /// Index into `MuscleArm::waves`.
+    slot: usize,
 }
 
 /// Per-muscle intermediate values at one state.
@@ -682,9 +792,51 @@ impl MuscleArm {
         let lo = muscles.excursions(muscles.joint_min);
         let mut offset = [0.0; MUSCLES];
         let mut f0 = [0.0; MUSCLES];
+        let mut f0k = [0.0; MUSCLES];
+        let mut waves = [(0, 0.0); 2 * MUSCLES + 1];
+        let mut slots = 1;
+        let blank = ArmTerm {
+            a: 0.0,
+            b: 0.0,
+            dr: 0.0,
+            ea: 0.0,
+            eb: 0.0,
+            slot: 0,
+        };
+        let mut terms = [[blank; 2]; MUSCLES];
         for i in 0..MUSCLES {
             offset[i] = muscles.length_at_min[i] - k[i] * lo[i];
             f0[i] = muscles.specific_tension * muscles.pcsa[i];
+            f0k[i] = f0[i] * k[i];
+            for (j, r) in muscles.moment_arms[i].iter().enumerate() {
+                terms[i][j] = if r.c == 0.0 {
+                    ArmTerm {
+                        a: r.a,
+                        b: r.b,
+                        dr: 0.0,
+                        ea: r.a + r.b,
+                        eb: 0.0,
+                        slot: 0,
+                    }
+                } else {
+                    let slot = match waves[1..slots].iter().position(|w| *w == (j, r.c)) {
+                        Some(s) => s + 1,
+                        None => {
+                            waves[slots] = (j, r.c);
+                            slots += 1;
+                            slots - 1
+                        }
+                    };
+                    ArmTerm {
+                        a: r.a,
+                        b: r.b,
+                        dr: -r.b * r.c,
+                        ea: r.a,
+                        eb: r.b / r.c,
+                        slot,
+                    }
+                };
+            }
         }
         Ok(Self {
             arm,
@@ -693,6 +845,11 @@ impl MuscleArm {
             k,
             offset,
             f0,
+            f0k,
+            tension: TensionConsts::new(&muscles.tension),
+            terms,
+            waves,
+            slots,
         })
     }
 
@@ -727,8 +884,10 @@ impl MuscleArm {
         l
     }
 
-    #[inline]
-    fn muscles(&self, x: &[f64]) -> Result<Muscles, BiomechError> {
+    /// The muscle quantities at `x`; the tension derivatives and `dr` only
+    /// if `D` (else 0).
+    #[inline(always)]
+    fn muscles<const D: bool>(&self, x: &[f64]) -> Result<Muscles, BiomechError> {
         let mut m = Muscles {
             r: [[0.0; 2]; MUSCLES],
             dr: [[0.0; 2]; MUSCLES],
@@ -743,22 +902,40 @@ impl MuscleArm {
             force: [0.0; MUSCLES],
             torque: [0.0; 2],
         };
+        let mut trig = [(0.0, 1.0); 2 * MUSCLES + 1];
+        for (t, &(j, c)) in trig[1..self.slots].iter_mut().zip(&self.waves[1..]) {
+            *t = (c * x[j]).sin_cos();
+        }
+        let mut act = [0.0; MUSCLES];
         for i in 0..MUSCLES {
             let mut exc = 0.0;
             let mut vel = 0.0;
             for j in 0..2 {
-                let (r, dr, e) = self.muscles.moment_arms[i][j].eval(x[j]);
+                let p = &self.terms[i][j];
+                let (s, co) = trig[p.slot];
+                let r = p.a + p.b * co;
                 m.r[i][j] = r;
-                m.dr[i][j] = dr;
-                exc += e;
+                if D {
+                    m.dr[i][j] = p.dr * s;
+                }
+                exc += p.ea * x[j] + p.eb * s;
                 vel += r * x[2 + j];
             }
-            let l = self.offset[i] + self.k[i] * exc;
-            let v = self.k[i] * vel;
-            m.length[i] = l;
-            m.velocity[i] = v;
-            m.t[i] = self.muscles.tension.eval(x[4 + i], l, v, i)?;
-            m.force[i] = self.f0[i] * m.t[i].t;
+            m.length[i] = self.offset[i] + self.k[i] * exc;
+            m.velocity[i] = self.k[i] * vel;
+            act[i] = x[4 + i];
+        }
+        let t = self
+            .tension
+            .eval_all::<MUSCLES, D>(&act, &m.length, &m.velocity)?;
+        for i in 0..MUSCLES {
+            m.t[i] = TensionDerivatives {
+                t: t.t[i],
+                t_a: t.t_a[i],
+                t_l: t.t_l[i],
+                t_v: t.t_v[i],
+            };
+            m.force[i] = self.f0[i] * t.t[i];
             m.torque[0] += m.r[i][0] * m.force[i];
             m.torque[1] += m.r[i][1] * m.force[i];
         }
@@ -768,7 +945,7 @@ impl MuscleArm {
     /// Muscle lengths, velocities, tensions, forces and torques at a state.
     pub fn muscle_state(&self, x: &[f64]) -> Result<MuscleState, BiomechError> {
         check_len("x", x, 10)?;
-        let m = self.muscles(x)?;
+        let m = self.muscles::<false>(x)?;
         let mut activation = [0.0; MUSCLES];
         let mut tension = [0.0; MUSCLES];
         for i in 0..MUSCLES {
@@ -834,7 +1011,7 @@ impl ContinuousDynamics for MuscleArm {
         MUSCLES
     }
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
-        let m = self.muscles(x)?;
+        let m = self.muscles::<false>(x)?;
         let e = self.core.eval(x, m.torque);
         xdot[0] = x[2];
         xdot[1] = x[3];
@@ -849,7 +1026,7 @@ impl ContinuousDynamics for MuscleArm {
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
         const N: usize = 10;
         const M: usize = MUSCLES;
-        let m = self.muscles(x)?;
+        let m = self.muscles::<true>(x)?;
         let e = self.core.eval(x, m.torque);
         fx.fill(0.0);
         fu.fill(0.0);
@@ -858,7 +1035,7 @@ impl ContinuousDynamics for MuscleArm {
         let mut dtau = [[0.0; N]; 2];
         for i in 0..M {
             let ti = &m.t[i];
-            let fk = self.f0[i] * self.k[i];
+            let fk = self.f0k[i];
             // ∂F_i/∂θ_k and ∂F_i/∂θ̇_k
             let mut df = [0.0; 4];
             for kk in 0..2 {

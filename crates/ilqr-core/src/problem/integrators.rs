@@ -80,13 +80,15 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        let n = x.len();
+        let (n, dt) = (x.len(), self.dt);
         self.system.jacobians(x, u, a, b)?;
-        a.iter_mut().for_each(|v| *v *= self.dt);
-        b.iter_mut().for_each(|v| *v *= self.dt);
+        // A = I + dt F_x, B = dt F_u, in one pass over each
         for i in 0..n {
-            a[i * n + i] += 1.0;
+            let row = &mut a[i * n..(i + 1) * n];
+            row.iter_mut().for_each(|v| *v *= dt);
+            row[i] += 1.0;
         }
+        b.iter_mut().for_each(|v| *v *= dt);
         Ok(())
     }
     fn second_derivatives(
