@@ -904,7 +904,7 @@ impl MuscleArm {
         };
         let mut trig = [(0.0, 1.0); 2 * MUSCLES + 1];
         for (t, &(j, c)) in trig[1..self.slots].iter_mut().zip(&self.waves[1..]) {
-            *t = (c * x[j]).sin_cos();
+            *t = fastmath::sin_cos(c * x[j]);
         }
         let mut act = [0.0; MUSCLES];
         for i in 0..MUSCLES {
