@@ -20,6 +20,22 @@ fn check_dt(dt: f64) -> Result<(), Error> {
     Ok(())
 }
 
+/// `v *= s`, four entries at a time (which the compiler turns into SIMD
+/// multiplies; the plain loop over a slice of unknown length ran one entry
+/// at a time).
+#[inline]
+fn scale(v: &mut [f64], s: f64) {
+    let mut chunks = v.chunks_exact_mut(4);
+    for c in &mut chunks {
+        for x in c {
+            *x *= s;
+        }
+    }
+    for x in chunks.into_remainder() {
+        *x *= s;
+    }
+}
+
 /// Explicit (forward) Euler, `f(x, u) = x + dt · F(x, u)`: the discretization
 /// the paper's problems use (see `docs/models.md`).
 ///
@@ -82,13 +98,12 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
     ) -> ModelResult<()> {
         let (n, dt) = (x.len(), self.dt);
         self.system.jacobians(x, u, a, b)?;
-        // A = I + dt F_x, B = dt F_u, in one pass over each
+        // A = I + dt F_x, B = dt F_u
+        scale(a, dt);
+        scale(b, dt);
         for i in 0..n {
-            let row = &mut a[i * n..(i + 1) * n];
-            row.iter_mut().for_each(|v| *v *= dt);
-            row[i] += 1.0;
+            a[i * n + i] += 1.0;
         }
-        b.iter_mut().for_each(|v| *v *= dt);
         Ok(())
     }
     fn second_derivatives(
