@@ -776,7 +776,7 @@ struct ArmTerm {
 struct Muscles {
     r: [[f64; 2]; MUSCLES],
     dr: [[f64; 2]; MUSCLES],
-    t: [TensionDerivatives; MUSCLES],
+    t: Tensions<MUSCLES>,
     length: [f64; MUSCLES],
     velocity: [f64; MUSCLES],
     force: [f64; MUSCLES],
@@ -888,20 +888,10 @@ impl MuscleArm {
     /// if `D` (else 0).
     #[inline(always)]
     fn muscles<const D: bool>(&self, x: &[f64]) -> Result<Muscles, BiomechError> {
-        let mut m = Muscles {
-            r: [[0.0; 2]; MUSCLES],
-            dr: [[0.0; 2]; MUSCLES],
-            t: [TensionDerivatives {
-                t: 0.0,
-                t_a: 0.0,
-                t_l: 0.0,
-                t_v: 0.0,
-            }; MUSCLES],
-            length: [0.0; MUSCLES],
-            velocity: [0.0; MUSCLES],
-            force: [0.0; MUSCLES],
-            torque: [0.0; 2],
-        };
+        let mut r = [[0.0; 2]; MUSCLES];
+        let mut dr = [[0.0; 2]; MUSCLES];
+        let mut length = [0.0; MUSCLES];
+        let mut velocity = [0.0; MUSCLES];
         let mut trig = [(0.0, 1.0); 2 * MUSCLES + 1];
         for (t, &(j, c)) in trig[1..self.slots].iter_mut().zip(&self.waves[1..]) {
             *t = fastmath::sin_cos(c * x[j]);
@@ -913,33 +903,37 @@ impl MuscleArm {
             for j in 0..2 {
                 let p = &self.terms[i][j];
                 let (s, co) = trig[p.slot];
-                let r = p.a + p.b * co;
-                m.r[i][j] = r;
+                let rij = p.a + p.b * co;
+                r[i][j] = rij;
                 if D {
-                    m.dr[i][j] = p.dr * s;
+                    dr[i][j] = p.dr * s;
                 }
                 exc += p.ea * x[j] + p.eb * s;
-                vel += r * x[2 + j];
+                vel += rij * x[2 + j];
             }
-            m.length[i] = self.offset[i] + self.k[i] * exc;
-            m.velocity[i] = self.k[i] * vel;
+            length[i] = self.offset[i] + self.k[i] * exc;
+            velocity[i] = self.k[i] * vel;
             act[i] = x[4 + i];
         }
         let t = self
             .tension
-            .eval_all::<MUSCLES, D>(&act, &m.length, &m.velocity)?;
+            .eval_all::<MUSCLES, D>(&act, &length, &velocity)?;
+        let mut force = [0.0; MUSCLES];
+        let mut torque = [0.0; 2];
         for i in 0..MUSCLES {
-            m.t[i] = TensionDerivatives {
-                t: t.t[i],
-                t_a: t.t_a[i],
-                t_l: t.t_l[i],
-                t_v: t.t_v[i],
-            };
-            m.force[i] = self.f0[i] * t.t[i];
-            m.torque[0] += m.r[i][0] * m.force[i];
-            m.torque[1] += m.r[i][1] * m.force[i];
+            force[i] = self.f0[i] * t.t[i];
+            torque[0] += r[i][0] * force[i];
+            torque[1] += r[i][1] * force[i];
         }
-        Ok(m)
+        Ok(Muscles {
+            r,
+            dr,
+            t,
+            length,
+            velocity,
+            force,
+            torque,
+        })
     }
 
     /// Muscle lengths, velocities, tensions, forces and torques at a state.
@@ -947,16 +941,12 @@ impl MuscleArm {
         check_len("x", x, 10)?;
         let m = self.muscles::<false>(x)?;
         let mut activation = [0.0; MUSCLES];
-        let mut tension = [0.0; MUSCLES];
-        for i in 0..MUSCLES {
-            activation[i] = x[4 + i];
-            tension[i] = m.t[i].t;
-        }
+        activation.copy_from_slice(&x[4..4 + MUSCLES]);
         Ok(MuscleState {
             length: m.length,
             velocity: m.velocity,
             activation,
-            tension,
+            tension: m.t.t,
             force: m.force,
             moment_arm: m.r,
             torque: m.torque,
@@ -1034,15 +1024,15 @@ impl ContinuousDynamics for MuscleArm {
         // ∂τ/∂z for z = (θ1, θ2, θ̇1, θ̇2, a1..a6): 2 × 10
         let mut dtau = [[0.0; N]; 2];
         for i in 0..M {
-            let ti = &m.t[i];
+            let (t_l, t_v) = (m.t.t_l[i], m.t.t_v[i]);
             let fk = self.f0k[i];
             // ∂F_i/∂θ_k and ∂F_i/∂θ̇_k
             let mut df = [0.0; 4];
             for kk in 0..2 {
-                df[kk] = fk * (ti.t_l * m.r[i][kk] + ti.t_v * m.dr[i][kk] * x[2 + kk]);
-                df[2 + kk] = fk * ti.t_v * m.r[i][kk];
+                df[kk] = fk * (t_l * m.r[i][kk] + t_v * m.dr[i][kk] * x[2 + kk]);
+                df[2 + kk] = fk * t_v * m.r[i][kk];
             }
-            let df_a = self.f0[i] * ti.t_a;
+            let df_a = self.f0[i] * m.t.t_a[i];
             for (j, row) in dtau.iter_mut().enumerate() {
                 let rij = m.r[i][j];
                 for (d, f) in row.iter_mut().zip(&df) {
