@@ -130,61 +130,9 @@ pub(crate) fn ln_all<const L: usize>(x: [f64; L]) -> [f64; L] {
     out
 }
 
-/// `(sin x, cos x)`, within 1 ulp of `f64::sin_cos` but for the absolute
-/// error of the reduction near the zeros (below 1e-16 · |x|), for
-/// `|x| ≤ 1e5` (fdlibm's algorithm: `x = n π/2 + r` with `|r| ≤ π/4` by a
-/// two-part reduction that keeps the tail of `r`, then its `sin` and `cos`
-/// kernels and the quadrant `n mod 4`); larger or non-finite `x` go to
-/// `f64::sin_cos`.
-#[inline(always)]
-pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
-    const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
-    // π/2 = PIO2_1 + PIO2_1T to 33 + 53 bits; PIO2_1 has 33 significant
-    // bits, so n PIO2_1 is exact for |n| < 2^20
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
-    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
-    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-    if x.is_nan() || x.abs() > 1e5 {
-        return x.sin_cos();
-    }
-    let t = x * INV_PIO2 + ROUND;
-    let nf = t - ROUND;
-    let n = t.to_bits().wrapping_sub(ROUND.to_bits()) & 3;
-    let r = x - nf * PIO2_1;
-    let w = nf * PIO2_1T;
-    let hi = r - w;
-    let lo = (r - hi) - w;
-    // fdlibm's __kernel_sin(hi, lo) and __kernel_cos(hi, lo)
-    let z = hi * hi;
-    let v = z * hi;
-    let rs = S2 + z * (S3 + z * S4) + z * (z * z) * (S5 + z * S6);
-    let sin = hi - ((z * (0.5 * lo - v * rs) - lo) - v * S1);
-    let rc = z * (C1 + z * (C2 + z * C3)) + (z * z) * (z * z) * (C4 + z * (C5 + z * C6));
-    let hz = 0.5 * z;
-    let wc = 1.0 - hz;
-    let cos = wc + (((1.0 - wc) - hz) + (z * rc - hi * lo));
-    match n {
-        0 => (sin, cos),
-        1 => (cos, -sin),
-        2 => (-sin, -cos),
-        _ => (-cos, sin),
-    }
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{exp, ln, sin_cos};
+    use super::{exp, ln};
 
     /// Distance in ulps between two finite numbers of the same sign.
     fn ulps(a: f64, b: f64) -> u64 {
@@ -244,33 +192,5 @@ mod tests {
         assert_eq!(ln(0.0), f64::NEG_INFINITY);
         assert_eq!(ln(f64::INFINITY), f64::INFINITY);
         assert_eq!(ln(1.0), 0.0);
-    }
-
-    #[test]
-    fn sin_cos_matches_std_to_rounding() {
-        let mut args: Vec<f64> = uniform(200_000, 15).map(|u| -8.0 + 16.0 * u).collect();
-        args.extend(uniform(100_000, 16).map(|u| -200.0 + 400.0 * u));
-        args.extend(uniform(10_000, 17).map(|u| -1e5 + 2e5 * u));
-        args.extend(uniform(10_000, 18).map(|u| 1e-9 * (u - 0.5)));
-        args.extend([
-            0.0,
-            -0.0,
-            1.0,
-            std::f64::consts::FRAC_PI_2,
-            std::f64::consts::PI,
-        ]);
-        for x in args {
-            let (s, c) = sin_cos(x);
-            let (ws, wc) = x.sin_cos();
-            // 1 ulp, or the reduction's absolute error near a zero
-            let close = |got: f64, want: f64| {
-                (got - want).abs() <= (want.abs() * f64::EPSILON).max(1e-16 * x.abs())
-            };
-            assert!(close(s, ws), "sin({x:e}) = {s:e}, std {ws:e}");
-            assert!(close(c, wc), "cos({x:e}) = {c:e}, std {wc:e}");
-        }
-        assert_eq!(sin_cos(1e6), 1e6f64.sin_cos());
-        let (s, c) = sin_cos(f64::NAN);
-        assert!(s.is_nan() && c.is_nan());
     }
 }

@@ -894,7 +894,7 @@ impl MuscleArm {
         let mut velocity = [0.0; MUSCLES];
         let mut trig = [(0.0, 1.0); 2 * MUSCLES + 1];
         for (t, &(j, c)) in trig[1..self.slots].iter_mut().zip(&self.waves[1..]) {
-            *t = fastmath::sin_cos(c * x[j]);
+            *t = (c * x[j]).sin_cos();
         }
         let mut act = [0.0; MUSCLES];
         for i in 0..MUSCLES {
