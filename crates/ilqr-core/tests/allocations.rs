@@ -152,3 +152,80 @@ fn a_second_solve_allocates_only_its_result() {
         assert_eq!(used, RESULT_BUFFERS, "{method} warm: {used} allocations");
     }
 }
+
+/// `x' = A x + B u + 0.05 sin(x)` with `n = 40` states and `m = 16`
+/// controls: large enough that the backward pass hands its products and its
+/// Cholesky solves to faer's blocked kernels, nonlinear enough that ILQR
+/// iterates.
+struct WideSine {
+    a: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl WideSine {
+    const N: usize = 40;
+    const M: usize = 16;
+    fn new() -> Self {
+        let (n, m) = (Self::N, Self::M);
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            a[i * n + i] = 0.98;
+            a[i * n + (i + 1) % n] = 0.05;
+        }
+        let b = (0..n * m)
+            .map(|k| 0.1 * (((k * 7919) % 23) as f64 / 11.0 - 1.0))
+            .collect();
+        Self { a, b }
+    }
+}
+
+impl ilqr_core::Dynamics for WideSine {
+    fn state_dim(&self) -> usize {
+        Self::N
+    }
+    fn control_dim(&self) -> usize {
+        Self::M
+    }
+    fn step(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        _k: usize,
+        next: &mut [f64],
+    ) -> ilqr_core::ModelResult<()> {
+        let (n, m) = (Self::N, Self::M);
+        for i in 0..n {
+            let ax: f64 = (0..n).map(|j| self.a[i * n + j] * x[j]).sum();
+            let bu: f64 = (0..m).map(|j| self.b[i * m + j] * u[j]).sum();
+            next[i] = ax + bu + 0.05 * x[i].sin();
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn no_allocation_per_iteration_at_sizes_that_use_faers_blocked_kernels() {
+    let (n, m) = (WideSine::N, WideSine::M);
+    let cost = QuadraticCost::diagonal(
+        &vec![1.0; n],
+        &vec![0.01; m],
+        &vec![10.0; n],
+        &vec![0.0; n],
+        0.01,
+    )
+    .unwrap();
+    let x0 = (0..n).map(|i| 2.0 * (i as f64 / n as f64) - 1.0).collect();
+    let problem = Problem::new(WideSine::new(), cost, x0, 20).unwrap();
+    for method in [Method::Ilqr, Method::IlqrPaper] {
+        let seen = counts(&problem, method);
+        assert!(
+            seen.len() >= 3,
+            "{method:?}: only {} iterations",
+            seen.len()
+        );
+        assert!(
+            seen[1..].iter().all(|&c| c == seen[1]),
+            "{method:?}: allocation counts {seen:?}"
+        );
+    }
+}

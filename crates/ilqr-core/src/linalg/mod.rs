@@ -13,6 +13,9 @@ pub(crate) mod banded;
 
 use faer::{Accum, MatMut, MatRef, Par};
 
+/// Smallest number of rows of a Cholesky solve handed to faer.
+pub(crate) const SOLVE_MIN_ROWS: usize = 16;
+
 /// Smallest product (in multiply–adds) handed to faer.
 pub(crate) const FAER_MIN_WORK: usize = 256;
 
@@ -142,8 +145,18 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// Solves `L Lᵀ X = B` in place for `B` of `m` rows and `ncols` columns
-/// (row-major), `L` from [`cholesky`]; row operations, so it vectorises.
+/// (row-major), `L` from [`cholesky`]: from [`SOLVE_MIN_ROWS`] rows up with
+/// faer's blocked triangular solves (allocation-free), below that with row
+/// operations, which vectorise.
 pub(crate) fn cholesky_solve_rows(l: &[f64], m: usize, b: &mut [f64], ncols: usize) {
+    if m >= SOLVE_MIN_ROWS {
+        use faer::linalg::triangular_solve as ts;
+        let lower = MatRef::from_row_major_slice(&l[..m * m], m, m);
+        let mut rhs = MatMut::from_row_major_slice_mut(&mut b[..m * ncols], m, ncols);
+        ts::solve_lower_triangular_in_place(lower, rhs.as_mut(), Par::Seq);
+        ts::solve_upper_triangular_in_place(lower.transpose(), rhs, Par::Seq);
+        return;
+    }
     for i in 0..m {
         let (done, rest) = b.split_at_mut(i * ncols);
         let row = &mut rest[..ncols];
