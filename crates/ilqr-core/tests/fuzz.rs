@@ -215,8 +215,12 @@ fn solve<D: Dynamics, C: Cost>(problem: &Problem<D, C>, u0: &[f64], method: Meth
         .unwrap()
         .solve(Some(u0), &options)
         .unwrap();
+    // a guard against hangs, not a speed test: the slowest case of the
+    // default seed (ODE, 300 iterations with finite-difference second
+    // derivatives) takes ≈ 3 s on a quiet machine and passed 10 s when the
+    // two cores ran four jobs
     assert!(
-        start.elapsed() < Duration::from_secs(10),
+        start.elapsed() < Duration::from_secs(60),
         "{method}: a small problem took {:?}",
         start.elapsed()
     );

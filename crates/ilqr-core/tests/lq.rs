@@ -22,6 +22,8 @@ fn ilqr_matches_dense_kkt_solve_in_one_iteration() {
         (6, 3, 100, false),
         (12, 6, 40, true),
         (12, 6, 100, false),
+        // m ≥ 16: the gains come from faer's blocked triangular solves
+        (20, 16, 20, true),
     ] {
         let lq = random_lq(&mut rng, n, m, horizon, tv);
         let problem = to_problem(&lq);

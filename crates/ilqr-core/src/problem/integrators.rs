@@ -109,18 +109,9 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        let (n, m) = (self.system.state_dim(), self.system.control_dim());
-        let knots = check_along(n, m, xs, us, a, b)?;
-        self.system.jacobians_along(xs, us, a, b)?;
-        for k in 0..knots {
-            euler_jacobians(
-                self.dt,
-                n,
-                &mut a[k * n * n..(k + 1) * n * n],
-                &mut b[k * n * m..(k + 1) * n * m],
-            );
-        }
-        Ok(())
+        continuous_along(&self.system, xs, us, a, b, |n, _, a, b| {
+            euler_jacobians(self.dt, n, a, b)
+        })
     }
     fn second_derivatives(
         &self,
@@ -138,6 +129,27 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
             self.system.second_derivatives(x, u, wd, out)
         })
     }
+}
+
+/// The system's Jacobians at every knot from one
+/// [`ContinuousDynamics::jacobians_along`] call, each knot's pair then turned
+/// into the discretization's by `finish(n, m, a_k, b_k)`.
+fn continuous_along<F: ContinuousDynamics>(
+    system: &F,
+    xs: &[f64],
+    us: &[f64],
+    a: &mut [f64],
+    b: &mut [f64],
+    mut finish: impl FnMut(usize, usize, &mut [f64], &mut [f64]),
+) -> ModelResult<()> {
+    let (n, m) = (system.state_dim(), system.control_dim());
+    let knots = check_along(n, m, xs, us, a, b)?;
+    system.jacobians_along(xs, us, a, b)?;
+    for k in 0..knots {
+        let ak = &mut a[k * n * n..(k + 1) * n * n];
+        finish(n, m, ak, &mut b[k * n * m..(k + 1) * n * m]);
+    }
+    Ok(())
 }
 
 /// `A = I + dt F_x`, `B = dt F_u` in place of `F_x` (n × n) and `F_u`.
@@ -381,18 +393,9 @@ impl<F: ContinuousDynamics> Dynamics for SemiImplicitEuler<F> {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        let (n, m) = (self.system.state_dim(), self.system.control_dim());
-        let knots = check_along(n, m, xs, us, a, b)?;
-        self.system.jacobians_along(xs, us, a, b)?;
-        for k in 0..knots {
-            self.finish_jacobians(
-                n,
-                m,
-                &mut a[k * n * n..(k + 1) * n * n],
-                &mut b[k * n * m..(k + 1) * n * m],
-            );
-        }
-        Ok(())
+        continuous_along(&self.system, xs, us, a, b, |n, m, a, b| {
+            self.finish_jacobians(n, m, a, b)
+        })
     }
     fn second_derivatives(
         &self,

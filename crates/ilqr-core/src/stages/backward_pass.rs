@@ -217,7 +217,7 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         linalg::add_matvec_t(&mut ws.vx, gain, &ws.tmp_m, m, n);
         linalg::add_matvec_t(&mut ws.vx, &ws.qux, ff, m, n);
         // V_xx = Q_xx + Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K = Q_xx + [K; Q_ux]ᵀ [W; K]
-        // with W = Q_uu K + Q_ux: one symmetric product (its lower triangle)
+        // with W = Q_uu K + Q_ux: one product instead of two, then symmetrized
         let mn = m * n;
         linalg::matmul(&mut ws.tmp_mn, &ws.quu, gain, m, m, n);
         for (w, q) in ws.tmp_mn.iter_mut().zip(&ws.qux) {
