@@ -9,24 +9,9 @@
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use ilqr::bench_problems::lq_problem;
+use ilqr::bench_problems::{lq_problem, parallel};
 use ilqr::core::{stages::IterationStages, Cost, Dynamics, Options, Parallel, Problem, Solver};
 use ilqr::models::problems::MuscleArmReach;
-
-/// The same problem with its dynamics behind `Parallel` (blocks of at least
-/// `min_knots` knots).
-fn parallel<D: Dynamics + Sync, C: Cost>(
-    p: &Problem<D, C>,
-    min_knots: usize,
-) -> Problem<Parallel<&D>, &C> {
-    Problem {
-        dynamics: Parallel::new(&p.dynamics).with_min_knots(min_knots),
-        cost: &p.cost,
-        x0: p.x0.clone(),
-        horizon: p.horizon,
-        bounds: p.bounds.clone(),
-    }
-}
 
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()

@@ -1,7 +1,7 @@
 //! Problems shared by the benches and the peer comparison
 //! (`benches/peers/`), defined once so that every solver solves the same one.
 
-use crate::core::{Error, LinearDynamics, Problem, QuadraticCost};
+use crate::core::{Cost, Dynamics, Error, LinearDynamics, Parallel, Problem, QuadraticCost};
 
 /// The LQ sizes (n, m, N) of the scaling bench and the peer comparison.
 pub const LQ_SIZES: [(usize, usize, usize); 7] = [
@@ -57,4 +57,27 @@ pub fn lq_problem(
         0.01,
     )?;
     Problem::new(dynamics, cost, values(3, n), horizon)
+}
+
+/// The same problem with its dynamics behind [`Parallel`] (blocks of at
+/// least `min_knots` knots), borrowing the original's dynamics and cost: how
+/// the rayon bench and tests compare parallel with sequential solves.
+///
+/// ```
+/// let p = ilqr::bench_problems::lq_problem(4, 2, 100).unwrap();
+/// let par = ilqr::bench_problems::parallel(&p, 10);
+/// assert_eq!(par.dynamics.min_knots(), 10);
+/// assert_eq!((par.horizon, &par.x0), (p.horizon, &p.x0));
+/// ```
+pub fn parallel<D: Dynamics + Sync, C: Cost>(
+    p: &Problem<D, C>,
+    min_knots: usize,
+) -> Problem<Parallel<&D>, &C> {
+    Problem {
+        dynamics: Parallel::new(&p.dynamics).with_min_knots(min_knots),
+        cost: &p.cost,
+        x0: p.x0.clone(),
+        horizon: p.horizon,
+        bounds: p.bounds.clone(),
+    }
 }

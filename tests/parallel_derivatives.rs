@@ -4,23 +4,10 @@
 //! evaluation counts stay per knot.
 
 use biomech_models::problems::{MuscleArmReach, PendulumSwingUp};
+use ilqr::bench_problems::parallel;
 use ilqr::core::{
-    solve, Cost, Dynamics, Integrator, ModelError, ModelResult, Options, Parallel, Problem,
-    Solution,
+    solve, Dynamics, Integrator, ModelError, ModelResult, Options, Parallel, Solution,
 };
-
-fn parallel<D: Dynamics + Sync, C: Cost>(
-    p: &Problem<D, C>,
-    min_knots: usize,
-) -> Problem<Parallel<&D>, &C> {
-    Problem {
-        dynamics: Parallel::new(&p.dynamics).with_min_knots(min_knots),
-        cost: &p.cost,
-        x0: p.x0.clone(),
-        horizon: p.horizon,
-        bounds: p.bounds.clone(),
-    }
-}
 
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()

@@ -49,10 +49,6 @@ pub(crate) struct Workspace {
     /// `V_xx A` (n × n) and `V_xx B` (n × m).
     pub vxx_a: Vec<f64>,
     pub vxx_b: Vec<f64>,
-    /// `[K; Q_ux]` and `[Q_uu K + Q_ux; K]` (2m × n each): the value
-    /// update `Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K` as one product.
-    pub stack_l: Vec<f64>,
-    pub stack_r: Vec<f64>,
     /// `−[Q_u Q_ux]` (m × (n + 1)), solved in place for `[k K]`.
     pub rhs: Vec<f64>,
     /// An m × n temporary (gain rows, `Q_uu K + Q_ux`).
@@ -136,8 +132,6 @@ impl Workspace {
             qux: z(m * n),
             vxx_a: z(n * n),
             vxx_b: z(n * m),
-            stack_l: z(2 * m * n),
-            stack_r: z(2 * m * n),
             rhs: z(m * (n + 1)),
             tmp_mn: z(m * n),
             tmp_m: z(m),

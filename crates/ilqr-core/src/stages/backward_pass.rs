@@ -216,19 +216,14 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         ws.vx.copy_from_slice(&ws.qx);
         linalg::add_matvec_t(&mut ws.vx, gain, &ws.tmp_m, m, n);
         linalg::add_matvec_t(&mut ws.vx, &ws.qux, ff, m, n);
-        // V_xx = Q_xx + Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K = Q_xx + [K; Q_ux]ᵀ [W; K]
-        // with W = Q_uu K + Q_ux: one product instead of two, then symmetrized
-        let mn = m * n;
+        // V_xx = Q_xx + Kᵀ (Q_uu K + Q_ux) + Q_uxᵀ K
         linalg::matmul(&mut ws.tmp_mn, &ws.quu, gain, m, m, n);
         for (w, q) in ws.tmp_mn.iter_mut().zip(&ws.qux) {
             *w += q;
         }
-        ws.stack_l[..mn].copy_from_slice(gain);
-        ws.stack_l[mn..].copy_from_slice(&ws.qux);
-        ws.stack_r[..mn].copy_from_slice(&ws.tmp_mn);
-        ws.stack_r[mn..].copy_from_slice(gain);
         ws.vxx.copy_from_slice(&ws.qxx);
-        linalg::add_matmul_tn(&mut ws.vxx, &ws.stack_l, &ws.stack_r, 2 * m, n, n);
+        linalg::add_matmul_tn(&mut ws.vxx, gain, &ws.tmp_mn, m, n, n);
+        linalg::add_matmul_tn(&mut ws.vxx, &ws.qux, gain, m, n, n);
         symmetrize(&mut ws.vxx, n);
     }
     let finite = linalg::all_finite;
