@@ -344,7 +344,9 @@ impl MuscleArmReach {
     /// Initial controls drawn i.i.d. uniform in `[u_min, u_max]` per muscle
     /// and time step from a generator seeded with `seed` (splitmix64), for
     /// the random starts of Fig. 4 and 5 **\[assumed\]**. The same seed gives
-    /// the same sequence on every platform.
+    /// the same sequence on every platform. It is sequence `i` of the core's
+    /// [`random_initial_controls`](ilqr_core::random_initial_controls) for
+    /// this problem drawn from `seed − i`.
     ///
     /// ```
     /// use biomech_models::MuscleArmReach;
@@ -353,35 +355,16 @@ impl MuscleArmReach {
     /// assert_eq!(u.len(), 300);
     /// assert!(u.iter().all(|v| (0.0..=1.0).contains(v)));
     /// assert_eq!(u, s.random_initial_controls(7));
+    /// let starts = ilqr_core::random_initial_controls(&s.problem()?, 3, 5, None)?;
+    /// assert_eq!(starts[2], u);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn random_initial_controls(&self, seed: u64) -> Vec<f64> {
         random_controls(MUSCLES * self.horizon, self.u_min, self.u_max, seed)
     }
 }
 
-/// `len` values drawn i.i.d. uniform in `[lo, hi)` from a splitmix64
-/// generator seeded with `seed`: the random initial controls of the
-/// convergence benchmark and of Figs. 4–5. The same seed gives the same
-/// sequence on every platform.
-///
-/// ```
-/// use biomech_models::problems::random_controls;
-/// let u = random_controls(100, -1.0, 1.0, 3);
-/// assert!(u.iter().all(|v| (-1.0..1.0).contains(v)));
-/// assert_eq!(u, random_controls(100, -1.0, 1.0, 3));
-/// assert_ne!(u, random_controls(100, -1.0, 1.0, 4));
-/// ```
-pub fn random_controls(len: usize, lo: f64, hi: f64, seed: u64) -> Vec<f64> {
-    let mut state = seed;
-    (0..len)
-        .map(|_| {
-            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            let unit = (z >> 11) as f64 / (1u64 << 53) as f64;
-            lo + (hi - lo) * unit
-        })
-        .collect()
-}
+/// The random initial controls of the convergence benchmark and of
+/// Figs. 4–5: `len` values i.i.d. uniform in `[lo, hi)`, splitmix64 seeded
+/// with `seed` (the core's generator, re-exported).
+pub use ilqr_core::batch::random_controls;

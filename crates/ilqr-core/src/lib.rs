@@ -41,6 +41,7 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod batch;
 mod driver;
 pub mod error;
 mod linalg;
@@ -54,6 +55,7 @@ mod solver;
 pub mod stages;
 mod workspace;
 
+pub use batch::{random_initial_controls, solve_batch, solve_many, Batch, Job};
 pub use error::{Error, ModelError, ModelResult};
 pub use options::{Method, Options};
 pub use problem::{

@@ -47,6 +47,20 @@ pub(crate) fn check(
     })
 }
 
+/// Checks that `floats` f64 values (`None`: the count overflowed) fit in
+/// the available memory; the error names the argument `what` that asked for
+/// them.
+pub(crate) fn check_values(what: &'static str, floats: Option<usize>) -> Result<(), Error> {
+    let reason = match (bytes(floats), available()) {
+        (None, _) => "asks for more values than can be addressed".to_string(),
+        (Some(need), Some(have)) if need > have => format!(
+            "asks for {need} bytes of values, but only {have} bytes of memory are available"
+        ),
+        _ => return Ok(()),
+    };
+    Err(Error::Invalid { what, reason })
+}
+
 /// `a · b + c` without overflow.
 pub(crate) fn mul_add(a: usize, b: usize, c: usize) -> Option<usize> {
     a.checked_mul(b)?.checked_add(c)
@@ -79,5 +93,20 @@ mod tests {
             }
         }
         assert!(check(Some(1000), 10, 2, 1).is_ok());
+    }
+
+    #[test]
+    fn too_many_values_name_the_argument() {
+        assert!(matches!(
+            check_values("count", None),
+            Err(Error::Invalid { what: "count", .. })
+        ));
+        if available().is_some() {
+            assert!(matches!(
+                check_values("count", Some(usize::MAX / 16)),
+                Err(Error::Invalid { what: "count", .. })
+            ));
+        }
+        assert!(check_values("count", Some(1000)).is_ok());
     }
 }
