@@ -19,6 +19,7 @@ and ``biomech-models``); this package only arranges the arguments.
 """
 
 from . import models, problems
+from ._batch import random_initial_controls, solve_many
 from ._ilqr import (
     ContinuousDynamics,
     Cost,
@@ -29,7 +30,7 @@ from ._ilqr import (
     build_profile,
 )
 from ._problem import Problem, Rollout
-from ._result import OptimizeResult
+from ._result import MultiStartResult, OptimizeResult
 from ._solve import METHODS, solve
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "Cost",
     "DiscreteDynamics",
     "LinearDynamics",
+    "MultiStartResult",
     "OptimizeResult",
     "Problem",
     "QuadraticCost",
@@ -46,5 +48,7 @@ __all__ = [
     "build_profile",
     "models",
     "problems",
+    "random_initial_controls",
     "solve",
+    "solve_many",
 ]

@@ -18,8 +18,10 @@ __all__ = [
     "MuscleArm",
     "Pendulum",
     "TorqueArm",
+    "random_initial_controls",
     "rollout",
     "solve",
+    "solve_many",
     "total_cost",
     "_testing",
     "__version__",
@@ -195,6 +197,27 @@ def total_cost(
     integrator: str | None = None,
     bounds: tuple[Any, Any] | None = None,
 ) -> float: ...
+def solve_many(
+    problems: list[tuple[Any, ...]],
+    jobs: list[tuple[int, ArrayLike | None]],
+    method: str = "ilqr",
+    max_iter: int | None = None,
+    tol: float | None = None,
+    options: dict[str, float] | None = None,
+    threads: int | None = None,
+) -> list[dict[str, Any]]: ...
+def random_initial_controls(
+    dynamics: Any,
+    objective: Any,
+    x0: ArrayLike,
+    horizon: int,
+    dt: float | None = None,
+    integrator: str | None = None,
+    bounds: tuple[Any, Any] | None = None,
+    count: int | None = None,
+    seed: int | None = None,
+    range: tuple[float, float] | None = None,
+) -> _F: ...
 def paper_problem(name: str) -> dict[str, Any]: ...
 
 # private: helpers for the package's tests (``_testing.reference_solve``), not

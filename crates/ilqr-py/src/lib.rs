@@ -23,6 +23,7 @@
 //! - **Classes** are frozen: a problem's parts are immutable values shared
 //!   by `Arc`, so several threads may solve with them at once.
 
+mod batch;
 mod callables;
 mod classes;
 mod convert;
@@ -37,6 +38,8 @@ use pyo3::prelude::*;
 mod _ilqr {
     use pyo3::prelude::*;
 
+    #[pymodule_export]
+    use crate::batch::{random_initial_controls, solve_many};
     #[pymodule_export]
     use crate::classes::{
         PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,

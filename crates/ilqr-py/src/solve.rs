@@ -176,7 +176,12 @@ pub(crate) fn build_problem<'py>(
 }
 
 /// A control sequence of shape (N, m), or (N,) when m is 1, flattened.
-fn controls(obj: &Bound<'_, PyAny>, what: &str, horizon: usize, m: usize) -> PyResult<Vec<f64>> {
+pub(crate) fn controls(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+    horizon: usize,
+    m: usize,
+) -> PyResult<Vec<f64>> {
     let d = dense(obj, what)?;
     match d.shape.as_slice() {
         [r, c] if *r == horizon && *c == m => Ok(d.data),
@@ -188,10 +193,53 @@ fn controls(obj: &Bound<'_, PyAny>, what: &str, horizon: usize, m: usize) -> PyR
     }
 }
 
+/// A solve's initial controls as given: `u_init` (N, m), else the
+/// problem's constant `initial_control`, else none (the solver's zeros).
+pub(crate) enum Start {
+    Controls(Vec<f64>),
+    Constant(Vec<f64>),
+    Default,
+}
+
+impl Start {
+    pub(crate) fn parse(
+        problem: &CoreProblem,
+        u_init: Option<&Bound<'_, PyAny>>,
+        initial_control: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let m = problem.control_dim();
+        if let Some(u) = u_init.filter(|u| !u.is_none()) {
+            return Ok(Start::Controls(controls(u, "u_init", problem.horizon, m)?));
+        }
+        match initial_control {
+            Some(c) if !c.is_none() => {
+                let c = vector_or_scalar(c, "initial_control", m)?;
+                if let Some(v) = c.iter().find(|v| !v.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "initial_control: must be finite, got {v}"
+                    )));
+                }
+                Ok(Start::Constant(c))
+            }
+            _ => Ok(Start::Default),
+        }
+    }
+
+    /// The controls; a constant is repeated over the horizon, which only a
+    /// solver that has accepted the horizon (its memory check) should ask.
+    pub(crate) fn controls(self, horizon: usize) -> Option<Vec<f64>> {
+        match self {
+            Start::Controls(u) => Some(u),
+            Start::Constant(c) => Some(c.repeat(horizon)),
+            Start::Default => None,
+        }
+    }
+}
+
 /// The solver options: `method`, then `max_iter`, `tol` (that is
 /// `cost_tol`) and the keyword options, each set by name through
 /// [`Options::set`] in this order.
-fn options(
+pub(crate) fn options(
     method: &str,
     max_iter: Option<&Bound<'_, PyAny>>,
     tol: Option<&Bound<'_, PyAny>>,
@@ -436,25 +484,7 @@ pub fn solve<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let dt = optional_real(dt, "dt")?;
     let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
-    let m = problem.control_dim();
-    let u0 = match u_init {
-        Some(u) if !u.is_none() => Some(controls(u, "u_init", problem.horizon, m)?),
-        _ => None,
-    };
-    // the problem's constant initial control, used when no u_init is given;
-    // repeated over the horizon only once the solver has accepted the horizon
-    let constant = match initial_control {
-        Some(c) if !c.is_none() && u0.is_none() => {
-            let c = vector_or_scalar(c, "initial_control", m)?;
-            if let Some(v) = c.iter().find(|v| !v.is_finite()) {
-                return Err(PyValueError::new_err(format!(
-                    "initial_control: must be finite, got {v}"
-                )));
-            }
-            Some(c)
-        }
-        _ => None,
-    };
+    let start = Start::parse(&problem, u_init, initial_control)?;
     let opts = self::options(method, max_iter, tol, options)?;
     let callback = match callback {
         Some(cb) if !cb.is_none() => {
@@ -475,10 +505,7 @@ pub fn solve<'py>(
     };
     let result = py.detach(|| {
         let mut solver = Solver::new(&problem)?;
-        let u0 = match constant {
-            Some(c) => Some(c.repeat(problem.horizon)),
-            None => u0,
-        };
+        let u0 = start.controls(problem.horizon);
         solver.solve_with_observer(u0.as_deref(), &opts, &mut observer)
     });
     if let Some(e) = observer.error.take() {
