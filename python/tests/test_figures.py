@@ -1,0 +1,42 @@
+"""The figure scripts (examples/figures) run at their tiny setting and write PNGs."""
+
+from __future__ import annotations
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("matplotlib")
+
+FIGURES = pathlib.Path(__file__).resolve().parents[2] / "examples" / "figures"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+SCRIPTS = {
+    "fig2.py": ["fig2a_torque_arm.png", "fig2b_muscle_arm.png", "fig2c_pendulum.png"],
+    "fig3.py": ["fig3_muscle_iterations.png"],
+}
+
+
+@pytest.mark.parametrize("script", sorted(SCRIPTS))
+def test_figure_script_writes_pngs(script: str, tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "figs"
+    proc = subprocess.run(
+        [sys.executable, str(FIGURES / script), "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(SCRIPTS[script])
+    for name in SCRIPTS[script]:
+        data = (out / name).read_bytes()
+        assert len(data) > 1000, name
+        assert data.startswith(PNG_MAGIC), name
+
+
+def test_every_script_is_tested() -> None:
+    scripts = {p.name for p in FIGURES.glob("fig*.py")}
+    assert scripts == set(SCRIPTS), "add the new script and its PNGs to SCRIPTS"
