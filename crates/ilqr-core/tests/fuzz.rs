@@ -9,7 +9,9 @@
 //! exactly; gains are finite; success only when the projected gradient
 //! test holds (checked here independently, from `Problem::gradient`) and,
 //! on LQ problems, only at the reference optimum; non-finite derivatives
-//! end `non_finite`.
+//! end `non_finite`; a batch (`solve_many` on two threads) gives exactly
+//! the one-by-one solutions, and its converged starts agree on a convex
+//! problem's optimum.
 //!
 //! `FUZZ_CASES` sets the cases per property, each solved by every method
 //! (default 2 000, what CI runs; `scripts/fuzz` runs 20 000).
@@ -25,8 +27,8 @@ use common::{
     NanJacobian, Rng,
 };
 use ilqr_core::{
-    Bounds, ContinuousDynamics, Cost, Dynamics, Euler, Method, ModelResult, Options, Problem,
-    QuadraticCost, Solution, Solver, Status,
+    random_initial_controls, solve_many, Batch, Bounds, ContinuousDynamics, Cost, Dynamics, Euler,
+    Method, ModelResult, Options, Problem, QuadraticCost, Solution, Solver, Status,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
@@ -63,6 +65,11 @@ fn report(property: &'static str) {
 /// A runner with a fixed seed (`FUZZ_SEED`, default 0), so that a run is
 /// reproducible and CI tests the same cases every time.
 fn runner() -> TestRunner {
+    runner_of(cases())
+}
+
+/// [`runner`] with `cases` cases.
+fn runner_of(cases: u32) -> TestRunner {
     let seed: u64 = std::env::var("FUZZ_SEED")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -70,7 +77,7 @@ fn runner() -> TestRunner {
     let mut bytes = [0u8; 32];
     bytes[..8].copy_from_slice(&seed.to_le_bytes());
     let config = Config {
-        cases: cases(),
+        cases,
         failure_persistence: None,
         ..Config::default()
     };
@@ -321,6 +328,73 @@ fn lq_problems_match_the_dense_references() {
         })
         .unwrap();
     report("lq");
+}
+
+/// Batches: random LQ problems (bounded or not) from seeded random starts
+/// through `solve_many` on two threads give exactly the one-by-one
+/// solutions, every one keeps the properties above, and on these convex
+/// problems every converged start is at the one optimum (the summary's
+/// `within` says so). A tenth of the cases of the other properties.
+#[test]
+fn batches_equal_their_solves_and_agree_on_the_lq_optimum() {
+    let strategy = (
+        any::<u64>(),
+        1usize..=4,
+        1usize..=3,
+        1usize..=8,
+        any::<bool>(),
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    runner_of(cases().div_ceil(10))
+        .run(&strategy, |(seed, n, m, horizon, bounded)| {
+            let (lq, _, bounds) = lq_case(seed, n, m, horizon, bounded);
+            let mut problem = to_problem(&lq);
+            if let Some(b) = &bounds {
+                problem = problem.with_bounds(b.clone()).unwrap();
+            }
+            let starts = random_initial_controls(&problem, 4, seed, Some((-1.0, 1.0))).unwrap();
+            for method in [Method::Ilqr, Method::Ddp, Method::Cgd] {
+                let options = Options {
+                    method,
+                    max_iter: 300,
+                    ..Options::default()
+                };
+                let batch = pool.install(|| solve_many(&problem, &starts, &options).unwrap());
+                for (u0, sol) in starts.iter().zip(&batch.solutions) {
+                    count("batch", method, sol.status);
+                    let alone = solve(&problem, u0, method);
+                    check(
+                        sol.controls == alone.controls
+                            && sol.cost.to_bits() == alone.cost.to_bits()
+                            && (sol.iterations, sol.status) == (alone.iterations, alone.status),
+                        || format!("{method}: the batch's solution differs from the solve's"),
+                    )?;
+                    properties(&problem, u0, method, sol, None)?;
+                }
+                let converged: Vec<usize> = (0..starts.len())
+                    .filter(|&i| batch.solutions[i].status.is_converged())
+                    .collect();
+                let within = Batch {
+                    solutions: converged
+                        .iter()
+                        .map(|&i| batch.solutions[i].clone())
+                        .collect(),
+                }
+                .within(1e-6);
+                check(within.iter().all(|&w| w), || {
+                    format!(
+                        "{method}: converged starts of a convex problem disagree: {:?}",
+                        batch.costs()
+                    )
+                })?;
+            }
+            Ok(())
+        })
+        .unwrap();
+    report("batch");
 }
 
 /// `ẋ_i = Σ_j a_ij sin(x_j) + b_ij tanh(u_j) + c_i x_i u_{i mod m}`: smooth,
