@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import pathlib
 import subprocess
 import sys
@@ -16,6 +17,8 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 SCRIPTS = {
     "fig2.py": ["fig2a_torque_arm.png", "fig2b_muscle_arm.png", "fig2c_pendulum.png"],
     "fig3.py": ["fig3_muscle_iterations.png"],
+    "fig4.py": ["fig4_muscle_cost_vs_iteration.png"],
+    "fig5.py": ["fig5_muscle_random_starts.png", "fig5_muscle_random_starts.json"],
 }
 
 
@@ -32,6 +35,9 @@ def test_figure_script_writes_pngs(script: str, tmp_path: pathlib.Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(SCRIPTS[script])
     for name in SCRIPTS[script]:
+        if name.endswith(".json"):
+            json.loads((out / name).read_text())
+            continue
         data = (out / name).read_bytes()
         assert len(data) > 1000, name
         assert data.startswith(PNG_MAGIC), name
