@@ -188,6 +188,9 @@ CTRL_C = textwrap.dedent(
     """
     import os, signal, sys, threading, time
     import ilqr
+    # Python's handler even if the test runs where SIGINT is ignored (a
+    # background job of a non-interactive shell inherits it ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     p = ilqr.problems.muscle_arm_reach(horizon=2000)
     starts = ilqr.random_initial_controls(p, 4, seed=0)
     def interrupt():

@@ -69,6 +69,9 @@ CTRL_C = textwrap.dedent(
     """
     import os, signal, sys, threading, time
     import ilqr
+    # Python's handler even if the test runs where SIGINT is ignored (a
+    # background job of a non-interactive shell inherits it ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     p = ilqr.problems.muscle_arm_reach(horizon=3000)
     def interrupt():
         time.sleep(0.5)
