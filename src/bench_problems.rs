@@ -79,5 +79,6 @@ pub fn parallel<D: Dynamics + Sync, C: Cost>(
         x0: p.x0.clone(),
         horizon: p.horizon,
         bounds: p.bounds.clone(),
+        noise: p.noise.clone(),
     }
 }

@@ -61,6 +61,7 @@ fn parallel_linearisation_allocates_nothing_per_iteration() {
         x0: problem.x0.clone(),
         horizon: problem.horizon,
         bounds: problem.bounds.clone(),
+        noise: None,
     };
     let parallel = Problem {
         dynamics: Parallel::new(&problem.dynamics).with_min_knots(1),
@@ -68,6 +69,7 @@ fn parallel_linearisation_allocates_nothing_per_iteration() {
         x0: problem.x0.clone(),
         horizon: problem.horizon,
         bounds: problem.bounds.clone(),
+        noise: None,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)

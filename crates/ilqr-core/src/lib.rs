@@ -59,8 +59,9 @@ pub use batch::{random_initial_controls, solve_batch, solve_many, Batch, Job};
 pub use error::{Error, ModelError, ModelResult};
 pub use options::{Method, Options};
 pub use problem::{
-    Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians, Integrator,
-    LinearDynamics, Parallel, Problem, QuadraticCost, Rk4, Rollout, SemiImplicitEuler,
+    AdditiveNoise, Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians,
+    Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost, Rk4, Rollout,
+    SemiImplicitEuler, SignalDependentNoise,
 };
 pub use solution::{
     Evaluations, Field, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,

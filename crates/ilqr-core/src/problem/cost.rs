@@ -147,7 +147,7 @@ fn check_symmetric(what: &'static str, a: &[f64], n: usize) -> Result<(), Error>
     Ok(())
 }
 
-fn check_psd(what: &'static str, a: &[f64], n: usize) -> Result<(), Error> {
+pub(crate) fn check_psd(what: &'static str, a: &[f64], n: usize) -> Result<(), Error> {
     check_symmetric(what, a, n)?;
     if n == 0 {
         return Ok(());

@@ -10,6 +10,7 @@ pub mod dynamics;
 pub(crate) mod finite_diff;
 pub mod integrators;
 pub mod linear;
+pub mod noise;
 pub mod parallel;
 
 pub use bounds::Bounds;
@@ -17,7 +18,10 @@ pub use cost::{Cost, QuadraticCost};
 pub use dynamics::{ContinuousDynamics, Dynamics, Hessians};
 pub use integrators::{Discretized, Euler, Integrator, Rk4, SemiImplicitEuler};
 pub use linear::LinearDynamics;
+pub use noise::{AdditiveNoise, Noise, SignalDependentNoise};
 pub use parallel::Parallel;
+
+use std::sync::Arc;
 
 use crate::error::{check_finite, check_len, Error};
 use crate::stages::forward_pass::rollout;
@@ -48,7 +52,7 @@ use counted::Counted;
 /// let rollout = problem.rollout(&vec![0.0; 20]).unwrap();
 /// assert!((rollout.cost - 0.5).abs() < 1e-15);
 /// ```
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct Problem<D, C> {
     /// The discrete dynamics.
     pub dynamics: D,
@@ -60,6 +64,29 @@ pub struct Problem<D, C> {
     pub horizon: usize,
     /// Optional control bounds.
     pub bounds: Option<Bounds>,
+    /// Optional noise: what the stochastic method (iLQG, to come) plans
+    /// for and closed-loop simulation draws; the deterministic methods
+    /// ignore it.
+    pub noise: Option<Arc<dyn Noise>>,
+}
+
+impl<D: std::fmt::Debug, C: std::fmt::Debug> std::fmt::Debug for Problem<D, C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Problem")
+            .field("dynamics", &self.dynamics)
+            .field("cost", &self.cost)
+            .field("x0", &self.x0)
+            .field("horizon", &self.horizon)
+            .field("bounds", &self.bounds)
+            .field(
+                "noise",
+                &self
+                    .noise
+                    .as_ref()
+                    .map(|w| format!("{} channels", w.channels())),
+            )
+            .finish()
+    }
 }
 
 /// States and total cost of an open-loop rollout.
@@ -80,6 +107,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             x0,
             horizon,
             bounds: None,
+            noise: None,
         };
         p.validate()?;
         Ok(p)
@@ -88,6 +116,20 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     /// The same problem with control bounds.
     pub fn with_bounds(mut self, bounds: Bounds) -> Result<Self, Error> {
         self.bounds = Some(bounds);
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// The same problem with noise (see [`noise`]): what
+    /// the stochastic method (iLQG, to come) plans for and closed-loop
+    /// simulation draws.
+    pub fn with_noise(self, noise: impl Noise + 'static) -> Result<Self, Error> {
+        self.with_shared_noise(Arc::new(noise))
+    }
+
+    /// [`Problem::with_noise`] with a noise model shared with other problems.
+    pub fn with_shared_noise(mut self, noise: Arc<dyn Noise>) -> Result<Self, Error> {
+        self.noise = Some(noise);
         self.validate()?;
         Ok(self)
     }
@@ -120,6 +162,9 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
         check_finite("x0", &self.x0)?;
         if let Some(b) = &self.bounds {
             check_len("bounds.lower", b.lower(), m)?;
+        }
+        if let Some(w) = &self.noise {
+            noise::check_noise(w.as_ref(), n, m)?;
         }
         Ok(())
     }
@@ -213,6 +258,7 @@ impl<'a, D, C> From<&'a Problem<D, C>> for Problem<&'a D, &'a C> {
             x0: p.x0.clone(),
             horizon: p.horizon,
             bounds: p.bounds.clone(),
+            noise: p.noise.clone(),
         }
     }
 }
