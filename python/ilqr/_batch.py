@@ -45,6 +45,43 @@ def _batch_args(problem: Problem) -> tuple[Any, ...]:
     return (*problem._args(), problem.initial_control)
 
 
+def _jobs(
+    problems: Problem | Sequence[Problem], u_inits: Any
+) -> tuple[list[Problem], list[tuple[int, Any]]]:
+    """The problems and the jobs ``(problem index, u_init or None)`` of a
+    batch, as :func:`solve_many` reads its arguments (also ``ilqr.dask``'s)."""
+    jobs: list[tuple[int, Any]]
+    if isinstance(problems, Problem):
+        if u_inits is None:
+            raise TypeError(
+                "u_inits: needed to solve one problem many times (e.g. "
+                "ilqr.random_initial_controls(problem, count, seed)); to solve many "
+                "problems pass a list of problems"
+            )
+        if isinstance(u_inits, np.ndarray) and u_inits.ndim < 2:
+            raise ValueError(
+                f"u_inits: expected an array (S, N, m) or a sequence of (N, m) arrays, "
+                f"got shape {u_inits.shape}"
+            )
+        jobs = [(0, u) for u in u_inits]
+        plist = [problems]
+    else:
+        plist = list(problems)
+        for i, p in enumerate(plist):
+            if not isinstance(p, Problem):
+                raise TypeError(f"problems[{i}]: expected ilqr.Problem, got {type(p).__name__}")
+        if u_inits is None:
+            jobs = [(i, None) for i in range(len(plist))]
+        else:
+            starts = list(u_inits)
+            if len(starts) != len(plist):
+                raise ValueError(
+                    f"u_inits: expected one entry per problem ({len(plist)}), got {len(starts)}"
+                )
+            jobs = list(enumerate(starts))
+    return plist, jobs
+
+
 def solve_many(
     problems: Problem | Sequence[Problem],
     u_inits: Any = None,
@@ -87,35 +124,7 @@ def solve_many(
     """
     if not isinstance(method, str):
         raise TypeError(f"method: expected a string, got {type(method).__name__}")
-    jobs: list[tuple[int, Any]]
-    if isinstance(problems, Problem):
-        if u_inits is None:
-            raise TypeError(
-                "u_inits: needed to solve one problem many times (e.g. "
-                "ilqr.random_initial_controls(problem, count, seed)); to solve many "
-                "problems pass a list of problems"
-            )
-        if isinstance(u_inits, np.ndarray) and u_inits.ndim < 2:
-            raise ValueError(
-                f"u_inits: expected an array (S, N, m) or a sequence of (N, m) arrays, "
-                f"got shape {u_inits.shape}"
-            )
-        jobs = [(0, u) for u in u_inits]
-        plist = [problems]
-    else:
-        plist = list(problems)
-        for i, p in enumerate(plist):
-            if not isinstance(p, Problem):
-                raise TypeError(f"problems[{i}]: expected ilqr.Problem, got {type(p).__name__}")
-        if u_inits is None:
-            jobs = [(i, None) for i in range(len(plist))]
-        else:
-            starts = list(u_inits)
-            if len(starts) != len(plist):
-                raise ValueError(
-                    f"u_inits: expected one entry per problem ({len(plist)}), got {len(starts)}"
-                )
-            jobs = list(enumerate(starts))
+    plist, jobs = _jobs(problems, u_inits)
     wall = time.perf_counter()
     raw = _ilqr.solve_many(
         [_batch_args(p) for p in plist],
