@@ -20,6 +20,7 @@ per task is the cluster's overhead per task (the numbers of BENCHMARKS.md).
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import time
 from typing import Any, Callable
@@ -46,32 +47,59 @@ def compare(client: Client, starts_count: int, seed: int, repeat: int) -> None:
     starts = ilqr.random_initial_controls(p, starts_count, seed=seed)
     tiny = ilqr.problems.torque_arm_reach(horizon=1)
     tiny_starts = np.zeros((starts_count, 1, 2))
-    cases: list[tuple[str, int, Callable[[], Any]]] = [
-        ("serial: ilqr.solve in a loop", 1, lambda: [ilqr.solve(p, u) for u in starts]),
-        ("ilqr.solve_many, threads=1", 1, lambda: ilqr.solve_many(p, starts, threads=1)),
-        ("ilqr.solve_many, threads=2", 1, lambda: ilqr.solve_many(p, starts, threads=2)),
+    slots = sum(client.nthreads().values())
+    # the default chunks: about ilqr.dask.CHUNKS_PER_THREAD tasks per worker thread
+    size = math.ceil(starts_count / (ilqr.dask.CHUNKS_PER_THREAD * slots))
+    chunks = math.ceil(starts_count / size)
+    # label, the serial case it is measured against (None: itself one), tasks, run
+    cases: list[tuple[str, str | None, int, Callable[[], Any]]] = [
+        ("serial: ilqr.solve in a loop", None, 0, lambda: [ilqr.solve(p, u) for u in starts]),
+        ("ilqr.solve_many, threads=1", None, 0, lambda: ilqr.solve_many(p, starts, threads=1)),
         (
-            "ilqr.dask.solve_many, default chunks",
+            "ilqr.solve_many, threads=2",
+            "ilqr.solve_many, threads=1",
             0,
+            lambda: ilqr.solve_many(p, starts, threads=2),
+        ),
+        (
+            f"ilqr.dask.solve_many, {chunks} chunks",
+            "ilqr.solve_many, threads=1",
+            chunks,
             lambda: ilqr.dask.solve_many(client, p, starts),
         ),
         (
             "ilqr.dask.solve_many, chunk_size=1",
+            "ilqr.solve_many, threads=1",
             starts_count,
             lambda: ilqr.dask.solve_many(client, p, starts, chunk_size=1),
         ),
         (
+            "trivial solves, threads=1",
+            None,
+            0,
+            lambda: ilqr.solve_many(tiny, tiny_starts, threads=1, max_iter=1),
+        ),
+        (
             "trivial solves, dask, chunk_size=1",
+            "trivial solves, threads=1",
             starts_count,
             lambda: ilqr.dask.solve_many(client, tiny, tiny_starts, chunk_size=1, max_iter=1),
         ),
     ]
-    print(f"{starts_count} starts (seed {seed}), {repeat} runs each, wall time in seconds")
-    print(f"{'':40} {'min':>8} {'median':>8} {'per task':>10}")
-    for label, tasks, run in cases:
+    print(f"{starts_count} starts (seed {seed}), {repeat} runs each, wall time in seconds;")
+    print(f"ideal: the serial time / {slots} worker threads; overhead: (min - ideal) / tasks")
+    print(f"{'':38} {'min':>7} {'median':>7} {'ideal':>7} {'overhead/task':>14}")
+    best: dict[str, float] = {}
+    for label, serial, tasks, run in cases:
         t = timed(run, repeat)
-        per_task = f"{min(t) / tasks * 1e3:8.2f} ms" if tasks > 1 else ""
-        print(f"{label:40} {min(t):8.3f} {statistics.median(t):8.3f} {per_task:>10}")
+        best[label] = min(t)
+        row = f"{label:38} {min(t):7.3f} {statistics.median(t):7.3f}"
+        if serial is not None:
+            ideal = best[serial] / slots
+            row += f" {ideal:7.3f}"
+            if tasks:
+                row += f" {(min(t) - ideal) / tasks * 1e3:11.2f} ms"
+        print(row)
 
 
 def main() -> None:

@@ -44,7 +44,7 @@ __all__ = ["solve_many"]
 #: Default number of chunks per worker thread of the cluster: a few, so that
 #: a worker that drew quick solves takes another chunk while one with slow
 #: solves is still busy.
-CHUNKS_PER_THREAD = 4
+CHUNKS_PER_THREAD = 8
 
 
 def solve_many(
@@ -67,7 +67,7 @@ def solve_many(
     (only the ``time`` fields differ), in the order of the jobs.
 
     ``chunk_size`` is the number of jobs per task (default: the jobs split
-    into about four tasks per worker thread of the cluster at the time of
+    into about eight tasks per worker thread of the cluster at the time of
     the call; give it for a cluster that is still scaling up). ``threads``
     is the number of threads of each task's :func:`ilqr.solve_many` (default
     1: one solve per Dask worker thread; the solves release the GIL, so a
@@ -89,9 +89,11 @@ def solve_many(
     >>> from distributed import Client, LocalCluster
     >>> p = ilqr.problems.muscle_arm_reach()
     >>> starts = ilqr.random_initial_controls(p, 100, seed=0)
-    >>> with LocalCluster(n_workers=2, threads_per_worker=1) as cluster, Client(cluster) as client:
-    ...     batch = ilqr.dask.solve_many(client, p, starts)  # doctest: +SKIP
-    >>> batch.costs == ilqr.solve_many(p, starts).costs  # doctest: +SKIP
+    >>> cluster = LocalCluster(n_workers=2, threads_per_worker=1)  # doctest: +SKIP
+    >>> with cluster, Client(cluster) as client:  # doctest: +SKIP
+    ...     batch = ilqr.dask.solve_many(client, p, starts)
+    >>> bool((batch.costs == ilqr.solve_many(p, starts).costs).all())  # doctest: +SKIP
+    True
     """
     wall = time.perf_counter()
     if not isinstance(method, str):

@@ -89,6 +89,10 @@ def test_exceptions_reach_the_caller_as_themselves(client):
         ilqr_dask.solve_many(client, p, bad, chunk_size=2)
     if sys.version_info >= (3, 11):
         assert "jobs 2..3" in info.value.__notes__[0]
+    # two failing chunks: the first one's exception, whichever finished first
+    bad = [starts[0], starts[1][:-2], starts[2], starts[3], starts[4][:-1]]
+    with pytest.raises(ValueError, match=r"u_inits\[1\].*\(8, 6\)"):
+        ilqr_dask.solve_many(client, p, bad, chunk_size=2)
 
     # an exception of a Python callable (a closure: Dask pickles it by value)
     def f(x, u):
