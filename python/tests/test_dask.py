@@ -1,7 +1,8 @@
 """ilqr.dask.solve_many on a LocalCluster of 2 worker processes: the batch
 gives exactly what ilqr.solve_many gives on the same inputs, in order, for
 many starts of one problem and for a sweep of problems; exceptions of the
-workers reach the caller as themselves; `import ilqr` does not import Dask."""
+workers reach the caller as themselves; `import ilqr` does not import Dask,
+and ilqr.dask without it names the extra to install."""
 
 from __future__ import annotations
 
@@ -117,3 +118,8 @@ def test_import_ilqr_does_not_import_dask():
     code = "import sys, ilqr; print(sorted({'dask', 'distributed'} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+    # without distributed, ilqr.dask names the extra
+    code = "import sys; sys.modules['distributed'] = None; import ilqr.dask"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode != 0 and "ImportError" in out.stderr
+    assert "pip install 'ilqr[dask]'" in out.stderr
