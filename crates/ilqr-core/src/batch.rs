@@ -18,7 +18,7 @@ use crate::solver::Solver;
 
 /// Unit values i.i.d. uniform in `[0, 1)` from a splitmix64 generator
 /// seeded with `seed` (the top 53 bits of each output).
-fn splitmix_units(seed: u64) -> impl Iterator<Item = f64> {
+pub(crate) fn splitmix_units(seed: u64) -> impl Iterator<Item = f64> {
     let mut state = seed;
     std::iter::repeat_with(move || {
         state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
