@@ -17,7 +17,7 @@ fn bench_problem<D: Dynamics, C: Cost>(
     group.sample_size(10);
     group.warm_up_time(Duration::from_millis(500));
     group.measurement_time(Duration::from_secs(2));
-    for method in Method::ALL {
+    for method in Method::DETERMINISTIC {
         let options = Options {
             method,
             max_iter: 3000,

@@ -12,8 +12,9 @@ class OptimizeResult(dict[str, Any]):
 
     Keys: ``x`` (N + 1, n) states, ``u`` (N, m) controls, ``K`` (N, m, n)
     feedback gains and ``k`` (N, m) feedforward terms (the local feedback law is
-    ``u[t] + K[t] (x - x[t])``), ``cost``, ``cost_history`` (before the first
-    iteration and after each), ``nit``, ``success``, ``status`` (a name of
+    ``u[t] + K[t] (x - x[t])``), ``cost``, ``expected_cost`` (``method="ilqg"``: the
+    expected cost of the noisy closed loop under ``K``; None for the deterministic
+    methods), ``cost_history`` (before the first iteration and after each), ``nit``, ``success``, ``status`` (a name of
     ``ilqr._ilqr.STATUSES``, such as ``"converged_cost"``), ``message``,
     ``method``, ``gradient_norm``, ``time`` (seconds), ``nfev``/``njev``/``nhev``
     (dynamics, Jacobian and second-derivative evaluations), ``evaluations`` (all

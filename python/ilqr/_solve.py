@@ -9,7 +9,7 @@ from ._problem import Problem
 from ._result import OptimizeResult
 
 #: The names of the methods ``solve`` accepts, from the Rust core (``Method::ALL``):
-#: ``("ode", "cgd", "ddp", "ilqr", "ilqr-paper")``.
+#: ``("ode", "cgd", "ddp", "ilqr", "ilqr-paper", "ilqg")``.
 METHODS: tuple[str, ...] = _ilqr.METHODS
 
 
@@ -32,7 +32,10 @@ def solve(
     (differential dynamic programming: ILQR plus the second-order dynamics
     terms), ``"cgd"`` (conjugate gradient descent on the controls) or ``"ode"``
     (the Maximum Principle's boundary-value problem solved by Newton's method);
-    the last two are the paper's baselines. Another name raises ValueError.
+    the last two are the paper's baselines; or ``"ilqg"`` (iterative LQG:
+    ILQR planning for the problem's noise, with the result's
+    ``expected_cost`` the expected cost of the noisy closed loop; without
+    noise it is ILQR). Another name raises ValueError.
     ``max_iter`` defaults to 200; ``tol`` is the relative cost-change tolerance
     ``cost_tol`` (default 1e-12; giving both ``tol`` and ``cost_tol`` raises
     TypeError). Other solver options as keywords:

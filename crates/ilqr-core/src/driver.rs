@@ -94,6 +94,11 @@ pub(crate) struct Direction {
     pub regularization: f64,
     /// Why no direction exists, if none does.
     pub failure: Option<Status>,
+    /// The current iterate's objective, re-evaluated by a method whose
+    /// objective moves with its direction (iLQG's expected cost, whose
+    /// noise share uses the new backward pass): the cost the step and the
+    /// stopping rule then start from.
+    pub cost: Option<f64>,
 }
 
 impl Direction {
@@ -104,6 +109,7 @@ impl Direction {
             predicted: None,
             regularization: 0.0,
             failure: None,
+            cost: None,
         }
     }
 }
@@ -165,6 +171,9 @@ pub(crate) struct End {
     pub cost: f64,
     /// Projected gradient norm at the returned iterate.
     pub gradient_norm: f64,
+    /// Its expected cost under noise, for the method that plans for it
+    /// (iLQG; `cost` is then the deterministic cost).
+    pub expected_cost: Option<f64>,
 }
 
 /// The one stopping rule of every method. Its tests, in order:
@@ -331,6 +340,9 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         let (direction, t_direction) = cx.timed(|cx| method.direction(cx, cost));
         let direction = direction?;
         gradient_norm = direction.gradient_norm;
+        if let Some(c) = direction.cost {
+            cost = c;
+        }
         let progress = Progress {
             iterations,
             cost,
@@ -379,6 +391,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         status,
         cost,
         gradient_norm,
+        expected_cost: None,
     };
     let mut end = method.finish(cx, end)?;
     // `finish` leaves the returned iterate's derivatives in the workspace

@@ -251,7 +251,13 @@ pub struct Solution {
     pub feedforward: Vec<f64>,
     /// Final total cost.
     pub cost: f64,
-    /// Cost before the first iteration and after each one.
+    /// The expected cost of the noisy closed loop under the returned gains,
+    /// for [`Method::Ilqg`] (the cost plus the noise's share, `½ Σ_k Σᵢ cᵢᵀ
+    /// S_{k+1} cᵢ`); `None` for the deterministic methods.
+    pub expected_cost: Option<f64>,
+    /// Cost before the first iteration and after each one (for
+    /// [`Method::Ilqg`] with noise: its expected cost, each measured with
+    /// the backward pass of its iteration).
     pub cost_history: Vec<f64>,
     /// Number of iterations.
     pub iterations: usize,

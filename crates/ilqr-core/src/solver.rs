@@ -148,6 +148,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             problem.control_dim(),
             problem.horizon,
             problem.bounds.as_ref(),
+            problem.noise.as_ref().map_or(0, |w| w.channels()),
         )?;
         Ok(Self {
             problem,
@@ -283,6 +284,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 status,
                 cost,
                 gradient_norm: f64::NAN,
+                expected_cost: None,
             };
             (end, 0, None)
         } else {
@@ -309,6 +311,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             gains: ws.gains.clone(),
             feedforward: ws.ff.clone(),
             cost: end.cost,
+            expected_cost: end.expected_cost,
             cost_history: log.history,
             iterations,
             status: end.status,

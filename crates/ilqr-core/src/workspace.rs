@@ -73,29 +73,88 @@ pub(crate) struct Workspace {
     /// The box of the control step `δu` at one knot.
     pub du_lo: Vec<f64>,
     pub du_hi: Vec<f64>,
+    /// iLQG's noise along the nominal (empty without noise): p channels,
+    /// `cᵢ` (N · p · n) and `Cᵢ` (N · p · n · m) of the linearised noise,
+    /// `V_xx` of the step after each knot (N · n²) for the expected-cost
+    /// merit, and one knot's directions (`h`, `g`) and their control
+    /// derivatives.
+    pub noise: NoiseBuffers,
+}
+
+/// iLQG's buffers ([`Workspace::noise`]).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct NoiseBuffers {
+    pub p: usize,
+    pub c: Vec<f64>,
+    pub cu: Vec<f64>,
+    pub s_next: Vec<f64>,
+    pub h: Vec<f64>,
+    pub g: Vec<f64>,
+    pub hu: Vec<f64>,
+    pub gu: Vec<f64>,
+    /// `V_xx cᵢ` (n) and `V_xx Cᵢ` (n × m) at one knot.
+    pub vc: Vec<f64>,
+    /// The gradient of the cost alone (N · m), to which the merit's
+    /// gradient adds the noise's.
+    pub grad_j: Vec<f64>,
+    pub vcu: Vec<f64>,
+    /// `½ Σ_k Σᵢ cᵢᵀ V_xx cᵢ` of the last backward pass: the noise's share
+    /// of the expected cost.
+    pub cost: f64,
+}
+
+impl NoiseBuffers {
+    fn new(n: usize, m: usize, knots: usize, p: usize) -> Self {
+        if p == 0 {
+            return Self::default();
+        }
+        let z = |len: usize| vec![0.0; len];
+        Self {
+            p,
+            c: z(knots * p * n),
+            cu: z(knots * p * n * m),
+            s_next: z(knots * n * n),
+            h: z(p * n),
+            g: z(p * m),
+            hu: z(p * n * m),
+            gu: z(p * m * m),
+            vc: z(n),
+            vcu: z(n * m),
+            grad_j: z(knots * m),
+            cost: 0.0,
+        }
+    }
 }
 
 impl Workspace {
     /// The f64 values of a workspace and of the result of a solve
     /// (trajectories, gains), `None` if the count overflows.
-    fn floats(n: usize, m: usize, horizon: usize) -> Option<usize> {
-        let per_knot = (2 * n * n + 4 * n * m + m * m + 4 * n + 8 * m).checked_add(4 * n)?;
+    fn floats(n: usize, m: usize, horizon: usize, p: usize) -> Option<usize> {
+        let noise = p
+            .checked_mul(n)?
+            .checked_mul(m + 1)?
+            .checked_add(n * n + m)?;
+        let per_knot = (2 * n * n + 4 * n * m + m * m + 4 * n + 8 * m)
+            .checked_add(4 * n)?
+            .checked_add(noise)?;
         crate::memory::mul_add(horizon.checked_add(1)?, per_knot, 16 * (n + m) * (n + m))
     }
 
-    /// A workspace for `horizon` steps of `n` states and `m` controls, after
-    /// checking that it (and the result of a solve) fits in memory.
+    /// A workspace for `horizon` steps of `n` states and `m` controls (and
+    /// `p` noise channels, 0 without noise), after checking that it (and
+    /// the result of a solve) fits in memory.
     pub(crate) fn new(
         n: usize,
         m: usize,
         horizon: usize,
         bounds: Option<&Bounds>,
+        p: usize,
     ) -> Result<Self, crate::Error> {
-        crate::memory::check(Self::floats(n, m, horizon), horizon, n, m)?;
-        Ok(Self::sized(n, m, horizon, bounds))
+        crate::memory::check(Self::floats(n, m, horizon, p), horizon, n, m)?;
+        Ok(Self::sized(n, m, horizon, bounds, p))
     }
 
-    fn sized(n: usize, m: usize, horizon: usize, bounds: Option<&Bounds>) -> Self {
+    fn sized(n: usize, m: usize, horizon: usize, bounds: Option<&Bounds>, p: usize) -> Self {
         let z = |len: usize| vec![0.0; len];
         let (lower, upper) = match bounds {
             Some(b) => (b.lower().to_vec(), b.upper().to_vec()),
@@ -148,6 +207,7 @@ impl Workspace {
             bounded,
             du_lo: z(m),
             du_hi: z(m),
+            noise: NoiseBuffers::new(n, m, knots, p),
         }
     }
 

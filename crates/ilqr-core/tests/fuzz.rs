@@ -11,7 +11,8 @@
 //! on LQ problems, only at the reference optimum; non-finite derivatives
 //! end `non_finite`; a batch (`solve_many` on two threads) gives exactly
 //! the one-by-one solutions, and its converged starts agree on a convex
-//! problem's optimum.
+//! problem's optimum; iLQG with control-multiplicative noise converges to
+//! the closed form's controls and gains.
 //!
 //! `FUZZ_CASES` sets the cases per property, each solved by every method
 //! (default 2 000, what CI runs; `scripts/fuzz` runs 20 000).
@@ -23,12 +24,13 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use common::{
-    box_qp_reference_per_component, dense_reference, random_lq, rel_err, to_problem, Lq,
-    NanJacobian, Rng,
+    box_qp_reference_per_component, dense_reference, multiplicative_noise_reference, random_lq,
+    rel_err, to_problem, Lq, NanJacobian, Rng,
 };
 use ilqr_core::{
     random_initial_controls, solve_many, Batch, Bounds, ContinuousDynamics, Cost, Dynamics, Euler,
-    Method, ModelResult, Options, Problem, QuadraticCost, Solution, Solver, Status,
+    Method, ModelResult, Options, Problem, QuadraticCost, SignalDependentNoise, Solution, Solver,
+    Status,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
@@ -395,6 +397,66 @@ fn batches_equal_their_solves_and_agree_on_the_lq_optimum() {
         })
         .unwrap();
     report("batch");
+}
+
+/// iLQG on random LQ problems with control-multiplicative noise (`u' = u
+/// (1 + σ ξ)`, random σ up to 1.5) and on the same problems bounded:
+/// unbounded, it converges to the closed form's controls and gains (the
+/// augmented-R optimum); bounded, every property above holds for its
+/// deterministic cost except that the cost may rise (it trades cost for
+/// less noise), and its expected cost is never below the cost. A tenth of
+/// the cases of the other properties.
+#[test]
+fn ilqg_with_multiplicative_noise_matches_the_closed_form() {
+    let strategy = (
+        any::<u64>(),
+        1usize..=4,
+        1usize..=3,
+        1usize..=8,
+        any::<bool>(),
+    );
+    runner_of(cases().div_ceil(10))
+        .run(&strategy, |(seed, n, m, horizon, bounded)| {
+            let (lq, u0, bounds) = lq_case(seed, n, m, horizon, bounded);
+            let sigma = Rng::new(seed ^ 0x5eed).vec(m, 0.0, 1.5);
+            let noise = SignalDependentNoise::new(&sigma, n).unwrap();
+            let mut problem = to_problem(&lq).with_noise(noise).unwrap();
+            if let Some(b) = &bounds {
+                problem = problem.with_bounds(b.clone()).unwrap();
+            }
+            let sol = solve(&problem, &u0, Method::Ilqg);
+            count("ilqg", Method::Ilqg, sol.status);
+            let expected = sol.expected_cost.unwrap_or(f64::NAN);
+            check(expected >= sol.cost * (1.0 - 1e-12), || {
+                format!("expected cost {expected} below the cost {}", sol.cost)
+            })?;
+            check(linalg_finite(&sol.gains), || "non-finite gains".into())?;
+            if let Some(b) = &bounds {
+                for (i, u) in sol.controls.iter().enumerate() {
+                    let j = i % m;
+                    check(b.lower()[j] <= *u && *u <= b.upper()[j], || {
+                        format!("u[{i}] = {u} outside the bounds")
+                    })?;
+                }
+            } else {
+                let (u, l, _) = multiplicative_noise_reference(&lq, &sigma);
+                let (eu, el) = (
+                    rel_err(&sol.controls, u.as_slice()),
+                    rel_err(&sol.gains, &l),
+                );
+                // success only at the reference optimum; and it succeeds
+                check(sol.status.is_converged() && eu < 1e-6 && el < 1e-6, || {
+                    format!("{:?}: u error {eu:e}, gain error {el:e}", sol.status)
+                })?;
+            }
+            Ok(())
+        })
+        .unwrap();
+    report("ilqg");
+}
+
+fn linalg_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
 }
 
 /// `ẋ_i = Σ_j a_ij sin(x_j) + b_ij tanh(u_j) + c_i x_i u_{i mod m}`: smooth,

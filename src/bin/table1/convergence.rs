@@ -46,7 +46,7 @@ fn solve_runs<D: Dynamics, C: Cost>(
 ) -> Result<Vec<Vec<Run>>, ilqr::core::Error> {
     let mut solver = Solver::new(problem)?;
     let mut runs = Vec::new();
-    for method in Method::ALL {
+    for method in Method::DETERMINISTIC {
         let opts = Options {
             method,
             ..base.clone()
@@ -111,7 +111,7 @@ fn report(name: &str, runs: &[Vec<Run>]) {
         "own 1e-6",
         "best basin"
     );
-    for (method, per_start) in Method::ALL.iter().zip(runs) {
+    for (method, per_start) in Method::DETERMINISTIC.iter().zip(runs) {
         let default = &per_start[0];
         let reach: Vec<String> = TOLERANCES
             .iter()

@@ -166,7 +166,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut tables = Vec::new();
     for (name, _) in PAPER {
         let mut rows = Vec::new();
-        for method in Method::ALL {
+        for method in Method::DETERMINISTIC {
             let row = match name {
                 "torque arm" => run(
                     &torque.problem()?,

@@ -1,7 +1,9 @@
 //! ILQR, and DDP, which adds second-order dynamics terms to the same
 //! backward pass: linearise along the nominal (eq. 3), run the backward
 //! pass (eq. 13–18) with adaptive regularisation, line-search the forward
-//! pass on the nonlinear system, repeat.
+//! pass on the nonlinear system, repeat. iLQG is ILQR with the problem's
+//! noise in the backward pass and its expected cost as the objective
+//! ([`crate::stages::noise`]).
 
 use crate::driver::{Context, Direction, End, Step};
 use crate::error::Error;
@@ -10,6 +12,7 @@ use crate::problem::{Cost, Dynamics};
 use crate::solution::Status;
 use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Expected, Regularized};
 use crate::stages::forward_pass::line_search;
+use crate::stages::noise::{linearize_noise, noise_gradient};
 use crate::stages::regularization::Regularization;
 
 /// ILQR (Gauss–Newton expansion, switching to the second-order one near a
@@ -30,10 +33,14 @@ pub(crate) struct Ilqr {
     stale: bool,
     gradient_norm: f64,
     expected: Expected,
+    /// iLQG: plan for the problem's noise (if it has any).
+    stochastic: bool,
+    /// The nominal's own cost `J` (iLQG's objective adds the noise's share).
+    deterministic: f64,
 }
 
 impl Ilqr {
-    pub(crate) fn new(expansion: Expansion) -> Self {
+    pub(crate) fn new(expansion: Expansion, stochastic: bool) -> Self {
         Self {
             expansion,
             current: expansion,
@@ -42,7 +49,14 @@ impl Ilqr {
             stale: true,
             gradient_norm: f64::NAN,
             expected: Expected { dv1: 0.0, dv2: 0.0 },
+            stochastic,
+            deterministic: f64::NAN,
         }
+    }
+
+    /// The noise iLQG plans for: the problem's, if this is iLQG.
+    fn noise<'a, D, C>(&self, cx: &Context<'_, 'a, D, C>) -> Option<&'a dyn crate::problem::Noise> {
+        cx.p.noise.filter(|_| self.stochastic)
     }
 }
 
@@ -62,6 +76,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
         // a fresh ILQR solve tests its first step (a warm start keeps μ)
         self.test_first = self.expansion == Expansion::GaussNewton && !keep_regularization;
         self.stale = true;
+        self.deterministic = cost;
         Ok(cost)
     }
 
@@ -70,8 +85,15 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
     /// solve stops here. The Gauss–Newton expansion turns second-order
     /// once the gradient is below `second_order_below` of its reference.
     fn direction(&mut self, cx: &mut Context<'_, '_, D, C>, _: f64) -> Result<Direction, Error> {
+        let noise = self.noise(cx);
         if self.stale {
             self.gradient_norm = cx.linearize()?;
+            if let Some(w) = noise {
+                if self.gradient_norm.is_finite() {
+                    linearize_noise(w, cx.ws)?;
+                }
+                cx.ws.noise.grad_j.copy_from_slice(&cx.ws.grad);
+            }
             self.stale = false;
         }
         // the solve's scale, fixed by its first linearisation
@@ -85,13 +107,23 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
                 self.current = Expansion::SecondOrder;
             }
         }
-        let expected = regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.current)?;
+        let expected =
+            regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.current, noise.is_some())?;
         let mut dir = Direction::at(self.gradient_norm);
         dir.regularization = self.reg.mu;
         match expected {
             Regularized::Done(e) => {
                 self.expected = e;
                 dir.predicted = Some(e.reduction(1.0));
+                if noise.is_some() && self.gradient_norm.is_finite() {
+                    // the objective with this backward pass's S: its value
+                    // and gradient at the nominal
+                    let grad_j = std::mem::take(&mut cx.ws.noise.grad_j);
+                    noise_gradient(cx.ws, &grad_j);
+                    cx.ws.noise.grad_j = grad_j;
+                    dir.gradient_norm = crate::stages::linearize::projected_norm(cx.ws);
+                    dir.cost = Some(self.deterministic + cx.ws.noise.cost);
+                }
             }
             Regularized::Indefinite => dir.failure = Some(Status::NoDescent),
             Regularized::NonFinite => dir.failure = Some(Status::NonFinite),
@@ -104,7 +136,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
     /// ILQR solve is also rejected (and μ raised) if its actual reduction is
     /// below `first_step_ratio` of the predicted one.
     fn step(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64) -> Result<Step, Error> {
-        let search = line_search(cx.p, cx.ws, cost, self.expected, cx.opts)?;
+        let search = line_search(cx.p, cx.ws, cost, self.expected, cx.opts, self.noise(cx))?;
         if std::mem::take(&mut self.test_first) && search.alpha.is_some() {
             let ratio = (cost - search.cost) / search.expected;
             if ratio < cx.opts.first_step_ratio {
@@ -118,6 +150,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
                 std::mem::swap(&mut cx.ws.us, &mut cx.ws.us_new);
                 self.reg.decrease();
                 self.stale = true;
+                self.deterministic = search.deterministic;
                 Step::accepted(search.cost, alpha, search.expected)
             }
             None if search.unbounded => {
@@ -134,7 +167,16 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
     /// backward pass (an observer stopped the solve).
     fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, mut end: End) -> Result<End, Error> {
         if self.stale {
-            end.gradient_norm = self.direction(cx, end.cost)?.gradient_norm;
+            let dir = self.direction(cx, end.cost)?;
+            end.gradient_norm = dir.gradient_norm;
+            if let Some(c) = dir.cost {
+                end.cost = c;
+            }
+        }
+        if self.noise(cx).is_some() {
+            // the objective was the expected cost; the cost is J's
+            end.expected_cost = Some(end.cost);
+            end.cost = self.deterministic;
         }
         Ok(end)
     }

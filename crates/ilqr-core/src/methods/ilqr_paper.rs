@@ -27,6 +27,7 @@ const PAPER: BackwardConfig = BackwardConfig {
     mu: 0.0,
     expansion: Expansion::GaussNewton,
     use_bounds: false,
+    noise: false,
 };
 
 /// The paper's ILQR, keeping the best iterate seen.

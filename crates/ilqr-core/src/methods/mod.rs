@@ -58,12 +58,35 @@ pub enum Method {
     /// states and costates, the controls eliminated by pointwise
     /// minimisation of the Hamiltonian, solved by a damped Newton method.
     Ode,
+    /// Iterative LQG (Todorov & Li 2005): ILQR planning for the problem's
+    /// [noise](crate::problem::noise) — the backward pass adds the
+    /// linearised noise's terms (`Q_u += Σᵢ Cᵢᵀ S cᵢ`, `Q_uu += Σᵢ Cᵢᵀ S
+    /// Cᵢ`), and the line search and the stopping rule measure the
+    /// expected cost of the noisy closed loop (the cost plus `½ Σᵢ cᵢᵀ S
+    /// cᵢ` per step), reported as [`Solution::expected_cost`]. With
+    /// signal-dependent noise this is an extra, state-dependent control
+    /// penalty, and the gains differ from ILQR's; without noise it is ILQR
+    /// exactly.
+    ///
+    /// [`Solution::expected_cost`]: crate::Solution::expected_cost
+    Ilqg,
 }
 
 impl Method {
     /// Every method, in the order of the paper's Table 1 (ODE, CGD, DDP,
-    /// ILQR), then the paper's literal ILQR.
-    pub const ALL: [Method; 5] = [
+    /// ILQR), then the paper's literal ILQR, then iLQG.
+    pub const ALL: [Method; 6] = [
+        Method::Ode,
+        Method::Cgd,
+        Method::Ddp,
+        Method::Ilqr,
+        Method::IlqrPaper,
+        Method::Ilqg,
+    ];
+
+    /// The deterministic methods the paper compares (Table 1) and its
+    /// literal ILQR: [`Method::ALL`] without iLQG.
+    pub const DETERMINISTIC: [Method; 5] = [
         Method::Ode,
         Method::Cgd,
         Method::Ddp,
@@ -79,6 +102,7 @@ impl Method {
             Method::Ddp => "ddp",
             Method::Cgd => "cgd",
             Method::Ode => "ode",
+            Method::Ilqg => "ilqg",
         }
     }
 }
@@ -151,15 +175,16 @@ pub(crate) fn build<D: Dynamics, C: Cost>(
     let (n, m, knots) = (ws.n, ws.m, ws.horizon);
     // f64 values of the method's own buffers, per knot
     let per_knot = match method {
-        Method::Ilqr | Method::Ddp => 0,
+        Method::Ilqr | Method::Ddp | Method::Ilqg => 0,
         Method::IlqrPaper => n + m,
         Method::Cgd => n + 5 * m,
         Method::Ode => 18 * n * n + 12 * n + 2 * n * n + 5 * n * m + m,
     };
     crate::memory::check(crate::memory::mul_add(knots + 1, per_knot, 0), knots, n, m)?;
     Ok(match method {
-        Method::Ilqr => Box::new(ilqr::Ilqr::new(Expansion::GaussNewton)),
-        Method::Ddp => Box::new(ilqr::Ilqr::new(Expansion::SecondOrder)),
+        Method::Ilqr => Box::new(ilqr::Ilqr::new(Expansion::GaussNewton, false)),
+        Method::Ddp => Box::new(ilqr::Ilqr::new(Expansion::SecondOrder, false)),
+        Method::Ilqg => Box::new(ilqr::Ilqr::new(Expansion::GaussNewton, true)),
         Method::IlqrPaper => Box::new(ilqr_paper::IlqrPaper::new(ws)),
         Method::Cgd => Box::new(cgd::Cgd::new(ws)),
         Method::Ode => Box::new(ode::Ode::new(ws)),

@@ -16,6 +16,9 @@ pub(crate) struct Counted<'p, D, C> {
     pub x0: &'p [f64],
     /// The number of steps N.
     pub horizon: usize,
+    /// The problem's noise, if any (not counted: only iLQG and simulation
+    /// call it).
+    pub noise: Option<&'p dyn crate::problem::Noise>,
     // one cell per counter: a call costs one load and one store
     dynamics_calls: Cell<usize>,
     jacobian_calls: Cell<usize>,
@@ -35,6 +38,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
             cost: &problem.cost,
             x0: &problem.x0,
             horizon: problem.horizon,
+            noise: problem.noise.as_deref(),
             dynamics_calls: Cell::new(0),
             jacobian_calls: Cell::new(0),
             second_calls: Cell::new(0),

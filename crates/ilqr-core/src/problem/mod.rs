@@ -64,7 +64,7 @@ pub struct Problem<D, C> {
     pub horizon: usize,
     /// Optional control bounds.
     pub bounds: Option<Bounds>,
-    /// Optional noise: what the stochastic method (iLQG, to come) plans
+    /// Optional noise: what [`Method::Ilqg`](crate::Method::Ilqg) plans
     /// for and closed-loop simulation draws; the deterministic methods
     /// ignore it.
     pub noise: Option<Arc<dyn Noise>>,
@@ -121,7 +121,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
     }
 
     /// The same problem with noise (see [`noise`]): what
-    /// the stochastic method (iLQG, to come) plans for and closed-loop
+    /// [`Method::Ilqg`](crate::Method::Ilqg) plans for and closed-loop
     /// simulation draws.
     pub fn with_noise(self, noise: impl Noise + 'static) -> Result<Self, Error> {
         self.with_shared_noise(Arc::new(noise))
@@ -231,6 +231,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             self.control_dim(),
             self.horizon,
             None,
+            0,
         )?;
         ws.us.copy_from_slice(us);
         let counted = Counted::new(self);

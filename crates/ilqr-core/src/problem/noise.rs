@@ -1,5 +1,5 @@
 //! Problem definition, part 4: noise, for the stochastic method
-//! (the stochastic method (iLQG, to come)) and closed-loop simulation.
+//! ([`Method::Ilqg`](crate::Method::Ilqg)) and closed-loop simulation.
 //!
 //! A noise model has `p` channels, each driven by its own standard normal
 //! ξᵢ drawn afresh at every step, acting on the control and on the next

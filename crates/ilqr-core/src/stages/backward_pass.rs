@@ -71,6 +71,10 @@ pub(crate) struct BackwardConfig {
     pub expansion: Expansion,
     /// Respect the control bounds through the box QP (else ignore them).
     pub use_bounds: bool,
+    /// Add iLQG's noise terms from `ws.noise` ([`super::noise`]): `Q_u +=
+    /// Σᵢ Cᵢᵀ V_xx cᵢ`, `Q_uu += Σᵢ Cᵢᵀ V_xx Cᵢ`, and their expected cost
+    /// `½ Σᵢ cᵢᵀ V_xx cᵢ` into `ws.noise.cost`.
+    pub noise: bool,
 }
 
 /// Runs the backward pass over the linearisation in `ws`, writing the gains
@@ -83,7 +87,8 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
     let (n, m, knots) = (ws.n, ws.m, ws.horizon);
     let boxed = cfg.use_bounds && ws.bounded;
     let second_order = cfg.expansion == Expansion::SecondOrder;
-    if !boxed && !second_order {
+    let noise = cfg.noise && ws.noise.p > 0;
+    if !boxed && !second_order && !noise {
         // fixed-size fast paths for the smallest systems (pendulum, arm)
         match (n, m) {
             (2, 1) => return backward_pass_fixed::<2, 1>(ws, cfg.mu),
@@ -94,6 +99,7 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
     ws.vx.copy_from_slice(&ws.lx[knots * n..]);
     ws.vxx.copy_from_slice(&ws.lxx[knots * n * n..]);
     let mut exp = Expected { dv1: 0.0, dv2: 0.0 };
+    ws.noise.cost = 0.0;
     for k in (0..knots).rev() {
         let a = &ws.a[k * n * n..(k + 1) * n * n];
         let b = &ws.b[k * n * m..(k + 1) * n * m];
@@ -111,6 +117,23 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         linalg::add_matmul_tn(&mut ws.qux, b, &ws.vxx_a, n, m, n);
         ws.quu.copy_from_slice(&ws.luu[k * m * m..(k + 1) * m * m]);
         linalg::add_matmul_tn(&mut ws.quu, b, &ws.vxx_b, n, m, m);
+        if noise {
+            // iLQG (Todorov & Li 2005): the noise's control-dependent terms
+            // with S = V_xx of the next step, kept for the merit
+            let nb = &mut ws.noise;
+            let p = nb.p;
+            nb.s_next[k * n * n..(k + 1) * n * n].copy_from_slice(&ws.vxx);
+            for i in 0..p {
+                let c = &nb.c[(k * p + i) * n..(k * p + i + 1) * n];
+                let cu = &nb.cu[(k * p + i) * n * m..(k * p + i + 1) * n * m];
+                nb.vc.fill(0.0);
+                linalg::add_matvec(&mut nb.vc, &ws.vxx, c, n, n);
+                nb.cost += 0.5 * linalg::dot(c, &nb.vc);
+                linalg::add_matvec_t(&mut ws.qu, cu, &nb.vc, n, m);
+                linalg::matmul(&mut nb.vcu, &ws.vxx, cu, n, n, m);
+                linalg::add_matmul_tn(&mut ws.quu, cu, &nb.vcu, n, m, m);
+            }
+        }
         if second_order {
             // DDP: + V_x · f_xx, V_x · f_ux, V_x · f_uu
             p.second_derivatives(
@@ -252,12 +275,14 @@ pub(crate) fn regularized_backward_pass<D: Dynamics, C: Cost>(
     ws: &mut Workspace,
     reg: &mut Regularization,
     expansion: Expansion,
+    noise: bool,
 ) -> Result<Regularized, Error> {
     loop {
         let cfg = BackwardConfig {
             mu: reg.added(),
             expansion,
             use_bounds: true,
+            noise,
         };
         match backward_pass(p, ws, cfg) {
             Ok(e) => return Ok(Regularized::Done(e)),
@@ -285,7 +310,7 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
     let mut reg = Regularization::from_options(opts);
     reg.relative_to_control_cost(ws);
     if !matches!(
-        regularized_backward_pass(p, ws, &mut reg, Expansion::GaussNewton)?,
+        regularized_backward_pass(p, ws, &mut reg, Expansion::GaussNewton, false)?,
         Regularized::Done(_)
     ) {
         ws.gains.fill(0.0);

@@ -7,8 +7,10 @@ use crate::linalg;
 use crate::options::Options;
 use crate::problem::bounds::clamp_controls_onto;
 use crate::problem::counted::Counted;
+use crate::problem::Noise;
 use crate::problem::{Cost, Dynamics};
 use crate::stages::backward_pass::Expected;
+use crate::stages::noise::noise_merit;
 use crate::workspace::Workspace;
 
 /// Simulates the system from `x0` under a control law into `xs`
@@ -105,30 +107,41 @@ pub(crate) struct LineSearch {
     pub alpha: Option<f64>,
     /// Whether a trial's cost was −∞ (the problem is unbounded below).
     pub unbounded: bool,
-    /// Cost of the accepted candidate (in `ws.xs_new`, `ws.us_new`).
+    /// Cost of the accepted candidate (in `ws.xs_new`, `ws.us_new`): its
+    /// merit when the search measures one (iLQG's expected cost).
     pub cost: f64,
+    /// The accepted candidate's own cost `J` (= `cost` without a merit).
+    pub deterministic: f64,
     /// Predicted reduction of the accepted (or the full) step.
     pub expected: f64,
 }
 
 /// Backtracking line search over α = 1, ρ, ρ², … ≥ α_min, accepting the
 /// first step whose actual reduction is positive and at least
-/// `accept_ratio` times the predicted one.
+/// `accept_ratio` times the predicted one. With `noise` it measures iLQG's
+/// merit, the cost plus the noise's share of the expected cost
+/// ([`noise_merit`]).
 pub(crate) fn line_search<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     ws: &mut Workspace,
     cost: f64,
     expected: Expected,
     opts: &Options,
+    noise: Option<&dyn Noise>,
 ) -> ModelResult<LineSearch> {
     let mut alpha = 1.0;
     while alpha >= opts.alpha_min {
-        let new_cost = forward_pass(p, ws, alpha)?;
+        let deterministic = forward_pass(p, ws, alpha)?;
+        let new_cost = match noise {
+            Some(w) if deterministic.is_finite() => deterministic + noise_merit(w, ws, true)?,
+            _ => deterministic,
+        };
         if new_cost == f64::NEG_INFINITY {
             return Ok(LineSearch {
                 alpha: None,
                 unbounded: true,
                 cost,
+                deterministic: cost,
                 expected: expected.reduction(alpha),
             });
         }
@@ -139,6 +152,7 @@ pub(crate) fn line_search<D: Dynamics, C: Cost>(
                 alpha: Some(alpha),
                 unbounded: false,
                 cost: new_cost,
+                deterministic,
                 expected: predicted,
             });
         }
@@ -148,6 +162,7 @@ pub(crate) fn line_search<D: Dynamics, C: Cost>(
         alpha: None,
         unbounded: false,
         cost,
+        deterministic: cost,
         expected: expected.reduction(1.0),
     })
 }

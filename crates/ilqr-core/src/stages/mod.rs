@@ -16,6 +16,7 @@ pub(crate) mod backward_pass;
 pub(crate) mod box_qp;
 pub(crate) mod forward_pass;
 pub(crate) mod linearize;
+pub(crate) mod noise;
 pub(crate) mod regularization;
 
 use crate::error::Error;
@@ -63,6 +64,7 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
             problem.control_dim(),
             problem.horizon,
             problem.bounds.as_ref(),
+            0,
         )?;
         ws.us.copy_from_slice(u);
         clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
@@ -97,7 +99,7 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
             _ => Expansion::GaussNewton,
         };
         let p = Counted::new(self.problem);
-        match regularized_backward_pass(&p, &mut self.ws, &mut reg, expansion)? {
+        match regularized_backward_pass(&p, &mut self.ws, &mut reg, expansion, false)? {
             Regularized::Done(e) => {
                 self.expected = e;
                 Ok(e.reduction(1.0))
@@ -117,8 +119,14 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
     /// it accepts (the nominal's cost if none).
     pub fn line_search(&mut self) -> Result<f64, Error> {
         let p = Counted::new(self.problem);
-        let search =
-            forward_pass::line_search(&p, &mut self.ws, self.cost, self.expected, &self.options)?;
+        let search = forward_pass::line_search(
+            &p,
+            &mut self.ws,
+            self.cost,
+            self.expected,
+            &self.options,
+            None,
+        )?;
         Ok(search.cost)
     }
 }

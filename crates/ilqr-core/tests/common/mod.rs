@@ -438,3 +438,57 @@ impl<D: Dynamics> Dynamics for NanJacobian<D> {
         self.inner.second_derivatives(x, u, k, w, out)
     }
 }
+
+/// The closed form for `x' = A x + B u + Σᵢ σᵢ B eᵢ uᵢ ξᵢ` (control noise
+/// `u' = u (1 + σ ξ)`, i.e. `Cᵢ = σᵢ B eᵢ eᵢᵀ`) and the cost of `lq`:
+/// `S_N = Q_f`, `H = dt R + Bᵀ S' B + Σᵢ Cᵢᵀ S' Cᵢ`, `L = −H⁻¹ Bᵀ S' A`,
+/// `S = dt Q + Aᵀ S' A − Aᵀ S' B H⁻¹ Bᵀ S' A`. Returns `L` per step and
+/// `W_k = Σᵢ Cᵢᵀ S_{k+1} Cᵢ`, the noise's control penalty.
+pub fn closed_form(lq: &Lq, sigma: &[f64]) -> (Vec<DMatrix<f64>>, Vec<DMatrix<f64>>) {
+    let (n, m, big_n) = (lq.n, lq.m, lq.horizon);
+    let mut s = lq.qf.clone();
+    let mut gains = vec![DMatrix::zeros(m, n); big_n];
+    let mut penalty = vec![DMatrix::zeros(m, m); big_n];
+    for k in (0..big_n).rev() {
+        let (a, b) = (&lq.a[k], &lq.b[k]);
+        let mut w = DMatrix::zeros(m, m);
+        for (i, &sg) in sigma.iter().enumerate() {
+            let mut c = DMatrix::zeros(n, m);
+            c.set_column(i, &(b.column(i) * sg));
+            w += c.transpose() * &s * &c;
+        }
+        let h = &lq.r * lq.dt + b.transpose() * &s * b + &w;
+        let g = b.transpose() * &s * a;
+        let h_inv = h.clone().try_inverse().unwrap();
+        gains[k] = -&h_inv * &g;
+        penalty[k] = w;
+        s = &lq.q * lq.dt + a.transpose() * &s * a - g.transpose() * h_inv * g;
+        s = (&s + s.transpose()) * 0.5;
+    }
+    (gains, penalty)
+}
+
+/// The optimal controls of the expected cost `J(u) + ½ Σ_k u_kᵀ W_k u_k`:
+/// the condensed QP with the noise's penalty added, solved densely.
+pub fn optimal_controls(lq: &Lq, penalty: &[DMatrix<f64>]) -> DVector<f64> {
+    let c = lq.condense();
+    let m = lq.m;
+    let mut h = c.h_mat.clone();
+    for (k, w) in penalty.iter().enumerate() {
+        let mut blk = h.view_mut((k * m, k * m), (m, m));
+        blk += w;
+    }
+    -h.lu().solve(&c.g_vec).unwrap()
+}
+
+/// iLQG's reference on `lq` with control noise `u' = u (1 + σ ξ)`: the
+/// optimal controls, the gains (row-major, per step) and the noise's
+/// control penalty `W_k` per step ([`closed_form`], [`optimal_controls`]).
+pub fn multiplicative_noise_reference(
+    lq: &Lq,
+    sigma: &[f64],
+) -> (DVector<f64>, Vec<f64>, Vec<DMatrix<f64>>) {
+    let (gains, penalty) = closed_form(lq, sigma);
+    let u = optimal_controls(lq, &penalty);
+    (u, gains.iter().flat_map(row_major).collect(), penalty)
+}
