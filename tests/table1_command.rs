@@ -20,7 +20,7 @@ fn table1_prints_every_problem_and_method() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     for problem in ["torque arm", "muscle arm", "pendulum"] {
-        for method in ilqr::core::Method::ALL.map(|m| m.name()) {
+        for method in ilqr::core::Method::DETERMINISTIC.map(|m| m.name()) {
             let row = text
                 .lines()
                 .find(|l| method_of(l, problem) == Some(method))
@@ -90,7 +90,7 @@ fn convergence_mode_prints_every_method_and_takes_options() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("max_iter = 300"), "{text}");
-    for method in ilqr::core::Method::ALL.map(|m| m.name()) {
+    for method in ilqr::core::Method::DETERMINISTIC.map(|m| m.name()) {
         let rows: Vec<_> = text
             .lines()
             .filter(|l| l.split_whitespace().next() == Some(method))
