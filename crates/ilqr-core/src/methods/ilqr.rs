@@ -148,9 +148,31 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
             Some(alpha) => {
                 std::mem::swap(&mut cx.ws.xs, &mut cx.ws.xs_new);
                 std::mem::swap(&mut cx.ws.us, &mut cx.ws.us_new);
+                let (reg, deterministic) = (self.reg, self.deterministic);
                 self.reg.decrease();
                 self.stale = true;
                 self.deterministic = search.deterministic;
+                if self.noise(cx).is_some() {
+                    // iLQG: the search measured the expected cost with the
+                    // old nominal's S; the step stands only if the expected
+                    // cost with the new nominal's own S fell too (which
+                    // makes the expected cost monotone, and its direction,
+                    // computed here, is the next iteration's)
+                    let at_new = self.direction(cx, search.cost)?.cost;
+                    match at_new {
+                        Some(e) if e < cost => {
+                            return Ok(Step::accepted(e, alpha, search.expected))
+                        }
+                        _ => {
+                            std::mem::swap(&mut cx.ws.xs, &mut cx.ws.xs_new);
+                            std::mem::swap(&mut cx.ws.us, &mut cx.ws.us_new);
+                            (self.reg, self.deterministic) = (reg, deterministic);
+                            self.stale = true;
+                            let failure = (!self.reg.increase()).then_some(Status::NoDescent);
+                            return Ok(Step::rejected(cost, search.expected, failure));
+                        }
+                    }
+                }
                 Step::accepted(search.cost, alpha, search.expected)
             }
             None if search.unbounded => {
