@@ -50,6 +50,7 @@ mod methods;
 pub mod options;
 pub mod problem;
 mod scratch;
+pub mod simulate;
 pub mod solution;
 mod solver;
 pub mod stages;
@@ -63,6 +64,7 @@ pub use problem::{
     Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost, Rk4, Rollout,
     SemiImplicitEuler, SignalDependentNoise,
 };
+pub use simulate::{simulate, simulate_solution, Simulation, SimulationOptions};
 pub use solution::{
     Evaluations, Field, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,
 };

@@ -1,0 +1,84 @@
+//! Closed-loop simulation on the paper's torque-driven arm: under additive
+//! noise, and after a velocity kick, the feedback gains of an ILQR solve
+//! bring the hand closer to the target than the open-loop controls.
+
+use biomech_models::problems::TorqueArmReach;
+use ilqr::core::{simulate_solution, solve, AdditiveNoise, Options, SimulationOptions};
+
+/// Mean distance of the final joint angles to the target over the trials.
+fn endpoint_error(sim: &ilqr::core::Simulation, target: [f64; 2]) -> f64 {
+    (0..sim.trials)
+        .map(|t| {
+            let x = sim.final_state(t);
+            ((x[0] - target[0]).powi(2) + (x[1] - target[1]).powi(2)).sqrt()
+        })
+        .sum::<f64>()
+        / sim.trials as f64
+}
+
+#[test]
+fn feedback_beats_open_loop_on_the_torque_arm_under_noise() {
+    let setup = TorqueArmReach::default();
+    let problem = setup.problem().unwrap();
+    let solution = solve(&problem, None, &Options::default()).unwrap();
+    assert!(solution.status.is_converged());
+    let nominal_error = {
+        let x = solution.final_state();
+        ((x[0] - setup.target[0]).powi(2) + (x[1] - setup.target[1]).powi(2)).sqrt()
+    };
+    // velocity noise of 0.1 rad/s per 10 ms step (and a little on the angles)
+    let noise = AdditiveNoise::diagonal(&[1e-6, 1e-6, 1e-2, 1e-2], 2).unwrap();
+    let problem = problem.with_noise(noise).unwrap();
+    let run = |open_loop| {
+        let o = SimulationOptions {
+            trials: 200,
+            seed: 14,
+            open_loop,
+            perturbation: None,
+        };
+        simulate_solution(&problem, &solution, &o).unwrap()
+    };
+    let (closed, open) = (run(false), run(true));
+    let (e_closed, e_open) = (
+        endpoint_error(&closed, setup.target),
+        endpoint_error(&open, setup.target),
+    );
+    println!(
+        "torque arm, 200 trials: endpoint error closed loop {e_closed:.4} rad, open loop \
+         {e_open:.4} rad (nominal {nominal_error:.4}); mean cost closed {:.3e} ± {:.1e}, open \
+         {:.3e} ± {:.1e} (nominal {:.3e})",
+        closed.mean_cost(),
+        closed.cost_std_error(),
+        open.mean_cost(),
+        open.cost_std_error(),
+        solution.cost
+    );
+    assert!(e_closed < 0.5 * e_open, "closed {e_closed}, open {e_open}");
+    assert!(closed.mean_cost() < open.mean_cost());
+}
+
+#[test]
+fn feedback_corrects_a_velocity_kick_on_the_torque_arm() {
+    let setup = TorqueArmReach::default();
+    let problem = setup.problem().unwrap();
+    let solution = solve(&problem, None, &Options::default()).unwrap();
+    let (n, big_n) = (4, setup.horizon);
+    // a torque pulse midway, as a kick of −2 rad/s on the shoulder's velocity
+    let mut kick = vec![0.0; big_n * n];
+    kick[(big_n / 2) * n + 2] = -2.0;
+    let run = |open_loop| {
+        let o = SimulationOptions {
+            trials: 1,
+            seed: 0,
+            open_loop,
+            perturbation: Some(kick.clone()),
+        };
+        let sim = simulate_solution(&problem, &solution, &o).unwrap();
+        endpoint_error(&sim, setup.target)
+    };
+    let (closed, open) = (run(false), run(true));
+    println!(
+        "torque arm kick: endpoint error closed loop {closed:.4} rad, open loop {open:.4} rad"
+    );
+    assert!(closed < 0.25 * open, "closed {closed}, open {open}");
+}
