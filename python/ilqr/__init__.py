@@ -10,6 +10,13 @@ A problem is dynamics + an objective + an initial state + a horizon::
     result = ilqr.solve(problem)
     result.x, result.u, result.K          # (N+1, n), (N, m), (N, m, n)
 
+Under noise (:mod:`ilqr.noise`), :func:`simulate` runs closed-loop
+Monte-Carlo trials of the feedback law ``u[t] + K[t] (x - x[t])``::
+
+    problem.noise = ilqr.noise.additive([1e-4, 1e-3], control_dim=1)
+    sim = ilqr.simulate(problem, result, trials=1000, seed=0)
+    sim.x, sim.mean_cost, sim.cost_sem  # (trials, N+1, n), mean and its standard error
+
 Problems, their parts and the models pickle and deep-copy (for
 multiprocessing): built-in classes by their values, objects holding Python
 callables if the callables pickle (module-level functions do, lambdas don't).
@@ -18,7 +25,7 @@ The numerics run in the compiled module ``ilqr._ilqr`` (Rust crates ``ilqr-core`
 and ``biomech-models``); this package only arranges the arguments.
 """
 
-from . import models, problems
+from . import models, noise, problems
 from ._batch import random_initial_controls, solve_many
 from ._ilqr import (
     ContinuousDynamics,
@@ -31,6 +38,7 @@ from ._ilqr import (
 )
 from ._problem import Problem, Rollout
 from ._result import MultiStartResult, OptimizeResult
+from ._simulate import Simulation, simulate
 from ._solve import METHODS, solve
 
 __all__ = [
@@ -44,11 +52,14 @@ __all__ = [
     "Problem",
     "QuadraticCost",
     "Rollout",
+    "Simulation",
     "__version__",
     "build_profile",
     "models",
+    "noise",
     "problems",
     "random_initial_controls",
+    "simulate",
     "solve",
     "solve_many",
 ]

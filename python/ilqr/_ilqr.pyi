@@ -18,6 +18,10 @@ __all__ = [
     "MuscleArm",
     "Pendulum",
     "TorqueArm",
+    "AdditiveNoise",
+    "Noise",
+    "SignalDependentNoise",
+    "simulate",
     "random_initial_controls",
     "rollout",
     "solve",
@@ -130,6 +134,48 @@ class Cost:
     ) -> Self: ...
 
 @final
+class AdditiveNoise:
+    def __new__(cls, cov: ArrayLike, control_dim: int) -> Self: ...
+    @property
+    def cov(self) -> _F: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+    @property
+    def channels(self) -> int: ...
+
+@final
+class SignalDependentNoise:
+    def __new__(cls, sigma: ArrayLike, state_dim: int) -> Self: ...
+    @property
+    def sigma(self) -> _F: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+    @property
+    def channels(self) -> int: ...
+
+@final
+class Noise:
+    def __new__(
+        cls,
+        directions: Callable[[_F, _F, int], tuple[ArrayLike | None, ArrayLike | None]],
+        state_dim: int,
+        control_dim: int,
+        channels: int,
+        directions_du: Callable[[_F, _F, int], tuple[ArrayLike | None, ArrayLike | None]]
+        | None = None,
+    ) -> Self: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+    @property
+    def channels(self) -> int: ...
+
+@final
 class Pendulum:
     def __new__(cls, **params: Any) -> Self: ...
     @property
@@ -167,6 +213,7 @@ def solve(
     dt: float | None = None,
     integrator: str | None = None,
     bounds: tuple[Any, Any] | None = None,
+    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
     u_init: ArrayLike | None = None,
     method: str = "ilqr",
     max_iter: int | None = None,
@@ -185,6 +232,7 @@ def rollout(
     dt: float | None = None,
     integrator: str | None = None,
     bounds: tuple[Any, Any] | None = None,
+    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
 ) -> tuple[_F, float]: ...
 def total_cost(
     x: ArrayLike,
@@ -196,6 +244,7 @@ def total_cost(
     dt: float | None = None,
     integrator: str | None = None,
     bounds: tuple[Any, Any] | None = None,
+    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
 ) -> float: ...
 def solve_many(
     problems: list[tuple[Any, ...]],
@@ -214,10 +263,29 @@ def random_initial_controls(
     dt: float | None = None,
     integrator: str | None = None,
     bounds: tuple[Any, Any] | None = None,
+    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
     count: int | None = None,
     seed: int | None = None,
     range: tuple[float, float] | None = None,
 ) -> _F: ...
+def simulate(
+    x: ArrayLike,
+    u: ArrayLike,
+    K: ArrayLike,
+    dynamics: Any,
+    objective: Any,
+    x0: ArrayLike,
+    horizon: int,
+    dt: float | None = None,
+    integrator: str | None = None,
+    bounds: tuple[Any, Any] | None = None,
+    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
+    trials: int | None = None,
+    seed: int | None = None,
+    open_loop: bool = False,
+    perturbation: ArrayLike | None = None,
+    threads: int | None = None,
+) -> dict[str, Any]: ...
 def paper_problem(name: str) -> dict[str, Any]: ...
 
 # private: helpers for the package's tests (``_testing.reference_solve``), not

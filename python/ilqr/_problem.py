@@ -50,6 +50,11 @@ class Problem:
     initial_control
         The constant control (scalar or (m,), finite) that ``solve`` starts from
         when given no ``u_init``; None means zeros.
+    noise
+        A noise model from :mod:`ilqr.noise` (``additive``,
+        ``signal_dependent`` or a callable ``Noise``) of the problem's
+        dimensions, or None: what :func:`ilqr.simulate` draws and the
+        stochastic method plans for; the deterministic methods ignore it.
 
     Arrays are real: integer data is converted, complex and boolean data raise
     TypeError. ``horizon`` is an integer (not a bool).
@@ -70,6 +75,7 @@ class Problem:
         integrator: str | None = None,
         bounds: tuple[Any, Any] | None = None,
         initial_control: Any = None,
+        noise: Any = None,
     ) -> None:
         self.dynamics = dynamics
         self.objective = objective
@@ -79,10 +85,16 @@ class Problem:
         self.integrator = integrator
         self.bounds = bounds
         self.initial_control = initial_control
+        self.noise = noise
 
-    def _args(self) -> tuple[Any, Any, Any, Any, Any, Any, Any]:
-        # dynamics, objective, x0, horizon, dt, integrator, bounds: the leading
-        # positional arguments of _ilqr.solve, rollout and total_cost
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # a problem pickled before it had a noise attribute has none
+        self.__dict__.update({"noise": None, **state})
+
+    def _args(self) -> tuple[Any, Any, Any, Any, Any, Any, Any, Any]:
+        # dynamics, objective, x0, horizon, dt, integrator, bounds, noise: the
+        # leading positional arguments of _ilqr.solve, rollout, total_cost,
+        # random_initial_controls and (after the trajectory) simulate
         return (
             self.dynamics,
             self.objective,
@@ -91,6 +103,7 @@ class Problem:
             self.dt,
             self.integrator,
             self.bounds,
+            self.noise,
         )
 
     @property
@@ -170,5 +183,5 @@ class Problem:
             f"Problem(dynamics={self.dynamics!r}, objective={self.objective!r}, "
             f"x0={np.asarray(self.x0).tolist()!r}, horizon={self.horizon!r}, dt={self.dt!r}, "
             f"integrator={self.integrator!r}, bounds={self.bounds!r}, "
-            f"initial_control={self.initial_control!r})"
+            f"initial_control={self.initial_control!r}, noise={self.noise!r})"
         )

@@ -3,7 +3,7 @@ builders (``PendulumSwingUp``, ``TorqueArmReach``, ``MuscleArmReach``) make them
 
 Each helper returns an :class:`ilqr.Problem`; keyword arguments replace any of
 its settings (``dynamics``, ``x0``, ``horizon``, ``dt``, ``integrator``,
-``bounds``, ``initial_control``, ``target``, ``Q``, ``R``, ``Qf``), and the
+``bounds``, ``initial_control``, ``noise``, ``target``, ``Q``, ``R``, ``Qf``), and the
 attributes can be changed afterwards too. ``target`` is the full target state
 (only the entries weighted by ``Qf``/``Q`` matter).
 """
@@ -49,6 +49,7 @@ _SETTINGS = (
     "integrator",
     "bounds",
     "initial_control",
+    "noise",
     "target",
     "Q",
     "R",

@@ -12,16 +12,16 @@ use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::convert::{count, optional_real, real, CoreResultExt};
+use crate::convert::{optional_real, real, CoreResultExt};
 use crate::solve::{build_problem, options, solution_dict, CoreProblem, Start};
 use crate::type_name;
 
 /// How often the waiting thread checks for Ctrl-C.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
 
-/// A problem's arguments as `Problem._batch_args()` gives them: the seven
-/// of `solve` (dynamics, objective, x0, horizon, dt, integrator, bounds)
-/// and the constant initial control.
+/// A problem's arguments as `Problem._batch_args()` gives them: the eight
+/// of `solve` (dynamics, objective, x0, horizon, dt, integrator, bounds,
+/// noise) and the constant initial control.
 fn problem_from_tuple<'py>(
     py: Python<'py>,
     t: &Bound<'py, PyAny>,
@@ -33,9 +33,9 @@ fn problem_from_tuple<'py>(
             type_name(t)
         ))
     })?;
-    if t.len() != 8 {
+    if t.len() != 9 {
         return Err(PyTypeError::new_err(format!(
-            "problems[{index}]: expected 8 arguments, got {}",
+            "problems[{index}]: expected 9 arguments, got {}",
             t.len()
         )));
     }
@@ -44,6 +44,7 @@ fn problem_from_tuple<'py>(
     let integrator = t.get_item(5)?;
     let integrator: Option<String> = integrator.extract()?;
     let bounds = t.get_item(6)?;
+    let noise = t.get_item(7)?;
     let problem = build_problem(
         py,
         &t.get_item(0)?,
@@ -53,8 +54,9 @@ fn problem_from_tuple<'py>(
         dt,
         integrator.as_deref(),
         Some(&bounds),
+        Some(&noise),
     )?;
-    Ok((problem, Some(t.get_item(7)?)))
+    Ok((problem, Some(t.get_item(8)?)))
 }
 
 /// `e` with its message prefixed by `what`: a TypeError stays one, any
@@ -88,17 +90,7 @@ pub fn solve_many<'py>(
     threads: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let opts = self::options(method, max_iter, tol, options)?;
-    let threads = match threads.filter(|t| !t.is_none()) {
-        None => None,
-        Some(t) => match count(t, "threads")? {
-            0 => {
-                return Err(PyValueError::new_err(
-                    "threads: must be at least 1 (or None for one per core), got 0",
-                ))
-            }
-            k => Some(k),
-        },
-    };
+    let threads = crate::simulate::threads_arg(threads)?;
     let built = problems
         .iter()
         .enumerate()
@@ -198,11 +190,11 @@ pub fn solve_many<'py>(
 }
 
 /// `count` seeded random initial control sequences (count, N, m) for the
-/// problem of the seven leading arguments: uniform within its bounds, or
+/// problem of the eight leading arguments: uniform within its bounds, or
 /// within `range = (lo, hi)`; sequence i from seed + i.
 #[pyfunction]
 #[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
-                    count=None, seed=None, range=None))]
+                    noise=None, count=None, seed=None, range=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn random_initial_controls<'py>(
     py: Python<'py>,
@@ -213,12 +205,15 @@ pub fn random_initial_controls<'py>(
     dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
     count: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
     range: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray3<f64>>> {
     let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let problem = build_problem(
+        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+    )?;
     let count = match count {
         Some(c) => crate::convert::count(c, "count")?,
         None => return Err(PyTypeError::new_err("count: missing (how many sequences)")),

@@ -4,7 +4,7 @@
 //! Python exception travels through the core inside `ModelError` and is
 //! re-raised unchanged by [`crate::convert::core_err`].
 
-use ilqr_core::{ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult};
+use ilqr_core::{ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult, Noise};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -361,5 +361,148 @@ impl Cost for PyCallableCost {
     }
     fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
         call_scalar(&self.terminal, "cost terminal(x)", x, None)
+    }
+}
+
+/// `directions(x, u, k) -> (state (p, n), control (p, m))`, either part
+/// `None` for zeros; control derivatives by the core's finite differences.
+pub(crate) struct PyCallableNoise {
+    pub directions: Py<PyAny>,
+    pub n: usize,
+    pub m: usize,
+    pub p: usize,
+}
+
+/// Calls `f(x, u, k)` and writes the pair it returns into `first` (shape
+/// `s1`) and `second` (shape `s2`); `None` for either part writes zeros.
+#[allow(clippy::too_many_arguments)]
+fn call_noise_pair(
+    f: &Py<PyAny>,
+    what: &str,
+    names: [&str; 2],
+    (x, u, k): (&[f64], &[f64], usize),
+    first: &mut [f64],
+    s1: &[usize],
+    second: &mut [f64],
+    s2: &[usize],
+) -> ModelResult<()> {
+    Python::attach(|py| {
+        let r = f
+            .bind(py)
+            .call1((PyArray1::from_slice(py, x), PyArray1::from_slice(py, u), k))?;
+        let (a, b): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{what} must return a pair ({}, {}) of arrays (or None for zeros), got {}",
+                names[0],
+                names[1],
+                type_name(&r)
+            ))
+        })?;
+        for (part, out, shape, name) in [
+            (a, &mut *first, s1, names[0]),
+            (b, &mut *second, s2, names[1]),
+        ] {
+            if part.is_none() {
+                out.fill(0.0);
+            } else {
+                out.copy_from_slice(&shaped(&part, &format!("{what} {name}"), shape)?);
+            }
+        }
+        Ok::<(), PyErr>(())
+    })
+    .map_err(ModelError::new)
+}
+
+impl PyCallableNoise {
+    fn call_directions(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        state: &mut [f64],
+        control: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m, p) = (self.n, self.m, self.p);
+        call_noise_pair(
+            &self.directions,
+            "noise directions(x, u, k)",
+            ["state", "control"],
+            (x, u, k),
+            state,
+            &[p, n],
+            control,
+            &[p, m],
+        )
+    }
+}
+
+impl Noise for PyCallableNoise {
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn channels(&self) -> usize {
+        self.p
+    }
+    fn directions(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        state: &mut [f64],
+        control: &mut [f64],
+    ) -> ModelResult<()> {
+        self.call_directions(x, u, k, state, control)
+    }
+}
+
+/// [`PyCallableNoise`] with `directions_du(x, u, k) -> (state_du (p, n,
+/// m), control_du (p, m, m))`.
+pub(crate) struct PyCallableNoiseDu {
+    pub base: PyCallableNoise,
+    pub directions_du: Py<PyAny>,
+}
+
+impl Noise for PyCallableNoiseDu {
+    fn state_dim(&self) -> usize {
+        self.base.n
+    }
+    fn control_dim(&self) -> usize {
+        self.base.m
+    }
+    fn channels(&self) -> usize {
+        self.base.p
+    }
+    fn directions(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        state: &mut [f64],
+        control: &mut [f64],
+    ) -> ModelResult<()> {
+        self.base.call_directions(x, u, k, state, control)
+    }
+    fn directions_du(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        state_du: &mut [f64],
+        control_du: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m, p) = (self.base.n, self.base.m, self.base.p);
+        call_noise_pair(
+            &self.directions_du,
+            "noise directions_du(x, u, k)",
+            ["state_du", "control_du"],
+            (x, u, k),
+            state_du,
+            &[p, n, m],
+            control_du,
+            &[p, m, m],
+        )
     }
 }

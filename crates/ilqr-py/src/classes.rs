@@ -30,7 +30,7 @@ fn matrix_out<'py>(
     PyArray1::from_slice(py, v).reshape([rows, cols])
 }
 
-fn check_callable(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<()> {
+pub(crate) fn check_callable(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<()> {
     if obj.is_callable() {
         Ok(())
     } else {
@@ -61,7 +61,7 @@ fn jacobian_arg<'a, 'py>(
     Ok(jacobian)
 }
 
-fn dim(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
+pub(crate) fn dim(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
     let d = count(obj, what)?;
     if d == 0 {
         return Err(PyValueError::new_err(format!(

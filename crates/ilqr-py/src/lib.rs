@@ -28,6 +28,8 @@ mod callables;
 mod classes;
 mod convert;
 mod models;
+mod noise;
+mod simulate;
 mod solve;
 mod testing;
 
@@ -46,6 +48,10 @@ mod _ilqr {
     };
     #[pymodule_export]
     use crate::models::{paper_problem, PyMuscleArm, PyPendulum, PyTorqueArm};
+    #[pymodule_export]
+    use crate::noise::{PyAdditiveNoise, PyNoise, PySignalDependentNoise};
+    #[pymodule_export]
+    use crate::simulate::simulate;
     #[pymodule_export]
     use crate::solve::{rollout, solve, total_cost};
 

@@ -19,6 +19,7 @@ use crate::classes::{
 use crate::convert::{
     count, dense, fmt_shape, optional_real, real, shaped, vector, vector_or_scalar, CoreResultExt,
 };
+use crate::noise::shared_noise;
 use crate::type_name;
 
 /// The core problem every Python problem becomes.
@@ -100,6 +101,7 @@ pub(crate) fn build_problem<'py>(
     dt: Option<f64>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<CoreProblem> {
     // the number of steps of time-varying linear dynamics
     let steps = dynamics
@@ -146,6 +148,10 @@ pub(crate) fn build_problem<'py>(
         }
     }
     let problem = Problem::new(dynamics, cost, x0, horizon).py()?;
+    let problem = match noise.filter(|w| !w.is_none()) {
+        None => problem,
+        Some(w) => problem.with_shared_noise(shared_noise(w)?).py()?,
+    };
     match bounds {
         None => Ok(problem),
         Some(b) if b.is_none() => Ok(problem),
@@ -461,7 +467,7 @@ pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Boun
 /// `ilqr.OptimizeResult` on the Python side).
 #[pyfunction]
 #[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
-                    u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
+                    noise=None, u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
                     verbose=false, options=None, initial_control=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve<'py>(
@@ -473,6 +479,7 @@ pub fn solve<'py>(
     dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
     u_init: Option<&Bound<'py, PyAny>>,
     method: &str,
     max_iter: Option<&Bound<'py, PyAny>>,
@@ -483,7 +490,9 @@ pub fn solve<'py>(
     initial_control: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let problem = build_problem(
+        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+    )?;
     let start = Start::parse(&problem, u_init, initial_control)?;
     let opts = self::options(method, max_iter, tol, options)?;
     let callback = match callback {
@@ -517,7 +526,8 @@ pub fn solve<'py>(
 /// Simulates the controls `u` open loop; returns the states (N + 1, n) and
 /// the total cost.
 #[pyfunction]
-#[pyo3(signature = (u, dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None))]
+#[pyo3(signature = (u, dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
+                    noise=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn rollout<'py>(
     py: Python<'py>,
@@ -529,9 +539,12 @@ pub fn rollout<'py>(
     dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, f64)> {
     let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let problem = build_problem(
+        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+    )?;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let us = controls(u, "u", big_n, m)?;
     let r = py.detach(|| problem.rollout(&us)).py()?;
@@ -543,7 +556,8 @@ pub fn rollout<'py>(
 
 /// The total cost of states `x` (N + 1, n) and controls `u` (N, m).
 #[pyfunction]
-#[pyo3(signature = (x, u, dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None))]
+#[pyo3(signature = (x, u, dynamics, objective, x0, horizon, dt=None, integrator=None,
+                    bounds=None, noise=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn total_cost<'py>(
     py: Python<'py>,
@@ -556,9 +570,12 @@ pub fn total_cost<'py>(
     dt: Option<&Bound<'py, PyAny>>,
     integrator: Option<&str>,
     bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<f64> {
     let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(py, dynamics, objective, x0, horizon, dt, integrator, bounds)?;
+    let problem = build_problem(
+        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+    )?;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let xs = shaped(x, "x", &[big_n + 1, n])?;
     let us = controls(u, "u", big_n, m)?;

@@ -1,0 +1,153 @@
+//! `simulate`: the core's closed-loop Monte-Carlo simulation
+//! (`ilqr_core::simulate`) for Python, without the GIL, on rayon's threads.
+
+use ilqr_core::{simulate as core_simulate, Problem, Simulation, SimulationOptions};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{count, optional_real, shaped, CoreResultExt};
+use crate::solve::{build_problem, controls};
+
+/// `threads`: None, or a count of at least 1.
+pub(crate) fn threads_arg(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    match threads.filter(|t| !t.is_none()) {
+        None => Ok(None),
+        Some(t) => match count(t, "threads")? {
+            0 => Err(PyValueError::new_err(
+                "threads: must be at least 1 (or None for one per core), got 0",
+            )),
+            k => Ok(Some(k)),
+        },
+    }
+}
+
+/// Runs `f` on rayon's global pool (`threads` None) or on a pool of
+/// `threads` threads.
+fn in_pool<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> Result<T, ilqr_core::Error> + Send,
+) -> Result<T, ilqr_core::Error> {
+    match threads {
+        None => f(),
+        Some(k) => rayon::ThreadPoolBuilder::new()
+            .num_threads(k)
+            .build()
+            .map_err(|e| ilqr_core::Error::Invalid {
+                what: "threads",
+                reason: format!("could not start {k} threads: {e}"),
+            })?
+            .install(f),
+    }
+}
+
+/// Simulates `trials` noisy trials of the problem of the eight trailing
+/// arguments under `u = u[k] + K[k] (x - x[k])` around the nominal `x`
+/// (N + 1, n), `u` (N, m) with gains `K` (N, m, n); returns a dict of the
+/// trials (`x`, `u`, `cost`, `mean_cost`, `cost_sem`) and the noise-free
+/// run (`nominal_x`, `nominal_u`, `nominal_cost`: the same law and
+/// perturbation without noise).
+#[pyfunction]
+#[pyo3(signature = (x, u, K, dynamics, objective, x0, horizon, dt=None, integrator=None,
+                    bounds=None, noise=None, trials=None, seed=None, open_loop=false,
+                    perturbation=None, threads=None))]
+#[allow(clippy::too_many_arguments, non_snake_case)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+    u: &Bound<'py, PyAny>,
+    K: &Bound<'py, PyAny>,
+    dynamics: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    horizon: &Bound<'py, PyAny>,
+    dt: Option<&Bound<'py, PyAny>>,
+    integrator: Option<&str>,
+    bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
+    trials: Option<&Bound<'py, PyAny>>,
+    seed: Option<&Bound<'py, PyAny>>,
+    open_loop: bool,
+    perturbation: Option<&Bound<'py, PyAny>>,
+    threads: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dt = optional_real(dt, "dt")?;
+    let problem = build_problem(
+        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+    )?;
+    let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
+    let xs = shaped(x, "x", &[big_n + 1, n])?;
+    let us = controls(u, "u", big_n, m)?;
+    let gains = shaped(K, "K", &[big_n, m, n])?;
+    let perturbation = perturbation
+        .filter(|d| !d.is_none())
+        .map(|d| shaped(d, "perturbation", &[big_n, n]))
+        .transpose()?;
+    let trials = match trials.filter(|t| !t.is_none()) {
+        None => SimulationOptions::default().trials,
+        Some(t) => count(t, "trials")?,
+    };
+    let seed = match seed.filter(|s| !s.is_none()) {
+        None => 0,
+        Some(s) => u64::try_from(count(s, "seed")?)
+            .map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?,
+    };
+    let threads = threads_arg(threads)?;
+    let options = SimulationOptions {
+        trials,
+        seed,
+        open_loop,
+        perturbation,
+    };
+    let (sim, nominal) = py
+        .detach(|| {
+            in_pool(threads, || {
+                let sim = core_simulate(&problem, &xs, &us, &gains, &options)?;
+                // the noise-free run: the same problem without its noise
+                let mut quiet = Problem::from(&problem);
+                quiet.noise = None;
+                let once = SimulationOptions {
+                    trials: 1,
+                    ..options.clone()
+                };
+                let nominal = core_simulate(&quiet, &xs, &us, &gains, &once)?;
+                Ok((sim, nominal))
+            })
+        })
+        .py()?;
+    simulation_dict(py, sim, nominal)
+}
+
+fn simulation_dict<'py>(
+    py: Python<'py>,
+    sim: Simulation,
+    nominal: Simulation,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (t, n, m, big_n) = (sim.trials, sim.n, sim.m, sim.horizon);
+    let d = PyDict::new(py);
+    d.set_item("mean_cost", sim.mean_cost())?;
+    d.set_item("cost_sem", sim.cost_std_error())?;
+    d.set_item(
+        "x",
+        PyArray1::from_vec(py, sim.states).reshape([t, big_n + 1, n])?,
+    )?;
+    d.set_item(
+        "u",
+        PyArray1::from_vec(py, sim.controls).reshape([t, big_n, m])?,
+    )?;
+    d.set_item("cost", PyArray1::from_vec(py, sim.costs))?;
+    d.set_item(
+        "nominal_cost",
+        nominal.costs.first().copied().unwrap_or(f64::NAN),
+    )?;
+    d.set_item(
+        "nominal_x",
+        PyArray1::from_vec(py, nominal.states).reshape([big_n + 1, n])?,
+    )?;
+    d.set_item(
+        "nominal_u",
+        PyArray1::from_vec(py, nominal.controls).reshape([big_n, m])?,
+    )?;
+    Ok(d)
+}
