@@ -12,7 +12,7 @@ from . import _ilqr
 from ._problem import Problem
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Simulation:
     """The trials of :func:`simulate`.
 

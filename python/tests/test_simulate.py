@@ -240,3 +240,14 @@ def test_a_noisy_problem_solves_and_batches_as_before():
     assert problem.rollout(r.u).cost == pytest.approx(r.cost, rel=1e-12)
     assert problem.cost(r.x, r.u) == pytest.approx(r.cost, rel=1e-12)
     assert "noise=AdditiveNoise(n=4, m=2)" in repr(problem)
+
+
+def test_the_docstring_examples_run():
+    import doctest
+
+    import ilqr._simulate
+    import ilqr.noise
+
+    for module in (ilqr._simulate, ilqr.noise):
+        result = doctest.testmod(module)
+        assert result.attempted > 0 and result.failed == 0, module.__name__

@@ -65,8 +65,8 @@ pub struct Problem<D, C> {
     /// Optional control bounds.
     pub bounds: Option<Bounds>,
     /// Optional noise: what the stochastic method (iLQG, to come) plans
-    /// for and closed-loop simulation draws; the deterministic methods
-    /// ignore it.
+    /// for and closed-loop simulation ([`simulate`](crate::simulate::simulate))
+    /// draws; the deterministic methods ignore it.
     pub noise: Option<Arc<dyn Noise>>,
 }
 
