@@ -82,3 +82,53 @@ fn feedback_corrects_a_velocity_kick_on_the_torque_arm() {
     );
     assert!(closed < 0.25 * open, "closed {closed}, open {open}");
 }
+
+/// The point of iLQG: on the muscle arm under signal-dependent motor noise
+/// (σ = 0.03 per step, where the linearised noise model holds: iLQG's
+/// expected cost agrees with the simulated one), the iLQG policy's
+/// simulated cost is below the ILQR policy's on the same noise draws, by
+/// more than 2 standard errors of the paired difference (about 17
+/// measured). At σ ≥ 0.1 the noisy controls clamp at the bounds [0, 1] so
+/// often that the linearised model no longer predicts the simulation (see
+/// BENCHMARKS.md).
+#[test]
+fn ilqg_beats_ilqr_under_motor_noise_on_the_muscle_arm() {
+    use ilqr::core::{solve, Method, Options, SignalDependentNoise};
+    use ilqr::models::problems::MuscleArmReach;
+    let reach = MuscleArmReach::default();
+    let problem = reach
+        .problem()
+        .unwrap()
+        .with_noise(SignalDependentNoise::new(&[0.03; 6], 10).unwrap())
+        .unwrap();
+    let u0 = reach.initial_controls();
+    let solve_with = |method| {
+        let options = Options {
+            method,
+            ..Options::default()
+        };
+        solve(&problem, Some(&u0), &options).unwrap()
+    };
+    let (ilqr, ilqg) = (solve_with(Method::Ilqr), solve_with(Method::Ilqg));
+    assert!(ilqr.status.is_converged() && ilqg.status.is_converged());
+    let options = SimulationOptions {
+        trials: 2000,
+        seed: 1,
+        ..SimulationOptions::default()
+    };
+    let a = simulate_solution(&problem, &ilqr, &options).unwrap();
+    let b = simulate_solution(&problem, &ilqg, &options).unwrap();
+    let d: Vec<f64> = a.costs.iter().zip(&b.costs).map(|(x, y)| x - y).collect();
+    let n = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / n;
+    let se = (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    assert!(mean > 2.0 * se, "ILQR − iLQG = {mean:e} ± {se:e}");
+    // and iLQG's expected cost is what the simulation measures
+    let expected = ilqg.expected_cost.unwrap();
+    assert!(
+        (b.mean_cost() - expected).abs() < 3.0 * b.cost_std_error(),
+        "{} ± {} vs {expected}",
+        b.mean_cost(),
+        b.cost_std_error()
+    );
+}
