@@ -2,27 +2,14 @@
 //! reproduce trials in any thread count, the Monte-Carlo cost of a linear
 //! system matches the exact expected cost, bounds hold, inputs are checked.
 
-use ilqr_core::{
-    simulate, simulate_solution, solve, AdditiveNoise, Bounds, ContinuousDynamics, Dynamics, Error,
-    Euler, LinearDynamics, ModelError, ModelResult, Options, Problem, QuadraticCost,
-    SignalDependentNoise, Simulation, SimulationOptions, Solution,
-};
+mod common;
 
-/// The paper's inverted pendulum (eq. 33–34), θ from upright.
-struct Pendulum;
-impl ContinuousDynamics for Pendulum {
-    fn state_dim(&self) -> usize {
-        2
-    }
-    fn control_dim(&self) -> usize {
-        1
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
-        xd[0] = x[1];
-        xd[1] = 9.8 * x[0].sin() - 0.01 * x[1] + u[0];
-        Ok(())
-    }
-}
+use common::Pendulum;
+use ilqr_core::{
+    simulate, simulate_solution, solve, AdditiveNoise, Bounds, Dynamics, Error, Euler,
+    LinearDynamics, ModelError, ModelResult, Options, Problem, QuadraticCost, SignalDependentNoise,
+    Simulation, SimulationOptions, Solution,
+};
 
 fn pendulum(bounds: Option<f64>) -> Problem<Euler<Pendulum>, QuadraticCost> {
     let dt = 0.01;
