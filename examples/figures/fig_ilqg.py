@@ -16,10 +16,12 @@ error), the share of the feedback correction ``K δx`` that the control bounds
 [0, 1] cut off (‖commanded law − clamped‖ / ‖K δx‖ over all trials and steps: a
 clamp the linearised models ignore) and iLQG's own expected cost.
 
-The script prints the same numbers as a table (``--trials`` sets the trials,
-e.g. 2000 for BENCHMARKS.md's table).
+The script prints the same numbers as a table; ``--trials T`` (default 200;
+``--quick``: 20) and ``--sigmas S1 S2 ...`` (one column of panels each) change
+the setting, e.g. ``--trials 2000 --sigmas 0.01 0.02 0.03 0.05 0.1 0.2`` for
+BENCHMARKS.md's table. About 1.5 s at the default setting.
 
-``python examples/figures/fig_ilqg.py [--out DIR] [--quick] [--trials T]``
+``python examples/figures/fig_ilqg.py [--out DIR] [--quick] [--trials T] [--sigmas S ...]``
 """
 
 from __future__ import annotations
