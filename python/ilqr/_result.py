@@ -14,8 +14,9 @@ class OptimizeResult(dict[str, Any]):
     feedback gains and ``k`` (N, m) feedforward terms (the local feedback law is
     ``u[t] + K[t] (x - x[t])``), ``cost``, ``expected_cost`` (``method="ilqg"``: the
     expected cost of the noisy closed loop under ``K``; None for the deterministic
-    methods), ``cost_history`` (before the first iteration and after each), ``nit``, ``success``, ``status`` (a name of
-    ``ilqr._ilqr.STATUSES``, such as ``"converged_cost"``), ``message``,
+    methods), ``cost_history`` (before the first iteration and after each),
+    ``nit``, ``success``, ``status`` (a name of ``ilqr._ilqr.STATUSES``, such as
+    ``"converged_cost"``), ``message``,
     ``method``, ``gradient_norm``, ``time`` (seconds), ``nfev``/``njev``/``nhev``
     (dynamics, Jacobian and second-derivative evaluations), ``evaluations`` (all
     counts) and ``trace``
