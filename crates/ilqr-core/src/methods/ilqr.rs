@@ -37,6 +37,9 @@ pub(crate) struct Ilqr {
     stochastic: bool,
     /// The nominal's own cost `J` (iLQG's objective adds the noise's share).
     deterministic: f64,
+    /// iLQG: the direction its step computed at the new nominal (with the μ
+    /// the next iteration starts with), which that iteration takes as is.
+    pending: Option<Direction>,
 }
 
 impl Ilqr {
@@ -51,6 +54,7 @@ impl Ilqr {
             expected: Expected { dv1: 0.0, dv2: 0.0 },
             stochastic,
             deterministic: f64::NAN,
+            pending: None,
         }
     }
 
@@ -77,6 +81,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
         self.test_first = self.expansion == Expansion::GaussNewton && !keep_regularization;
         self.stale = true;
         self.deterministic = cost;
+        self.pending = None;
         Ok(cost)
     }
 
@@ -85,6 +90,9 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
     /// solve stops here. The Gauss–Newton expansion turns second-order
     /// once the gradient is below `second_order_below` of its reference.
     fn direction(&mut self, cx: &mut Context<'_, '_, D, C>, _: f64) -> Result<Direction, Error> {
+        if let Some(dir) = self.pending.take() {
+            return Ok(dir);
+        }
         let noise = self.noise(cx);
         if self.stale {
             self.gradient_norm = cx.linearize()?;
@@ -158,10 +166,11 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
                     // cost with the new nominal's own S fell too (which
                     // makes the expected cost monotone, and its direction,
                     // computed here, is the next iteration's)
-                    let at_new = self.direction(cx, search.cost)?.cost;
-                    match at_new {
+                    let at_new = self.direction(cx, search.cost)?;
+                    match at_new.cost {
                         Some(e) if e < cost => {
-                            return Ok(Step::accepted(e, alpha, search.expected))
+                            self.pending = Some(at_new);
+                            return Ok(Step::accepted(e, alpha, search.expected));
                         }
                         _ => {
                             std::mem::swap(&mut cx.ws.xs, &mut cx.ws.xs_new);
