@@ -313,6 +313,13 @@ impl Log {
             history,
         }
     }
+
+    /// Clears the log for a solve from `initial_cost`, keeping its memory.
+    pub(crate) fn reset(&mut self, initial_cost: f64) {
+        self.trace.clear();
+        self.history.clear();
+        self.history.push(initial_cost);
+    }
 }
 
 /// Runs `method` from the nominal trajectory in `cx.ws` (rolled out, of

@@ -47,6 +47,7 @@ pub mod error;
 mod linalg;
 mod memory;
 mod methods;
+pub mod mpc;
 pub mod options;
 pub mod problem;
 mod scratch;
@@ -58,13 +59,16 @@ mod workspace;
 
 pub use batch::{random_initial_controls, solve_batch, solve_many, Batch, Job};
 pub use error::{Error, ModelError, ModelResult};
+pub use mpc::{Mpc, MpcOptions};
 pub use options::{Method, Options};
 pub use problem::{
     AdditiveNoise, Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians,
     Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost, Rk4, Rollout,
     SemiImplicitEuler, SignalDependentNoise,
 };
-pub use simulate::{simulate, simulate_solution, Simulation, SimulationOptions};
+pub use simulate::{
+    simulate, simulate_policy, simulate_solution, Policy, Simulation, SimulationOptions,
+};
 pub use solution::{
     Evaluations, Field, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,
 };

@@ -1,11 +1,15 @@
 //! Closed-loop simulation under noise: many trials of the nonlinear system
-//! driven by a feedback law around a nominal trajectory, with the
-//! problem's [`Noise`](crate::Noise) drawn afresh at every step.
+//! (the *plant*) driven by a feedback law around a nominal trajectory
+//! ([`simulate`]) or by any [`Policy`] — a receding-horizon controller
+//! ([`Mpc`](crate::mpc::Mpc)) planning with the same model or another one
+//! ([`simulate_policy`]) — with the problem's [`Noise`](crate::Noise)
+//! drawn afresh at every step.
 //!
 //! Each trial starts from the problem's `x0` and, at every step k,
 //!
 //! ```text
-//! u     = clamp(ū[k] + K[k] (x − x̄[k]))            commanded control (K = 0 open loop)
+//! u     = clamp(ū[k] + K[k] (x − x̄[k]))            commanded control (K = 0 open loop;
+//!                                                    a policy's control otherwise)
 //! u'    = clamp(u + Σᵢ gᵢ(x, u, k) ξᵢ)               noisy control
 //! x⁺    = f(x, u', k) + Σᵢ hᵢ(x, u, k) ξᵢ + d[k]      next state
 //! ```
@@ -205,6 +209,16 @@ fn check_inputs<D: Dynamics, C: Cost>(
     check_finite("controls", controls)?;
     check_len("gains", gains, len(len(big_n, m), n))?;
     check_finite("gains", gains)?;
+    check_options(problem, options)
+}
+
+/// Checks the options of a simulation of `problem` (already validated).
+fn check_options<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    options: &SimulationOptions,
+) -> Result<(), Error> {
+    let (n, m, big_n) = (problem.state_dim(), problem.control_dim(), problem.horizon);
+    let len = |a: usize, b: usize| a.saturating_mul(b);
     if let Some(d) = &options.perturbation {
         check_len("perturbation", d, len(big_n, n))?;
         check_finite("perturbation", d)?;
@@ -278,13 +292,7 @@ pub fn simulate<D: Dynamics + Sync, C: Cost + Sync>(
         controls: vec![0.0; trials * big_n * m],
         costs: vec![0.0; trials],
     };
-    let nominal = Nominal {
-        states,
-        controls,
-        gains,
-        open_loop: options.open_loop,
-        perturbation: options.perturbation.as_deref(),
-    };
+    let perturbation = options.perturbation.as_deref();
     let results: Vec<Result<(), Error>> = sim
         .states
         .par_chunks_mut((big_n + 1) * n)
@@ -292,17 +300,90 @@ pub fn simulate<D: Dynamics + Sync, C: Cost + Sync>(
         .zip(sim.costs.par_iter_mut())
         .enumerate()
         .map(|(t, ((xs, us), cost))| {
-            *cost = trial(
-                problem,
-                &nominal,
-                trial_seed(options.seed, t as u64),
-                xs,
-                us,
-            )?;
+            let mut law = FeedbackLaw {
+                states,
+                controls,
+                gains,
+                open_loop: options.open_loop,
+            };
+            let seed = trial_seed(options.seed, t as u64);
+            *cost = trial(problem, &mut law, perturbation, seed, xs, us)?;
             Ok(())
         })
         .collect();
     results.into_iter().collect::<Result<(), Error>>()?;
+    Ok(sim)
+}
+
+/// Simulates `options.trials` trials of the plant `problem` under
+/// `policy` — for example an [`Mpc`](crate::mpc::Mpc) planning with the
+/// same model or another one — one after the other (the policy is
+/// [reset](Policy::reset) before each), drawing the plant's noise; the
+/// step, bounds, seeds and failed trials are those of [`simulate`] (see
+/// the [module docs](self)), with the policy's control as the commanded
+/// one. The plant's horizon is the number of steps.
+///
+/// Errors: as [`simulate`]'s (`perturbation`, `trials`, the problem),
+/// `open_loop` set (a policy has no open loop), and the policy's errors.
+///
+/// ```
+/// use ilqr_core::mpc::{Mpc, MpcOptions};
+/// use ilqr_core::{simulate_policy, solve, AdditiveNoise, LinearDynamics, Options, Problem,
+///                 QuadraticCost, SimulationOptions};
+/// let sys = LinearDynamics::new(vec![1.0, 0.1, 0.0, 1.0], vec![0.0, 0.1], 2, 1)?;
+/// let cost = QuadraticCost::diagonal(&[0.0; 2], &[0.1], &[10.0; 2], &[1.0, 0.0], 0.1)?;
+/// let model = Problem::new(sys, cost, vec![0.0; 2], 30)?;
+/// // the plant: the model with a kick to the velocity at step 10
+/// let mut kick = vec![0.0; 30 * 2];
+/// kick[10 * 2 + 1] = 0.5;
+/// let options = SimulationOptions { trials: 1, perturbation: Some(kick), ..Default::default() };
+/// let mut mpc = Mpc::new(&model, MpcOptions::default())?;
+/// let closed = simulate_policy(&model, &mut mpc, &options)?;
+/// let fixed = ilqr_core::simulate_solution(&model, &solve(&model, None, &Options::default())?,
+///                                          &options)?;
+/// assert!(closed.costs[0] <= fixed.costs[0] + 1e-12); // re-planning is at least as good
+/// # Ok::<(), ilqr_core::Error>(())
+/// ```
+pub fn simulate_policy<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    policy: &mut dyn Policy,
+    options: &SimulationOptions,
+) -> Result<Simulation, Error> {
+    problem.validate()?;
+    check_options(problem, options)?;
+    if options.open_loop {
+        return Err(Error::Invalid {
+            what: "open_loop",
+            reason: "applies to a feedback law; a policy is always closed loop".into(),
+        });
+    }
+    let (n, m, big_n, trials) = (
+        problem.state_dim(),
+        problem.control_dim(),
+        problem.horizon,
+        options.trials,
+    );
+    let mut sim = Simulation {
+        trials,
+        n,
+        m,
+        horizon: big_n,
+        states: vec![0.0; trials * (big_n + 1) * n],
+        controls: vec![0.0; trials * big_n * m],
+        costs: vec![0.0; trials],
+    };
+    let perturbation = options.perturbation.as_deref();
+    for (t, ((xs, us), cost)) in sim
+        .states
+        .chunks_mut((big_n + 1) * n)
+        .zip(sim.controls.chunks_mut(big_n * m))
+        .zip(sim.costs.iter_mut())
+        .enumerate()
+    {
+        policy.reset();
+        let seed = trial_seed(options.seed, t as u64);
+        *cost = trial(problem, policy, perturbation, seed, xs, us)?;
+    }
     Ok(sim)
 }
 
@@ -335,20 +416,67 @@ pub fn simulate_solution<D: Dynamics + Sync, C: Cost + Sync>(
     )
 }
 
-/// The feedback law's data, shared by every trial.
-struct Nominal<'a> {
+/// A controller for the closed loop of [`simulate_policy`]: the control
+/// at each step from the state.
+///
+/// ```
+/// use ilqr_core::simulate::Policy;
+/// /// u = −2 x, a proportional law
+/// struct Proportional;
+/// impl Policy for Proportional {
+///     fn control(&mut self, x: &[f64], _k: usize, u: &mut [f64]) -> Result<(), ilqr_core::Error> {
+///         u[0] = -2.0 * x[0];
+///         Ok(())
+///     }
+/// }
+/// let mut u = [0.0];
+/// Proportional.control(&[0.5], 0, &mut u).unwrap();
+/// assert_eq!(u, [-1.0]);
+/// ```
+pub trait Policy {
+    /// The control `u` (m values) at step `k` in the state `x` (n); the
+    /// simulation clamps it into the plant's bounds. An error ends the
+    /// simulation with it.
+    fn control(&mut self, x: &[f64], k: usize, u: &mut [f64]) -> Result<(), Error>;
+    /// Called before each trial (default: nothing): forget what the last
+    /// trial taught.
+    fn reset(&mut self) {}
+}
+
+/// The feedback law `u = ū[k] + K[k] (x − x̄[k])` around a nominal (`K = 0`
+/// open loop): [`simulate`]'s policy.
+struct FeedbackLaw<'a> {
     states: &'a [f64],
     controls: &'a [f64],
     gains: &'a [f64],
     open_loop: bool,
-    perturbation: Option<&'a [f64]>,
 }
 
-/// One trial into `xs` (`(N + 1) · n`) and `us` (`N · m`); returns its
-/// cost (+∞ for a failed trial, whose remaining values are NaN).
+impl Policy for FeedbackLaw<'_> {
+    fn control(&mut self, x: &[f64], k: usize, u: &mut [f64]) -> Result<(), Error> {
+        let (n, m) = (x.len(), u.len());
+        u.copy_from_slice(&self.controls[k * m..(k + 1) * m]);
+        if !self.open_loop {
+            let gain = &self.gains[k * m * n..(k + 1) * m * n];
+            let x_bar = &self.states[k * n..(k + 1) * n];
+            for (i, ui) in u.iter_mut().enumerate() {
+                *ui += gain[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(x.iter().zip(x_bar))
+                    .map(|(kij, (xj, xbj))| kij * (xj - xbj))
+                    .sum::<f64>();
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One trial under `policy` into `xs` (`(N + 1) · n`) and `us` (`N · m`);
+/// returns its cost (+∞ for a failed trial, whose remaining values are NaN).
 fn trial<D: Dynamics, C: Cost>(
     problem: &Problem<D, C>,
-    nominal: &Nominal<'_>,
+    policy: &mut dyn Policy,
+    perturbation: Option<&[f64]>,
     seed: u64,
     xs: &mut [f64],
     us: &mut [f64],
@@ -379,18 +507,7 @@ fn trial<D: Dynamics, C: Cost>(
         let (head, tail) = xs.split_at_mut((k + 1) * n);
         let (x, x_next) = (&head[k * n..], &mut tail[..n]);
         let u = &mut us[k * m..(k + 1) * m];
-        u.copy_from_slice(&nominal.controls[k * m..(k + 1) * m]);
-        if !nominal.open_loop {
-            let gain = &nominal.gains[k * m * n..(k + 1) * m * n];
-            let x_bar = &nominal.states[k * n..(k + 1) * n];
-            for (i, ui) in u.iter_mut().enumerate() {
-                *ui += gain[i * n..(i + 1) * n]
-                    .iter()
-                    .zip(x.iter().zip(x_bar))
-                    .map(|(kij, (xj, xbj))| kij * (xj - xbj))
-                    .sum::<f64>();
-            }
-        }
+        policy.control(x, k, u)?;
         clamp(u);
         let Some(l) = outside_domain(problem.cost.running(x, u, k))? else {
             return failed(xs, us, k);
@@ -411,7 +528,7 @@ fn trial<D: Dynamics, C: Cost>(
         if noise.is_some() {
             linalg::add_matvec_t(x_next, &h, &xi, p, n);
         }
-        if let Some(d) = nominal.perturbation {
+        if let Some(d) = perturbation {
             for (v, di) in x_next.iter_mut().zip(&d[k * n..(k + 1) * n]) {
                 *v += di;
             }

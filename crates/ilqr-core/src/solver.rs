@@ -110,6 +110,16 @@ pub struct Solver<D, C> {
     methods: Vec<(Method, Boxed<D, C>)>,
     /// The gradient reference of the last solve, which a warm start keeps.
     gradient_reference: Option<f64>,
+    /// The absolute step of the problem's step 0 (see [`Solver::set_window`]).
+    time: usize,
+}
+
+/// What a solve ends with besides the iterate it leaves in the workspace.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Outcome {
+    pub end: End,
+    pub iterations: usize,
+    pub evaluations: crate::solution::Evaluations,
 }
 
 impl<D, C> std::fmt::Debug for Solver<D, C> {
@@ -131,11 +141,14 @@ impl Observer for NoObserver {
 }
 
 /// Where a solve starts.
-enum Init<'a> {
+pub(crate) enum Init<'a> {
     /// Controls (zeros if `None`), rolled out open loop.
     Controls(Option<&'a [f64]>),
     /// A previous trajectory, and what to keep.
     Warm(&'a [f64], &'a [f64], WarmStart),
+    /// The trajectory (and gains) already in the workspace, for example
+    /// the last solution shifted by [`Solver::shift`].
+    InPlace(WarmStart),
 }
 
 impl<D: Dynamics, C: Cost> Solver<D, C> {
@@ -155,7 +168,68 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             ws,
             methods: Vec::new(),
             gradient_reference: None,
+            time: 0,
         })
+    }
+
+    /// Makes the next solves cover the steps `time .. time + horizon` of
+    /// the problem's time (the models are called at `time + k` for step
+    /// `k`), with the horizon set to `horizon` (≥ 1): a receding-horizon
+    /// controller's window. Within the largest horizon so far nothing is
+    /// allocated; a method whose own buffers depend on the horizon (not
+    /// ILQR, DDP or iLQG) is rebuilt on its next solve after a change.
+    pub(crate) fn set_window(&mut self, time: usize, horizon: usize) -> Result<(), Error> {
+        if horizon == 0 {
+            return Err(Error::ZeroHorizon);
+        }
+        if horizon != self.ws.horizon {
+            let (n, m) = (self.ws.n, self.ws.m);
+            let p = self.ws.noise.p;
+            crate::memory::check(Workspace::floats(n, m, horizon, p), horizon, n, m)?;
+            self.ws.set_horizon(horizon);
+            self.problem.horizon = horizon;
+            self.methods
+                .retain(|(method, _)| matches!(method, Method::Ilqr | Method::Ddp | Method::Ilqg));
+        }
+        self.time = time;
+        Ok(())
+    }
+
+    /// Shifts the trajectory, gains and feedforward of the last solve
+    /// `steps` knots earlier, in place, for a warm start `steps` steps
+    /// later: knot `k` takes knot `k + steps`; the vacated tail repeats the
+    /// last state, takes the controls `fill` (m values) and the last gain
+    /// (feedforward 0). `steps` may exceed the horizon.
+    pub(crate) fn shift(&mut self, steps: usize, fill: &[f64]) {
+        let ws = &mut self.ws;
+        let (n, m, big_n) = (ws.n, ws.m, ws.horizon);
+        let s = steps.min(big_n);
+        if s == 0 {
+            return;
+        }
+        ws.xs.copy_within(s * n.., 0);
+        for k in big_n + 1 - s..=big_n {
+            ws.xs
+                .copy_within((big_n - s) * n..(big_n - s + 1) * n, k * n);
+        }
+        let (kept, mn) = (big_n - s, m * n);
+        ws.us.copy_within(s * m.., 0);
+        ws.ff.copy_within(s * m.., 0);
+        ws.gains.copy_within(s * mn.., 0);
+        for k in kept..big_n {
+            ws.us[k * m..(k + 1) * m].copy_from_slice(fill);
+            ws.ff[k * m..(k + 1) * m].fill(0.0);
+            if k > 0 {
+                ws.gains.copy_within((k - 1) * mn..k * mn, k * mn);
+            }
+        }
+    }
+
+    /// The states `(N + 1) · n`, controls `N · m`, gains `N · m · n` and
+    /// feedforward `N · m` the last solve left (its returned iterate).
+    pub(crate) fn trajectory(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
+        let ws = &self.ws;
+        (&ws.xs, &ws.us, &ws.gains, &ws.ff)
     }
 
     /// The problem.
@@ -235,8 +309,42 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         observer: &mut dyn Observer,
     ) -> Result<Solution, Error> {
         let start = Instant::now();
+        let mut log = Log::new(options, f64::NAN);
+        let outcome = self.iterate(init, options, observer, &mut log)?;
+        let ws = &self.ws;
+        Ok(Solution {
+            method: options.method,
+            n: ws.n,
+            m: ws.m,
+            horizon: ws.horizon,
+            states: ws.xs.clone(),
+            controls: ws.us.clone(),
+            gains: ws.gains.clone(),
+            feedforward: ws.ff.clone(),
+            cost: outcome.end.cost,
+            expected_cost: outcome.end.expected_cost,
+            cost_history: log.history,
+            iterations: outcome.iterations,
+            status: outcome.end.status,
+            gradient_norm: outcome.end.gradient_norm,
+            trace: log.trace,
+            evaluations: outcome.evaluations,
+            time: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// A solve from `init` that leaves its iterate in the workspace and its
+    /// trace in `log` (cleared first; nothing is allocated while `log` has
+    /// room for `options.max_iter` records).
+    pub(crate) fn iterate(
+        &mut self,
+        init: Init<'_>,
+        options: &Options,
+        observer: &mut dyn Observer,
+        log: &mut Log,
+    ) -> Result<Outcome, Error> {
         options.validate()?;
-        let p = Counted::new(&self.problem);
+        let p = Counted::at(&self.problem, self.time);
         let ws = &mut self.ws;
         let (cost, warm) = match init {
             Init::Controls(u_init) => {
@@ -252,13 +360,20 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 ws.ff.fill(0.0);
                 (rollout(&p, &mut ws.us, &mut ws.xs)?, Warm::default())
             }
-            Init::Warm(xs, us, warm) => {
-                check_len("xs", xs, ws.xs.len())?;
-                check_finite("xs", xs)?;
-                check_len("us", us, ws.us.len())?;
-                check_finite("us", us)?;
-                ws.xs.copy_from_slice(xs);
-                ws.us.copy_from_slice(us);
+            Init::Warm(..) | Init::InPlace(_) => {
+                let warm = match init {
+                    Init::Warm(xs, us, warm) => {
+                        check_len("xs", xs, ws.xs.len())?;
+                        check_finite("xs", xs)?;
+                        check_len("us", us, ws.us.len())?;
+                        check_finite("us", us)?;
+                        ws.xs.copy_from_slice(xs);
+                        ws.us.copy_from_slice(us);
+                        warm
+                    }
+                    Init::InPlace(warm) => warm,
+                    Init::Controls(_) => unreachable!("matched above"),
+                };
                 if !warm.gains {
                     ws.gains.fill(0.0);
                     ws.ff.fill(0.0);
@@ -273,7 +388,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 (cost, carried)
             }
         };
-        let mut log = Log::new(options, cost);
+        log.reset(cost);
         let (end, iterations, reference) = if !cost.is_finite() {
             let status = if cost == f64::NEG_INFINITY {
                 Status::Unbounded
@@ -298,27 +413,13 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             };
             let method = &mut *self.methods[at].1;
             let mut cx = Context::new(&p, ws, options);
-            run(method, &mut cx, cost, warm, &mut log, observer)?
+            run(method, &mut cx, cost, warm, log, observer)?
         };
         self.gradient_reference = reference;
-        Ok(Solution {
-            method: options.method,
-            n: ws.n,
-            m: ws.m,
-            horizon: ws.horizon,
-            states: ws.xs.clone(),
-            controls: ws.us.clone(),
-            gains: ws.gains.clone(),
-            feedforward: ws.ff.clone(),
-            cost: end.cost,
-            expected_cost: end.expected_cost,
-            cost_history: log.history,
+        Ok(Outcome {
+            end,
             iterations,
-            status: end.status,
-            gradient_norm: end.gradient_norm,
-            trace: log.trace,
             evaluations: p.evaluations(),
-            time: start.elapsed().as_secs_f64(),
         })
     }
 }

@@ -129,7 +129,7 @@ impl NoiseBuffers {
 impl Workspace {
     /// The f64 values of a workspace and of the result of a solve
     /// (trajectories, gains), `None` if the count overflows.
-    fn floats(n: usize, m: usize, horizon: usize, p: usize) -> Option<usize> {
+    pub(crate) fn floats(n: usize, m: usize, horizon: usize, p: usize) -> Option<usize> {
         let noise = p
             .checked_mul(n)?
             .checked_mul(m + 1)?
@@ -209,6 +209,42 @@ impl Workspace {
             du_hi: z(m),
             noise: NoiseBuffers::new(n, m, knots, p),
         }
+    }
+
+    /// Resizes the per-knot buffers for `horizon` steps (the per-knot
+    /// contents are not kept). Within the largest horizon the workspace has
+    /// had, nothing is allocated: a shrinking-horizon controller solves
+    /// ever shorter problems in the memory of the first.
+    pub(crate) fn set_horizon(&mut self, horizon: usize) {
+        let (n, m, knots) = (self.n, self.m, horizon);
+        let size = |v: &mut Vec<f64>, len: usize| v.resize(len, 0.0);
+        for v in [&mut self.xs, &mut self.xs_new, &mut self.lx] {
+            size(v, (knots + 1) * n);
+        }
+        for v in [
+            &mut self.us,
+            &mut self.us_new,
+            &mut self.lu,
+            &mut self.ff,
+            &mut self.grad,
+        ] {
+            size(v, knots * m);
+        }
+        size(&mut self.a, knots * n * n);
+        size(&mut self.b, knots * n * m);
+        size(&mut self.lxx, (knots + 1) * n * n);
+        size(&mut self.luu, knots * m * m);
+        size(&mut self.lux, knots * m * n);
+        size(&mut self.gains, knots * m * n);
+        let nb = &mut self.noise;
+        if nb.p > 0 {
+            let p = nb.p;
+            size(&mut nb.c, knots * p * n);
+            size(&mut nb.cu, knots * p * n * m);
+            size(&mut nb.s_next, knots * n * n);
+            size(&mut nb.grad_j, knots * m);
+        }
+        self.horizon = horizon;
     }
 
     /// Whether every derivative along the nominal is finite.

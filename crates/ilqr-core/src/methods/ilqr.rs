@@ -8,6 +8,7 @@
 use crate::driver::{Context, Direction, End, Step};
 use crate::error::Error;
 use crate::methods::Algorithm;
+use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics};
 use crate::solution::Status;
 use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Expected, Regularized};
@@ -59,8 +60,12 @@ impl Ilqr {
     }
 
     /// The noise iLQG plans for: the problem's, if this is iLQG.
-    fn noise<'a, D, C>(&self, cx: &Context<'_, 'a, D, C>) -> Option<&'a dyn crate::problem::Noise> {
-        cx.p.noise.filter(|_| self.stochastic)
+    fn noise<'a, D, C>(&self, cx: &Context<'a, '_, D, C>) -> Option<&'a dyn crate::problem::Noise> {
+        let p: &'a Counted<'_, D, C> = cx.p;
+        p.noise
+            .as_ref()
+            .filter(|_| self.stochastic)
+            .map(|w| w as &dyn crate::problem::Noise)
     }
 }
 

@@ -8,7 +8,9 @@ use crate::problem::{Cost, Dynamics, Hessians, Problem};
 use crate::solution::Evaluations;
 
 /// Borrowed dynamics, cost, initial state and horizon; every model call
-/// through it is counted in [`Counted::evaluations`].
+/// through it is counted in [`Counted::evaluations`], and made at the
+/// absolute step `time + k` for the stages' step `k` (`time` is 0 except
+/// in a receding-horizon controller, whose window starts at `time`).
 pub(crate) struct Counted<'p, D, C> {
     dynamics: &'p D,
     cost: &'p C,
@@ -16,9 +18,11 @@ pub(crate) struct Counted<'p, D, C> {
     pub x0: &'p [f64],
     /// The number of steps N.
     pub horizon: usize,
-    /// The problem's noise, if any (not counted: only iLQG and simulation
-    /// call it).
-    pub noise: Option<&'p dyn crate::problem::Noise>,
+    /// The problem's noise at the same absolute steps, if any (not
+    /// counted: only iLQG and simulation call it).
+    pub noise: Option<Timed<'p>>,
+    /// The absolute step of the stages' step 0.
+    time: usize,
     // one cell per counter: a call costs one load and one store
     dynamics_calls: Cell<usize>,
     jacobian_calls: Cell<usize>,
@@ -33,12 +37,18 @@ fn bump(c: &Cell<usize>) {
 
 impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
     pub(crate) fn new(problem: &'p Problem<D, C>) -> Self {
+        Self::at(problem, 0)
+    }
+
+    /// The problem with its step 0 at the absolute step `time`.
+    pub(crate) fn at(problem: &'p Problem<D, C>, time: usize) -> Self {
         Self {
             dynamics: &problem.dynamics,
             cost: &problem.cost,
             x0: &problem.x0,
             horizon: problem.horizon,
-            noise: problem.noise.as_deref(),
+            noise: problem.noise.as_deref().map(|inner| Timed { inner, time }),
+            time,
             dynamics_calls: Cell::new(0),
             jacobian_calls: Cell::new(0),
             second_calls: Cell::new(0),
@@ -68,7 +78,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
     /// [`Dynamics::step`].
     pub(crate) fn step(&self, x: &[f64], u: &[f64], k: usize, next: &mut [f64]) -> ModelResult<()> {
         bump(&self.dynamics_calls);
-        self.dynamics.step(x, u, k, next)
+        self.dynamics.step(x, u, self.time + k, next)
     }
     /// [`Dynamics::jacobians`].
     pub(crate) fn jacobians(
@@ -80,9 +90,9 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         b: &mut [f64],
     ) -> ModelResult<()> {
         bump(&self.jacobian_calls);
-        self.dynamics.jacobians(x, u, k, a, b)
+        self.dynamics.jacobians(x, u, self.time + k, a, b)
     }
-    /// [`Dynamics::jacobians_along`] from knot 0 over the knots of `xs`
+    /// [`Dynamics::jacobians_along`] from the stages' knot 0 over the knots of `xs`
     /// (`xs.len() / n` of them), counted as that many Jacobian evaluations.
     pub(crate) fn jacobians_along(
         &self,
@@ -93,7 +103,7 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
     ) -> ModelResult<()> {
         let knots = xs.len().checked_div(self.state_dim()).unwrap_or(0);
         self.jacobian_calls.set(self.jacobian_calls.get() + knots);
-        self.dynamics.jacobians_along(0, xs, us, a, b)
+        self.dynamics.jacobians_along(self.time, xs, us, a, b)
     }
     /// [`Dynamics::second_derivatives`].
     pub(crate) fn second_derivatives(
@@ -105,12 +115,13 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         out: Hessians<'_>,
     ) -> ModelResult<()> {
         bump(&self.second_calls);
-        self.dynamics.second_derivatives(x, u, k, w, out)
+        self.dynamics
+            .second_derivatives(x, u, self.time + k, w, out)
     }
     /// [`Cost::running`].
     pub(crate) fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
         bump(&self.cost_calls);
-        self.cost.running(x, u, k)
+        self.cost.running(x, u, self.time + k)
     }
     /// [`Cost::terminal`].
     pub(crate) fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
@@ -128,7 +139,8 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         hess: Hessians<'_>,
     ) -> ModelResult<()> {
         bump(&self.cost_derivative_calls);
-        self.cost.running_derivatives(x, u, k, lx, lu, hess)
+        self.cost
+            .running_derivatives(x, u, self.time + k, lx, lu, hess)
     }
     /// [`Cost::terminal_derivatives`].
     pub(crate) fn terminal_derivatives(
@@ -139,5 +151,45 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
     ) -> ModelResult<()> {
         bump(&self.cost_derivative_calls);
         self.cost.terminal_derivatives(x, vx, vxx)
+    }
+}
+
+/// A noise model called at absolute steps: `time + k` for step `k`.
+#[derive(Clone, Copy)]
+pub(crate) struct Timed<'p> {
+    inner: &'p dyn crate::problem::Noise,
+    time: usize,
+}
+
+impl crate::problem::Noise for Timed<'_> {
+    fn state_dim(&self) -> usize {
+        self.inner.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.inner.control_dim()
+    }
+    fn channels(&self) -> usize {
+        self.inner.channels()
+    }
+    fn directions(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        state: &mut [f64],
+        control: &mut [f64],
+    ) -> ModelResult<()> {
+        self.inner.directions(x, u, self.time + k, state, control)
+    }
+    fn directions_du(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        state_du: &mut [f64],
+        control_du: &mut [f64],
+    ) -> ModelResult<()> {
+        self.inner
+            .directions_du(x, u, self.time + k, state_du, control_du)
     }
 }
