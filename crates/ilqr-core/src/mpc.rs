@@ -25,9 +25,11 @@
 //! ([`MpcOptions::resolve_every`] > 1) the plan's feedback law
 //! `u = ū[s] + K[s] (x − x̄[s])` gives the control.
 //!
-//! The first step solves from scratch with [`MpcOptions::initial`]; every
-//! later step allocates nothing (ILQR, DDP and iLQG; the other methods
-//! rebuild their buffers when a shrinking window changes length).
+//! The first step solves from scratch with [`MpcOptions::initial`] (and
+//! sizes the calling thread's scratch buffers of the finite-difference
+//! derivative defaults); every later step on that thread allocates nothing
+//! (ILQR, DDP and iLQG; the other methods rebuild their buffers when a
+//! shrinking window changes length).
 
 use std::time::Instant;
 
@@ -427,9 +429,16 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                 self.resolve(x, t, window, Init::InPlace(self.options.warm), false)
                     .inspect_err(|_| self.reset())?
             }
-            None => self
-                .resolve(x, t, window, Init::Controls(None), true)
-                .inspect_err(|_| self.reset())?,
+            None => {
+                // the derivative defaults' buffers, at their largest, on
+                // this thread: later steps then never grow them
+                let p = self.solver.problem();
+                let channels = p.noise.as_ref().map_or(0, |w| w.channels());
+                let len = crate::scratch::bound(p.state_dim(), p.control_dim(), channels);
+                crate::scratch::reserve(4, len);
+                self.resolve(x, t, window, Init::Controls(None), true)
+                    .inspect_err(|_| self.reset())?
+            }
         };
         self.last = StepInfo {
             time: start.elapsed().as_secs_f64(),

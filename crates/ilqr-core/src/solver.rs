@@ -112,6 +112,8 @@ pub struct Solver<D, C> {
     gradient_reference: Option<f64>,
     /// The absolute step of the problem's step 0 (see [`Solver::set_window`]).
     time: usize,
+    /// The largest horizon the workspace has been sized for.
+    capacity: usize,
 }
 
 /// What a solve ends with besides the iterate it leaves in the workspace.
@@ -163,12 +165,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             problem.bounds.as_ref(),
             problem.noise.as_ref().map_or(0, |w| w.channels()),
         )?;
+        let capacity = problem.horizon;
         Ok(Self {
             problem,
             ws,
             methods: Vec::new(),
             gradient_reference: None,
             time: 0,
+            capacity,
         })
     }
 
@@ -183,9 +187,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             return Err(Error::ZeroHorizon);
         }
         if horizon != self.ws.horizon {
-            let (n, m) = (self.ws.n, self.ws.m);
-            let p = self.ws.noise.p;
-            crate::memory::check(Workspace::floats(n, m, horizon, p), horizon, n, m)?;
+            if horizon > self.capacity {
+                let (n, m) = (self.ws.n, self.ws.m);
+                let p = self.ws.noise.p;
+                crate::memory::check(Workspace::floats(n, m, horizon, p), horizon, n, m)?;
+                self.capacity = horizon;
+            }
             self.ws.set_horizon(horizon);
             self.problem.horizon = horizon;
             self.methods

@@ -229,3 +229,83 @@ fn no_allocation_per_iteration_at_sizes_that_use_faers_blocked_kernels() {
         );
     }
 }
+
+/// A receding-horizon controller allocates nothing per step after the
+/// first: not in the shift, the window change (shrinking), the re-solve,
+/// the feedback law between re-solves, nor the returned control — also
+/// with finite-difference derivatives, whose scratch buffers the first
+/// step sizes (else the switch to second-order terms would grow them).
+#[test]
+fn mpc_steps_after_the_first_allocate_nothing() {
+    for exact in [true, false] {
+        mpc_allocations(exact);
+    }
+}
+
+fn mpc_allocations(exact: bool) {
+    use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
+    use ilqr_core::Dynamics;
+    let dt = 0.01;
+    let cost =
+        QuadraticCost::diagonal(&[0.1; 3], &[0.1, 0.1], &[1.0; 3], &[0.5, 0.0, 0.2], dt).unwrap();
+    let problem = Problem::new(
+        Rk4::new(Wobbly { exact }, dt).unwrap(),
+        cost,
+        vec![0.1, 0.0, 0.0],
+        40,
+    )
+    .unwrap()
+    .with_bounds(Bounds::new(vec![-0.5, f64::NEG_INFINITY], vec![0.5, 1.0]).unwrap())
+    .unwrap();
+    let fill = Fill::Policy(std::sync::Arc::new(
+        |x: &[f64], _t: usize, u: &mut [f64]| {
+            u[0] = -x[0];
+            u[1] = 0.0;
+        },
+    ));
+    for method in [Method::Ilqr, Method::Ddp] {
+        for horizon in [Horizon::Shrinking, Horizon::Receding] {
+            for (resolve_every, max_iter, fill) in [
+                (1, 1, Fill::RepeatLast),
+                (3, 3, Fill::Zero),
+                (1, 2, fill.clone()),
+            ] {
+                let options = MpcOptions {
+                    solver: Options {
+                        method,
+                        max_iter,
+                        ..Options::default()
+                    },
+                    initial: Options {
+                        method,
+                        ..Options::default()
+                    },
+                    horizon,
+                    resolve_every,
+                    fill,
+                    ..MpcOptions::default()
+                };
+                let mut mpc = Mpc::new(&problem, options).unwrap();
+                let mut x = problem.x0.clone();
+                let mut next = vec![0.0; 3];
+                let mut u = [0.0; 2];
+                let mut counts = Vec::with_capacity(64);
+                for t in 0..40 {
+                    u.copy_from_slice(mpc.step(&x, t).unwrap());
+                    counts.push(allocations());
+                    problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+                    next[1] += if t % 10 == 5 { 0.2 } else { 0.0 };
+                    x.copy_from_slice(&next);
+                }
+                let name = format!(
+                    "{method} {horizon:?} every {resolve_every} max_iter {max_iter} exact {exact}"
+                );
+                assert!(
+                    counts.iter().all(|&c| c == counts[0]),
+                    "{name}: allocation counts {counts:?}"
+                );
+                assert!(mpc.last_step().resolved || resolve_every > 1, "{name}");
+            }
+        }
+    }
+}

@@ -1,0 +1,303 @@
+//! The receding-horizon controller: on linear-quadratic problems its
+//! control at every step equals a cold solve of its window from the
+//! measured state (shrinking and receding windows, time-varying dynamics
+//! seen at the plant's time); the fill, the time cap and the feedback law
+//! between re-solves do what they say; bad steps are named errors that
+//! leave the controller usable.
+
+mod common;
+
+use common::{random_lq, row_major, to_problem, Lq, Pendulum, Rng};
+use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
+use ilqr_core::{
+    solve, Dynamics, Error, Euler, LinearDynamics, Options, Problem, QuadraticCost, Status,
+};
+use std::sync::{Arc, Mutex};
+
+/// The problem of `lq` over the steps `t .. t + horizon` (dynamics held at
+/// their last step past N) from `x0`.
+fn window(lq: &Lq, t: usize, horizon: usize, x0: &[f64]) -> Problem<LinearDynamics, QuadraticCost> {
+    let at = |k: usize| (t + k).min(lq.horizon - 1);
+    let a: Vec<f64> = (0..horizon).flat_map(|k| row_major(&lq.a[at(k)])).collect();
+    let b: Vec<f64> = (0..horizon).flat_map(|k| row_major(&lq.b[at(k)])).collect();
+    let mut p = to_problem(lq);
+    p.dynamics = LinearDynamics::new(a, b, lq.n, lq.m).unwrap();
+    p.horizon = horizon;
+    p.x0 = x0.to_vec();
+    p.validate().unwrap();
+    p
+}
+
+/// Steps the plant `lq` (with a kick `kick[t]` added to the state after
+/// step t) under `mpc` and checks each control against a cold solve of
+/// the window from the measured state.
+fn check_against_cold_solves(lq: &Lq, mode: Horizon, rng: &mut Rng) {
+    let problem = to_problem(lq);
+    let (n, big_n) = (lq.n, lq.horizon);
+    let options = MpcOptions {
+        horizon: mode,
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(problem.clone(), options).unwrap();
+    let mut x = problem.x0.clone();
+    for t in 0..big_n {
+        let u = mpc.step(&x, t).unwrap().to_vec();
+        let h = match mode {
+            Horizon::Shrinking => big_n - t,
+            Horizon::Receding => big_n,
+        };
+        let cold = solve(&window(lq, t, h, &x), None, &Options::default()).unwrap();
+        let err = u
+            .iter()
+            .zip(cold.u(0))
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let scale = cold.u(0).iter().fold(1.0f64, |s, v| s.max(v.abs()));
+        assert!(err <= 1e-9 * scale, "{mode:?} t = {t}: {err:e}");
+        assert_eq!(mpc.plan().unwrap().horizon, h);
+        let mut next = vec![0.0; n];
+        problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+        for v in next.iter_mut() {
+            *v += rng.uniform(-0.1, 0.1);
+        }
+        x = next;
+    }
+}
+
+#[test]
+fn on_lq_problems_every_step_equals_a_cold_solve_of_its_window() {
+    let mut rng = Rng::new(15);
+    for (n, m, big_n) in [(2, 1, 8), (4, 2, 12), (3, 3, 5)] {
+        let lq = random_lq(&mut rng, n, m, big_n, true);
+        check_against_cold_solves(&lq, Horizon::Shrinking, &mut rng);
+        check_against_cold_solves(&lq, Horizon::Receding, &mut rng);
+    }
+}
+
+fn pendulum(horizon: usize) -> Problem<Euler<Pendulum>, QuadraticCost> {
+    let dt = 0.01;
+    let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt).unwrap();
+    Problem::new(
+        Euler::new(Pendulum, dt).unwrap(),
+        cost,
+        vec![std::f64::consts::PI, 0.0],
+        horizon,
+    )
+    .unwrap()
+}
+
+#[test]
+fn bad_steps_are_named_errors_and_leave_the_controller_usable() {
+    let problem = pendulum(60);
+    let run = |with_errors: bool| {
+        let mut mpc = Mpc::new(&problem, MpcOptions::default()).unwrap();
+        let mut x = problem.x0.clone();
+        let mut us = Vec::new();
+        for t in 0..60 {
+            if with_errors && t % 7 == 3 {
+                let named = |e: Error, what: &str| {
+                    assert!(
+                        matches!(&e, Error::Dimension { what: w, .. } | Error::NonFinite { what: w, .. }
+                            | Error::Invalid { what: w, .. } if *w == what),
+                        "{e}"
+                    );
+                };
+                named(mpc.step(&[0.0], t).unwrap_err(), "x");
+                named(mpc.step(&[0.0, f64::NAN], t).unwrap_err(), "x");
+                named(mpc.step(&[0.0, f64::INFINITY], t).unwrap_err(), "x");
+                named(mpc.step(&x, 60).unwrap_err(), "t");
+                // before the plan's step (t − 1)
+                named(mpc.step(&x, t - 2).unwrap_err(), "t");
+            }
+            let u = mpc.step(&x, t).unwrap().to_vec();
+            let mut next = vec![0.0; 2];
+            problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+            next[1] += if t == 30 { 0.5 } else { 0.0 };
+            x = next;
+            us.extend(u);
+        }
+        us
+    };
+    assert_eq!(run(true), run(false));
+}
+
+#[test]
+fn options_are_checked() {
+    let problem = pendulum(20);
+    let bad = [
+        (
+            MpcOptions {
+                resolve_every: 0,
+                ..MpcOptions::default()
+            },
+            "resolve_every",
+        ),
+        (
+            MpcOptions {
+                max_time: Some(0.0),
+                ..MpcOptions::default()
+            },
+            "max_time",
+        ),
+        (
+            MpcOptions {
+                max_time: Some(f64::NAN),
+                ..MpcOptions::default()
+            },
+            "max_time",
+        ),
+        (
+            MpcOptions {
+                fill: Fill::Constant(vec![0.0; 2]),
+                ..MpcOptions::default()
+            },
+            "fill",
+        ),
+        (
+            MpcOptions {
+                initial_controls: Some(vec![0.0; 19]),
+                ..MpcOptions::default()
+            },
+            "initial_controls",
+        ),
+        (
+            MpcOptions {
+                solver: Options {
+                    alpha_factor: 2.0,
+                    ..Options::default()
+                },
+                ..MpcOptions::default()
+            },
+            "alpha_factor",
+        ),
+    ];
+    for (options, what) in bad {
+        let e = Mpc::new(&problem, options).unwrap_err();
+        assert!(e.to_string().contains(what), "{what}: {e}");
+    }
+}
+
+#[test]
+fn the_time_cap_stops_each_re_solve_after_one_iteration() {
+    let problem = pendulum(100);
+    let options = MpcOptions {
+        solver: Options {
+            max_iter: 50,
+            ..Options::default()
+        },
+        max_time: Some(1e-12),
+        horizon: Horizon::Receding,
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(&problem, options).unwrap();
+    let mut x = problem.x0.clone();
+    let mut stopped = 0;
+    for t in 0..40 {
+        let u = mpc.step(&x, t).unwrap().to_vec();
+        let info = *mpc.last_step();
+        assert!(info.resolved);
+        if t > 0 {
+            assert!(info.iterations <= 1, "t = {t}: {info:?}");
+            if info.iterations == 1 {
+                assert_eq!(info.status, Status::Stopped, "t = {t}");
+                stopped += 1;
+            }
+        }
+        let mut next = vec![0.0; 2];
+        problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+        next[1] += 0.3; // a steady push: every window has work to do
+        x = next;
+    }
+    assert!(stopped > 10, "{stopped}");
+}
+
+#[test]
+fn between_re_solves_the_plans_feedback_law_gives_the_control() {
+    let problem = pendulum(60);
+    let options = MpcOptions {
+        resolve_every: 4,
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(&problem, options).unwrap();
+    let mut x = problem.x0.clone();
+    for t in 0..60 {
+        let plan = mpc.plan().map(|p| {
+            (
+                p.t,
+                p.states.to_vec(),
+                p.controls.to_vec(),
+                p.gains.to_vec(),
+            )
+        });
+        let u = mpc.step(&x, t).unwrap()[0];
+        let info = *mpc.last_step();
+        assert_eq!(info.resolved, t % 4 == 0, "t = {t}");
+        if !info.resolved {
+            let (at, xs, us, gains) = plan.unwrap();
+            let s = t - at;
+            let law = us[s]
+                + gains[2 * s] * (x[0] - xs[2 * s])
+                + gains[2 * s + 1] * (x[1] - xs[2 * s + 1]);
+            assert!((u - law).abs() <= 1e-15 * law.abs().max(1.0), "t = {t}");
+            assert_eq!(mpc.plan().unwrap().t, at);
+        }
+        let mut next = vec![0.0; 2];
+        problem.dynamics.step(&x, &[u], t, &mut next).unwrap();
+        next[1] += if t == 10 { 0.4 } else { 0.0 };
+        x = next;
+    }
+}
+
+#[test]
+fn the_shifted_plan_takes_the_fill_in_its_tail() {
+    let problem = pendulum(30);
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let record = seen.clone();
+    let fills = [
+        (Fill::RepeatLast, None),
+        (Fill::Zero, Some(0.0)),
+        (Fill::Constant(vec![0.7]), Some(0.7)),
+        (
+            Fill::Policy(Arc::new(move |x: &[f64], t: usize, u: &mut [f64]| {
+                record.lock().unwrap().push((x.to_vec(), t));
+                u[0] = -x[0];
+            })),
+            None,
+        ),
+    ];
+    for (fill, expect) in fills {
+        let options = MpcOptions {
+            horizon: Horizon::Receding,
+            solver: Options {
+                max_iter: 0,
+                ..Options::default()
+            },
+            fill: fill.clone(),
+            ..MpcOptions::default()
+        };
+        let mut mpc = Mpc::new(&problem, options).unwrap();
+        mpc.step(&problem.x0, 0).unwrap();
+        let before = mpc.plan().unwrap();
+        let (last_x, last_u) = (before.states[60..].to_vec(), before.controls[29]);
+        let (before_states, before_controls) = (before.states.to_vec(), before.controls.to_vec());
+        // two steps later, on the plan: two knots vacated; with no iteration
+        // the plan is the shifted one rolled out, exact up to the first
+        // vacated knot (after it the rollout leaves the repeated state)
+        let x2 = before_states[4..6].to_vec();
+        mpc.step(&x2, 2).unwrap();
+        let after = mpc.plan().unwrap();
+        assert_eq!(after.t, 2);
+        assert_eq!(after.controls[..28], before_controls[2..]);
+        let tail = after.controls[28];
+        match (&fill, expect) {
+            (Fill::RepeatLast, _) => assert_eq!(tail, last_u),
+            (Fill::Policy(_), _) => {
+                assert_eq!(tail, -last_x[0]);
+                // called once, with the plan's last state, at the first vacated step
+                assert_eq!(*seen.lock().unwrap(), vec![(last_x.clone(), 30)]);
+            }
+            (_, Some(v)) => assert_eq!(tail, v),
+            _ => unreachable!(),
+        }
+    }
+}
