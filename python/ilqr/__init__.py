@@ -17,6 +17,13 @@ Monte-Carlo trials of the feedback law ``u[t] + K[t] (x - x[t])``::
     sim = ilqr.simulate(problem, result, trials=1000, seed=0)
     sim.x, sim.mean_cost, sim.cost_sem  # (trials, N+1, n), mean and its standard error
 
+Receding-horizon control re-solves from every measured state, warm-started
+(:class:`MPC`); :func:`simulate` runs it on a plant::
+
+    mpc = ilqr.MPC(problem)               # one iteration per step
+    u = mpc.step(x_measured, t)
+    sim = ilqr.simulate(plant, mpc, perturbation=kick)
+
 Problems, their parts and the models pickle and deep-copy (for
 multiprocessing): built-in classes by their values, objects holding Python
 callables if the callables pickle (module-level functions do, lambdas don't).
@@ -36,6 +43,7 @@ from ._ilqr import (
     __version__,
     build_profile,
 )
+from ._mpc import MPC
 from ._problem import Problem, Rollout
 from ._result import MultiStartResult, OptimizeResult
 from ._simulate import Simulation, simulate
@@ -43,6 +51,7 @@ from ._solve import METHODS, solve
 
 __all__ = [
     "METHODS",
+    "MPC",
     "ContinuousDynamics",
     "Cost",
     "DiscreteDynamics",

@@ -21,6 +21,8 @@ __all__ = [
     "AdditiveNoise",
     "Noise",
     "SignalDependentNoise",
+    "MPC",
+    "simulate_mpc",
     "simulate",
     "random_initial_controls",
     "rollout",
@@ -287,6 +289,57 @@ def simulate(
     threads: int | None = None,
 ) -> dict[str, Any]: ...
 def paper_problem(name: str) -> dict[str, Any]: ...
+
+@final
+class MPC:
+    def __new__(
+        cls,
+        dynamics: Any,
+        objective: Any,
+        x0: ArrayLike,
+        horizon: int,
+        dt: float | None = None,
+        integrator: str | None = None,
+        bounds: tuple[Any, Any] | None = None,
+        noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
+        *,
+        u_init: ArrayLike | None = None,
+        initial_control: ArrayLike | None = None,
+        method: str = "ilqr",
+        max_iter: int | None = None,
+        initial_max_iter: int | None = None,
+        max_time: float | None = None,
+        window: str = "shrinking",
+        resolve_every: int | None = None,
+        fill: Any = None,
+        keep_gains: bool = True,
+        options: dict[str, float] | None = None,
+    ) -> Self: ...
+    def step(self, x: ArrayLike, t: int) -> _F: ...
+    def reset(self) -> None: ...
+    @property
+    def plan(self) -> dict[str, Any] | None: ...
+    @property
+    def last_step(self) -> dict[str, Any]: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+
+def simulate_mpc(
+    mpc: MPC,
+    dynamics: Any,
+    objective: Any,
+    x0: ArrayLike,
+    horizon: int,
+    dt: float | None = None,
+    integrator: str | None = None,
+    bounds: tuple[Any, Any] | None = None,
+    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
+    trials: int | None = None,
+    seed: int | None = None,
+    perturbation: ArrayLike | None = None,
+) -> dict[str, Any]: ...
 
 # private: helpers for the package's tests (``_testing.reference_solve``), not
 # part of the API

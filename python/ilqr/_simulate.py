@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from . import _ilqr
+from ._mpc import MPC
 from ._problem import Problem
 
 
@@ -24,7 +25,10 @@ class Simulation:
     ``cost_sem`` (the standard error of the mean: sample standard deviation
     over sqrt(trials); NaN for one trial or a failed one); and the noise-free
     run of the same law and perturbation, ``nominal_x`` (N + 1, n),
-    ``nominal_u`` (N, m), ``nominal_cost``.
+    ``nominal_u`` (N, m), ``nominal_cost``. Under an :class:`ilqr.MPC` also
+    ``step_time`` (trials, N), each step's wall-clock seconds (NaN for steps
+    of a failed trial not taken), and ``step_iterations`` (trials, N); None
+    otherwise.
     """
 
     x: np.ndarray
@@ -35,6 +39,8 @@ class Simulation:
     nominal_x: np.ndarray
     nominal_u: np.ndarray
     nominal_cost: float
+    step_time: np.ndarray | None = None
+    step_iterations: np.ndarray | None = None
 
     @property
     def trials(self) -> int:
@@ -51,14 +57,14 @@ class Simulation:
 def simulate(
     problem: Problem,
     result: Any,
-    trials: int = 100,
+    trials: int | None = None,
     seed: int = 0,
     open_loop: bool = False,
     perturbation: Any = None,
     threads: int | None = None,
 ) -> Simulation:
     """Run ``trials`` noisy trials of ``problem`` under the feedback law of
-    ``result``.
+    ``result``, or under a receding-horizon controller.
 
     ``result`` is an :class:`OptimizeResult` (or any mapping with its ``x``
     (N + 1, n), ``u`` (N, m) and ``K`` (N, m, n)). Each trial starts from
@@ -70,6 +76,13 @@ def simulate(
     method's linearised model ignores — and the next state; then
     ``perturbation[k]`` (an (N, n) array of state increments, e.g. a torque
     pulse as a velocity kick) is added to the next state.
+
+    ``result`` may instead be an :class:`ilqr.MPC`: the trials then run one
+    after the other under the controller (reset before each; default 1
+    trial), which plans with its own model — ``problem`` is the plant, so a
+    different model is a model mismatch — and the simulation records each
+    step's time and iterations (``step_time``, ``step_iterations``);
+    ``open_loop`` and ``threads`` do not apply.
 
     Trial i draws its noise from a generator seeded by ``(seed, i)`` only, so
     a seed gives the same trials bit for bit on any number of ``threads``
@@ -89,6 +102,17 @@ def simulate(
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem: expected ilqr.Problem, got {type(problem).__name__}")
+    if isinstance(result, MPC):
+        if open_loop or threads is not None:
+            raise TypeError("open_loop and threads: do not apply to an MPC controller")
+        raw = _ilqr.simulate_mpc(
+            result._inner,
+            *problem._args(),
+            trials=1 if trials is None else trials,
+            seed=seed,
+            perturbation=perturbation,
+        )
+        return Simulation(**raw)
     try:
         x, u, gains = result["x"], result["u"], result["K"]
     except (KeyError, TypeError, IndexError) as e:
@@ -101,7 +125,7 @@ def simulate(
         u,
         gains,
         *problem._args(),
-        trials=trials,
+        trials=100 if trials is None else trials,
         seed=seed,
         open_loop=bool(open_loop),
         perturbation=perturbation,

@@ -28,6 +28,7 @@ mod callables;
 mod classes;
 mod convert;
 mod models;
+mod mpc;
 mod noise;
 mod simulate;
 mod solve;
@@ -48,6 +49,8 @@ mod _ilqr {
     };
     #[pymodule_export]
     use crate::models::{paper_problem, PyMuscleArm, PyPendulum, PyTorqueArm};
+    #[pymodule_export]
+    use crate::mpc::{simulate_mpc, PyMpc};
     #[pymodule_export]
     use crate::noise::{PyAdditiveNoise, PyNoise, PySignalDependentNoise};
     #[pymodule_export]

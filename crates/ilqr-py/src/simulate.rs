@@ -119,7 +119,7 @@ pub fn simulate<'py>(
     simulation_dict(py, sim, nominal)
 }
 
-fn simulation_dict<'py>(
+pub(crate) fn simulation_dict<'py>(
     py: Python<'py>,
     sim: Simulation,
     nominal: Simulation,

@@ -1,0 +1,374 @@
+//! `MPC`: the core's receding-horizon controller (`ilqr_core::mpc::Mpc`)
+//! as a Python class, and `simulate_mpc`, its closed loop on a plant by the
+//! core's `simulate_policy`.
+
+use std::sync::{Mutex, MutexGuard, TryLockError};
+use std::time::Instant;
+
+use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
+use ilqr_core::{simulate_policy, Policy, Problem, SimulationOptions};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+
+use crate::convert::{count, optional_real, shaped, vector, vector_or_scalar, CoreResultExt};
+use crate::simulate::simulation_dict;
+use crate::solve::{build_problem, options, CoreProblem, Start};
+
+type CoreMpc =
+    Mpc<Box<dyn ilqr_core::Dynamics + Send + Sync>, Box<dyn ilqr_core::Cost + Send + Sync>>;
+
+/// A receding-horizon controller for the problem of the eight leading
+/// arguments (see `ilqr.MPC`).
+#[pyclass(frozen, name = "MPC", module = "ilqr._ilqr")]
+pub struct PyMpc {
+    inner: Mutex<CoreMpc>,
+    n: usize,
+    m: usize,
+}
+
+impl PyMpc {
+    /// The controller, unless another thread is stepping it.
+    fn lock(&self) -> PyResult<MutexGuard<'_, CoreMpc>> {
+        match self.inner.try_lock() {
+            Ok(guard) => Ok(guard),
+            // a panic cannot happen inside (no unwrap on user input); the
+            // controller's state is still consistent
+            Err(TryLockError::Poisoned(p)) => Ok(p.into_inner()),
+            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(
+                "MPC: the controller is in use by another thread",
+            )),
+        }
+    }
+}
+
+fn horizon_arg(horizon: &str) -> PyResult<Horizon> {
+    match horizon {
+        "shrinking" => Ok(Horizon::Shrinking),
+        "receding" => Ok(Horizon::Receding),
+        other => Err(PyValueError::new_err(format!(
+            "horizon: expected \"shrinking\" or \"receding\", got {other:?}"
+        ))),
+    }
+}
+
+fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Fill> {
+    let Some(fill) = fill.filter(|f| !f.is_none()) else {
+        return Ok(Fill::RepeatLast);
+    };
+    if fill.is_instance_of::<PyString>() {
+        return match fill.extract::<String>()?.as_str() {
+            "repeat" => Ok(Fill::RepeatLast),
+            "zero" => Ok(Fill::Zero),
+            other => Err(PyValueError::new_err(format!(
+                "fill: expected \"repeat\", \"zero\" or a control (scalar or (m,)), got {other:?}"
+            ))),
+        };
+    }
+    if fill.is_callable() {
+        return Err(PyTypeError::new_err(
+            "fill: expected \"repeat\", \"zero\" or a control (scalar or (m,)), got a callable",
+        ));
+    }
+    Ok(Fill::Constant(vector_or_scalar(fill, "fill", m)?))
+}
+
+#[pymethods]
+impl PyMpc {
+    #[new]
+    #[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
+                        noise=None, *, u_init=None, initial_control=None, method="ilqr",
+                        max_iter=None, initial_max_iter=None, max_time=None, window="shrinking",
+                        resolve_every=None, fill=None, keep_gains=true, options=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new<'py>(
+        py: Python<'py>,
+        dynamics: &Bound<'py, PyAny>,
+        objective: &Bound<'py, PyAny>,
+        x0: &Bound<'py, PyAny>,
+        horizon: &Bound<'py, PyAny>,
+        dt: Option<&Bound<'py, PyAny>>,
+        integrator: Option<&str>,
+        bounds: Option<&Bound<'py, PyAny>>,
+        noise: Option<&Bound<'py, PyAny>>,
+        u_init: Option<&Bound<'py, PyAny>>,
+        initial_control: Option<&Bound<'py, PyAny>>,
+        method: &str,
+        max_iter: Option<&Bound<'py, PyAny>>,
+        initial_max_iter: Option<&Bound<'py, PyAny>>,
+        max_time: Option<&Bound<'py, PyAny>>,
+        window: &str,
+        resolve_every: Option<&Bound<'py, PyAny>>,
+        fill: Option<&Bound<'py, PyAny>>,
+        keep_gains: bool,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Self> {
+        let dt = optional_real(dt, "dt")?;
+        let problem = build_problem(
+            py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+        )?;
+        let (n, m) = (problem.state_dim(), problem.control_dim());
+        let initial_controls =
+            Start::parse(&problem, u_init, initial_control)?.controls(problem.horizon);
+        let max_iter = max_iter.filter(|v| !v.is_none());
+        let mut per_step = self::options(method, max_iter, None, options)?;
+        if max_iter.is_none() {
+            per_step.max_iter = 1;
+        }
+        let initial = self::options(
+            method,
+            initial_max_iter.filter(|v| !v.is_none()),
+            None,
+            options,
+        )?;
+        let resolve_every = match resolve_every.filter(|v| !v.is_none()) {
+            None => 1,
+            Some(r) => count(r, "resolve_every")?,
+        };
+        let mpc_options = MpcOptions {
+            solver: per_step,
+            initial,
+            initial_controls,
+            max_time: optional_real(max_time, "max_time")?,
+            horizon: horizon_arg(window)?,
+            resolve_every,
+            warm: ilqr_core::WarmStart {
+                gains: keep_gains,
+                regularization: true,
+            },
+            fill: fill_arg(fill, m)?,
+        };
+        Ok(Self {
+            inner: Mutex::new(Mpc::new(problem, mpc_options).py()?),
+            n,
+            m,
+        })
+    }
+
+    /// The control (m,) to apply at the plant's step `t` in the measured
+    /// state `x` (n,).
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        t: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = vector(x, "x", Some(self.n))?;
+        let t = count(t, "t")?;
+        let mut inner = self.lock()?;
+        let inner = &mut *inner;
+        let u = py.detach(|| inner.step(&x, t).map(<[f64]>::to_vec)).py()?;
+        Ok(PyArray1::from_vec(py, u))
+    }
+
+    /// Forgets the plan: the next step solves from scratch.
+    fn reset(&self) -> PyResult<()> {
+        self.lock()?.reset();
+        Ok(())
+    }
+
+    /// The current plan as a dict (`t`, `x` (H + 1, n), `u` (H, m), `K`
+    /// (H, m, n)), or None before the first step.
+    #[getter]
+    fn plan<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let inner = self.lock()?;
+        let Some(plan) = inner.plan() else {
+            return Ok(None);
+        };
+        let (n, m, h) = (self.n, self.m, plan.horizon);
+        let d = PyDict::new(py);
+        d.set_item("t", plan.t)?;
+        d.set_item(
+            "x",
+            PyArray1::from_slice(py, plan.states).reshape([h + 1, n])?,
+        )?;
+        d.set_item(
+            "u",
+            PyArray1::from_slice(py, plan.controls).reshape([h, m])?,
+        )?;
+        d.set_item(
+            "K",
+            PyArray1::from_slice(py, plan.gains).reshape([h, m, n])?,
+        )?;
+        Ok(Some(d))
+    }
+
+    /// What the last step did, as a dict: `t`, `resolved`, `iterations`,
+    /// `cost` (the plan's, over its window), `status`, `time` (seconds).
+    #[getter]
+    fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let inner = self.lock()?;
+        let s = inner.last_step();
+        let d = PyDict::new(py);
+        d.set_item("t", s.t)?;
+        d.set_item("resolved", s.resolved)?;
+        d.set_item("iterations", s.iterations)?;
+        d.set_item("cost", s.cost)?;
+        d.set_item("status", s.status.name())?;
+        d.set_item("time", s.time)?;
+        Ok(d)
+    }
+
+    /// State dimension n.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+
+    /// Control dimension m.
+    #[getter]
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        let inner = self.lock()?;
+        let o = inner.options();
+        Ok(format!(
+            "MPC(n={}, m={}, method={:?}, max_iter={}, window={:?}, resolve_every={})",
+            self.n,
+            self.m,
+            o.solver.method.name(),
+            o.solver.max_iter,
+            match o.horizon {
+                Horizon::Shrinking => "shrinking",
+                Horizon::Receding => "receding",
+            },
+            o.resolve_every
+        ))
+    }
+}
+
+/// The MPC as a policy that records each step's time and iterations:
+/// trial `t`'s step `k` at `t · N + k` (NaN and 0 for steps not taken).
+struct Recording<'a> {
+    mpc: &'a mut CoreMpc,
+    horizon: usize,
+    /// The current trial, `None` before the first.
+    trial: Option<usize>,
+    times: Vec<f64>,
+    iterations: Vec<usize>,
+}
+
+impl<'a> Recording<'a> {
+    fn new(mpc: &'a mut CoreMpc, horizon: usize) -> Self {
+        Self {
+            mpc,
+            horizon,
+            trial: None,
+            times: Vec::new(),
+            iterations: Vec::new(),
+        }
+    }
+
+    /// The records of `trials` trials (those not run padded).
+    fn into_records(mut self, trials: usize) -> (Vec<f64>, Vec<usize>) {
+        self.times.resize(trials * self.horizon, f64::NAN);
+        self.iterations.resize(trials * self.horizon, 0);
+        (self.times, self.iterations)
+    }
+}
+
+impl Policy for Recording<'_> {
+    fn control(&mut self, x: &[f64], k: usize, u: &mut [f64]) -> Result<(), ilqr_core::Error> {
+        let start = Instant::now();
+        u.copy_from_slice(self.mpc.step(x, k)?);
+        let at = self.trial.unwrap_or(0) * self.horizon + k;
+        self.times[at] = start.elapsed().as_secs_f64();
+        self.iterations[at] = self.mpc.last_step().iterations;
+        Ok(())
+    }
+    fn reset(&mut self) {
+        let trial = self.trial.map_or(0, |t| t + 1);
+        self.trial = Some(trial);
+        // grown trial by trial: the simulation has checked the memory
+        self.times.resize((trial + 1) * self.horizon, f64::NAN);
+        self.iterations.resize((trial + 1) * self.horizon, 0);
+        self.mpc.reset();
+    }
+}
+
+/// Runs `trials` trials of the plant of the eight trailing arguments under
+/// the controller `mpc` (reset before each), with the plant's noise and an
+/// optional perturbation (N, n); returns `simulate`'s dict plus
+/// `step_time` and `step_iterations` (trials, N) of the noisy trials.
+#[pyfunction]
+#[pyo3(signature = (mpc, dynamics, objective, x0, horizon, dt=None, integrator=None,
+                    bounds=None, noise=None, trials=None, seed=None, perturbation=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_mpc<'py>(
+    py: Python<'py>,
+    mpc: &Bound<'py, PyMpc>,
+    dynamics: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    x0: &Bound<'py, PyAny>,
+    horizon: &Bound<'py, PyAny>,
+    dt: Option<&Bound<'py, PyAny>>,
+    integrator: Option<&str>,
+    bounds: Option<&Bound<'py, PyAny>>,
+    noise: Option<&Bound<'py, PyAny>>,
+    trials: Option<&Bound<'py, PyAny>>,
+    seed: Option<&Bound<'py, PyAny>>,
+    perturbation: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dt = optional_real(dt, "dt")?;
+    let plant: CoreProblem = build_problem(
+        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
+    )?;
+    let (big_n, n, m) = (plant.horizon, plant.state_dim(), plant.control_dim());
+    let controller = mpc.get();
+    if (controller.n, controller.m) != (n, m) {
+        return Err(PyValueError::new_err(format!(
+            "mpc: the controller is for n = {}, m = {}, but the plant has n = {n}, m = {m}",
+            controller.n, controller.m
+        )));
+    }
+    let mut guard = controller.lock()?;
+    let perturbation = perturbation
+        .filter(|d| !d.is_none())
+        .map(|d| shaped(d, "perturbation", &[big_n, n]))
+        .transpose()?;
+    let trials = match trials.filter(|t| !t.is_none()) {
+        None => 1,
+        Some(t) => count(t, "trials")?,
+    };
+    let seed = match seed.filter(|s| !s.is_none()) {
+        None => 0,
+        Some(s) => u64::try_from(count(s, "seed")?)
+            .map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?,
+    };
+    let options = SimulationOptions {
+        trials,
+        seed,
+        open_loop: false,
+        perturbation,
+    };
+    let inner = &mut *guard;
+    let (sim, nominal, times, iterations) = py
+        .detach(|| {
+            let mut recording = Recording::new(inner, big_n);
+            let sim = simulate_policy(&plant, &mut recording, &options)?;
+            let (times, iterations) = recording.into_records(trials);
+            // the noise-free run: the same plant without its noise
+            let mut quiet = Problem::from(&plant);
+            quiet.noise = None;
+            let once = SimulationOptions {
+                trials: 1,
+                ..options.clone()
+            };
+            let nominal = simulate_policy(&quiet, &mut Recording::new(inner, big_n), &once)?;
+            Ok((sim, nominal, times, iterations))
+        })
+        .py()?;
+    let d = simulation_dict(py, sim, nominal)?;
+    d.set_item(
+        "step_time",
+        PyArray1::from_vec(py, times).reshape([trials, big_n])?,
+    )?;
+    d.set_item(
+        "step_iterations",
+        PyArray1::from_vec(py, iterations).reshape([trials, big_n])?,
+    )?;
+    Ok(d)
+}

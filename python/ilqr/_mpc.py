@@ -1,0 +1,135 @@
+"""``ilqr.MPC``: receding-horizon control with warm starts."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from . import _ilqr
+from ._problem import Problem
+
+
+class MPC:
+    """Re-solve ``problem`` from every measured state and apply the first control.
+
+    At the plant's step ``t`` in state ``x``, :meth:`step` shifts the last plan
+    by the steps that have passed (knot k takes knot k + s; the vacated tail
+    repeats the last state and gain and takes the ``fill`` control), re-solves
+    over the window from ``x`` — warm-started from the closed-loop rollout
+    ``u = u_plan + K (x - x_plan)`` of the shifted plan, keeping its gains
+    (``keep_gains``) and regularisation — with at most ``max_iter`` iterations
+    (default 1) and at most ``max_time`` seconds, and returns the plan's first
+    control. The first step (and the first after :meth:`reset`) solves from
+    scratch from ``u_init`` (default: the problem's ``initial_control``, or
+    zeros) with up to ``initial_max_iter`` iterations (default 200: to
+    convergence).
+
+    ``window="shrinking"`` (default) plans over the rest of the problem's
+    horizon, steps ``t .. N`` (a movement that must end at N, like the
+    paper's reaches; ``t >= N`` raises ValueError); with no disturbance the
+    closed loop is then the open-loop optimum. ``window="receding"`` plans N
+    steps ahead at every step (regulation, tracking). The models are called
+    at the plant's step ``t + k`` for the window's step ``k``: a
+    ``QuadraticCost`` reference (``x_ref``, ``u_ref``) is followed in time and
+    held at its end.
+
+    With ``resolve_every=r > 1`` the controller re-solves every r steps and
+    applies the plan's feedback law ``u_plan[s] + K[s] (x - x_plan[s])`` in
+    between. ``fill`` is ``"repeat"`` (the plan's last control), ``"zero"``
+    or a constant control (scalar or (m,)). ``method`` and the keyword
+    ``options`` are :func:`ilqr.solve`'s (for every solve).
+
+    Every step after the first allocates nothing in the solver; the GIL is
+    released while it runs. The controller is built from the problem as it is
+    now: later changes to ``problem`` do not reach it.
+
+    >>> import ilqr
+    >>> p = ilqr.problems.torque_arm_reach()
+    >>> mpc = ilqr.MPC(p)
+    >>> x = p.x0
+    >>> u = mpc.step(x, 0)  # the first step solves to convergence
+    >>> u.shape, mpc.last_step["iterations"] > 1
+    ((2,), True)
+    >>> x1 = p.rollout([u] + [[0, 0]] * 49).x[1]
+    >>> bool(abs(mpc.step(x1, 1) - ilqr.solve(p).u[1]).max() < 1e-9)  # on the optimum
+    True
+    """
+
+    def __init__(
+        self,
+        problem: Problem,
+        method: str = "ilqr",
+        max_iter: int = 1,
+        *,
+        initial_max_iter: int | None = None,
+        max_time: float | None = None,
+        window: str = "shrinking",
+        resolve_every: int = 1,
+        fill: Any = "repeat",
+        keep_gains: bool = True,
+        u_init: Any = None,
+        **options: float,
+    ) -> None:
+        if not isinstance(problem, Problem):
+            raise TypeError(f"problem: expected ilqr.Problem, got {type(problem).__name__}")
+        if not isinstance(method, str):
+            raise TypeError(f"method: expected a string, got {type(method).__name__}")
+        if not isinstance(window, str):
+            raise TypeError(f"window: expected a string, got {type(window).__name__}")
+        self._inner = _ilqr.MPC(
+            *problem._args(),
+            u_init=u_init,
+            initial_control=problem.initial_control,
+            method=method,
+            max_iter=max_iter,
+            initial_max_iter=initial_max_iter,
+            max_time=max_time,
+            window=window,
+            resolve_every=resolve_every,
+            fill=fill,
+            keep_gains=bool(keep_gains),
+            options=options,
+        )
+
+    def step(self, x: Any, t: int) -> np.ndarray:
+        """The control (m,) to apply at the plant's step ``t`` (an integer that
+        does not decrease between calls) in the measured state ``x`` (n,).
+
+        A state of the wrong shape or not finite, or a ``t`` out of range,
+        raises ValueError and leaves the controller as it was; an error of the
+        model during the re-solve propagates unchanged and resets the
+        controller (the next step solves from scratch)."""
+        return self._inner.step(x, t)
+
+    def reset(self) -> None:
+        """Forget the plan: the next step solves from scratch."""
+        self._inner.reset()
+
+    @property
+    def plan(self) -> dict[str, Any] | None:
+        """The current plan: ``t`` (its first step), ``x`` (H + 1, n), ``u``
+        (H, m) and ``K`` (H, m, n) over its window of H steps; None before the
+        first step."""
+        return self._inner.plan
+
+    @property
+    def last_step(self) -> dict[str, Any]:
+        """What the last step did: ``t``, ``resolved`` (False: the feedback law
+        gave the control), ``iterations``, ``cost`` (the plan's, over its
+        window), ``status`` (``"max_iterations"`` is the normal end of a
+        one-iteration step) and ``time`` (seconds)."""
+        return self._inner.last_step
+
+    @property
+    def state_dim(self) -> int:
+        """State dimension n."""
+        return self._inner.state_dim
+
+    @property
+    def control_dim(self) -> int:
+        """Control dimension m."""
+        return self._inner.control_dim
+
+    def __repr__(self) -> str:
+        return repr(self._inner)

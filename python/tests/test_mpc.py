@@ -1,0 +1,217 @@
+"""ilqr.MPC: receding-horizon control with warm starts, and its closed loop
+under ilqr.simulate."""
+
+from __future__ import annotations
+
+import doctest
+
+import numpy as np
+import pytest
+
+import ilqr
+import ilqr._mpc
+
+
+def kick(problem: ilqr.Problem, size: float = 1.0, at: int = 20) -> np.ndarray:
+    """The elbow's velocity (state 3) jumps by ``size`` rad/s after step ``at``."""
+    d = np.zeros((problem.horizon, problem.state_dim))
+    d[at, 3] = size
+    return d
+
+
+@pytest.mark.parametrize("name", ["torque_arm_reach", "muscle_arm_reach"])
+def test_without_disturbance_mpc_reproduces_the_open_loop_optimum(name: str) -> None:
+    p = getattr(ilqr.problems, name)()
+    r = ilqr.solve(p)
+    assert r.success
+    for resolve_every in (1, 4):
+        mpc = ilqr.MPC(p, resolve_every=resolve_every)
+        sim = ilqr.simulate(p, mpc)
+        assert sim.trials == 1
+        np.testing.assert_allclose(sim.x[0], r.x, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(sim.u[0], r.u, rtol=0, atol=1e-6)
+        assert sim.cost[0] == pytest.approx(r.cost, rel=1e-9)
+        # a warm re-solve from the optimum takes 0 or 1 iterations
+        assert sim.step_iterations is not None and sim.step_time is not None
+        assert sim.step_iterations.shape == (1, p.horizon)
+        assert (sim.step_iterations[0, 1:] <= 1).all()
+        assert np.isfinite(sim.step_time).all() and (sim.step_time > 0).all()
+
+
+def test_stepping_by_hand_equals_the_simulation() -> None:
+    p = ilqr.problems.torque_arm_reach()
+    d = kick(p)
+    sim = ilqr.simulate(p, ilqr.MPC(p), perturbation=d)
+    mpc = ilqr.MPC(p)
+    x = np.asarray(p.x0, dtype=float)
+    for t in range(p.horizon):
+        u = mpc.step(x, t)
+        np.testing.assert_array_equal(u, sim.u[0, t])
+        info = mpc.last_step
+        assert info["t"] == t and info["resolved"]
+        plan = mpc.plan
+        assert plan is not None and plan["t"] == t
+        assert plan["x"].shape == (p.horizon - t + 1, 4)  # shrinking window
+        assert plan["K"].shape == (p.horizon - t, 2, 4)
+        x = step_from(p, sim.x[0, t], u) + d[t]
+        np.testing.assert_allclose(x, sim.x[0, t + 1], rtol=0, atol=1e-12)
+
+
+def step_from(p: ilqr.Problem, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One step of ``p``'s dynamics from ``x`` under ``u``."""
+    q = ilqr.Problem(p.dynamics, p.objective, x, 1, dt=p.dt, integrator=p.integrator)
+    return q.rollout(np.asarray(u)[None, :]).x[1]
+
+
+def test_after_a_kick_one_iteration_per_step_is_within_one_percent_of_converged_re_solves() -> None:
+    p = ilqr.problems.muscle_arm_reach()
+    r = ilqr.solve(p)
+    d = kick(p)
+    open_loop = ilqr.simulate(p, r, trials=1, open_loop=True, perturbation=d)
+    fixed = ilqr.simulate(p, r, trials=1, perturbation=d)
+    one = ilqr.simulate(p, ilqr.MPC(p), perturbation=d)
+    three = ilqr.simulate(p, ilqr.MPC(p, max_iter=3), perturbation=d)
+    full = ilqr.simulate(p, ilqr.MPC(p, max_iter=200), perturbation=d)
+    c = {
+        k: s.cost[0]
+        for k, s in [
+            ("open", open_loop),
+            ("fixed", fixed),
+            ("one", one),
+            ("three", three),
+            ("full", full),
+        ]
+    }
+    assert c["full"] <= c["fixed"] * (1 + 1e-9)
+    assert c["one"] < c["open"]
+    assert c["one"] <= 1.01 * c["full"]
+    assert c["three"] <= 1.01 * c["full"]
+    assert one.step_iterations is not None
+    assert (one.step_iterations[0, 1:] <= 1).all()
+
+
+def test_model_mismatch_the_plant_differs_from_the_model() -> None:
+    model = ilqr.problems.torque_arm_reach()
+    heavy = ilqr.models.TorqueArm(mass=(1.6, 1.3))
+    plant = ilqr.problems.torque_arm_reach(dynamics=heavy)
+    r = ilqr.solve(model)
+    fixed = ilqr.simulate(plant, r, trials=1)
+    open_loop = ilqr.simulate(plant, r, trials=1, open_loop=True)
+    mpc = ilqr.simulate(plant, ilqr.MPC(model))
+    target = np.array([1.0, 1.5])
+    err = {
+        k: float(np.abs(s.x[0, -1, :2] - target).max())
+        for k, s in [("open", open_loop), ("fixed", fixed), ("mpc", mpc)]
+    }
+    assert err["mpc"] < err["open"]
+    assert mpc.cost[0] < open_loop.cost[0]
+
+
+def test_noisy_trials_reset_the_controller_and_are_seeded() -> None:
+    p = ilqr.problems.torque_arm_reach()
+    p.noise = ilqr.noise.additive([1e-6, 1e-6, 1e-2, 1e-2], control_dim=2)
+    mpc = ilqr.MPC(p)
+    a = ilqr.simulate(p, mpc, trials=3, seed=5)
+    b = ilqr.simulate(p, mpc, trials=3, seed=5)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert a.x.shape == (3, 51, 4) and a.step_time is not None
+    assert a.step_time.shape == (3, 50)
+    assert not np.array_equal(a.x[0], a.x[1])  # different noise per trial
+    # the first trial equals a one-trial run: the controller was reset
+    one = ilqr.simulate(p, mpc, trials=1, seed=5)
+    np.testing.assert_array_equal(one.x[0], a.x[0])
+    # the noise-free run of the same controller is the optimum
+    np.testing.assert_allclose(a.nominal_x, ilqr.solve(p).x, atol=1e-6)
+
+
+def test_bad_steps_raise_named_errors_and_leave_the_controller_usable() -> None:
+    p = ilqr.problems.torque_arm_reach()
+    clean = ilqr.MPC(p)
+    mpc = ilqr.MPC(p)
+    x = np.asarray(p.x0, dtype=float)
+    for t in range(5):
+        with pytest.raises(ValueError, match="x"):
+            mpc.step(x[:3], t)
+        with pytest.raises(ValueError, match="x"):
+            mpc.step(np.array([np.nan, 0, 0, 0]), t)
+        with pytest.raises(ValueError, match="t"):
+            mpc.step(x, 50)
+        if t >= 2:
+            with pytest.raises(ValueError, match="t"):
+                mpc.step(x, t - 2)
+        with pytest.raises((TypeError, ValueError), match="t"):
+            mpc.step(x, -1)
+        u = mpc.step(x, t)
+        np.testing.assert_array_equal(u, clean.step(x, t))
+        x = step_from(p, x, u) + 0.01
+
+
+def test_options_are_checked() -> None:
+    p = ilqr.problems.torque_arm_reach()
+    for kwargs, err, what in [
+        ({"window": "sliding"}, ValueError, "window|horizon"),
+        ({"fill": "last"}, ValueError, "fill"),
+        ({"fill": [0.0, 0.0, 0.0]}, ValueError, "fill"),
+        ({"fill": print}, TypeError, "fill"),
+        ({"resolve_every": 0}, ValueError, "resolve_every"),
+        ({"max_time": 0.0}, ValueError, "max_time"),
+        ({"max_time": float("nan")}, ValueError, "max_time"),
+        ({"method": "newton"}, ValueError, "newton"),
+        ({"bogus": 1.0}, TypeError, "bogus"),
+        ({"u_init": np.zeros((3, 2))}, ValueError, "u_init"),
+    ]:
+        with pytest.raises(err, match=what):
+            ilqr.MPC(p, **kwargs)
+    with pytest.raises(TypeError, match="problem"):
+        ilqr.MPC("arm")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="open_loop"):
+        ilqr.simulate(p, ilqr.MPC(p), open_loop=True)
+    with pytest.raises(ValueError, match="mpc"):
+        ilqr.simulate(ilqr.problems.pendulum_swing_up(), ilqr.MPC(p))
+
+
+def test_fill_zero_and_constant_and_receding_window() -> None:
+    p = ilqr.problems.pendulum_swing_up(horizon=60)
+    x = np.asarray(p.x0, dtype=float)
+    for fill, tail in [("zero", 0.0), (0.5, 0.5), ([0.25], 0.25)]:
+        mpc = ilqr.MPC(p, max_iter=0, window="receding", fill=fill)
+        mpc.step(x, 0)
+        plan = mpc.plan
+        assert plan is not None
+        x2 = plan["x"][2]
+        mpc.step(x2, 2)
+        after = mpc.plan
+        assert after is not None and after["t"] == 2
+        assert after["u"].shape == (60, 1)  # receding: the window keeps its length
+        np.testing.assert_array_equal(after["u"][:58], plan["u"][2:])
+        assert after["u"][58, 0] == tail
+    assert "receding" in repr(mpc)
+
+
+def test_a_callable_model_error_propagates_unchanged_and_resets() -> None:
+    class Boom(Exception):
+        pass
+
+    def f(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        if x[0] > 0.5:
+            raise Boom("x left the model's range")
+        return np.array([x[0] + 0.1 * u[0]])
+
+    p = ilqr.Problem(
+        ilqr.DiscreteDynamics(f, state_dim=1, control_dim=1),
+        ilqr.QuadraticCost(Q=[0.0], R=[1.0], Qf=[1.0], x_target=[0.2]),
+        x0=[0.0],
+        horizon=10,
+    )
+    mpc = ilqr.MPC(p)
+    mpc.step([0.0], 0)
+    with pytest.raises(Boom):
+        mpc.step([0.9], 1)
+    assert mpc.plan is None  # reset: the next step solves from scratch
+    mpc.step([0.1], 2)
+    assert mpc.last_step["iterations"] >= 1
+
+
+def test_the_docstring_examples_run() -> None:
+    result = doctest.testmod(ilqr._mpc)
+    assert result.attempted > 0 and result.failed == 0
