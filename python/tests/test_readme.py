@@ -14,3 +14,15 @@ def test_readme_python_example_runs():
     assert res.success
     assert res.x.shape == (51, 10) and res.u.shape == (50, 6) and res.K.shape == (50, 6, 10)
     assert abs(namespace["ilqr"].solve(namespace["pend"]).cost - 3.1498296920e-4) < 1e-12
+
+
+def test_readme_mpc_example_runs():
+    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
+    mpc = [b for b in blocks if "ilqr.MPC" in b]
+    assert mpc, "README has no MPC example"
+    namespace: dict = {}
+    exec(compile("import numpy as np\nimport ilqr\n" + mpc[0], "README.md", "exec"), namespace)  # noqa: S102
+    sim = namespace["sim"]
+    assert sim.cost[0] < 2e-3  # the open loop costs 4.4e-3 after this push
+    assert namespace["u"].shape == (6,)
