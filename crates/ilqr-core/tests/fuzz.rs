@@ -12,7 +12,8 @@
 //! end `non_finite`; a batch (`solve_many` on two threads) gives exactly
 //! the one-by-one solutions, and its converged starts agree on a convex
 //! problem's optimum; iLQG with control-multiplicative noise converges to
-//! the closed form's controls and gains.
+//! the closed form's controls and gains; a receding-horizon controller's
+//! every step is its window's optimum (and claims convergence only there).
 //!
 //! `FUZZ_CASES` sets the cases per property, each solved by every method
 //! (default 2 000, what CI runs; `scripts/fuzz` runs 20 000).
@@ -453,6 +454,117 @@ fn ilqg_with_multiplicative_noise_matches_the_closed_form() {
         })
         .unwrap();
     report("ilqg");
+}
+
+/// The problem `lq` over the steps `t .. t + horizon` (its dynamics held at
+/// their last step past N) from `x0`.
+fn lq_window(lq: &Lq, t: usize, horizon: usize, x0: &[f64]) -> Lq {
+    let at = |k: usize| (t + k).min(lq.horizon - 1);
+    Lq {
+        n: lq.n,
+        m: lq.m,
+        horizon,
+        a: (0..horizon).map(|k| lq.a[at(k)].clone()).collect(),
+        b: (0..horizon).map(|k| lq.b[at(k)].clone()).collect(),
+        q: lq.q.clone(),
+        r: lq.r.clone(),
+        qf: lq.qf.clone(),
+        target: lq.target.clone(),
+        x0: nalgebra::DVector::from_column_slice(x0),
+        dt: lq.dt,
+    }
+}
+
+/// Receding-horizon control of random LQ problems (bounded or not,
+/// shrinking or receding window, one iteration per step, random kicks to
+/// the state): unbounded, every step's control is the optimum of its
+/// window from the measured state (the dense reference); bounded, the
+/// controls hold the bounds exactly, and a step that reports convergence
+/// is at its window's optimum (the box reference) — a warm start keeps
+/// the previous solve's gradient reference, which must not make a step
+/// claim success early. A twentieth of the cases of the other properties
+/// (each case is a whole closed loop, with a box reference per converged
+/// bounded step).
+#[test]
+fn mpc_steps_are_their_windows_optima() {
+    use ilqr_core::mpc::{Horizon, Mpc, MpcOptions};
+    let strategy = (
+        any::<u64>(),
+        1usize..=4,
+        1usize..=3,
+        1usize..=8,
+        any::<bool>(),
+        any::<bool>(),
+    );
+    runner_of(cases().div_ceil(20))
+        .run(&strategy, |(seed, n, m, horizon, bounded, receding)| {
+            let (lq, _, bounds) = lq_case(seed, n, m, horizon, bounded);
+            let mut problem = to_problem(&lq);
+            if let Some(b) = &bounds {
+                problem = problem.with_bounds(b.clone()).unwrap();
+            }
+            let mode = if receding {
+                Horizon::Receding
+            } else {
+                Horizon::Shrinking
+            };
+            let options = MpcOptions {
+                horizon: mode,
+                ..MpcOptions::default()
+            };
+            let mut mpc = Mpc::new(&problem, options).unwrap();
+            let mut rng = Rng::new(seed ^ 0x3c);
+            let mut x = problem.x0.clone();
+            for t in 0..horizon {
+                let u = mpc.step(&x, t).unwrap().to_vec();
+                let info = *mpc.last_step();
+                count("mpc", Method::Ilqr, info.status);
+                let h = if receding { horizon } else { horizon - t };
+                let window = lq_window(&lq, t, h, &x);
+                match &bounds {
+                    None => {
+                        let (_, reference) = dense_reference(&window);
+                        let e = rel_err(&u, &reference[..m]);
+                        check(e < 1e-6, || {
+                            format!(
+                                "{mode:?} t = {t}, {:?}: control off the window's optimum by {e:e}",
+                                info.status
+                            )
+                        })?;
+                    }
+                    Some(b) if info.status.is_converged() => {
+                        // as for the solves above: a converged step's cost
+                        // is at its window's optimum
+                        let reference = box_reference(&window, b);
+                        let opt = to_problem(&window).rollout(&reference).unwrap().cost;
+                        check(info.cost <= opt + 1e-6 * opt.abs().max(1e-12), || {
+                            format!(
+                                "{mode:?} t = {t}: claims convergence at {} above the window's \
+                                 optimum {opt}",
+                                info.cost
+                            )
+                        })?;
+                    }
+                    Some(_) => {}
+                }
+                if let Some(b) = &bounds {
+                    for (j, v) in u.iter().enumerate() {
+                        check(b.lower()[j] <= *v && *v <= b.upper()[j], || {
+                            format!("t = {t}: u[{j}] = {v} outside the bounds")
+                        })?;
+                    }
+                }
+                let mut next = vec![0.0; n];
+                problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+                for v in next.iter_mut() {
+                    *v += rng.uniform(-0.2, 0.2);
+                }
+                x = next;
+            }
+            Ok(())
+        })
+        .unwrap();
+    report("mpc");
 }
 
 fn linalg_finite(v: &[f64]) -> bool {
