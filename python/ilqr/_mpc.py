@@ -36,8 +36,10 @@ class MPC:
 
     With ``resolve_every=r > 1`` the controller re-solves every r steps and
     applies the plan's feedback law ``u_plan[s] + K[s] (x - x_plan[s])`` in
-    between. ``fill`` is ``"repeat"`` (the plan's last control), ``"zero"``
-    or a constant control (scalar or (m,)). ``method`` and the keyword
+    between. ``fill`` is ``"repeat"`` (the plan's last control), ``"zero"``,
+    a constant control (scalar or (m,)) or a callable ``fill(x, t) -> u``
+    (the control in the plan's last state ``x`` at the step ``t`` of the first
+    vacated knot; its exception propagates unchanged). ``method`` and the keyword
     ``options`` are :func:`ilqr.solve`'s (for every solve).
 
     Every step after the first allocates nothing in the solver; the GIL is

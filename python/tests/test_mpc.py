@@ -152,7 +152,6 @@ def test_options_are_checked() -> None:
         ({"window": "sliding"}, ValueError, "window|horizon"),
         ({"fill": "last"}, ValueError, "fill"),
         ({"fill": [0.0, 0.0, 0.0]}, ValueError, "fill"),
-        ({"fill": print}, TypeError, "fill"),
         ({"resolve_every": 0}, ValueError, "resolve_every"),
         ({"max_time": 0.0}, ValueError, "max_time"),
         ({"max_time": float("nan")}, ValueError, "max_time"),
@@ -186,6 +185,38 @@ def test_fill_zero_and_constant_and_receding_window() -> None:
         np.testing.assert_array_equal(after["u"][:58], plan["u"][2:])
         assert after["u"][58, 0] == tail
     assert "receding" in repr(mpc)
+
+    seen = []
+
+    def policy(x_last: np.ndarray, t: int) -> np.ndarray:
+        seen.append((x_last.copy(), t))
+        return -x_last[:1]
+
+    mpc = ilqr.MPC(p, max_iter=0, window="receding", fill=policy)
+    mpc.step(x, 0)
+    plan = mpc.plan
+    assert plan is not None
+    mpc.step(plan["x"][2], 2)
+    after = mpc.plan
+    assert after is not None
+    assert len(seen) == 1 and seen[0][1] == 60
+    np.testing.assert_array_equal(seen[0][0], plan["x"][-1])
+    assert after["u"][58, 0] == -plan["x"][-1, 0]
+
+    class Nope(Exception):
+        pass
+
+    def broken(x_last: np.ndarray, t: int) -> np.ndarray:
+        raise Nope
+
+    mpc = ilqr.MPC(p, window="receding", fill=broken)
+    mpc.step(x, 0)
+    with pytest.raises(Nope):
+        mpc.step(x, 1)
+    wrong = ilqr.MPC(p, window="receding", fill=lambda x_last, t: [1.0, 2.0])
+    wrong.step(x, 0)
+    with pytest.raises(ValueError, match="fill"):
+        wrong.step(x, 1)
 
 
 def test_a_callable_model_error_propagates_unchanged_and_resets() -> None:

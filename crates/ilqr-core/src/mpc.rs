@@ -34,7 +34,7 @@
 use std::time::Instant;
 
 use crate::driver::Log;
-use crate::error::{check_finite, check_len, Error};
+use crate::error::{check_finite, check_len, Error, ModelResult};
 use crate::options::Options;
 use crate::problem::{Cost, Dynamics, Problem};
 use crate::simulate::Policy;
@@ -76,12 +76,15 @@ pub enum Fill {
     /// A constant control (m values).
     Constant(Vec<f64>),
     /// A user policy `f(x, t, u)`: the control `u` (m) in the plan's last
-    /// state `x` at the absolute step `t` of the first vacated knot.
+    /// state `x` at the absolute step `t` of the first vacated knot. Its
+    /// error ends the step with it (as a model error); a non-finite control
+    /// is an error naming `fill`.
     Policy(FillPolicy),
 }
 
 /// A [`Fill::Policy`]: `f(x, t, u)` writes the control `u`.
-pub type FillPolicy = std::sync::Arc<dyn Fn(&[f64], usize, &mut [f64]) + Send + Sync>;
+pub type FillPolicy =
+    std::sync::Arc<dyn Fn(&[f64], usize, &mut [f64]) -> ModelResult<()> + Send + Sync>;
 
 impl std::fmt::Debug for Fill {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -377,8 +380,9 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
     /// decrease between steps (a smaller `t` needs [`Mpc::reset`]), and
     /// with [`Horizon::Shrinking`] must be below the problem's horizon.
     ///
-    /// Errors: `x` of the wrong length or not finite, `t` out of range
-    /// (the controller stays as it was); a model error of the re-solve,
+    /// Errors: `x` of the wrong length or not finite, `t` out of range, an
+    /// error or non-finite control of a [`Fill::Policy`] (the controller
+    /// stays as it was); a model error of the re-solve,
     /// returned as the solver returns it (the controller is then
     /// [reset](Mpc::reset): the next step solves from scratch).
     pub fn step(&mut self, x: &[f64], t: usize) -> Result<&[f64], Error> {
@@ -422,7 +426,7 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                 }
             }
             Some(s) => {
-                self.fill_controls(t + self.solver.problem().horizon - s);
+                self.fill_controls(t + self.solver.problem().horizon - s)?;
                 let fill = std::mem::take(&mut self.fill);
                 self.solver.shift(s, &fill);
                 self.fill = fill;
@@ -516,8 +520,8 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
     }
 
     /// The tail's controls of a shift whose first vacated knot is the
-    /// absolute step `t_tail`, into `self.fill`.
-    fn fill_controls(&mut self, t_tail: usize) {
+    /// absolute step `t_tail`, into `self.fill` (the plan is not touched).
+    fn fill_controls(&mut self, t_tail: usize) -> Result<(), Error> {
         let (xs, us, _, _) = self.solver.trajectory();
         let m = self.fill.len();
         match &self.options.fill {
@@ -526,9 +530,11 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
             Fill::Constant(u) => self.fill.copy_from_slice(u),
             Fill::Policy(f) => {
                 let n = xs.len() / (us.len() / m + 1);
-                f(&xs[xs.len() - n..], t_tail, &mut self.fill);
+                f(&xs[xs.len() - n..], t_tail, &mut self.fill)?;
+                check_finite("fill", &self.fill)?;
             }
         }
+        Ok(())
     }
 }
 

@@ -261,6 +261,7 @@ fn mpc_allocations(exact: bool) {
         |x: &[f64], _t: usize, u: &mut [f64]| {
             u[0] = -x[0];
             u[1] = 0.0;
+            Ok(())
         },
     ));
     for method in [Method::Ilqr, Method::Ddp] {

@@ -261,6 +261,7 @@ fn the_shifted_plan_takes_the_fill_in_its_tail() {
             Fill::Policy(Arc::new(move |x: &[f64], t: usize, u: &mut [f64]| {
                 record.lock().unwrap().push((x.to_vec(), t));
                 u[0] = -x[0];
+                Ok(())
             })),
             None,
         ),
@@ -299,5 +300,37 @@ fn the_shifted_plan_takes_the_fill_in_its_tail() {
             (_, Some(v)) => assert_eq!(tail, v),
             _ => unreachable!(),
         }
+    }
+}
+
+#[test]
+fn a_failing_or_non_finite_fill_policy_is_an_error_and_the_plan_stays() {
+    let problem = pendulum(30);
+    for (bad, what) in [(f64::NAN, "fill"), (1.0, "no fill today")] {
+        let fill = Fill::Policy(Arc::new(move |_x: &[f64], _t: usize, u: &mut [f64]| {
+            if bad.is_nan() {
+                u[0] = bad;
+                Ok(())
+            } else {
+                Err(ilqr_core::ModelError::msg("no fill today"))
+            }
+        }));
+        let options = MpcOptions {
+            fill,
+            horizon: Horizon::Receding,
+            ..MpcOptions::default()
+        };
+        let mut mpc = Mpc::new(&problem, options).unwrap();
+        mpc.step(&problem.x0, 0).unwrap();
+        let before = mpc.plan().unwrap().controls.to_vec();
+        let e = mpc.step(&problem.x0, 1).unwrap_err();
+        assert!(e.to_string().contains(what), "{e}");
+        // the plan stays as it was; a reset lets the next step solve from
+        // scratch (no shift, no fill)
+        let plan = mpc.plan().unwrap();
+        assert_eq!((plan.t, plan.controls), (0, &before[..]));
+        mpc.reset();
+        mpc.step(&problem.x0, 1).unwrap();
+        assert_eq!(mpc.plan().unwrap().t, 1);
     }
 }

@@ -2,13 +2,13 @@
 //! as a Python class, and `simulate_mpc`, its closed loop on a plant by the
 //! core's `simulate_policy`.
 
-use std::sync::{Mutex, MutexGuard, TryLockError};
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use std::time::Instant;
 
 use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
-use ilqr_core::{simulate_policy, Policy, Problem, SimulationOptions};
+use ilqr_core::{simulate_policy, ModelError, Policy, Problem, SimulationOptions};
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
@@ -62,14 +62,22 @@ fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Fill> {
             "repeat" => Ok(Fill::RepeatLast),
             "zero" => Ok(Fill::Zero),
             other => Err(PyValueError::new_err(format!(
-                "fill: expected \"repeat\", \"zero\" or a control (scalar or (m,)), got {other:?}"
+                "fill: expected \"repeat\", \"zero\", a control (scalar or (m,)) or a callable \
+                 fill(x, t) -> u, got {other:?}"
             ))),
         };
     }
     if fill.is_callable() {
-        return Err(PyTypeError::new_err(
-            "fill: expected \"repeat\", \"zero\" or a control (scalar or (m,)), got a callable",
-        ));
+        // fill(x, t) -> u: the control in the plan's last state x at step t
+        let f = fill.clone().unbind();
+        return Ok(Fill::Policy(Arc::new(move |x: &[f64], t: usize, u: &mut [f64]| {
+            Python::attach(|py| {
+                let r = f.bind(py).call1((PyArray1::from_slice(py, x), t))?;
+                u.copy_from_slice(&vector(&r, "fill", Some(u.len()))?);
+                Ok::<(), PyErr>(())
+            })
+            .map_err(ModelError::new)
+        })));
     }
     Ok(Fill::Constant(vector_or_scalar(fill, "fill", m)?))
 }
