@@ -47,6 +47,9 @@ impl<C: Cost> Cost for Scaled<C> {
         }
         Ok(())
     }
+    fn steps(&self) -> Option<usize> {
+        self.inner.steps()
+    }
 }
 
 /// `p` with its cost multiplied by `factor`.

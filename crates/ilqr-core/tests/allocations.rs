@@ -229,3 +229,39 @@ fn no_allocation_per_iteration_at_sizes_that_use_faers_blocked_kernels() {
         );
     }
 }
+
+/// A tracking cost's values, derivatives and in-place shift allocate
+/// nothing.
+#[test]
+fn a_tracking_cost_evaluates_and_shifts_without_allocating() {
+    use ilqr_core::{Cost, Hessians};
+    let q = vec![2.0, 0.5, 0.5, 1.0];
+    let mut cost = QuadraticCost::new(q.clone(), vec![0.3], q, vec![0.0; 2], 0.01)
+        .unwrap()
+        .with_reference((0..22).map(f64::from).collect(), vec![0.5; 10])
+        .unwrap();
+    let (x, u) = ([0.3, -0.7], [0.2]);
+    let (mut lx, mut lu) = ([0.0; 2], [0.0; 1]);
+    let (mut xx, mut ux, mut uu) = ([0.0; 4], [0.0; 2], [0.0; 1]);
+    let (mut vx, mut vxx) = ([0.0; 2], [0.0; 4]);
+    let before = allocations();
+    let mut total = 0.0;
+    for k in 0..15 {
+        total += cost.running(&x, &u, k).unwrap();
+        let hess = Hessians {
+            xx: &mut xx,
+            ux: &mut ux,
+            uu: &mut uu,
+        };
+        cost.running_derivatives(&x, &u, k, &mut lx, &mut lu, hess)
+            .unwrap();
+    }
+    total += cost.terminal(&x).unwrap();
+    cost.terminal_derivatives(&x, &mut vx, &mut vxx).unwrap();
+    cost.shift_reference(3);
+    if let Some((x_ref, _)) = cost.reference_mut() {
+        x_ref[21] = 1.0;
+    }
+    assert_eq!(allocations(), before);
+    assert!(total > 0.0);
+}

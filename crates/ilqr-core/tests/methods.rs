@@ -260,6 +260,9 @@ impl Cost for CountingCost {
         bump(&self.derivatives);
         self.inner.terminal_derivatives(x, vx, vxx)
     }
+    fn steps(&self) -> Option<usize> {
+        self.inner.steps()
+    }
 }
 
 #[test]

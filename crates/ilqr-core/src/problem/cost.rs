@@ -60,6 +60,22 @@ pub trait Cost {
         };
         finite_diff::gradient_hessian(x, &[], |x, _| self.terminal(x), vx, &mut [], hess)
     }
+
+    /// The number of steps a time-varying cost is defined for, e.g. a
+    /// tracking reference's L ([`QuadraticCost::with_reference`]);
+    /// [`Problem::validate`](crate::Problem::validate) checks that it equals
+    /// the horizon. Default: `None`, a cost defined for any horizon.
+    ///
+    /// ```
+    /// use ilqr_core::{Cost, QuadraticCost};
+    /// let cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 0.1).unwrap();
+    /// assert_eq!(cost.steps(), None);
+    /// let tracking = cost.with_reference(vec![0.0; 4], vec![0.0; 3]).unwrap();
+    /// assert_eq!(tracking.steps(), Some(3));
+    /// ```
+    fn steps(&self) -> Option<usize> {
+        None
+    }
 }
 
 macro_rules! forward_cost {
@@ -85,6 +101,9 @@ macro_rules! forward_cost {
             fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
                 (**self).terminal_derivatives(x, vx, vxx)
             }
+            fn steps(&self) -> Option<usize> {
+                (**self).steps()
+            }
         }
     )*};
 }
@@ -94,6 +113,18 @@ forward_cost!(&T, Box<T>, std::sync::Arc<T>);
 /// weighted by `dt` (the integral becomes a dt-weighted sum):
 ///
 /// `J = ½ (x[N] − x*)ᵀ Q_f (x[N] − x*) + Σ_k dt · ½ [(x[k] − x*)ᵀ Q (x[k] − x*) + u[k]ᵀ R u[k]]`.
+///
+/// With a tracking reference of L steps ([`QuadraticCost::with_reference`]:
+/// states `x_ref[0..=L]`, controls `u_ref[0..L]`) the constant target `x*`
+/// is not used, and the cost is
+///
+/// `J = ½ (x[N] − x_ref[L])ᵀ Q_f (x[N] − x_ref[L]) + Σ_k dt · ½ [(x[k] − x_ref[j])ᵀ Q (x[k] − x_ref[j]) + (u[k] − u_ref[i])ᵀ R (u[k] − u_ref[i])]`
+///
+/// with `j = min(k, L)` and `i = min(k, L − 1)`: a step past the
+/// reference's end holds its last row, and the terminal cost always uses the
+/// last state row `x_ref[L]`. So a receding-horizon controller may ask for
+/// absolute steps beyond L, and after [`QuadraticCost::shift_reference`] the
+/// terminal row stays the reference's last.
 ///
 /// `Q` and `Q_f` must be symmetric positive semi-definite (a terminal weight
 /// on a subset of the state is a `Q_f` with zero rows and columns), `R`
@@ -120,6 +151,52 @@ pub struct QuadraticCost {
     /// Whether `q`, `r`, `qf` are diagonal: the values and gradients then
     /// take O(n) instead of O(n²) (the same numbers: only zeros are skipped).
     diagonal: [bool; 3],
+    /// The tracking reference, if any.
+    reference: Option<Reference>,
+}
+
+/// A per-step reference of L steps: `x` holds `(L + 1) · n` values (rows
+/// `x_ref[0..=L]`), `u` holds `L · m` (rows `u_ref[0..L]`).
+#[derive(Debug, Clone, PartialEq)]
+struct Reference {
+    x: Vec<f64>,
+    u: Vec<f64>,
+    steps: usize,
+}
+
+/// Moves the rows (of `width` values each) of `rows` `steps` earlier, in
+/// place: row `j` becomes row `min(j + steps, last)`.
+fn shift_rows(rows: &mut [f64], width: usize, steps: usize) {
+    let count = rows.len() / width;
+    if count == 0 {
+        return;
+    }
+    let last = count - 1;
+    let s = steps.min(last);
+    if s == 0 {
+        return;
+    }
+    rows.copy_within(s * width.., 0);
+    // rows last − s + 1 ..= last − 1 are stale; row `last` still holds the last row
+    for j in count - s..last {
+        rows.copy_within(last * width.., j * width);
+    }
+}
+
+/// The number of rows of `width` values in `v` (named `what`), at least `min`.
+fn row_count(what: &'static str, v: &[f64], width: usize, min: usize) -> Result<usize, Error> {
+    check_finite(what, v)?;
+    if width == 0 || !v.len().is_multiple_of(width) || v.len() / width < min {
+        return Err(Error::Invalid {
+            what,
+            reason: format!(
+                "must hold at least {min} rows of {width} values (flat, row-major), \
+                 but has {} values",
+                v.len()
+            ),
+        });
+    }
+    Ok(v.len() / width)
 }
 
 /// Whether the row-major k × k matrix `a` is diagonal.
@@ -226,6 +303,7 @@ impl QuadraticCost {
             x_target,
             dt,
             diagonal,
+            reference: None,
         })
     }
 
@@ -279,21 +357,184 @@ impl QuadraticCost {
         self.dt
     }
 
-    /// `½ (x − x*)ᵀ W (x − x*)` and optionally its gradient `W (x − x*)`;
+    /// The same cost tracking a per-step reference of L ≥ 1 steps: states
+    /// `x_ref` (`(L + 1) · n` values, rows `x_ref[0..=L]`, flat row-major) and
+    /// controls `u_ref` (`L · m` values, rows `u_ref[0..L]`). Step `k` is
+    /// charged against `x_ref[min(k, L)]` and `u_ref[min(k, L − 1)]`, the
+    /// terminal cost against `x_ref[L]` (see the type's docs); the target
+    /// `x*` is then not used. A [`Problem`](crate::Problem) with this cost
+    /// needs the horizon L ([`Cost::steps`]).
+    ///
+    /// ```
+    /// use ilqr_core::{Cost, QuadraticCost};
+    /// let cost = QuadraticCost::diagonal(&[2.0], &[1.0], &[4.0], &[0.0], 0.5)
+    ///     .unwrap()
+    ///     .with_reference(vec![1.0, 2.0, 3.0], vec![0.5, -0.5])
+    ///     .unwrap();
+    /// // step 1: dt · ½ [2 (2.5 − 2)² + 1 (0 + 0.5)²]
+    /// assert_eq!(cost.running(&[2.5], &[0.0], 1).unwrap(), 0.5 * 0.5 * (2.0 * 0.25 + 0.25));
+    /// // past the end, the last rows hold: x_ref[2] = 3, u_ref[1] = −0.5
+    /// assert_eq!(cost.running(&[3.0], &[-0.5], 7).unwrap(), 0.0);
+    /// assert_eq!(cost.terminal(&[3.0]).unwrap(), 0.0);
+    /// // x_ref needs L + 1 rows for the L rows of u_ref
+    /// assert!(QuadraticCost::diagonal(&[2.0], &[1.0], &[4.0], &[0.0], 0.5)
+    ///     .unwrap()
+    ///     .with_reference(vec![1.0, 2.0], vec![0.5, -0.5])
+    ///     .is_err());
+    /// ```
+    pub fn with_reference(mut self, x_ref: Vec<f64>, u_ref: Vec<f64>) -> Result<Self, Error> {
+        let x_rows = row_count("x_ref", &x_ref, self.n, 2)?;
+        let u_rows = row_count("u_ref", &u_ref, self.m, 1)?;
+        if x_rows != u_rows + 1 {
+            return Err(Error::Invalid {
+                what: "u_ref",
+                reason: format!(
+                    "has {u_rows} rows (L = {u_rows} steps) but x_ref has {x_rows} rows \
+                     (L = {}): x_ref needs L + 1 rows and u_ref L",
+                    x_rows - 1
+                ),
+            });
+        }
+        self.reference = Some(Reference {
+            x: x_ref,
+            u: u_ref,
+            steps: u_rows,
+        });
+        Ok(self)
+    }
+
+    /// Removes the tracking reference: the cost is again the one of the
+    /// constant target `x*`.
+    ///
+    /// ```
+    /// use ilqr_core::QuadraticCost;
+    /// let mut cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 0.1)
+    ///     .unwrap()
+    ///     .with_reference(vec![0.0; 3], vec![0.0; 2])
+    ///     .unwrap();
+    /// cost.clear_reference();
+    /// assert!(cost.reference().is_none());
+    /// ```
+    pub fn clear_reference(&mut self) {
+        self.reference = None;
+    }
+
+    /// The tracking reference `(x_ref, u_ref)`, flat row-major, if any.
+    ///
+    /// ```
+    /// use ilqr_core::QuadraticCost;
+    /// let cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 0.1).unwrap();
+    /// assert!(cost.reference().is_none());
+    /// let cost = cost.with_reference(vec![0.0, 1.0, 2.0], vec![3.0, 4.0]).unwrap();
+    /// assert_eq!(cost.reference(), Some((&[0.0, 1.0, 2.0][..], &[3.0, 4.0][..])));
+    /// ```
+    pub fn reference(&self) -> Option<(&[f64], &[f64])> {
+        self.reference.as_ref().map(|r| (&r.x[..], &r.u[..]))
+    }
+
+    /// The tracking reference `(x_ref, u_ref)`, writable in place (its
+    /// length is fixed), for example to write new tail rows after
+    /// [`QuadraticCost::shift_reference`]. The values written are not
+    /// checked: keep them finite.
+    ///
+    /// ```
+    /// use ilqr_core::QuadraticCost;
+    /// let mut cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 0.1)
+    ///     .unwrap()
+    ///     .with_reference(vec![0.0, 1.0, 2.0], vec![3.0, 4.0])
+    ///     .unwrap();
+    /// cost.shift_reference(1);
+    /// if let Some((x_ref, u_ref)) = cost.reference_mut() {
+    ///     x_ref[2] = 5.0; // the new last row x_ref[L]
+    ///     u_ref[1] = 6.0;
+    /// }
+    /// assert_eq!(cost.reference(), Some((&[1.0, 2.0, 5.0][..], &[4.0, 6.0][..])));
+    /// ```
+    pub fn reference_mut(&mut self) -> Option<(&mut [f64], &mut [f64])> {
+        self.reference
+            .as_mut()
+            .map(|r| (&mut r.x[..], &mut r.u[..]))
+    }
+
+    /// The number of steps L of the tracking reference, if any.
+    ///
+    /// ```
+    /// use ilqr_core::QuadraticCost;
+    /// let cost = QuadraticCost::diagonal(&[1.0, 1.0], &[1.0], &[1.0, 1.0], &[0.0; 2], 0.1).unwrap();
+    /// assert_eq!(cost.reference_steps(), None);
+    /// let cost = cost.with_reference(vec![0.0; 2 * 6], vec![0.0; 5]).unwrap();
+    /// assert_eq!(cost.reference_steps(), Some(5));
+    /// ```
+    pub fn reference_steps(&self) -> Option<usize> {
+        self.reference.as_ref().map(|r| r.steps)
+    }
+
+    /// Shifts the tracking reference `steps` rows earlier, in place and
+    /// without allocating: `x_ref[j] ← x_ref[min(j + steps, L)]` and
+    /// `u_ref[i] ← u_ref[min(i + steps, L − 1)]`, so the last rows fill the
+    /// vacated tail (what a step past the end would see anyway). Write new
+    /// tail rows with [`QuadraticCost::reference_mut`]. Without a reference
+    /// it does nothing.
+    ///
+    /// ```
+    /// use ilqr_core::QuadraticCost;
+    /// let mut cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 0.1)
+    ///     .unwrap()
+    ///     .with_reference(vec![0.0, 1.0, 2.0, 3.0], vec![10.0, 11.0, 12.0])
+    ///     .unwrap();
+    /// cost.shift_reference(2);
+    /// assert_eq!(cost.reference(), Some((&[2.0, 3.0, 3.0, 3.0][..], &[12.0, 12.0, 12.0][..])));
+    /// ```
+    pub fn shift_reference(&mut self, steps: usize) {
+        if let Some(r) = &mut self.reference {
+            shift_rows(&mut r.x, self.n, steps);
+            shift_rows(&mut r.u, self.m, steps);
+        }
+    }
+
+    /// The state row that step `k` is charged against: `x_ref[min(k, L)]`,
+    /// or `x*` without a reference (`k = usize::MAX` gives `x_ref[L]`).
+    fn state_target(&self, k: usize) -> &[f64] {
+        match &self.reference {
+            Some(r) => {
+                let j = k.min(r.steps);
+                &r.x[j * self.n..(j + 1) * self.n]
+            }
+            None => &self.x_target,
+        }
+    }
+
+    /// The control row that step `k` is charged against:
+    /// `u_ref[min(k, L − 1)]`, or `None` (zero) without a reference.
+    fn control_target(&self, k: usize) -> Option<&[f64]> {
+        self.reference.as_ref().map(|r| {
+            let i = k.min(r.steps - 1);
+            &r.u[i * self.m..(i + 1) * self.m]
+        })
+    }
+
+    /// `½ (x − t)ᵀ W (x − t)` and optionally its gradient `W (x − t)`;
     /// `diagonal` says that `W` is.
-    fn quad_state(&self, w: &[f64], diagonal: bool, x: &[f64], grad: Option<&mut [f64]>) -> f64 {
+    fn quad_state(
+        &self,
+        w: &[f64],
+        diagonal: bool,
+        x: &[f64],
+        target: &[f64],
+        grad: Option<&mut [f64]>,
+    ) -> f64 {
         let n = self.n;
         let mut val = 0.0;
         let mut grad = grad;
         for i in 0..n {
-            let di = x[i] - self.x_target[i];
+            let di = x[i] - target[i];
             let wi = if diagonal {
                 w[i * n + i] * di
             } else {
                 let row = &w[i * n..(i + 1) * n];
                 row.iter()
                     .zip(x)
-                    .zip(&self.x_target)
+                    .zip(target)
                     .map(|((w, x), t)| w * (x - t))
                     .sum()
             };
@@ -305,39 +546,61 @@ impl QuadraticCost {
         val
     }
 
-    /// `R u`, entry `i`.
-    fn r_times(&self, u: &[f64], i: usize) -> f64 {
+    /// `R (u − t)`, entry `i`, with `t = 0` for `None`.
+    fn r_times(&self, u: &[f64], target: Option<&[f64]>, i: usize) -> f64 {
         let m = self.m;
-        if self.diagonal[1] {
-            self.r[i * m + i] * u[i]
-        } else {
-            linalg::dot(&self.r[i * m..(i + 1) * m], u)
+        let row = &self.r[i * m..(i + 1) * m];
+        match target {
+            None if self.diagonal[1] => row[i] * u[i],
+            None => linalg::dot(row, u),
+            Some(t) if self.diagonal[1] => row[i] * (u[i] - t[i]),
+            Some(t) => row
+                .iter()
+                .zip(u)
+                .zip(t)
+                .map(|((r, u), t)| r * (u - t))
+                .sum(),
+        }
+    }
+
+    /// `(u − t)_i` with `t = 0` for `None`.
+    fn control_error(u: &[f64], target: Option<&[f64]>, i: usize) -> f64 {
+        match target {
+            None => u[i],
+            Some(t) => u[i] - t[i],
         }
     }
 }
 
 impl Cost for QuadraticCost {
-    fn running(&self, x: &[f64], u: &[f64], _k: usize) -> ModelResult<f64> {
-        let uru: f64 = (0..self.m).map(|i| u[i] * self.r_times(u, i)).sum();
-        Ok(self.dt * (self.quad_state(&self.q, self.diagonal[0], x, None) + 0.5 * uru))
+    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+        let ut = self.control_target(k);
+        let uru: f64 = (0..self.m)
+            .map(|i| Self::control_error(u, ut, i) * self.r_times(u, ut, i))
+            .sum();
+        let xt = self.state_target(k);
+        Ok(self.dt * (self.quad_state(&self.q, self.diagonal[0], x, xt, None) + 0.5 * uru))
     }
     fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        Ok(self.quad_state(&self.qf, self.diagonal[2], x, None))
+        let xt = self.state_target(usize::MAX);
+        Ok(self.quad_state(&self.qf, self.diagonal[2], x, xt, None))
     }
     fn running_derivatives(
         &self,
         x: &[f64],
         u: &[f64],
-        _k: usize,
+        k: usize,
         lx: &mut [f64],
         lu: &mut [f64],
         hess: Hessians<'_>,
     ) -> ModelResult<()> {
         let (m, dt) = (self.m, self.dt);
-        self.quad_state(&self.q, self.diagonal[0], x, Some(lx));
+        let xt = self.state_target(k);
+        self.quad_state(&self.q, self.diagonal[0], x, xt, Some(lx));
         lx.iter_mut().for_each(|v| *v *= dt);
+        let ut = self.control_target(k);
         for i in 0..m {
-            lu[i] = dt * self.r_times(u, i);
+            lu[i] = dt * self.r_times(u, ut, i);
         }
         for (h, q) in hess.xx.iter_mut().zip(&self.q) {
             *h = dt * q;
@@ -349,9 +612,13 @@ impl Cost for QuadraticCost {
         Ok(())
     }
     fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
-        self.quad_state(&self.qf, self.diagonal[2], x, Some(vx));
+        let xt = self.state_target(usize::MAX);
+        self.quad_state(&self.qf, self.diagonal[2], x, xt, Some(vx));
         vxx.copy_from_slice(&self.qf);
         Ok(())
+    }
+    fn steps(&self) -> Option<usize> {
+        self.reference_steps()
     }
 }
 
@@ -397,5 +664,70 @@ mod tests {
         let q = vec![1.0, 0.1, 0.0, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0];
         let dense = QuadraticCost::new(q.clone(), vec![1.0], q, vec![0.0; 3], 0.1).unwrap();
         assert_eq!(dense.diagonal, [false, true, false]);
+    }
+
+    /// With a tracking reference, too: the diagonal path and the full
+    /// products agree bit for bit at steps inside and past the reference.
+    #[test]
+    fn diagonal_weights_with_a_reference_take_the_short_path_with_the_same_numbers() {
+        let x_ref = vec![0.1, -0.4, 0.9, 1.2, 0.3, -0.8, -0.5, 2.0, 0.6];
+        let u_ref = vec![0.25, -1.5, 0.75, 0.5];
+        let c = QuadraticCost::diagonal(
+            &[1.0, 0.0, 2.5],
+            &[0.1, 0.3],
+            &[10.0, 3.0, 0.5],
+            &[0.2, -1.0, 0.7],
+            0.01,
+        )
+        .unwrap()
+        .with_reference(x_ref, u_ref)
+        .unwrap();
+        assert_eq!(c.diagonal, [true, true, true]);
+        let mut full = c.clone();
+        full.diagonal = [false; 3];
+        let (x, u) = ([0.3, 1.7, -2.2], [0.4, -0.9]);
+        let derivs = |c: &QuadraticCost, k: usize| {
+            let (mut lx, mut lu) = ([0.0; 3], [0.0; 2]);
+            let (mut xx, mut ux, mut uu) = ([0.0; 9], [0.0; 6], [0.0; 4]);
+            let hess = Hessians {
+                xx: &mut xx,
+                ux: &mut ux,
+                uu: &mut uu,
+            };
+            c.running_derivatives(&x, &u, k, &mut lx, &mut lu, hess)
+                .unwrap();
+            let (mut vx, mut vxx) = ([0.0; 3], [0.0; 9]);
+            c.terminal_derivatives(&x, &mut vx, &mut vxx).unwrap();
+            let value = (c.running(&x, &u, k).unwrap(), c.terminal(&x).unwrap());
+            (value, lx, lu, xx, uu, vx, vxx)
+        };
+        for k in [0, 1, 2, 3, 50] {
+            assert_eq!(derivs(&c, k), derivs(&full, k), "step {k}");
+        }
+        // step 1 is charged against x_ref[1] and u_ref[1]
+        let d = [0.3 - 1.2, 1.7 - 0.3, -2.2 + 0.8];
+        let e = [0.4 - 0.75, -0.9 - 0.5];
+        let expect = 0.01
+            * (0.5 * (d[0] * d[0] + 2.5 * d[2] * d[2])
+                + 0.5 * (0.1 * e[0] * e[0] + 0.3 * e[1] * e[1]));
+        assert!((derivs(&c, 1).0 .0 - expect).abs() < 1e-15);
+        // past the end (k ≥ L = 2) both rows hold their last values, and
+        // the terminal cost uses x_ref[L]
+        assert_eq!(derivs(&c, 2), derivs(&c, 50));
+        let t = [0.3 + 0.5, 1.7 - 2.0, -2.2 - 0.6];
+        let expect = 0.5 * (10.0 * t[0] * t[0] + 3.0 * t[1] * t[1] + 0.5 * t[2] * t[2]);
+        assert!((derivs(&c, 0).0 .1 - expect).abs() < 1e-14);
+    }
+
+    #[test]
+    fn shift_rows_moves_rows_and_repeats_the_last() {
+        let mut v = vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        shift_rows(&mut v, 2, 1);
+        assert_eq!(v, [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 6.0, 7.0]);
+        shift_rows(&mut v, 2, 2);
+        assert_eq!(v, [6.0, 7.0, 6.0, 7.0, 6.0, 7.0, 6.0, 7.0]);
+        let mut one = vec![1.0, 2.0];
+        shift_rows(&mut one, 2, 5);
+        assert_eq!(one, [1.0, 2.0]);
     }
 }

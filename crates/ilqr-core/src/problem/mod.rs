@@ -143,8 +143,9 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
         self.dynamics.control_dim()
     }
 
-    /// Checks dimensions, finiteness of `x0`, a non-zero horizon and the
-    /// bounds' length.
+    /// Checks dimensions, finiteness of `x0`, a non-zero horizon, the
+    /// bounds' length, and that a time-varying cost is defined for the
+    /// horizon ([`Cost::steps`]).
     pub fn validate(&self) -> Result<(), Error> {
         if self.horizon == 0 {
             return Err(Error::ZeroHorizon);
@@ -165,6 +166,18 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
         }
         if let Some(w) = &self.noise {
             noise::check_noise(w.as_ref(), n, m)?;
+        }
+        if let Some(steps) = self.cost.steps() {
+            if steps != self.horizon {
+                return Err(Error::Invalid {
+                    what: "cost",
+                    reason: format!(
+                        "is defined for {steps} steps (a tracking reference of L = {steps}), \
+                         but the horizon is {}",
+                        self.horizon
+                    ),
+                });
+            }
         }
         Ok(())
     }
