@@ -61,7 +61,9 @@ class Problem:
 
     Every setting is a plain attribute and may be changed between solves; for a
     ``QuadraticCost`` objective, ``target``, ``Q``, ``R`` and ``Qf`` replace the
-    corresponding part of it.
+    corresponding part of it (keeping its tracking reference). A
+    ``QuadraticCost`` with a tracking reference ``x_ref`` (L + 1, n), ``u_ref``
+    (L, m) needs ``horizon == L``.
     """
 
     def __init__(
@@ -139,7 +141,13 @@ class Problem:
         parts: dict[str, Any] = {"Q": c.Q, "R": c.R, "Qf": c.Qf, "x_target": c.x_target}
         parts.update(changes)
         self.objective = _ilqr.QuadraticCost(
-            parts["Q"], parts["R"], parts["Qf"], x_target=parts["x_target"], dt=c.dt
+            parts["Q"],
+            parts["R"],
+            parts["Qf"],
+            x_target=parts["x_target"],
+            dt=c.dt,
+            x_ref=c.x_ref,
+            u_ref=c.u_ref,
         )
 
     @property

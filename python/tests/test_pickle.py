@@ -61,6 +61,16 @@ PROBLEMS = {
         ilqr.LinearDynamics(A2, B2),
         ilqr.QuadraticCost(Q=[1, 1], R=[0.1], Qf=[1, 1], x_target=[1, 0], dt=0.1),
     ),
+    "QuadraticCost reference": lambda: _problem(
+        ilqr.LinearDynamics(A2, B2),
+        ilqr.QuadraticCost(
+            Q=[1, 1],
+            R=[0.1],
+            Qf=[1, 1],
+            x_ref=np.linspace([0.0, 0.0], [1.0, 0.5], 13),
+            u_ref=np.linspace([0.2], [-0.2], 12),
+        ),
+    ),
     "Cost": lambda: _problem(ilqr.LinearDynamics(A2, B2), ilqr.Cost(running, terminal)),
     "DiscreteDynamics": lambda: _problem(ilqr.DiscreteDynamics(step, 2, 1)),
     "DiscreteDynamics jacobian": lambda: _problem(
@@ -124,7 +134,18 @@ def test_each_part_round_trips_on_its_own(name, how):
         q = ROUND_TRIPS[how](part)
         assert type(q) is type(part) and q is not part
         assert repr(q) == repr(part)
-        for attr in ("state_dim", "control_dim", "steps", "params", "Q", "R", "Qf", "x_target"):
+        for attr in (
+            "state_dim",
+            "control_dim",
+            "steps",
+            "params",
+            "Q",
+            "R",
+            "Qf",
+            "x_target",
+            "x_ref",
+            "u_ref",
+        ):
             if hasattr(part, attr):
                 a, b = getattr(part, attr), getattr(q, attr)
                 if isinstance(a, dict):

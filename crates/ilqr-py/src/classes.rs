@@ -1,10 +1,10 @@
 //! The problem parts as frozen Python classes: immutable values, shared by
 //! `Arc`, turned into core objects when a problem is solved.
 
-use std::sync::Arc;
+use std::sync::{Arc, RwLock};
 
 use ilqr_core::{ContinuousDynamics, Dynamics, LinearDynamics, QuadraticCost};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -420,19 +420,26 @@ impl PyContinuousDynamics {
 }
 
 /// The quadratic cost
-/// `½ (x[N] − x*)ᵀ Qf (x[N] − x*) + Σ dt · ½ [(x − x*)ᵀ Q (x − x*) + uᵀ R u]`.
+/// `½ (x[N] − x*)ᵀ Qf (x[N] − x*) + Σ dt · ½ [(x − x*)ᵀ Q (x − x*) + uᵀ R u]`,
+/// or, with a tracking reference `x_ref` (L + 1, n) and `u_ref` (L, m),
+/// `½ (x[N] − x_ref[L])ᵀ Qf (…) + Σ_k dt · ½ [(x[k] − x_ref[j])ᵀ Q (…) + (u[k] − u_ref[i])ᵀ R (…)]`
+/// with `j = min(k, L)`, `i = min(k, L − 1)` (the core's
+/// `QuadraticCost::with_reference`; `x_target` is then not used).
 ///
 /// Each weight is a matrix or a 1-D diagonal. `dt=None` takes the problem's
 /// time step (1 for a discrete problem without one).
+///
+/// The class is immutable except for the reference, which
+/// `shift_reference` moves in place (behind a lock: a problem already built
+/// from the cost, a running solve, keeps the reference it was given).
 #[pyclass(frozen, name = "QuadraticCost", module = "ilqr._ilqr")]
 pub struct PyQuadraticCost {
     pub(crate) n: usize,
     pub(crate) m: usize,
-    q: Vec<f64>,
-    r: Vec<f64>,
-    qf: Vec<f64>,
-    x_target: Vec<f64>,
     pub(crate) dt: Option<f64>,
+    /// The core cost with running weight `dt` (1 if None): the weights, the
+    /// target and the reference, validated.
+    core: RwLock<QuadraticCost>,
 }
 
 /// A square weight: (k, k), or a 1-D diagonal (k,), or a scalar when `k` is 1.
@@ -479,78 +486,186 @@ fn weight(
     Ok((side, full))
 }
 
+/// `x_ref` (L + 1, n) and `u_ref` (L, m), L ≥ 1, as flat rows.
+fn reference(
+    x_ref: &Bound<'_, PyAny>,
+    u_ref: &Bound<'_, PyAny>,
+    n: usize,
+    m: usize,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let x = dense(x_ref, "x_ref")?;
+    let rows = match x.shape.as_slice() {
+        [rows, cols] if *cols == n && *rows >= 2 => *rows,
+        s => {
+            return Err(PyValueError::new_err(format!(
+                "x_ref: expected shape (L + 1, n) with n = {n} and L >= 1, got shape {}",
+                fmt_shape(s)
+            )))
+        }
+    };
+    let u = dense(u_ref, "u_ref")?;
+    if u.shape != [rows - 1, m] {
+        return Err(PyValueError::new_err(format!(
+            "u_ref: expected shape (L, m) = ({}, {m}) for the L + 1 = {rows} rows of x_ref, \
+             got shape {}",
+            rows - 1,
+            fmt_shape(&u.shape)
+        )));
+    }
+    Ok((x.data, u.data))
+}
+
 impl PyQuadraticCost {
+    /// The core cost, read under the lock (a poisoned lock still holds a
+    /// valid cost: no method panics while writing it).
+    fn core(&self) -> std::sync::RwLockReadGuard<'_, QuadraticCost> {
+        self.core.read().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// The core cost with running weight `dt`.
     pub(crate) fn build(&self, dt: f64) -> PyResult<QuadraticCost> {
-        QuadraticCost::new(
-            self.q.clone(),
-            self.r.clone(),
-            self.qf.clone(),
-            self.x_target.clone(),
+        let c = self.core();
+        if c.dt() == dt {
+            return Ok(c.clone());
+        }
+        let cost = QuadraticCost::new(
+            c.q().to_vec(),
+            c.r().to_vec(),
+            c.qf().to_vec(),
+            c.x_target().to_vec(),
             dt,
         )
-        .py()
+        .py()?;
+        match c.reference() {
+            Some((x, u)) => cost.with_reference(x.to_vec(), u.to_vec()).py(),
+            None => Ok(cost),
+        }
     }
 }
 
 #[pymethods]
 impl PyQuadraticCost {
     #[new]
-    #[pyo3(signature = (Q, R, Qf, x_target=None, dt=None))]
-    #[allow(non_snake_case)]
+    #[pyo3(signature = (Q, R, Qf, x_target=None, dt=None, x_ref=None, u_ref=None))]
+    #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
         Q: &Bound<'_, PyAny>,
         R: &Bound<'_, PyAny>,
         Qf: &Bound<'_, PyAny>,
         x_target: Option<&Bound<'_, PyAny>>,
         dt: Option<&Bound<'_, PyAny>>,
+        x_ref: Option<&Bound<'_, PyAny>>,
+        u_ref: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let dt = optional_real(dt, "dt")?;
-        let x_target = x_target.map(|t| vector(t, "x_target", None)).transpose()?;
+        let x_target = x_target
+            .filter(|t| !t.is_none())
+            .map(|t| vector(t, "x_target", None))
+            .transpose()?;
         let (n, q) = weight(Q, "Q", x_target.as_ref().map(|t| (t.len(), "x_target")))?;
         let (_, qf) = weight(Qf, "Qf", Some((n, "Q")))?;
         let (m, r) = weight(R, "R", None)?;
-        let cost = Self {
+        let x_target = x_target.unwrap_or_else(|| vec![0.0; n]);
+        // validates symmetry, definiteness, dt
+        let cost = QuadraticCost::new(q, r, qf, x_target, dt.unwrap_or(1.0)).py()?;
+        let cost = match (
+            x_ref.filter(|x| !x.is_none()),
+            u_ref.filter(|u| !u.is_none()),
+        ) {
+            (None, None) => cost,
+            (Some(x), Some(u)) => {
+                let (x, u) = reference(x, u, n, m)?;
+                cost.with_reference(x, u).py()?
+            }
+            (Some(_), None) => return Err(PyTypeError::new_err(
+                "u_ref: a tracking reference needs both x_ref and u_ref, got x_ref without u_ref",
+            )),
+            (None, Some(_)) => return Err(PyTypeError::new_err(
+                "x_ref: a tracking reference needs both x_ref and u_ref, got u_ref without x_ref",
+            )),
+        };
+        Ok(Self {
             n,
             m,
-            q,
-            r,
-            qf,
-            x_target: x_target.unwrap_or_else(|| vec![0.0; n]),
             dt,
-        };
-        cost.build(dt.unwrap_or(1.0))?; // validates symmetry, definiteness, dt
-        Ok(cost)
+            core: RwLock::new(cost),
+        })
     }
 
-    /// Pickling: the class and `(Q, R, Qf, x_target, dt)` (full matrices).
+    /// Pickling: the class and `(Q, R, Qf, x_target, dt, x_ref, u_ref)`
+    /// (full matrices; the reference as it is now).
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
         let (py, c) = (slf.py(), slf.get());
-        let args = (c.q(py)?, c.r(py)?, c.qf(py)?, c.x_target(py), c.dt);
+        let args = (
+            c.q(py)?,
+            c.r(py)?,
+            c.qf(py)?,
+            c.x_target(py),
+            c.dt,
+            c.x_ref(py)?,
+            c.u_ref(py)?,
+        );
         Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
+    }
+
+    /// Shifts the tracking reference `steps` rows earlier, in place:
+    /// `x_ref[j] ← x_ref[min(j + steps, L)]`, `u_ref[i] ← u_ref[min(i + steps,
+    /// L − 1)]`, the last rows repeated into the vacated tail (the core's
+    /// `QuadraticCost::shift_reference`). Without a reference, ValueError.
+    fn shift_reference(&self, steps: &Bound<'_, PyAny>) -> PyResult<()> {
+        let steps = count(steps, "steps")?;
+        let mut c = self.core.write().unwrap_or_else(|e| e.into_inner());
+        if c.reference().is_none() {
+            return Err(PyValueError::new_err(
+                "shift_reference: this QuadraticCost has no tracking reference (x_ref, u_ref)",
+            ));
+        }
+        c.shift_reference(steps);
+        Ok(())
     }
 
     /// Running state weight Q (n, n).
     #[getter(Q)]
     fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_out(py, &self.q, self.n, self.n)
+        matrix_out(py, self.core().q(), self.n, self.n)
     }
     /// Control weight R (m, m).
     #[getter(R)]
     fn r<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_out(py, &self.r, self.m, self.m)
+        matrix_out(py, self.core().r(), self.m, self.m)
     }
     /// Terminal weight Qf (n, n).
     #[getter(Qf)]
     fn qf<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        matrix_out(py, &self.qf, self.n, self.n)
+        matrix_out(py, self.core().qf(), self.n, self.n)
     }
-    /// Target state x* (n,).
+    /// Target state x* (n,) (not used while a reference is set).
     #[getter]
     fn x_target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        self.x_target.clone().into_pyarray(py)
+        PyArray1::from_slice(py, self.core().x_target())
+    }
+    /// Reference states x_ref (L + 1, n), a copy, or None without a reference.
+    #[getter]
+    fn x_ref<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let c = self.core();
+        c.reference()
+            .map(|(x, _)| matrix_out(py, x, x.len() / self.n, self.n))
+            .transpose()
+    }
+    /// Reference controls u_ref (L, m), a copy, or None without a reference.
+    #[getter]
+    fn u_ref<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let c = self.core();
+        c.reference()
+            .map(|(_, u)| matrix_out(py, u, u.len() / self.m, self.m))
+            .transpose()
+    }
+    /// Number of steps L of the reference, or None without a reference.
+    #[getter]
+    pub(crate) fn reference_steps(&self) -> Option<usize> {
+        self.core().reference_steps()
     }
     /// Time step weighting the running part, or None (the problem's).
     #[getter]
@@ -568,15 +683,23 @@ impl PyQuadraticCost {
         self.m
     }
     fn __repr__(&self) -> String {
-        format!(
-            "QuadraticCost(n={}, m={}, x_target={:?}, dt={})",
-            self.n,
-            self.m,
-            self.x_target,
-            self.dt
-                .map(|d| d.to_string())
-                .unwrap_or_else(|| "None".into())
-        )
+        let c = self.core();
+        let dt = self
+            .dt
+            .map(|d| d.to_string())
+            .unwrap_or_else(|| "None".into());
+        match c.reference_steps() {
+            Some(steps) => format!(
+                "QuadraticCost(n={}, m={}, reference of {steps} steps, dt={dt})",
+                self.n, self.m
+            ),
+            None => format!(
+                "QuadraticCost(n={}, m={}, x_target={:?}, dt={dt})",
+                self.n,
+                self.m,
+                c.x_target()
+            ),
+        }
     }
 }
 

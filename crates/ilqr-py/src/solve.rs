@@ -120,6 +120,8 @@ pub(crate) fn build_problem<'py>(
         Kind::Continuous(c, nq) => discretize(c, nq, dt, integrator)?,
     };
     let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
+    // the number of steps of a tracking reference
+    let mut reference_steps = None;
     let cost: Box<dyn Cost + Send + Sync> = if let Ok(q) = objective.cast::<PyQuadraticCost>() {
         let q = q.get();
         if (q.n, q.m) != (n, m) {
@@ -128,7 +130,9 @@ pub(crate) fn build_problem<'py>(
                 q.n, q.m
             )));
         }
-        Box::new(q.build(q.dt.or(dt).unwrap_or(1.0))?)
+        let cost = q.build(q.dt.or(dt).unwrap_or(1.0))?;
+        reference_steps = cost.reference_steps();
+        Box::new(cost)
     } else if let Ok(c) = objective.cast::<PyCost>() {
         Box::new(c.get().inner.clone_ref(py))
     } else {
@@ -144,6 +148,16 @@ pub(crate) fn build_problem<'py>(
             return Err(PyValueError::new_err(format!(
                 "dynamics: the time-varying LinearDynamics has {steps} steps but horizon = \
                  {horizon}; the number of steps (the first axis of A, B and c) must equal the horizon"
+            )));
+        }
+    }
+    if let Some(steps) = reference_steps {
+        if steps != horizon {
+            return Err(PyValueError::new_err(format!(
+                "objective: the QuadraticCost's reference x_ref has L = {steps} steps ({} rows) \
+                 but horizon = {horizon}; x_ref must have horizon + 1 rows and u_ref horizon \
+                 (shift_reference keeps L)",
+                steps + 1
             )));
         }
     }
