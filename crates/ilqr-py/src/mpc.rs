@@ -70,14 +70,16 @@ fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Fill> {
     if fill.is_callable() {
         // fill(x, t) -> u: the control in the plan's last state x at step t
         let f = fill.clone().unbind();
-        return Ok(Fill::Policy(Arc::new(move |x: &[f64], t: usize, u: &mut [f64]| {
-            Python::attach(|py| {
-                let r = f.bind(py).call1((PyArray1::from_slice(py, x), t))?;
-                u.copy_from_slice(&vector(&r, "fill", Some(u.len()))?);
-                Ok::<(), PyErr>(())
-            })
-            .map_err(ModelError::new)
-        })));
+        return Ok(Fill::Policy(Arc::new(
+            move |x: &[f64], t: usize, u: &mut [f64]| {
+                Python::attach(|py| {
+                    let r = f.bind(py).call1((PyArray1::from_slice(py, x), t))?;
+                    u.copy_from_slice(&vector(&r, "fill", Some(u.len()))?);
+                    Ok::<(), PyErr>(())
+                })
+                .map_err(ModelError::new)
+            },
+        )));
     }
     Ok(Fill::Constant(vector_or_scalar(fill, "fill", m)?))
 }
