@@ -14,7 +14,10 @@ use ilqr::core::{
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// The MPC's closed loop on the plant `problem` itself (no noise, no
@@ -47,7 +50,11 @@ fn check_reproduces_optimum<D: Dynamics, C: Cost>(
     u_init: Vec<f64>,
 ) {
     let optimum = solve(problem, Some(&u_init), &Options::default()).unwrap();
-    assert!(optimum.status.is_converged(), "{name}: {:?}", optimum.status);
+    assert!(
+        optimum.status.is_converged(),
+        "{name}: {:?}",
+        optimum.status
+    );
     for resolve_every in [1, 3] {
         let options = MpcOptions {
             initial_controls: Some(u_init.clone()),
