@@ -14,7 +14,8 @@
 //! same window. The open-loop and fixed-law costs replay the unperturbed
 //! optimum (without and with its gains) on the kicked plant.
 //!
-//! `cargo run --release --example mpc_timing [-- R]` (default R = 20);
+//! `cargo run --release --example mpc_timing [-- R]` (default R = 10,
+//! ≈ 20 s; BENCHMARKS.md used 20);
 //! with `MPC_TIMING_STEPS=1` in the environment it also prints each
 //! step's iterations and time in the first loop of every run, and with
 //! `MPC_TIMING_GN=1` the warm steps stay Gauss–Newton
@@ -216,7 +217,7 @@ fn run_arm<D: Dynamics + Sync, C: Cost + Sync>(
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let repeats = match std::env::args().nth(1) {
         Some(r) => r.parse()?,
-        None => 20,
+        None => 10,
     };
     let s = TorqueArmReach::default();
     run_arm("torque arm", &s.problem()?, &s.initial_controls(), repeats)?;
