@@ -129,7 +129,7 @@ fn run<D: Dynamics + Sync, C: Cost + Sync>(
             initial_controls: Some(u_init.to_vec()),
             solver: Options {
                 max_iter,
-                ..Options::default()
+                ..MpcOptions::default().solver
             },
             ..MpcOptions::default()
         };

@@ -36,11 +36,14 @@ class MPC:
 
     With ``resolve_every=r > 1`` the controller re-solves every r steps and
     applies the plan's feedback law ``u_plan[s] + K[s] (x - x_plan[s])`` in
-    between. ``fill`` is ``"repeat"`` (the plan's last control), ``"zero"``,
-    a constant control (scalar or (m,)) or a callable ``fill(x, t) -> u``
-    (the control in the plan's last state ``x`` at the step ``t`` of the first
-    vacated knot; its exception propagates unchanged). ``method`` and the keyword
-    ``options`` are :func:`ilqr.solve`'s (for every solve).
+    between. The warm steps are Gauss–Newton (``second_order_below=0`` unless
+    given: ILQR's switch to second-order terms near convergence made a step
+    several times slower for the same closed loop). ``fill`` is ``"repeat"``
+    (the plan's last control), ``"zero"``, a constant control (scalar or
+    (m,)) or a callable ``fill(x, t) -> u`` (the control in the plan's last
+    state ``x`` at the step ``t`` of the first vacated knot; its exception
+    propagates unchanged). ``method`` and the keyword ``options`` are
+    :func:`ilqr.solve`'s (for every solve).
 
     Every step after the first allocates nothing in the solver; the GIL is
     released while it runs. The controller is built from the problem as it is

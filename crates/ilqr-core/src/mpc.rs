@@ -103,13 +103,18 @@ impl std::fmt::Debug for Fill {
 /// use ilqr_core::mpc::MpcOptions;
 /// let o = MpcOptions::default();
 /// assert_eq!((o.solver.max_iter, o.resolve_every, o.max_time), (1, 1, None));
+/// assert_eq!(o.solver.second_order_below, 0.0); // Gauss–Newton warm steps
 /// assert!(o.warm.gains && o.warm.regularization);
 /// ```
 #[derive(Debug, Clone)]
 pub struct MpcOptions {
     /// Options of every re-solve after the first; `max_iter` is the cap on
     /// iterations per step (default: [`Options::default`] with
-    /// `max_iter = 1`).
+    /// `max_iter = 1` and `second_order_below = 0`: Gauss–Newton steps.
+    /// Near convergence ILQR's default switch to the dynamics' second-order
+    /// terms made a warm step 3–10× slower — on the kicked muscle-arm reach
+    /// 1.2–1.5 ms instead of 0.15 ms for the step that converges — for the
+    /// same closed-loop cost).
     pub solver: Options,
     /// Options of the first solve, from scratch (default
     /// [`Options::default`]: to convergence). Use the same method as
@@ -137,6 +142,7 @@ impl Default for MpcOptions {
         Self {
             solver: Options {
                 max_iter: 1,
+                second_order_below: 0.0,
                 ..Options::default()
             },
             initial: Options::default(),

@@ -334,3 +334,58 @@ fn a_failing_or_non_finite_fill_policy_is_an_error_and_the_plan_stays() {
         assert_eq!(mpc.plan().unwrap().t, 1);
     }
 }
+
+/// A tracking reference is followed at the plant's time: with a receding
+/// window the MPC's control at step t equals a cold solve of the window
+/// whose reference is the original's rows t, t + 1, … held at the end —
+/// that is, the cost shifted in place by t.
+#[test]
+fn a_tracking_reference_is_followed_at_the_plants_time() {
+    let mut rng = Rng::new(77);
+    let (n, m, big_n) = (3, 2, 10);
+    let lq = random_lq(&mut rng, n, m, big_n, false);
+    let x_ref = rng.vec((big_n + 1) * n, -1.0, 1.0);
+    let u_ref = rng.vec(big_n * m, -0.5, 0.5);
+    let mut problem = to_problem(&lq);
+    problem.cost = problem
+        .cost
+        .clone()
+        .with_reference(x_ref.clone(), u_ref.clone())
+        .unwrap();
+    for mode in [Horizon::Receding, Horizon::Shrinking] {
+        let options = MpcOptions {
+            horizon: mode,
+            ..MpcOptions::default()
+        };
+        let mut mpc = Mpc::new(problem.clone(), options).unwrap();
+        let mut x = problem.x0.clone();
+        for t in 0..big_n {
+            let u = mpc.step(&x, t).unwrap().to_vec();
+            let h = match mode {
+                Horizon::Shrinking => big_n - t,
+                Horizon::Receding => big_n,
+            };
+            let mut window = window(&lq, t, h, &x);
+            let mut cost = problem.cost.clone();
+            cost.shift_reference(t);
+            if mode == Horizon::Shrinking {
+                // the rest of the reference: rows t..=N, the terminal one last
+                let (xr, ur) = cost.reference().unwrap();
+                let (xr, ur) = (xr[..(h + 1) * n].to_vec(), ur[..h * m].to_vec());
+                cost = cost.with_reference(xr, ur).unwrap();
+            }
+            window.cost = cost;
+            let cold = solve(&window, None, &Options::default()).unwrap();
+            let err = u
+                .iter()
+                .zip(cold.u(0))
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err <= 1e-9, "{mode:?} t = {t}: {err:e}");
+            let mut next = vec![0.0; n];
+            problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+            next[0] += rng.uniform(-0.1, 0.1);
+            x = next;
+        }
+    }
+}

@@ -123,8 +123,13 @@ impl PyMpc {
             Start::parse(&problem, u_init, initial_control)?.controls(problem.horizon);
         let max_iter = max_iter.filter(|v| !v.is_none());
         let mut per_step = self::options(method, max_iter, None, options)?;
+        let defaults = MpcOptions::default().solver;
         if max_iter.is_none() {
-            per_step.max_iter = 1;
+            per_step.max_iter = defaults.max_iter;
+        }
+        let given = |name: &str| options.is_some_and(|o| o.contains(name).unwrap_or(false));
+        if !given("second_order_below") {
+            per_step.second_order_below = defaults.second_order_below;
         }
         let initial = self::options(
             method,
