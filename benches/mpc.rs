@@ -82,7 +82,7 @@ fn bench_arm<D: Dynamics, C: Cost>(
                 horizon,
                 solver: Options {
                     max_iter,
-                    ..Options::default()
+                    ..MpcOptions::default().solver
                 },
                 ..MpcOptions::default()
             };

@@ -18,8 +18,9 @@
 //! ≈ 20 s; BENCHMARKS.md used 20);
 //! with `MPC_TIMING_STEPS=1` in the environment it also prints each
 //! step's iterations and time in the first loop of every run, and with
-//! `MPC_TIMING_GN=1` the warm steps stay Gauss–Newton
-//! (`second_order_below = 0`; the first solve keeps the default).
+//! `MPC_TIMING_SECOND_ORDER=1` the warm steps switch to second-order terms
+//! near convergence as a solve does (`second_order_below` of
+//! `Options::default()`, instead of the controller's default 0).
 
 use ilqr::core::mpc::{Horizon, Mpc, MpcOptions};
 use ilqr::core::simulate::Policy;
@@ -102,10 +103,10 @@ fn run_arm<D: Dynamics + Sync, C: Cost + Sync>(
     .costs[0];
     let fixed = simulate_solution(problem, &optimum, &one)?.costs[0];
 
-    let second_order_below = if std::env::var_os("MPC_TIMING_GN").is_some() {
-        0.0
-    } else {
+    let second_order_below = if std::env::var_os("MPC_TIMING_SECOND_ORDER").is_some() {
         Options::default().second_order_below
+    } else {
+        MpcOptions::default().solver.second_order_below
     };
     let mut rows = Vec::new();
     for (label, horizon) in [
@@ -119,7 +120,7 @@ fn run_arm<D: Dynamics + Sync, C: Cost + Sync>(
                 solver: Options {
                     max_iter: iters,
                     second_order_below,
-                    ..Options::default()
+                    ..MpcOptions::default().solver
                 },
                 ..MpcOptions::default()
             };
