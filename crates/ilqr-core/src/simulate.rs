@@ -115,6 +115,19 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// `trials` trials of zeros, for a run to fill (its memory checked).
+    fn zeros(trials: usize, n: usize, m: usize, horizon: usize) -> Self {
+        Self {
+            trials,
+            n,
+            m,
+            horizon,
+            states: vec![0.0; trials * (horizon + 1) * n],
+            controls: vec![0.0; trials * horizon * m],
+            costs: vec![0.0; trials],
+        }
+    }
+
     /// Trial `trial`'s states `x[0..=N]`, `(N + 1) · n` values.
     pub fn trial_states(&self, trial: usize) -> &[f64] {
         let len = (self.horizon + 1) * self.n;
@@ -283,15 +296,7 @@ pub fn simulate<D: Dynamics + Sync, C: Cost + Sync>(
         problem.horizon,
         options.trials,
     );
-    let mut sim = Simulation {
-        trials,
-        n,
-        m,
-        horizon: big_n,
-        states: vec![0.0; trials * (big_n + 1) * n],
-        controls: vec![0.0; trials * big_n * m],
-        costs: vec![0.0; trials],
-    };
+    let mut sim = Simulation::zeros(trials, n, m, big_n);
     let perturbation = options.perturbation.as_deref();
     let results: Vec<Result<(), Error>> = sim
         .states
@@ -363,15 +368,7 @@ pub fn simulate_policy<D: Dynamics, C: Cost>(
         problem.horizon,
         options.trials,
     );
-    let mut sim = Simulation {
-        trials,
-        n,
-        m,
-        horizon: big_n,
-        states: vec![0.0; trials * (big_n + 1) * n],
-        controls: vec![0.0; trials * big_n * m],
-        costs: vec![0.0; trials],
-    };
+    let mut sim = Simulation::zeros(trials, n, m, big_n);
     let perturbation = options.perturbation.as_deref();
     for (t, ((xs, us), cost)) in sim
         .states

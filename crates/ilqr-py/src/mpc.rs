@@ -6,14 +6,14 @@ use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use std::time::Instant;
 
 use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
-use ilqr_core::{simulate_policy, ModelError, Policy, Problem, SimulationOptions};
+use ilqr_core::{simulate_policy, ModelError, Policy};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
-use crate::convert::{count, optional_real, shaped, vector, vector_or_scalar, CoreResultExt};
-use crate::simulate::simulation_dict;
+use crate::convert::{count, optional_real, vector, vector_or_scalar, CoreResultExt};
+use crate::simulate::{noise_free, simulation_dict, simulation_options};
 use crate::solve::{build_problem, options, CoreProblem, Start};
 
 type CoreMpc =
@@ -340,38 +340,15 @@ pub fn simulate_mpc<'py>(
         )));
     }
     let mut guard = controller.lock()?;
-    let perturbation = perturbation
-        .filter(|d| !d.is_none())
-        .map(|d| shaped(d, "perturbation", &[big_n, n]))
-        .transpose()?;
-    let trials = match trials.filter(|t| !t.is_none()) {
-        None => 1,
-        Some(t) => count(t, "trials")?,
-    };
-    let seed = match seed.filter(|s| !s.is_none()) {
-        None => 0,
-        Some(s) => u64::try_from(count(s, "seed")?)
-            .map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?,
-    };
-    let options = SimulationOptions {
-        trials,
-        seed,
-        open_loop: false,
-        perturbation,
-    };
+    let options = simulation_options(trials, seed, perturbation, big_n, n, 1)?;
+    let trials = options.trials;
     let inner = &mut *guard;
     let (sim, nominal, times, iterations) = py
         .detach(|| {
             let mut recording = Recording::new(inner, big_n);
             let sim = simulate_policy(&plant, &mut recording, &options)?;
             let (times, iterations) = recording.into_records(trials);
-            // the noise-free run: the same plant without its noise
-            let mut quiet = Problem::from(&plant);
-            quiet.noise = None;
-            let once = SimulationOptions {
-                trials: 1,
-                ..options.clone()
-            };
+            let (quiet, once) = noise_free(&plant, &options);
             let nominal = simulate_policy(&quiet, &mut Recording::new(inner, big_n), &once)?;
             Ok((sim, nominal, times, iterations))
         })

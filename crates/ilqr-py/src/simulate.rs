@@ -1,14 +1,16 @@
 //! `simulate`: the core's closed-loop Monte-Carlo simulation
 //! (`ilqr_core::simulate`) for Python, without the GIL, on rayon's threads.
 
-use ilqr_core::{simulate as core_simulate, Problem, Simulation, SimulationOptions};
+use ilqr_core::{
+    simulate as core_simulate, Cost, Dynamics, Problem, Simulation, SimulationOptions,
+};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{count, optional_real, shaped, CoreResultExt};
-use crate::solve::{build_problem, controls};
+use crate::solve::{build_problem, controls, CoreProblem};
 
 /// `threads`: None, or a count of at least 1.
 pub(crate) fn threads_arg(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
@@ -40,6 +42,38 @@ fn in_pool<T: Send>(
             })?
             .install(f),
     }
+}
+
+/// The options of a simulation of `horizon` steps of `n` states from the
+/// Python arguments: `trials` (`default_trials` if None), `seed` (0 if
+/// None) and `perturbation` (None or (horizon, n)); closed loop.
+pub(crate) fn simulation_options(
+    trials: Option<&Bound<'_, PyAny>>,
+    seed: Option<&Bound<'_, PyAny>>,
+    perturbation: Option<&Bound<'_, PyAny>>,
+    horizon: usize,
+    n: usize,
+    default_trials: usize,
+) -> PyResult<SimulationOptions> {
+    let perturbation = perturbation
+        .filter(|d| !d.is_none())
+        .map(|d| shaped(d, "perturbation", &[horizon, n]))
+        .transpose()?;
+    let trials = match trials.filter(|t| !t.is_none()) {
+        None => default_trials,
+        Some(t) => count(t, "trials")?,
+    };
+    let seed = match seed.filter(|s| !s.is_none()) {
+        None => 0,
+        Some(s) => u64::try_from(count(s, "seed")?)
+            .map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?,
+    };
+    Ok(SimulationOptions {
+        trials,
+        seed,
+        open_loop: false,
+        perturbation,
+    })
 }
 
 /// Simulates `trials` noisy trials of the problem of the eight trailing
@@ -80,43 +114,39 @@ pub fn simulate<'py>(
     let xs = shaped(x, "x", &[big_n + 1, n])?;
     let us = controls(u, "u", big_n, m)?;
     let gains = shaped(K, "K", &[big_n, m, n])?;
-    let perturbation = perturbation
-        .filter(|d| !d.is_none())
-        .map(|d| shaped(d, "perturbation", &[big_n, n]))
-        .transpose()?;
-    let trials = match trials.filter(|t| !t.is_none()) {
-        None => SimulationOptions::default().trials,
-        Some(t) => count(t, "trials")?,
-    };
-    let seed = match seed.filter(|s| !s.is_none()) {
-        None => 0,
-        Some(s) => u64::try_from(count(s, "seed")?)
-            .map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?,
-    };
+    let mut options = simulation_options(trials, seed, perturbation, big_n, n, 100)?;
+    options.open_loop = open_loop;
     let threads = threads_arg(threads)?;
-    let options = SimulationOptions {
-        trials,
-        seed,
-        open_loop,
-        perturbation,
-    };
     let (sim, nominal) = py
         .detach(|| {
             in_pool(threads, || {
                 let sim = core_simulate(&problem, &xs, &us, &gains, &options)?;
-                // the noise-free run: the same problem without its noise
-                let mut quiet = Problem::from(&problem);
-                quiet.noise = None;
-                let once = SimulationOptions {
-                    trials: 1,
-                    ..options.clone()
-                };
+                let (quiet, once) = noise_free(&problem, &options);
                 let nominal = core_simulate(&quiet, &xs, &us, &gains, &once)?;
                 Ok((sim, nominal))
             })
         })
         .py()?;
     simulation_dict(py, sim, nominal)
+}
+
+/// A [`CoreProblem`] borrowed.
+pub(crate) type CoreProblemRef<'a> =
+    Problem<&'a Box<dyn Dynamics + Send + Sync>, &'a Box<dyn Cost + Send + Sync>>;
+
+/// The noise-free run of a simulation: the same problem without its noise,
+/// one trial of the same options.
+pub(crate) fn noise_free<'a>(
+    problem: &'a CoreProblem,
+    options: &SimulationOptions,
+) -> (CoreProblemRef<'a>, SimulationOptions) {
+    let mut quiet = Problem::from(problem);
+    quiet.noise = None;
+    let once = SimulationOptions {
+        trials: 1,
+        ..options.clone()
+    };
+    (quiet, once)
 }
 
 pub(crate) fn simulation_dict<'py>(
