@@ -246,3 +246,32 @@ def test_a_callable_model_error_propagates_unchanged_and_resets() -> None:
 def test_the_docstring_examples_run() -> None:
     result = doctest.testmod(ilqr._mpc)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_a_receding_window_follows_a_tracking_reference_in_time() -> None:
+    rng = np.random.default_rng(3)
+    n, m, horizon = 2, 1, 12
+    x_ref = rng.uniform(-1, 1, (horizon + 1, n))
+    u_ref = rng.uniform(-0.5, 0.5, (horizon, m))
+    cost = ilqr.QuadraticCost(
+        Q=[1.0, 0.5], R=[0.1], Qf=[2.0, 1.0], dt=0.1, x_ref=x_ref, u_ref=u_ref
+    )
+    dynamics = ilqr.LinearDynamics([[1.0, 0.1], [0.0, 1.0]], [[0.0], [0.1]])
+    p = ilqr.Problem(dynamics, cost, x0=[0.0, 0.0], horizon=horizon)
+    mpc = ilqr.MPC(p, window="receding")
+    x = np.zeros(n)
+    for t in range(6):
+        u = mpc.step(x, t)
+        # the cold solve of the window: the reference shifted by t, from x
+        shifted = ilqr.QuadraticCost(
+            Q=[1.0, 0.5], R=[0.1], Qf=[2.0, 1.0], dt=0.1, x_ref=x_ref, u_ref=u_ref
+        )
+        shifted.shift_reference(t)
+        cold = ilqr.solve(ilqr.Problem(dynamics, shifted, x0=x, horizon=horizon))
+        np.testing.assert_allclose(u, cold.u[0], rtol=0, atol=1e-9)
+        x = dynamics_step(x, u) + rng.uniform(-0.05, 0.05, n)
+
+
+def dynamics_step(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The double integrator of the tracking test."""
+    return np.array([x[0] + 0.1 * x[1], x[1] + 0.1 * u[0]])
