@@ -389,3 +389,47 @@ fn a_tracking_reference_is_followed_at_the_plants_time() {
         }
     }
 }
+
+/// iLQG under MPC: with signal-dependent noise on an LQ problem, every
+/// step re-solved to convergence gives the control of a cold iLQG solve of
+/// its (shrinking) window from the measured state — the noise buffers
+/// follow the window's length and the noise sees the plant's time.
+#[test]
+fn ilqg_re_solves_its_shrinking_window() {
+    use ilqr_core::{Method, SignalDependentNoise};
+    let mut rng = Rng::new(9);
+    let (n, m, big_n) = (3, 2, 8);
+    let lq = random_lq(&mut rng, n, m, big_n, true);
+    let noise = Arc::new(SignalDependentNoise::new(&[0.4, 0.8], n).unwrap());
+    let problem = to_problem(&lq).with_shared_noise(noise.clone()).unwrap();
+    let ilqg = Options {
+        method: Method::Ilqg,
+        ..Options::default()
+    };
+    let options = MpcOptions {
+        solver: ilqg.clone(),
+        initial: ilqg.clone(),
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(&problem, options).unwrap();
+    let mut x = problem.x0.clone();
+    for t in 0..big_n {
+        let u = mpc.step(&x, t).unwrap().to_vec();
+        assert!(mpc.last_step().status.is_converged(), "t = {t}");
+        let w = window(&lq, t, big_n - t, &x)
+            .with_shared_noise(noise.clone())
+            .unwrap();
+        let cold = solve(&w, None, &ilqg).unwrap();
+        assert!(cold.status.is_converged());
+        let err = u
+            .iter()
+            .zip(cold.u(0))
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err <= 1e-7, "t = {t}: {err:e}");
+        let mut next = vec![0.0; n];
+        problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+        next[1] += rng.uniform(-0.1, 0.1);
+        x = next;
+    }
+}
