@@ -395,6 +395,16 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
         let start = Instant::now();
         check_len("x", x, self.solver.problem().state_dim())?;
         check_finite("x", x)?;
+        if t.checked_add(self.horizon).is_none() {
+            // the models are called at steps up to t + N
+            return Err(Error::Invalid {
+                what: "t",
+                reason: format!(
+                    "is too large for a window of {} steps, got {t}",
+                    self.horizon
+                ),
+            });
+        }
         if self.options.horizon == Horizon::Shrinking && t >= self.horizon {
             return Err(Error::Invalid {
                 what: "t",
@@ -472,11 +482,12 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
         self.solver.set_window(t, window)?;
         self.solver.set_initial_state(x)?;
         let (options, init) = if first {
+            // the initial controls from step t on (none left past N)
             let u = self
                 .options
                 .initial_controls
                 .as_deref()
-                .map(|u| &u[t * m..]);
+                .and_then(|u| u.get(t.saturating_mul(m)..));
             // a shrinking window after a reset starts later: its tail
             let init = match u {
                 Some(u) if u.len() >= window * m => Init::Controls(Some(&u[..window * m])),

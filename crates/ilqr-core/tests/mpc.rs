@@ -121,6 +121,28 @@ fn bad_steps_are_named_errors_and_leave_the_controller_usable() {
     assert_eq!(run(true), run(false));
 }
 
+/// A first solve after a reset past the horizon (receding window) starts
+/// from zeros: the initial controls have no steps left there.
+#[test]
+fn a_reset_past_the_horizon_solves_from_scratch() {
+    let problem = pendulum(20);
+    let options = MpcOptions {
+        horizon: Horizon::Receding,
+        initial_controls: Some(vec![0.1; 20]),
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(&problem, options).unwrap();
+    mpc.step(&problem.x0, 0).unwrap();
+    mpc.reset();
+    mpc.step(&[0.1, 0.0], 45).unwrap();
+    assert_eq!(mpc.plan().unwrap().t, 45);
+    assert!(mpc.last_step().iterations > 0);
+    // a step whose window would run past usize::MAX is refused
+    let e = mpc.step(&[0.1, 0.0], usize::MAX - 5).unwrap_err();
+    assert!(e.to_string().contains("t"), "{e}");
+    mpc.step(&[0.1, 0.0], 46).unwrap();
+}
+
 #[test]
 fn options_are_checked() {
     let problem = pendulum(20);
