@@ -38,6 +38,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod chain;
 pub mod error;
 mod fastmath;
 pub mod muscle;
