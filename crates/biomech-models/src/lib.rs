@@ -42,6 +42,7 @@ pub mod chain;
 pub mod error;
 mod fastmath;
 pub mod muscle;
+pub mod muscle_chain;
 pub mod params;
 pub mod pendulum;
 pub mod problems;

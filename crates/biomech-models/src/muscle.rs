@@ -350,7 +350,7 @@ impl TensionParams {
 /// [`TensionParams`] with the constants that the curves combine, computed
 /// once (per model, or per call of the public [`TensionParams`] methods).
 #[derive(Debug, Clone, Copy)]
-struct TensionConsts {
+pub(crate) struct TensionConsts {
     p: TensionParams,
     /// `1 / af`.
     inv_af: f64,
@@ -361,7 +361,7 @@ struct TensionConsts {
 }
 
 impl TensionConsts {
-    fn new(p: &TensionParams) -> Self {
+    pub(crate) fn new(p: &TensionParams) -> Self {
         Self {
             p: *p,
             inv_af: 1.0 / p.af,
@@ -455,7 +455,7 @@ impl TensionConsts {
     }
 
     /// [`TensionConsts::eval_all`] of one muscle.
-    fn eval(&self, a: f64, l: f64, v: f64) -> Result<TensionDerivatives, BiomechError> {
+    pub(crate) fn eval(&self, a: f64, l: f64, v: f64) -> Result<TensionDerivatives, BiomechError> {
         let t = self.eval_all::<1, true>(&[a], &[l], &[v])?;
         Ok(TensionDerivatives {
             t: t.t[0],

@@ -1,0 +1,419 @@
+//! A [`PlanarChain`] driven by any set of Hill-type muscles given as data —
+//! the paper's 6-muscle arm (section 3.2, eq. 30–31) generalised to other
+//! joints, muscles and moment arms — with exact Jacobians.
+//!
+//! Muscle `i` spans one or more joints `j` with moment arms
+//! `r_ij(θ_j) = a + b cos(c θ_j)` ([`MomentArm`]; positive = flexor). Its
+//! normalised length maps its excursion `L_i(θ) = Σ_j ∫₀^θj r_ij` linearly
+//! onto its operating range over the chain's joint ranges, as the paper's
+//! arm does: `l_i = length_at_min_i + k_i (L_i(θ) − L_i(θ_min))` with
+//! `k_i = (length_at_max_i − length_at_min_i) / (L_i(θ_max) − L_i(θ_min))`,
+//! `θ_min`, `θ_max` the lower and upper ends of every joint's range; its
+//! normalised velocity is `v_i = k_i Σ_j r_ij θ̇_j`. Its force is
+//! `F_i = F_max,i T(a_i, l_i, v_i)` with the paper's tension curves
+//! ([`TensionParams`]), the joint torques `τ_j = Σ_i r_ij F_i` drive the
+//! chain, and the activations follow eq. (30) with the model's time
+//! constants.
+
+// Index loops mirror the sums over muscles and joints they implement.
+#![allow(clippy::needless_range_loop)]
+
+use ilqr_core::{ContinuousDynamics, ModelResult};
+
+use crate::chain::{ChainParams, PlanarChain, MAX_SEGMENTS};
+use crate::error::{finite, non_negative, positive, BiomechError};
+use crate::muscle::{MomentArm, MuscleParams, TensionConsts, TensionParams, MUSCLES};
+use crate::ArmParams;
+
+/// One muscle of a [`MuscleChain`].
+///
+/// ```
+/// use biomech_models::muscle_chain::MuscleSpec;
+/// use biomech_models::MomentArm;
+/// // an elbow flexor: 2 cm of moment arm at joint 1
+/// let biceps = MuscleSpec {
+///     name: "biceps".into(),
+///     moment_arms: vec![(1, MomentArm::constant(0.02))],
+///     max_force: 600.0,
+///     length_at_min: 1.2,
+///     length_at_max: 0.7,
+/// };
+/// assert_eq!(biceps.moment_arms[0].0, 1);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleSpec {
+    /// The muscle's name (for errors and plots).
+    pub name: String,
+    /// The joints it spans (chain joint indices, each at most once) and its
+    /// moment arm at each.
+    pub moment_arms: Vec<(usize, MomentArm)>,
+    /// Maximal isometric force `F_max` (N), non-negative (PCSA × specific
+    /// tension).
+    pub max_force: f64,
+    /// Normalised length (L0) with every joint at the lower end of its range.
+    pub length_at_min: f64,
+    /// Normalised length (L0) with every joint at the upper end of its range.
+    pub length_at_max: f64,
+}
+
+/// The chain, its muscles, the tension curves and the activation dynamics.
+///
+/// ```
+/// use biomech_models::muscle_chain::MuscleChainParams;
+/// use biomech_models::{ArmParams, MuscleParams};
+/// let paper = MuscleChainParams::from_paper(&ArmParams::default(), &MuscleParams::default());
+/// assert_eq!(paper.muscles.len(), 6);
+/// assert_eq!(paper.muscles[0].name, "EF");
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleChainParams {
+    /// The skeleton; its joint ranges define the length mapping.
+    pub chain: ChainParams,
+    /// The muscles (at least one).
+    pub muscles: Vec<MuscleSpec>,
+    /// The tension curves' constants (the paper's by default).
+    pub tension: TensionParams,
+    /// Activation time constant `t_act` (s).
+    pub t_act: f64,
+    /// Deactivation time constant `t_deact` (s).
+    pub t_deact: f64,
+}
+
+impl MuscleChainParams {
+    /// The paper's 6-muscle arm as data: its two segments, the joint ranges
+    /// of its length mapping (`joint_min`, `joint_max`), its six muscle
+    /// groups (EF, EE, SF, SE, BF, BE) with `F_max = specific_tension ·
+    /// PCSA`, and its curves and time constants.
+    pub fn from_paper(arm: &ArmParams, muscles: &MuscleParams) -> Self {
+        let mut chain = ChainParams::from_arm(arm);
+        chain.joint_range = (0..2)
+            .map(|j| (muscles.joint_min[j], muscles.joint_max[j]))
+            .collect();
+        let names = ["EF", "EE", "SF", "SE", "BF", "BE"];
+        let specs = (0..MUSCLES)
+            .map(|i| MuscleSpec {
+                name: names[i].into(),
+                // a joint whose arm is identically zero is not spanned
+                moment_arms: (0..2)
+                    .filter(|&j| {
+                        let r = muscles.moment_arms[i][j];
+                        r.a != 0.0 || r.b != 0.0
+                    })
+                    .map(|j| (j, muscles.moment_arms[i][j]))
+                    .collect(),
+                max_force: muscles.specific_tension * muscles.pcsa[i],
+                length_at_min: muscles.length_at_min[i],
+                length_at_max: muscles.length_at_max[i],
+            })
+            .collect();
+        Self {
+            chain,
+            muscles: specs,
+            tension: muscles.tension,
+            t_act: muscles.t_act,
+            t_deact: muscles.t_deact,
+        }
+    }
+
+    /// Excursion `L_i(θ)` (m) of muscle `i`.
+    fn excursion(&self, i: usize, theta: &[f64]) -> f64 {
+        self.muscles[i]
+            .moment_arms
+            .iter()
+            .map(|(j, r)| r.excursion(theta[*j]))
+            .sum()
+    }
+
+    /// Checks the chain, every muscle (errors name the muscle and the
+    /// field), the curves and the time constants.
+    pub fn validate(&self) -> Result<(), BiomechError> {
+        self.chain.validate()?;
+        let k = self.chain.segment_count();
+        if self.muscles.is_empty() {
+            return Err(BiomechError::InvalidParameter {
+                what: "muscles",
+                reason: "a muscle-driven chain needs at least one muscle".into(),
+            });
+        }
+        let (lo, hi): (Vec<f64>, Vec<f64>) = self.chain.joint_range.iter().copied().unzip();
+        for (i, m) in self.muscles.iter().enumerate() {
+            let bad = |what: &'static str, reason: String| {
+                Err(BiomechError::InvalidParameter {
+                    what,
+                    reason: format!("muscle {i} ({:?}): {reason}", m.name),
+                })
+            };
+            if m.moment_arms.is_empty() {
+                return bad("muscle.moment_arms", "spans no joint".into());
+            }
+            for (n, (j, r)) in m.moment_arms.iter().enumerate() {
+                if *j >= k {
+                    return bad(
+                        "muscle.moment_arms",
+                        format!("joint {j} does not exist: the chain has joints 0..{k}"),
+                    );
+                }
+                if m.moment_arms[..n].iter().any(|(other, _)| other == j) {
+                    return bad("muscle.moment_arms", format!("joint {j} is listed twice"));
+                }
+                if ![r.a, r.b, r.c].iter().all(|v| v.is_finite()) {
+                    return bad(
+                        "muscle.moment_arms",
+                        format!("the moment arm at joint {j} is not finite: {r:?}"),
+                    );
+                }
+            }
+            let named = |e: BiomechError| match e {
+                BiomechError::InvalidParameter { what, reason } => BiomechError::InvalidParameter {
+                    what,
+                    reason: format!("muscle {i} ({:?}): {reason}", m.name),
+                },
+                other => other,
+            };
+            non_negative("muscle.max_force", m.max_force).map_err(named)?;
+            positive("muscle.length_at_min", m.length_at_min).map_err(named)?;
+            positive("muscle.length_at_max", m.length_at_max).map_err(named)?;
+            let span = self.excursion(i, &hi) - self.excursion(i, &lo);
+            let scale = (m.length_at_max - m.length_at_min) / span;
+            if !scale.is_finite() {
+                return bad(
+                    "muscle.moment_arms",
+                    format!(
+                        "its excursion over the joint ranges is {span} m: its length cannot be \
+                         mapped onto its operating range"
+                    ),
+                );
+            }
+        }
+        finite("t_act", &[self.t_act])?;
+        positive("t_act", self.t_act)?;
+        positive("t_deact", self.t_deact)?;
+        self.tension.validate()
+    }
+}
+
+/// One muscle's constants: `l = offset + k L(θ)`, `F_max`, `F_max k`.
+#[derive(Debug, Clone)]
+struct MuscleConsts {
+    arms: Vec<(usize, MomentArm)>,
+    k: f64,
+    offset: f64,
+    f0: f64,
+}
+
+/// The muscle-driven planar chain: state `(θ (k), θ̇ (k), a (p))` for k
+/// segments and p muscles, control the neural inputs `u` (p). Jacobians
+/// are exact: the chain's, with the torques' derivatives through `M⁻¹`.
+///
+/// ```
+/// use biomech_models::muscle_chain::{MuscleChain, MuscleChainParams};
+/// use biomech_models::{ArmParams, MuscleArm, MuscleParams};
+/// use ilqr_core::ContinuousDynamics;
+/// let (arm, muscles) = (ArmParams::default(), MuscleParams::default());
+/// let chain = MuscleChain::new(MuscleChainParams::from_paper(&arm, &muscles))?;
+/// let paper = MuscleArm::new(arm, muscles)?;
+/// let mut x = [0.0; 10];
+/// x[..4].copy_from_slice(&[0.4, 1.1, 0.3, -0.2]);
+/// x[4..].copy_from_slice(&[0.1, 0.2, 0.3, 0.1, 0.05, 0.2]);
+/// let u = [0.5; 6];
+/// let (mut a, mut b) = ([0.0; 10], [0.0; 10]);
+/// chain.derivative(&x, &u, &mut a)?;
+/// paper.derivative(&x, &u, &mut b)?;
+/// assert!(a.iter().zip(&b).all(|(p, q)| (p - q).abs() <= 1e-12 * q.abs().max(1.0)));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct MuscleChain {
+    params: MuscleChainParams,
+    skeleton: PlanarChain,
+    muscles: Vec<MuscleConsts>,
+    tension: TensionConsts,
+}
+
+impl MuscleChain {
+    /// The model from validated parameters.
+    pub fn new(params: MuscleChainParams) -> Result<Self, BiomechError> {
+        params.validate()?;
+        let skeleton = PlanarChain::new(params.chain.clone())?;
+        let (lo, hi): (Vec<f64>, Vec<f64>) = params.chain.joint_range.iter().copied().unzip();
+        let muscles = (0..params.muscles.len())
+            .map(|i| {
+                let m = &params.muscles[i];
+                let (e_lo, e_hi) = (params.excursion(i, &lo), params.excursion(i, &hi));
+                let k = (m.length_at_max - m.length_at_min) / (e_hi - e_lo);
+                MuscleConsts {
+                    arms: m.moment_arms.clone(),
+                    k,
+                    offset: m.length_at_min - k * e_lo,
+                    f0: m.max_force,
+                }
+            })
+            .collect();
+        let tension = TensionConsts::new(&params.tension);
+        Ok(Self {
+            params,
+            skeleton,
+            muscles,
+            tension,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &MuscleChainParams {
+        &self.params
+    }
+
+    /// The number of segments k.
+    pub fn segments(&self) -> usize {
+        self.params.chain.segment_count()
+    }
+
+    /// Normalised muscle lengths `l_i(θ)` (L0).
+    ///
+    /// ```
+    /// use biomech_models::muscle_chain::{MuscleChain, MuscleChainParams};
+    /// use biomech_models::{ArmParams, MuscleParams};
+    /// let chain = MuscleChain::new(MuscleChainParams::from_paper(
+    ///     &ArmParams::default(), &MuscleParams::default()))?;
+    /// assert!((chain.lengths(&[0.0, 0.0])[3] - 0.7).abs() < 1e-12); // SE at θ_min
+    /// # Ok::<(), biomech_models::BiomechError>(())
+    /// ```
+    pub fn lengths(&self, theta: &[f64]) -> Vec<f64> {
+        self.muscles
+            .iter()
+            .map(|m| {
+                m.offset
+                    + m.k
+                        * m.arms
+                            .iter()
+                            .map(|(j, r)| r.excursion(theta[*j]))
+                            .sum::<f64>()
+            })
+            .collect()
+    }
+
+    /// `(ȧ, ∂ȧ/∂a, ∂ȧ/∂u)` of eq. (30) for one muscle.
+    fn activation(&self, a: f64, u: f64) -> (f64, f64, f64) {
+        let (ta, td) = (self.params.t_act, self.params.t_deact);
+        if u > a {
+            let t = td + u * (ta - td);
+            ((u - a) / t, -1.0 / t, (t - (u - a) * (ta - td)) / (t * t))
+        } else {
+            ((u - a) / td, -1.0 / td, 1.0 / td)
+        }
+    }
+
+    /// Muscle `i`'s tension and its derivatives at the state `x`.
+    fn muscle(
+        &self,
+        i: usize,
+        x: &[f64],
+    ) -> Result<crate::muscle::TensionDerivatives, BiomechError> {
+        let k = self.segments();
+        let m = &self.muscles[i];
+        let (mut exc, mut vel) = (0.0, 0.0);
+        for (j, r) in &m.arms {
+            exc += r.excursion(x[*j]);
+            vel += r.value(x[*j]) * x[k + j];
+        }
+        let (l, v) = (m.offset + m.k * exc, m.k * vel);
+        self.tension.eval(x[2 * k + i], l, v).map_err(|e| match e {
+            BiomechError::NonPositiveLength { length, .. } => {
+                BiomechError::NonPositiveLength { muscle: i, length }
+            }
+            BiomechError::ExponentOutOfRange { length, nf, .. } => {
+                BiomechError::ExponentOutOfRange {
+                    muscle: i,
+                    length,
+                    nf,
+                }
+            }
+            other => other,
+        })
+    }
+
+    /// The joint torques `τ_j = Σ_i r_ij F_i`.
+    fn torques(&self, x: &[f64]) -> Result<[f64; MAX_SEGMENTS], BiomechError> {
+        let mut tau = [0.0; MAX_SEGMENTS];
+        for (i, m) in self.muscles.iter().enumerate() {
+            let f = m.f0 * self.muscle(i, x)?.t;
+            for (j, r) in &m.arms {
+                tau[*j] += r.value(x[*j]) * f;
+            }
+        }
+        Ok(tau)
+    }
+}
+
+impl ContinuousDynamics for MuscleChain {
+    fn state_dim(&self) -> usize {
+        2 * self.segments() + self.muscles.len()
+    }
+    fn control_dim(&self) -> usize {
+        self.muscles.len()
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        let k = self.segments();
+        let tau = self.torques(x)?;
+        self.skeleton
+            .derivative(&x[..2 * k], &tau[..k], &mut xdot[..2 * k])?;
+        for i in 0..self.muscles.len() {
+            xdot[2 * k + i] = self.activation(x[2 * k + i], u[i]).0;
+        }
+        Ok(())
+    }
+
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        let k = self.segments();
+        let p = self.muscles.len();
+        let (n, ns) = (2 * k + p, 2 * k);
+        let tau = self.torques(x)?;
+        // the chain's Jacobians at these torques: ∂(θ̇, θ̈)/∂(θ, θ̇) and M⁻¹
+        let mut sx = [0.0; 4 * MAX_SEGMENTS * MAX_SEGMENTS];
+        let mut su = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
+        self.skeleton
+            .jacobians(&x[..ns], &tau[..k], &mut sx[..ns * ns], &mut su[..ns * k])?;
+        let minv = &su[k * k..2 * k * k];
+        fx[..n * n].fill(0.0);
+        fu[..n * p].fill(0.0);
+        for r in 0..ns {
+            fx[r * n..r * n + ns].copy_from_slice(&sx[r * ns..(r + 1) * ns]);
+        }
+        // ∂τ_j/∂(θ, θ̇): k × 2k; the activation columns are written directly
+        let mut dtau = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
+        for (i, m) in self.muscles.iter().enumerate() {
+            let t = self.muscle(i, x)?;
+            let (fk, force) = (m.f0 * m.k, m.f0 * t.t);
+            // ∂F_i/∂θ_j and ∂F_i/∂θ̇_j for the spanned joints
+            let mut df = [0.0; 2 * MAX_SEGMENTS];
+            for (j, r) in &m.arms {
+                let (rv, slope) = (r.value(x[*j]), r.slope(x[*j]));
+                df[*j] = fk * (t.t_l * rv + t.t_v * slope * x[k + j]);
+                df[k + j] = fk * t.t_v * rv;
+            }
+            let df_a = m.f0 * t.t_a;
+            for (j, r) in &m.arms {
+                let rv = r.value(x[*j]);
+                for c in 0..ns {
+                    dtau[j * ns + c] += rv * df[c];
+                }
+                dtau[j * ns + j] += r.slope(x[*j]) * force;
+                // ∂θ̈/∂a_i = M⁻¹ (∂τ/∂a_i): column 2k + i
+                for row in 0..k {
+                    fx[(k + row) * n + ns + i] += minv[row * k + j] * rv * df_a;
+                }
+            }
+            let (_, d_a, d_u) = self.activation(x[ns + i], u[i]);
+            fx[(ns + i) * n + ns + i] = d_a;
+            fu[(ns + i) * p + i] = d_u;
+        }
+        for row in 0..k {
+            for c in 0..ns {
+                fx[(k + row) * n + c] += (0..k)
+                    .map(|j| minv[row * k + j] * dtau[j * ns + c])
+                    .sum::<f64>();
+            }
+        }
+        Ok(())
+    }
+}
