@@ -41,6 +41,7 @@ pub mod arm;
 pub mod chain;
 pub mod error;
 mod fastmath;
+pub mod model_file;
 pub mod muscle;
 pub mod muscle_chain;
 pub mod params;
@@ -51,6 +52,7 @@ pub use arm::{ArmParams, ArmPosition, TorqueArm};
 pub use error::BiomechError;
 /// How the problems are discretized (defined in `ilqr-core`, re-exported here).
 pub use ilqr_core::{Discretized, Integrator};
+pub use model_file::{load, Model, ModelFile};
 pub use muscle::{
     MomentArm, MuscleArm, MuscleParams, MuscleState, TensionDerivatives, TensionParams, MUSCLES,
 };

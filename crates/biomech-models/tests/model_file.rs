@@ -1,0 +1,189 @@
+//! Model files: the paper's arm loaded from `models/paper_arm.json` is the
+//! hand-written `MuscleArm` (the same parameters, so the same dynamics and
+//! Jacobians to 1e-12); the shipped elbow and 3-segment arm load, have exact
+//! Jacobians and reach a target; every malformed file is an error naming
+//! the field.
+
+mod common;
+
+use biomech_models::model_file::{Model, ModelFile};
+use biomech_models::muscle_chain::MuscleChainParams;
+use biomech_models::{load, ArmParams, MuscleArm, MuscleParams};
+use common::{check_jacobians, Rng};
+use ilqr_core::{solve, Bounds, ContinuousDynamics, Euler, Options, Problem, QuadraticCost};
+
+fn models_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models")
+}
+
+#[test]
+fn the_papers_arm_file_is_the_hand_written_muscle_arm() {
+    let file = ModelFile::from_path(models_dir().join("paper_arm.json")).unwrap();
+    let (arm, muscles) = (ArmParams::default(), MuscleParams::default());
+    assert_eq!(
+        file.muscle_chain().unwrap(),
+        MuscleChainParams::from_paper(&arm, &muscles)
+    );
+    let Model::Muscles(loaded) = file.build().unwrap() else {
+        panic!("a muscle model")
+    };
+    let paper = MuscleArm::new(arm, muscles).unwrap();
+    let mut rng = Rng(2);
+    for _ in 0..100 {
+        let mut x = [0.0; 10];
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = match i {
+                0 | 1 => rng.uniform(0.0, 2.5),
+                2 | 3 => rng.uniform(-2.0, 2.0),
+                _ => rng.uniform(0.0, 1.0),
+            };
+        }
+        let u: Vec<f64> = (0..6).map(|_| rng.uniform(0.0, 1.0)).collect();
+        let (mut a, mut b) = ([0.0; 10], [0.0; 10]);
+        loaded.derivative(&x, &u, &mut a).unwrap();
+        paper.derivative(&x, &u, &mut b).unwrap();
+        let (mut fa, mut ua) = (vec![0.0; 100], vec![0.0; 60]);
+        let (mut fb, mut ub) = (vec![0.0; 100], vec![0.0; 60]);
+        loaded.jacobians(&x, &u, &mut fa, &mut ua).unwrap();
+        paper.jacobians(&x, &u, &mut fb, &mut ub).unwrap();
+        for (p, q) in a
+            .iter()
+            .chain(&fa)
+            .chain(&ua)
+            .zip(b.iter().chain(&fb).chain(&ub))
+        {
+            assert!((p - q).abs() <= 1e-12 * q.abs().max(1.0), "{p} vs {q}");
+        }
+    }
+}
+
+/// A reach of `model` from rest at `theta0` to `target` in 0.5 s: the
+/// paper's cost (terminal posture, r = 1e-4 on the controls), controls in
+/// [0, 1] for muscles.
+fn reach(model: Model, theta0: &[f64], target: &[f64]) -> ilqr_core::Solution {
+    let (n, m, k) = (model.state_dim(), model.control_dim(), model.joints());
+    let muscles = matches!(model, Model::Muscles(_));
+    let dt = 0.01;
+    let mut qf = vec![0.0; n];
+    qf[..k].fill(1.0);
+    let mut xt = vec![0.0; n];
+    xt[..k].copy_from_slice(target);
+    let cost = QuadraticCost::diagonal(&vec![0.0; n], &vec![1e-4; m], &qf, &xt, dt).unwrap();
+    let mut x0 = vec![0.0; n];
+    x0[..k].copy_from_slice(theta0);
+    let mut problem = Problem::new(Euler::new(model, dt).unwrap(), cost, x0, 50).unwrap();
+    if muscles {
+        problem = problem
+            .with_bounds(Bounds::new(vec![0.0; m], vec![1.0; m]).unwrap())
+            .unwrap();
+    }
+    let u0 = vec![if muscles { 0.1 } else { 0.0 }; 50 * m];
+    solve(&problem, Some(&u0), &Options::default()).unwrap()
+}
+
+#[test]
+fn the_shipped_elbow_and_three_segment_arm_load_and_reach() {
+    let mut rng = Rng(8);
+    for (file, theta0, target) in [
+        ("elbow.json", vec![0.5], vec![1.5]),
+        (
+            "three_segment_arm.json",
+            vec![0.2, 0.5, 0.0],
+            vec![1.0, 1.5, 0.3],
+        ),
+    ] {
+        let model = load(models_dir().join(file)).unwrap();
+        let (n, m, k) = (model.state_dim(), model.control_dim(), model.joints());
+        assert_eq!(n, 2 * k + m, "{file}");
+        for _ in 0..5 {
+            let mut x = vec![0.0; n];
+            for j in 0..k {
+                x[j] = rng.uniform(0.3, 2.0) * if j == 2 { 0.5 } else { 1.0 };
+                x[k + j] = rng.uniform(-1.0, 1.0);
+            }
+            for i in 0..m {
+                x[2 * k + i] = rng.uniform(0.05, 0.9);
+            }
+            let u: Vec<f64> = (0..m).map(|i| (x[2 * k + i] + 0.2).min(1.0)).collect();
+            check_jacobians(&model, &x, &u, 1e-5, 1e-5);
+        }
+        let sol = reach(model, &theta0, &target);
+        let miss = (0..k)
+            .map(|j| (sol.final_state()[j] - target[j]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "{file}: {:?} in {} iterations, cost {:.4e}, miss {miss:.2e} rad",
+            sol.status, sol.iterations, sol.cost
+        );
+        assert!(sol.status.is_converged(), "{file}: {:?}", sol.status);
+        assert!(miss < 0.05, "{file}: misses the target by {miss} rad");
+    }
+}
+
+/// A small valid file, one edit away from each malformed one.
+const ELBOW: &str = r#"{"segments": [{"mass": 1.0, "length": 0.33, "com": 0.16, "inertia": 0.045}],
+ "viscosity": [[0.05]], "joint_range": [[0.0, 3.0]],
+ "muscles": [
+  {"name": "flexor", "moment_arms": [{"joint": 0, "a": 0.03, "b": -0.011, "c": 1.9}],
+   "max_force": 572.4, "length_at_min": 1.1, "length_at_max": 0.6},
+  {"name": "extensor", "moment_arms": [{"joint": 0, "a": -0.019}],
+   "max_force": 445.2, "length_at_min": 0.8, "length_at_max": 1.25}]}"#;
+
+#[test]
+fn malformed_files_name_the_field() {
+    assert!(ModelFile::from_json(ELBOW).unwrap().build().is_ok());
+    let cases: [(&str, &str, &str); 11] = [
+        (r#""mass": 1.0"#, r#""mas": 1.0"#, "mas"),
+        (r#""com": 0.16, "#, "", "missing field `com`"),
+        (
+            r#""joint": 0, "a": -0.019"#,
+            r#""joint": 3, "a": -0.019"#,
+            "muscle 1 (\"extensor\"): joint 3 does not exist",
+        ),
+        (
+            r#""max_force": 572.4"#,
+            r#""max_force": -572.4"#,
+            "muscle.max_force",
+        ),
+        (r#"[[0.0, 3.0]]"#, r#"[[4.0, 3.0]]"#, "joint_range"),
+        (r#"[[0.05]]"#, r#"[[0.05, 0.0]]"#, "viscosity"),
+        (
+            r#""max_force": 445.2"#,
+            r#""max_force": 445.2, "pcsa": 3.0"#,
+            "exactly one of max_force and pcsa",
+        ),
+        (
+            r#""length_at_min": 1.1"#,
+            r#""length_at_min": "long""#,
+            "line",
+        ),
+        (
+            r#""name": "flexor""#,
+            r#""name": "flexor", "tendon": 1"#,
+            "unknown field `tendon`",
+        ),
+        (
+            r#""inertia": 0.045"#,
+            r#""inertia": 0.001"#,
+            "segment.inertia",
+        ),
+        (
+            r#""joint_range": [[0.0, 3.0]],"#,
+            r#""joint_range": [[0.0, 3.0]], "t_act": -1,"#,
+            "t_act",
+        ),
+    ];
+    for (from, to, what) in cases {
+        assert!(
+            ELBOW.contains(from),
+            "the test's edit {from:?} does not apply"
+        );
+        let text = ELBOW.replacen(from, to, 1);
+        let e = ModelFile::from_json(&text)
+            .and_then(|f| f.build())
+            .unwrap_err();
+        assert!(e.to_string().contains(what), "{what}: {e}");
+    }
+    let e = load(models_dir().join("missing.json")).unwrap_err();
+    assert!(e.to_string().contains("missing.json"), "{e}");
+}
