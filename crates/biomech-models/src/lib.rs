@@ -38,6 +38,7 @@
 #![warn(missing_docs)]
 
 pub mod arm;
+pub mod degroote;
 pub mod error;
 mod fastmath;
 pub mod muscle;
@@ -46,6 +47,7 @@ pub mod pendulum;
 pub mod problems;
 
 pub use arm::{ArmParams, ArmPosition, TorqueArm};
+pub use degroote::DeGrooteCurves;
 pub use error::BiomechError;
 /// How the problems are discretized (defined in `ilqr-core`, re-exported here).
 pub use ilqr_core::{Discretized, Integrator};
