@@ -33,8 +33,13 @@
 //!   `ln(5 (f_T + 0.25)) / kT + 0.995`);
 //! - `MaartenAfschrift/MetabolicEnergy_Simulation`,
 //!   `MetabolicEnergy/Holt2014/get_force_length_velocity_holt.m` (the form of
-//!   the Gaussian-like terms, `e0 = 0.6`, `kPE = 4`, and the force–velocity
-//!   form).
+//!   the Gaussian-like terms, the third term `b13 = 0.1`, `b23 = 1`,
+//!   `b33 = ½ √½`, `b43 = 0`, `e0 = 0.6`, `kPE = 4`, and the force–velocity
+//!   form);
+//! - the rounded `b1i`, `b2i`, `b3i`, `b4i` and `d1 … d4` as printed here
+//!   recur unchanged in several further public implementations that cite the
+//!   supplement, and OpenSim's unrounded values round to them (except `d1`,
+//!   `d4`, which OpenSim refits).
 //!
 //! Two misprints of the supplement, both noted in OpenSim's source, are
 //! corrected here: the denominator of the Gaussian-like terms is squared
