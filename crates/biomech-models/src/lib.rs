@@ -39,6 +39,7 @@
 
 pub mod arm;
 pub mod chain;
+pub mod degroote;
 pub mod error;
 mod fastmath;
 pub mod model_file;
@@ -49,6 +50,7 @@ pub mod pendulum;
 pub mod problems;
 
 pub use arm::{ArmParams, ArmPosition, TorqueArm};
+pub use degroote::DeGrooteCurves;
 pub use error::BiomechError;
 /// How the problems are discretized (defined in `ilqr-core`, re-exported here).
 pub use ilqr_core::{Discretized, Integrator};
