@@ -16,6 +16,7 @@ __all__ = [
     "QuadraticCost",
     "paper_problem",
     "MuscleArm",
+    "ChainModel",
     "Pendulum",
     "TorqueArm",
     "AdditiveNoise",
@@ -205,6 +206,21 @@ class TorqueArm:
     def state_dim(self) -> int: ...
     @property
     def control_dim(self) -> int: ...
+
+@final
+class ChainModel:
+    @staticmethod
+    def from_json(text: str) -> ChainModel: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+    @property
+    def joints(self) -> int: ...
+    @property
+    def muscles(self) -> list[str]: ...
+    @property
+    def name(self) -> str | None: ...
 
 @final
 class MuscleArm:

@@ -1,4 +1,5 @@
-"""The paper's systems (Rust crate ``biomech-models``), with exact Jacobians.
+"""The paper's systems (Rust crate ``biomech-models``), with exact Jacobians,
+and musculoskeletal models from data files.
 
 Each takes its parameters as keyword arguments; those not given keep the
 ``docs/models.md`` defaults, listed by ``Model().params``:
@@ -16,6 +17,12 @@ Each takes its parameters as keyword arguments; those not given keep the
   length mapping, an assumption of docs/models.md), ``t_act``, ``t_deact``
   and the tension-curve constants ``af, nf0, nf1, fl_beta, fl_omega, fl_rho,
   vmax, cv0, cv1, bv, av0, av1, av2, fp_scale, fp_offset, fp_slope``.
+- :func:`from_file` and :func:`from_dict`: a planar chain of 1-3 segments,
+  torque-driven or driven by any set of Hill-type muscles, from a model file
+  (JSON; the schema is in the Rust docs of ``biomech_models::model_file``, and
+  ``models/`` ships the paper's arm, a 1-joint elbow and a 3-segment arm).
+  State (th (k), th_dot (k), a (muscles)), control the joint torques or the
+  neural inputs; exact Jacobians, evaluated in Rust as the built-in models.
 
 The keywords, ``params`` and the repr all read one table per parameter struct
 of ``biomech-models`` (``PendulumParams::FIELDS``, ``ArmParams::FIELDS``,
@@ -25,6 +32,48 @@ They are continuous-time: a problem's ``dt`` and ``integrator`` discretise
 them. Solves with them run entirely in Rust without the GIL.
 """
 
-from ._ilqr import MuscleArm, Pendulum, TorqueArm
+from __future__ import annotations
 
-__all__ = ["MuscleArm", "Pendulum", "TorqueArm"]
+import json
+import os
+from typing import Any
+
+from ._ilqr import ChainModel, MuscleArm, Pendulum, TorqueArm
+
+__all__ = ["ChainModel", "MuscleArm", "Pendulum", "TorqueArm", "from_dict", "from_file"]
+
+
+def from_file(path: str | os.PathLike[str]) -> ChainModel:
+    """The model of the JSON model file at ``path``; a malformed file raises
+    ValueError naming the file, the field (and its line) and the muscle.
+
+    >>> import pathlib, ilqr
+    >>> root = pathlib.Path(ilqr.__file__).resolve().parents[2]
+    >>> arm = ilqr.models.from_file(root / "models" / "paper_arm.json")  # doctest: +SKIP
+    """
+    with open(path, encoding="utf-8") as f:
+        text = f.read()
+    try:
+        return ChainModel.from_json(text)
+    except ValueError as e:
+        raise ValueError(f"{os.fspath(path)}: {e}") from None
+
+
+def from_dict(model: dict[str, Any]) -> ChainModel:
+    """The model of a model file's contents as a dict (the same schema).
+
+    >>> import ilqr
+    >>> elbow = ilqr.models.from_dict({
+    ...     "segments": [{"mass": 1.0, "length": 0.33, "com": 0.16, "inertia": 0.045}],
+    ...     "joint_range": [[0.0, 3.0]],
+    ...     "muscles": [
+    ...         {"name": "flexor", "moment_arms": [{"joint": 0, "a": 0.02}],
+    ...          "max_force": 500, "length_at_min": 1.2, "length_at_max": 0.7},
+    ...         {"name": "extensor", "moment_arms": [{"joint": 0, "a": -0.02}],
+    ...          "max_force": 400, "length_at_min": 0.7, "length_at_max": 1.2}]})
+    >>> elbow.state_dim, elbow.control_dim, elbow.muscles
+    (4, 2, ['flexor', 'extensor'])
+    """
+    if not isinstance(model, dict):
+        raise TypeError(f"model: expected a dict, got {type(model).__name__}")
+    return ChainModel.from_json(json.dumps(model))

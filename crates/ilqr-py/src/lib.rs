@@ -48,7 +48,7 @@ mod _ilqr {
         PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     };
     #[pymodule_export]
-    use crate::models::{paper_problem, PyMuscleArm, PyPendulum, PyTorqueArm};
+    use crate::models::{paper_problem, PyChainModel, PyMuscleArm, PyPendulum, PyTorqueArm};
     #[pymodule_export]
     use crate::mpc::{simulate_mpc, PyMpc};
     #[pymodule_export]

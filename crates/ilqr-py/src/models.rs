@@ -257,7 +257,78 @@ impl PyMuscleArm {
 }
 
 /// The model classes as continuous dynamics with their number of positions.
+/// A planar chain of 1–3 segments, torque- or muscle-driven, from a model
+/// file's JSON text (`biomech_models::model_file`; see `ilqr.models.from_file`).
+#[pyclass(frozen, name = "ChainModel", module = "ilqr._ilqr")]
+pub struct PyChainModel {
+    pub(crate) model: Arc<biomech_models::Model>,
+    /// The JSON text it was built from (for pickling).
+    json: String,
+    name: Option<String>,
+    muscles: Vec<String>,
+}
+
+#[pymethods]
+impl PyChainModel {
+    /// The model of a model file's JSON text; errors name the field.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        let file = biomech_models::ModelFile::from_json(text).map_err(bio_err)?;
+        let model = file.build().map_err(bio_err)?;
+        Ok(Self {
+            model: Arc::new(model),
+            json: text.to_owned(),
+            name: file.name.clone(),
+            muscles: file.muscles.iter().map(|m| m.name.clone()).collect(),
+        })
+    }
+    /// State dimension: 2 per joint, plus one activation per muscle.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        ilqr_core::ContinuousDynamics::state_dim(&*self.model)
+    }
+    /// Control dimension: the joint torques, or one neural input per muscle.
+    #[getter]
+    fn control_dim(&self) -> usize {
+        ilqr_core::ContinuousDynamics::control_dim(&*self.model)
+    }
+    /// Number of joints (segments).
+    #[getter]
+    fn joints(&self) -> usize {
+        self.model.joints()
+    }
+    /// The muscles' names, in state and control order (empty: torque-driven).
+    #[getter]
+    fn muscles(&self) -> Vec<String> {
+        self.muscles.clone()
+    }
+    /// The file's name field.
+    #[getter]
+    fn name(&self) -> Option<String> {
+        self.name.clone()
+    }
+    /// Pickling: rebuilt from its JSON text.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let build = slf.get_type().getattr("from_json")?;
+        Ok((build, PyTuple::new(slf.py(), [slf.get().json.as_str()])?))
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "ChainModel(name={:?}, joints={}, muscles={:?})",
+            self.name.as_deref().unwrap_or(""),
+            self.model.joints(),
+            self.muscles
+        )
+    }
+}
+
 pub(crate) fn continuous(obj: &Bound<'_, PyAny>) -> Option<(SharedContinuous, usize)> {
+    if let Ok(m) = obj.cast::<PyChainModel>() {
+        let m = m.get();
+        return Some((m.model.clone(), m.model.joints()));
+    }
     if let Ok(m) = obj.cast::<PyPendulum>() {
         return Some((m.get().model.clone(), 1));
     }

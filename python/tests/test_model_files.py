@@ -1,0 +1,111 @@
+"""Musculoskeletal models from data: ilqr.models.from_file / from_dict."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import pickle
+
+import numpy as np
+import pytest
+
+import ilqr
+
+MODELS = pathlib.Path(__file__).resolve().parents[2] / "models"
+
+
+def test_the_papers_arm_file_solves_the_reach_as_the_built_in_arm() -> None:
+    arm = ilqr.models.from_file(MODELS / "paper_arm.json")
+    assert (arm.state_dim, arm.control_dim, arm.joints) == (10, 6, 2)
+    assert arm.muscles == ["EF", "EE", "SF", "SE", "BF", "BE"]
+    loaded = ilqr.solve(ilqr.problems.muscle_arm_reach(dynamics=arm))
+    built_in = ilqr.solve(ilqr.problems.muscle_arm_reach())
+    assert (loaded.nit, loaded.status) == (built_in.nit, built_in.status)
+    assert loaded.cost == pytest.approx(built_in.cost, rel=1e-12)
+    np.testing.assert_allclose(loaded.u, built_in.u, rtol=0, atol=1e-10)
+
+
+def test_from_dict_equals_from_file_and_pickles() -> None:
+    text = (MODELS / "three_segment_arm.json").read_text()
+    a = ilqr.models.from_file(MODELS / "three_segment_arm.json")
+    b = ilqr.models.from_dict(json.loads(text))
+    assert (a.state_dim, a.control_dim, a.joints) == (14, 8, 3)
+    c = pickle.loads(pickle.dumps(b))
+    x0 = np.zeros(14)
+    x0[:3] = [0.2, 0.5, 0.0]
+    results = []
+    for model in (a, b, c):
+        p = ilqr.Problem(
+            model,
+            ilqr.QuadraticCost(
+                Q=np.zeros(14),
+                R=np.full(8, 1e-4),
+                Qf=np.r_[np.ones(3), np.zeros(11)],
+                x_target=np.r_[[1.0, 1.5, 0.3], np.zeros(11)],
+            ),
+            x0=x0,
+            horizon=50,
+            dt=0.01,
+            bounds=(0.0, 1.0),
+            initial_control=0.1,
+        )
+        results.append(ilqr.solve(p))
+    assert results[0].success
+    assert np.abs(results[0].x[-1, :3] - [1.0, 1.5, 0.3]).max() < 0.05
+    for r in results[1:]:
+        np.testing.assert_array_equal(r.u, results[0].u)
+
+
+def test_a_torque_driven_chain_from_a_dict() -> None:
+    pendulum_like = ilqr.models.from_dict(
+        {
+            "segments": [{"mass": 1.0, "length": 0.5, "com": 0.25, "inertia": 0.1}],
+            "joint_range": [[-3.0, 3.0]],
+        }
+    )
+    assert (pendulum_like.state_dim, pendulum_like.control_dim) == (2, 1)
+    assert pendulum_like.muscles == []
+    p = ilqr.Problem(
+        pendulum_like,
+        ilqr.QuadraticCost(Q=[0.0, 0.0], R=[1e-3], Qf=[1.0, 1.0], x_target=[1.0, 0.0]),
+        x0=[0.0, 0.0],
+        horizon=40,
+        dt=0.01,
+    )
+    r = ilqr.solve(p)
+    assert r.success and abs(r.x[-1, 0] - 1.0) < 1e-2
+
+
+@pytest.mark.parametrize(
+    ("edit", "what"),
+    [
+        (lambda d: d["segments"][0].pop("com"), "missing field `com`"),
+        (lambda d: d["muscles"][1]["moment_arms"][0].update(joint=4), "joint 4 does not exist"),
+        (lambda d: d["muscles"][0].update(pcsa=-3.0), "muscle 0"),
+        (lambda d: d["joint_range"][0].reverse(), "joint_range"),
+        (lambda d: d["muscles"][0].update(tendon=1.0), "unknown field `tendon`"),
+    ],
+)
+def test_malformed_models_name_the_field(edit, what) -> None:  # type: ignore[no-untyped-def]
+    d = json.loads((MODELS / "elbow.json").read_text())
+    edit(d)
+    with pytest.raises(ValueError, match=what):
+        ilqr.models.from_dict(d)
+
+
+def test_file_errors_name_the_file(tmp_path: pathlib.Path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"segments": [}')
+    with pytest.raises(ValueError, match="bad.json"):
+        ilqr.models.from_file(bad)
+    with pytest.raises(FileNotFoundError):
+        ilqr.models.from_file(tmp_path / "missing.json")
+    with pytest.raises(TypeError, match="model"):
+        ilqr.models.from_dict("elbow")  # type: ignore[arg-type]
+
+
+def test_the_docstring_examples_run() -> None:
+    import doctest
+
+    result = doctest.testmod(ilqr.models)
+    assert result.attempted > 0 and result.failed == 0
