@@ -383,7 +383,7 @@ impl TensionConsts {
     /// `∂FL/∂l = −FL ρ |q|^(ρ−1) sign(q) β l^(β−1) / ω`.
     /// `T = A (FL FV + FP)`: nine `exp`/`ln` per muscle.
     #[inline(always)]
-    fn eval_all<const L: usize, const D: bool>(
+    pub(crate) fn eval_all<const L: usize, const D: bool>(
         &self,
         a: &[f64; L],
         l: &[f64; L],
@@ -467,11 +467,11 @@ impl TensionConsts {
 }
 
 /// `T` and its partial derivatives of several muscles, lane by lane.
-struct Tensions<const L: usize> {
-    t: [f64; L],
-    t_a: [f64; L],
-    t_l: [f64; L],
-    t_v: [f64; L],
+pub(crate) struct Tensions<const L: usize> {
+    pub(crate) t: [f64; L],
+    pub(crate) t_a: [f64; L],
+    pub(crate) t_l: [f64; L],
+    pub(crate) t_v: [f64; L],
 }
 
 /// Muscle data of the 6-muscle arm: geometry, strength, operating ranges,

@@ -303,47 +303,97 @@ impl MuscleChain {
         }
     }
 
-    /// Muscle `i`'s tension and its derivatives at the state `x`.
-    fn muscle(
+    /// One pass over the muscles in chunks of [`LANES`] (the tension curves
+    /// run lane by lane, as the hand-written arm's six): the joint torques
+    /// `τ_j = Σ_i r_ij F_i`, and if `D` their derivatives — `∂τ/∂(θ, θ̇)`
+    /// into `dtau` (k × 2k) and `∂τ_j/∂a_i` into `da(j, i)`.
+    fn torques<const D: bool>(
         &self,
-        i: usize,
         x: &[f64],
-    ) -> Result<crate::muscle::TensionDerivatives, BiomechError> {
+        dtau: &mut [f64; 2 * MAX_SEGMENTS * MAX_SEGMENTS],
+        mut da: impl FnMut(usize, usize, f64),
+    ) -> Result<[f64; MAX_SEGMENTS], BiomechError> {
         let k = self.segments();
-        let m = &self.muscles[i];
-        let (mut exc, mut vel) = (0.0, 0.0);
-        for (j, r) in &m.arms {
-            exc += r.excursion(x[*j]);
-            vel += r.value(x[*j]) * x[k + j];
-        }
-        let (l, v) = (m.offset + m.k * exc, m.k * vel);
-        self.tension.eval(x[2 * k + i], l, v).map_err(|e| match e {
-            BiomechError::NonPositiveLength { length, .. } => {
-                BiomechError::NonPositiveLength { muscle: i, length }
-            }
-            BiomechError::ExponentOutOfRange { length, nf, .. } => {
-                BiomechError::ExponentOutOfRange {
-                    muscle: i,
-                    length,
-                    nf,
-                }
-            }
-            other => other,
-        })
-    }
-
-    /// The joint torques `τ_j = Σ_i r_ij F_i`.
-    fn torques(&self, x: &[f64]) -> Result<[f64; MAX_SEGMENTS], BiomechError> {
+        let ns = 2 * k;
         let mut tau = [0.0; MAX_SEGMENTS];
-        for (i, m) in self.muscles.iter().enumerate() {
-            let f = m.f0 * self.muscle(i, x)?.t;
-            for (j, r) in &m.arms {
-                tau[*j] += r.value(x[*j]) * f;
+        for (chunk, muscles) in self.muscles.chunks(LANES).enumerate() {
+            // lanes past the last muscle compute at a = 0, l = 1, v = 0
+            let (mut a, mut l, mut v) = ([0.0; LANES], [1.0; LANES], [0.0; LANES]);
+            let mut r = [[0.0; MAX_SEGMENTS]; LANES];
+            let mut slope = [[0.0; MAX_SEGMENTS]; LANES];
+            for (lane, m) in muscles.iter().enumerate() {
+                let (mut exc, mut vel) = (0.0, 0.0);
+                for (j, arm) in &m.arms {
+                    let (s, c) = (arm.c * x[*j]).sin_cos();
+                    let rv = arm.a + arm.b * c;
+                    r[lane][*j] = rv;
+                    slope[lane][*j] = -arm.b * arm.c * s;
+                    exc += if arm.c == 0.0 {
+                        (arm.a + arm.b) * x[*j]
+                    } else {
+                        arm.a * x[*j] + arm.b / arm.c * s
+                    };
+                    vel += rv * x[k + j];
+                }
+                l[lane] = m.offset + m.k * exc;
+                v[lane] = m.k * vel;
+                a[lane] = x[ns + chunk * LANES + lane];
+            }
+            let t = self
+                .tension
+                .eval_all::<LANES, D>(&a, &l, &v)
+                .map_err(|e| match e {
+                    BiomechError::NonPositiveLength { muscle, length } => {
+                        BiomechError::NonPositiveLength {
+                            muscle: chunk * LANES + muscle,
+                            length,
+                        }
+                    }
+                    BiomechError::ExponentOutOfRange { muscle, length, nf } => {
+                        BiomechError::ExponentOutOfRange {
+                            muscle: chunk * LANES + muscle,
+                            length,
+                            nf,
+                        }
+                    }
+                    other => other,
+                })?;
+            for (lane, m) in muscles.iter().enumerate() {
+                let i = chunk * LANES + lane;
+                let force = m.f0 * t.t[lane];
+                for (j, _) in &m.arms {
+                    tau[*j] += r[lane][*j] * force;
+                }
+                if D {
+                    let fk = m.f0 * m.k;
+                    // ∂F_i/∂θ_j and ∂F_i/∂θ̇_j for the spanned joints
+                    let mut df = [0.0; 2 * MAX_SEGMENTS];
+                    for (j, _) in &m.arms {
+                        let (rv, sl) = (r[lane][*j], slope[lane][*j]);
+                        df[*j] = fk * (t.t_l[lane] * rv + t.t_v[lane] * sl * x[k + j]);
+                        df[k + j] = fk * t.t_v[lane] * rv;
+                    }
+                    let df_a = m.f0 * t.t_a[lane];
+                    for (j, _) in &m.arms {
+                        let rv = r[lane][*j];
+                        for c in 0..ns {
+                            dtau[j * ns + c] += rv * df[c];
+                        }
+                        dtau[j * ns + j] += slope[lane][*j] * force;
+                        da(*j, i, rv * df_a);
+                    }
+                }
             }
         }
         Ok(tau)
     }
 }
+
+/// Muscles per run of the tension curves (the lanes of
+/// `TensionConsts::eval_all`): six, as the paper's arm (measured: the
+/// loaded paper arm's solve took 16.5 ms with 4 lanes, 13.6 ms with 6 and
+/// 14.1 ms with 8; the hand-written arm 9.1 ms).
+const LANES: usize = 6;
 
 impl ContinuousDynamics for MuscleChain {
     fn state_dim(&self) -> usize {
@@ -354,7 +404,8 @@ impl ContinuousDynamics for MuscleChain {
     }
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
         let k = self.segments();
-        let tau = self.torques(x)?;
+        let mut unused = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
+        let tau = self.torques::<false>(x, &mut unused, |_, _, _| {})?;
         self.skeleton
             .derivative(&x[..2 * k], &tau[..k], &mut xdot[..2 * k])?;
         for i in 0..self.muscles.len() {
@@ -367,45 +418,22 @@ impl ContinuousDynamics for MuscleChain {
         let k = self.segments();
         let p = self.muscles.len();
         let (n, ns) = (2 * k + p, 2 * k);
-        let tau = self.torques(x)?;
+        fx[..n * n].fill(0.0);
+        fu[..n * p].fill(0.0);
+        // ∂τ/∂(θ, θ̇) (k × 2k), and ∂τ_j/∂a_i parked in row k + j of fx's
+        // activation columns until M⁻¹ is known
+        let mut dtau = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
+        let tau = self.torques::<true>(x, &mut dtau, |j, i, d| {
+            fx[(k + j) * n + ns + i] += d;
+        })?;
         // the chain's Jacobians at these torques: ∂(θ̇, θ̈)/∂(θ, θ̇) and M⁻¹
         let mut sx = [0.0; 4 * MAX_SEGMENTS * MAX_SEGMENTS];
         let mut su = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
         self.skeleton
             .jacobians(&x[..ns], &tau[..k], &mut sx[..ns * ns], &mut su[..ns * k])?;
         let minv = &su[k * k..2 * k * k];
-        fx[..n * n].fill(0.0);
-        fu[..n * p].fill(0.0);
         for r in 0..ns {
             fx[r * n..r * n + ns].copy_from_slice(&sx[r * ns..(r + 1) * ns]);
-        }
-        // ∂τ_j/∂(θ, θ̇): k × 2k; the activation columns are written directly
-        let mut dtau = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
-        for (i, m) in self.muscles.iter().enumerate() {
-            let t = self.muscle(i, x)?;
-            let (fk, force) = (m.f0 * m.k, m.f0 * t.t);
-            // ∂F_i/∂θ_j and ∂F_i/∂θ̇_j for the spanned joints
-            let mut df = [0.0; 2 * MAX_SEGMENTS];
-            for (j, r) in &m.arms {
-                let (rv, slope) = (r.value(x[*j]), r.slope(x[*j]));
-                df[*j] = fk * (t.t_l * rv + t.t_v * slope * x[k + j]);
-                df[k + j] = fk * t.t_v * rv;
-            }
-            let df_a = m.f0 * t.t_a;
-            for (j, r) in &m.arms {
-                let rv = r.value(x[*j]);
-                for c in 0..ns {
-                    dtau[j * ns + c] += rv * df[c];
-                }
-                dtau[j * ns + j] += r.slope(x[*j]) * force;
-                // ∂θ̈/∂a_i = M⁻¹ (∂τ/∂a_i): column 2k + i
-                for row in 0..k {
-                    fx[(k + row) * n + ns + i] += minv[row * k + j] * rv * df_a;
-                }
-            }
-            let (_, d_a, d_u) = self.activation(x[ns + i], u[i]);
-            fx[(ns + i) * n + ns + i] = d_a;
-            fu[(ns + i) * p + i] = d_u;
         }
         for row in 0..k {
             for c in 0..ns {
@@ -413,6 +441,19 @@ impl ContinuousDynamics for MuscleChain {
                     .map(|j| minv[row * k + j] * dtau[j * ns + c])
                     .sum::<f64>();
             }
+        }
+        // ∂θ̈/∂a_i = M⁻¹ ∂τ/∂a_i
+        for i in 0..p {
+            let mut g = [0.0; MAX_SEGMENTS];
+            for j in 0..k {
+                g[j] = fx[(k + j) * n + ns + i];
+            }
+            for row in 0..k {
+                fx[(k + row) * n + ns + i] = (0..k).map(|j| minv[row * k + j] * g[j]).sum();
+            }
+            let (_, d_a, d_u) = self.activation(x[ns + i], u[i]);
+            fx[(ns + i) * n + ns + i] = d_a;
+            fu[(ns + i) * p + i] = d_u;
         }
         Ok(())
     }
