@@ -22,9 +22,13 @@
 //!       "length_at_min": L0, "length_at_max": L0 }       at the joint ranges' ends
 //!   ],
 //!   "specific_tension": N/cm²,                  optional, default 31.8 (the paper's)
-//!   "tension": { "af": ..., ... },              optional: the paper's curve
+//!   "curves": "paper" | "degroote",             optional, default "paper"
+//!   "tension": { "af": ..., ... },              "paper" only, optional: the curve
 //!                                               constants (TensionParams), each
 //!                                               optional, default the paper's
+//!   "max_velocity": L0/s,                       "degroote" only, default 10
+//!                                               (De Groote et al. 2016's constants,
+//!                                               rigid tendon)
 //!   "t_act": s, "t_deact": s                    optional, default 0.050, 0.066
 //! }
 //! ```
@@ -57,9 +61,10 @@ use ilqr_core::{ContinuousDynamics, ModelResult};
 use serde::Deserialize;
 
 use crate::chain::{ChainParams, PlanarChain, Segment};
+use crate::degroote::DeGrooteCurves;
 use crate::error::BiomechError;
 use crate::muscle::{MomentArm, TensionParams};
-use crate::muscle_chain::{MuscleChain, MuscleChainParams, MuscleSpec};
+use crate::muscle_chain::{Curves, MuscleChain, MuscleChainParams, MuscleSpec};
 
 /// A model file as read (see the [module docs](self) for the schema).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -81,15 +86,31 @@ pub struct ModelFile {
     /// Force per unit PCSA (N/cm²) for muscles given by `pcsa`.
     #[serde(default)]
     pub specific_tension: Option<f64>,
+    /// The tension curves: `"paper"` (default) or `"degroote"`.
+    #[serde(default)]
+    pub curves: Option<CurvesName>,
     /// The paper's tension-curve constants (each default the paper's).
     #[serde(default)]
     pub tension: Option<TensionFile>,
+    /// De Groote curves: the maximal shortening velocity (L0/s), default 10.
+    #[serde(default)]
+    pub max_velocity: Option<f64>,
     /// Activation time constant (s), default 0.050.
     #[serde(default)]
     pub t_act: Option<f64>,
     /// Deactivation time constant (s), default 0.066.
     #[serde(default)]
     pub t_deact: Option<f64>,
+}
+
+/// The tension curves a model file names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CurvesName {
+    /// The paper's (Virtual Muscle) curves.
+    Paper,
+    /// De Groote et al. (2016), rigid tendon.
+    Degroote,
 }
 
 /// One segment of a model file.
@@ -350,10 +371,35 @@ impl ModelFile {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
+        let curves = match self.curves.unwrap_or(CurvesName::Paper) {
+            CurvesName::Paper => {
+                if self.max_velocity.is_some() {
+                    return Err(BiomechError::InvalidParameter {
+                        what: "max_velocity",
+                        reason: "applies to \"curves\": \"degroote\" only".into(),
+                    });
+                }
+                Curves::Paper(self.tension.unwrap_or_default().params())
+            }
+            CurvesName::Degroote => {
+                if self.tension.is_some() {
+                    return Err(BiomechError::InvalidParameter {
+                        what: "tension",
+                        reason: "the paper's curve constants do not apply to \"curves\": \
+                                 \"degroote\""
+                            .into(),
+                    });
+                }
+                Curves::DeGroote {
+                    curves: DeGrooteCurves::default(),
+                    max_velocity: self.max_velocity.unwrap_or(10.0),
+                }
+            }
+        };
         let params = MuscleChainParams {
             chain,
             muscles,
-            tension: self.tension.unwrap_or_default().params(),
+            curves,
             t_act: self.t_act.unwrap_or(0.050),
             t_deact: self.t_deact.unwrap_or(0.066),
         };
@@ -367,7 +413,9 @@ impl ModelFile {
         if self.muscles.is_empty() {
             for (what, given) in [
                 ("specific_tension", self.specific_tension.is_some()),
+                ("curves", self.curves.is_some()),
                 ("tension", self.tension.is_some()),
+                ("max_velocity", self.max_velocity.is_some()),
                 ("t_act", self.t_act.is_some()),
                 ("t_deact", self.t_deact.is_some()),
             ] {

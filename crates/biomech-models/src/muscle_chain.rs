@@ -10,10 +10,11 @@
 //! `k_i = (length_at_max_i − length_at_min_i) / (L_i(θ_max) − L_i(θ_min))`,
 //! `θ_min`, `θ_max` the lower and upper ends of every joint's range; its
 //! normalised velocity is `v_i = k_i Σ_j r_ij θ̇_j`. Its force is
-//! `F_i = F_max,i T(a_i, l_i, v_i)` with the paper's tension curves
-//! ([`TensionParams`]), the joint torques `τ_j = Σ_i r_ij F_i` drive the
-//! chain, and the activations follow eq. (30) with the model's time
-//! constants.
+//! `F_i = F_max,i T(a_i, l_i, v_i)` with the model's [`Curves`] — the
+//! paper's tension curves ([`TensionParams`]) or De Groote et al.'s (2016)
+//! smooth ones ([`DeGrooteCurves`]) — the joint torques
+//! `τ_j = Σ_i r_ij F_i` drive the chain, and the activations follow
+//! eq. (30) with the model's time constants.
 
 // Index loops mirror the sums over muscles and joints they implement.
 #![allow(clippy::needless_range_loop)]
@@ -21,8 +22,9 @@
 use ilqr_core::{ContinuousDynamics, ModelResult};
 
 use crate::chain::{ChainParams, PlanarChain, MAX_SEGMENTS};
+use crate::degroote::DeGrooteCurves;
 use crate::error::{finite, non_negative, positive, BiomechError};
-use crate::muscle::{MomentArm, MuscleParams, TensionConsts, TensionParams, MUSCLES};
+use crate::muscle::{MomentArm, MuscleParams, TensionConsts, TensionParams, Tensions, MUSCLES};
 use crate::ArmParams;
 
 /// One muscle of a [`MuscleChain`].
@@ -56,6 +58,37 @@ pub struct MuscleSpec {
     pub length_at_max: f64,
 }
 
+/// A muscle model's tension curves `T(a, l, v)` (normalised length `l` in
+/// L0, velocity `v` in L0/s, negative = shortening).
+///
+/// ```
+/// use biomech_models::muscle_chain::Curves;
+/// assert!(matches!(Curves::default(), Curves::Paper(_)));
+/// let smooth = Curves::DeGroote { curves: Default::default(), max_velocity: 10.0 };
+/// # let _ = smooth;
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Curves {
+    /// The paper's (Brown, Cheng & Loeb's Virtual Muscle curves as the
+    /// paper writes them): `T = A(a, l) (FL FV + FP)`.
+    Paper(TensionParams),
+    /// De Groote et al. (2016) with a rigid tendon **\[assumed\]** (the
+    /// fibre takes the whole muscle length): `T = a f_L(l) f_V(v / v_max) +
+    /// f_PE(l)`, `max_velocity` `v_max` in L0/s (10 is the usual value).
+    DeGroote {
+        /// The curves' constants.
+        curves: DeGrooteCurves,
+        /// Maximal shortening velocity `v_max` (L0/s), positive.
+        max_velocity: f64,
+    },
+}
+
+impl Default for Curves {
+    fn default() -> Self {
+        Curves::Paper(TensionParams::default())
+    }
+}
+
 /// The chain, its muscles, the tension curves and the activation dynamics.
 ///
 /// ```
@@ -71,8 +104,8 @@ pub struct MuscleChainParams {
     pub chain: ChainParams,
     /// The muscles (at least one).
     pub muscles: Vec<MuscleSpec>,
-    /// The tension curves' constants (the paper's by default).
-    pub tension: TensionParams,
+    /// The tension curves (the paper's by default).
+    pub curves: Curves,
     /// Activation time constant `t_act` (s).
     pub t_act: f64,
     /// Deactivation time constant `t_deact` (s).
@@ -109,7 +142,7 @@ impl MuscleChainParams {
         Self {
             chain,
             muscles: specs,
-            tension: muscles.tension,
+            curves: Curves::Paper(muscles.tension),
             t_act: muscles.t_act,
             t_deact: muscles.t_deact,
         }
@@ -188,7 +221,16 @@ impl MuscleChainParams {
         finite("t_act", &[self.t_act])?;
         positive("t_act", self.t_act)?;
         positive("t_deact", self.t_deact)?;
-        self.tension.validate()
+        match &self.curves {
+            Curves::Paper(t) => t.validate(),
+            Curves::DeGroote {
+                curves,
+                max_velocity,
+            } => {
+                positive("max_velocity", *max_velocity)?;
+                curves.validate()
+            }
+        }
     }
 }
 
@@ -227,7 +269,48 @@ pub struct MuscleChain {
     params: MuscleChainParams,
     skeleton: PlanarChain,
     muscles: Vec<MuscleConsts>,
-    tension: TensionConsts,
+    tension: Tension,
+}
+
+/// The curves with their per-model constants.
+#[derive(Debug, Clone)]
+enum Tension {
+    Paper(TensionConsts),
+    DeGroote(DeGrooteCurves, f64),
+}
+
+impl Tension {
+    /// `T` and, if `D`, its derivatives of `LANES` muscles.
+    fn eval<const D: bool>(
+        &self,
+        a: &[f64; LANES],
+        l: &[f64; LANES],
+        v: &[f64; LANES],
+    ) -> Result<Tensions<LANES>, BiomechError> {
+        match self {
+            Tension::Paper(c) => c.eval_all::<LANES, D>(a, l, v),
+            Tension::DeGroote(c, vmax) => {
+                let mut out = Tensions {
+                    t: [0.0; LANES],
+                    t_a: [0.0; LANES],
+                    t_l: [0.0; LANES],
+                    t_v: [0.0; LANES],
+                };
+                for i in 0..LANES {
+                    let (fl, fl_l, _) = c.active_force_length_derivatives(l[i]);
+                    let (fpe, fpe_l, _) = c.passive_force_length_derivatives(l[i]);
+                    let (fv, fv_v, _) = c.force_velocity_derivatives(v[i] / vmax);
+                    out.t[i] = a[i] * fl * fv + fpe;
+                    if D {
+                        out.t_a[i] = fl * fv;
+                        out.t_l[i] = a[i] * fl_l * fv + fpe_l;
+                        out.t_v[i] = a[i] * fl * fv_v / vmax;
+                    }
+                }
+                Ok(out)
+            }
+        }
+    }
 }
 
 impl MuscleChain {
@@ -249,7 +332,13 @@ impl MuscleChain {
                 }
             })
             .collect();
-        let tension = TensionConsts::new(&params.tension);
+        let tension = match &params.curves {
+            Curves::Paper(t) => Tension::Paper(TensionConsts::new(t)),
+            Curves::DeGroote {
+                curves,
+                max_velocity,
+            } => Tension::DeGroote(*curves, *max_velocity),
+        };
         Ok(Self {
             params,
             skeleton,
@@ -339,25 +428,22 @@ impl MuscleChain {
                 v[lane] = m.k * vel;
                 a[lane] = x[ns + chunk * LANES + lane];
             }
-            let t = self
-                .tension
-                .eval_all::<LANES, D>(&a, &l, &v)
-                .map_err(|e| match e {
-                    BiomechError::NonPositiveLength { muscle, length } => {
-                        BiomechError::NonPositiveLength {
-                            muscle: chunk * LANES + muscle,
-                            length,
-                        }
+            let t = self.tension.eval::<D>(&a, &l, &v).map_err(|e| match e {
+                BiomechError::NonPositiveLength { muscle, length } => {
+                    BiomechError::NonPositiveLength {
+                        muscle: chunk * LANES + muscle,
+                        length,
                     }
-                    BiomechError::ExponentOutOfRange { muscle, length, nf } => {
-                        BiomechError::ExponentOutOfRange {
-                            muscle: chunk * LANES + muscle,
-                            length,
-                            nf,
-                        }
+                }
+                BiomechError::ExponentOutOfRange { muscle, length, nf } => {
+                    BiomechError::ExponentOutOfRange {
+                        muscle: chunk * LANES + muscle,
+                        length,
+                        nf,
                     }
-                    other => other,
-                })?;
+                }
+                other => other,
+            })?;
             for (lane, m) in muscles.iter().enumerate() {
                 let i = chunk * LANES + lane;
                 let force = m.f0 * t.t[lane];

@@ -132,7 +132,7 @@ const ELBOW: &str = r#"{"segments": [{"mass": 1.0, "length": 0.33, "com": 0.16, 
 #[test]
 fn malformed_files_name_the_field() {
     assert!(ModelFile::from_json(ELBOW).unwrap().build().is_ok());
-    let cases: [(&str, &str, &str); 11] = [
+    let cases = [
         (r#""mass": 1.0"#, r#""mas": 1.0"#, "mas"),
         (r#""com": 0.16, "#, "", "missing field `com`"),
         (

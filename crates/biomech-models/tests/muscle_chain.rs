@@ -1,14 +1,16 @@
 //! Muscles as data on a planar chain: the paper's arm written as data is
 //! the hand-written `MuscleArm` to 1e-12 (dynamics and Jacobians) at random
 //! states and controls; random chains of 1–3 segments with random muscle
-//! layouts have exact Jacobians (fourth-order finite differences); bad
-//! muscles are named.
+//! layouts, with the paper's or De Groote's curves, have exact Jacobians
+//! (fourth-order finite differences); bad muscles are named.
 
 mod common;
 
 use biomech_models::chain::{ChainParams, Segment};
-use biomech_models::muscle_chain::{MuscleChain, MuscleChainParams, MuscleSpec};
-use biomech_models::{ArmParams, MomentArm, MuscleArm, MuscleParams, TensionParams};
+use biomech_models::muscle_chain::{Curves, MuscleChain, MuscleChainParams, MuscleSpec};
+use biomech_models::{
+    ArmParams, DeGrooteCurves, MomentArm, MuscleArm, MuscleParams, TensionParams,
+};
 use common::{check_jacobians, Rng};
 use ilqr_core::ContinuousDynamics;
 
@@ -56,7 +58,7 @@ fn the_papers_arm_as_data_is_the_hand_written_muscle_arm() {
 
 /// A random chain of k segments with `p` random muscles, each spanning one
 /// or two (adjacent) joints with random moment arms.
-fn random_model(rng: &mut Rng, k: usize, p: usize) -> MuscleChain {
+fn random_model(rng: &mut Rng, k: usize, p: usize, curves: Curves) -> MuscleChain {
     let segments = (0..k)
         .map(|_| {
             let (mass, length) = (rng.uniform(0.5, 3.0), rng.uniform(0.15, 0.45));
@@ -115,7 +117,7 @@ fn random_model(rng: &mut Rng, k: usize, p: usize) -> MuscleChain {
     MuscleChain::new(MuscleChainParams {
         chain,
         muscles,
-        tension: TensionParams::default(),
+        curves,
         t_act: 0.05,
         t_deact: 0.066,
     })
@@ -128,7 +130,15 @@ fn random_models_have_exact_jacobians() {
     for k in 1..=3 {
         for case in 0..15 {
             let p = 1 + (case % 5);
-            let model = random_model(&mut rng, k, p);
+            let curves = if case % 3 == 0 {
+                Curves::DeGroote {
+                    curves: DeGrooteCurves::default(),
+                    max_velocity: 10.0,
+                }
+            } else {
+                Curves::Paper(TensionParams::default())
+            };
+            let model = random_model(&mut rng, k, p, curves);
             let n = 2 * k + p;
             let mut x = vec![0.0; n];
             for j in 0..k {
