@@ -48,6 +48,7 @@ pub mod muscle_chain;
 pub mod params;
 pub mod pendulum;
 pub mod problems;
+pub mod reach;
 
 pub use arm::{ArmParams, ArmPosition, TorqueArm};
 pub use degroote::DeGrooteCurves;

@@ -1,0 +1,165 @@
+//! Reaches with models from data: the paper's arm file with a joint-angle
+//! target is the paper's muscle-arm reach (same iterations and cost as
+//! `MuscleArmReach`); the hand-target cost has exact derivatives (against
+//! central differences, Hessian included); the 3-segment arm brings its
+//! hand to a point.
+
+mod common;
+
+use biomech_models::reach::{ChainReach, ReachCost, Target};
+use biomech_models::{load, MuscleArmReach};
+use common::Rng;
+use ilqr_core::{solve, Cost, Options};
+
+fn models_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models")
+}
+
+#[test]
+fn the_paper_arm_file_with_an_angle_target_is_the_papers_reach() {
+    let model = load(models_dir().join("paper_arm.json")).unwrap();
+    let setup = ChainReach::new(model, vec![0.2, 0.5], Target::Angles(vec![1.0, 1.5]));
+    let (a, b) = (
+        solve(
+            &setup.problem().unwrap(),
+            Some(&setup.initial_controls()),
+            &Options::default(),
+        )
+        .unwrap(),
+        solve(
+            &MuscleArmReach::default().problem().unwrap(),
+            Some(&MuscleArmReach::default().initial_controls()),
+            &Options::default(),
+        )
+        .unwrap(),
+    );
+    assert_eq!((a.iterations, a.status), (b.iterations, b.status));
+    assert!(
+        (a.cost - b.cost).abs() <= 1e-12 * b.cost,
+        "{} vs {}",
+        a.cost,
+        b.cost
+    );
+}
+
+#[test]
+fn the_hand_cost_has_exact_derivatives() {
+    let mut rng = Rng(4);
+    for file in ["elbow.json", "paper_arm.json", "three_segment_arm.json"] {
+        let model = load(models_dir().join(file)).unwrap();
+        let k = model.joints();
+        let setup = ChainReach {
+            terminal_velocity_weight: 0.3,
+            ..ChainReach::new(model, vec![0.3; k], Target::Hand([0.1, 0.4]))
+        };
+        let problem = setup.problem().unwrap();
+        let ReachCost::Hand(cost) = &problem.cost else {
+            panic!("a hand cost")
+        };
+        let n = problem.state_dim();
+        for _ in 0..10 {
+            let x: Vec<f64> = (0..n).map(|_| rng.uniform(-1.5, 1.5)).collect();
+            let (mut g, mut h) = (vec![0.0; n], vec![0.0; n * n]);
+            cost.terminal_derivatives(&x, &mut g, &mut h).unwrap();
+            let step = 1e-5;
+            for i in 0..n {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[i] += step;
+                xm[i] -= step;
+                let fd = (cost.terminal(&xp).unwrap() - cost.terminal(&xm).unwrap()) / (2.0 * step);
+                assert!(
+                    (fd - g[i]).abs() <= 1e-7 * (1.0 + g[i].abs()),
+                    "{file} g[{i}]: {} vs {fd}",
+                    g[i]
+                );
+                let (mut gp, mut gm) = (vec![0.0; n], vec![0.0; n]);
+                let mut scratch = vec![0.0; n * n];
+                cost.terminal_derivatives(&xp, &mut gp, &mut scratch)
+                    .unwrap();
+                cost.terminal_derivatives(&xm, &mut gm, &mut scratch)
+                    .unwrap();
+                for j in 0..n {
+                    let fd = (gp[j] - gm[j]) / (2.0 * step);
+                    assert!(
+                        (fd - h[j * n + i]).abs() <= 1e-6 * (1.0 + fd.abs()),
+                        "{file} H[{j}, {i}]: {} vs {fd}",
+                        h[j * n + i]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_three_segment_arm_brings_its_hand_to_a_point() {
+    let model = load(models_dir().join("three_segment_arm.json")).unwrap();
+    // the hand at θ = (1.0, 1.2, 0.3): l1 e(1.0) + l2 e(2.2) + l3 e(2.5)
+    let (l1, l2, l3) = (0.30, 0.27, 0.18);
+    let e = |a: f64| [a.cos(), a.sin()];
+    let target = [
+        l1 * e(1.0)[0] + l2 * e(2.2)[0] + l3 * e(2.5)[0],
+        l1 * e(1.0)[1] + l2 * e(2.2)[1] + l3 * e(2.5)[1],
+    ];
+    let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(target));
+    let problem = setup.problem().unwrap();
+    // redundant: 3 joints for a point in the plane, the posture's null space
+    // fixed only by the control cost — many slow iterations
+    let options = Options {
+        max_iter: 2000,
+        ..Options::default()
+    };
+    let sol = solve(&problem, Some(&setup.initial_controls()), &options).unwrap();
+    let x = sol.final_state();
+    let (p1, p2) = (x[0], x[0] + x[1]);
+    let p3 = p2 + x[2];
+    let hand = [
+        l1 * p1.cos() + l2 * p2.cos() + l3 * p3.cos(),
+        l1 * p1.sin() + l2 * p2.sin() + l3 * p3.sin(),
+    ];
+    let miss = ((hand[0] - target[0]).powi(2) + (hand[1] - target[1]).powi(2)).sqrt();
+    println!(
+        "3-segment hand reach: {:?} in {} iterations, miss {:.2} mm",
+        sol.status,
+        sol.iterations,
+        miss * 1e3
+    );
+    assert!(sol.status.is_converged(), "{:?}", sol.status);
+    assert!(miss < 5e-3, "misses by {miss} m");
+}
+
+#[test]
+fn bad_reaches_are_named() {
+    let model = load(models_dir().join("elbow.json")).unwrap();
+    for (setup, what) in [
+        (
+            ChainReach::new(model.clone(), vec![0.1, 0.2], Target::Angles(vec![1.0])),
+            "theta0",
+        ),
+        (
+            ChainReach::new(model.clone(), vec![0.1], Target::Angles(vec![1.0, 2.0])),
+            "target",
+        ),
+        (
+            ChainReach::new(model.clone(), vec![0.1], Target::Hand([f64::NAN, 0.0])),
+            "target",
+        ),
+        (
+            ChainReach {
+                horizon: 0,
+                ..ChainReach::new(model.clone(), vec![0.1], Target::Angles(vec![1.0]))
+            },
+            "horizon",
+        ),
+        (
+            ChainReach {
+                dt: 0.0,
+                ..ChainReach::new(model, vec![0.1], Target::Angles(vec![1.0]))
+            },
+            "dt",
+        ),
+    ] {
+        let e = setup.problem().unwrap_err();
+        assert!(e.to_string().contains(what), "{what}: {e}");
+    }
+}
