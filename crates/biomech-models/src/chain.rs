@@ -30,7 +30,7 @@
 
 use ilqr_core::{ContinuousDynamics, ModelResult};
 
-use crate::arm::ArmParams;
+use crate::arm::{ArmCore, ArmParams};
 use crate::error::{finite, non_negative, positive, BiomechError};
 
 /// The most segments a chain has.
@@ -385,6 +385,9 @@ fn invert(m: &[f64], k: usize) -> ModelResult<[f64; MAX_SEGMENTS * MAX_SEGMENTS]
 pub struct PlanarChain {
     params: ChainParams,
     inertia: Inertia,
+    /// Two segments: the 2-link closed forms of eq. (21)–(27) (the same
+    /// equations, a third of the work of the general sums).
+    two: Option<ArmCore>,
 }
 
 impl PlanarChain {
@@ -392,7 +395,44 @@ impl PlanarChain {
     pub fn new(params: ChainParams) -> Result<Self, BiomechError> {
         params.validate()?;
         let inertia = Inertia::new(&params);
-        Ok(Self { params, inertia })
+        let two = (params.segments.len() == 2).then(|| {
+            let (s1, s2) = (params.segments[0], params.segments[1]);
+            let mut b = [0.0; 4];
+            b.copy_from_slice(&params.viscosity);
+            ArmCore {
+                a1: s1.inertia + s2.inertia + s2.mass * s1.length * s1.length,
+                a2: s2.mass * s1.length * s2.com,
+                a3: s2.inertia,
+                b,
+            }
+        });
+        Ok(Self {
+            params,
+            inertia,
+            two,
+        })
+    }
+
+    /// The chain evaluated by the general sums of the [module docs](self)
+    /// for any number of segments — [`PlanarChain::new`] uses the 2-link
+    /// closed forms for two — the same model (a reference for tests).
+    ///
+    /// ```
+    /// use biomech_models::chain::{ChainParams, PlanarChain};
+    /// use biomech_models::ArmParams;
+    /// use ilqr_core::ContinuousDynamics;
+    /// let p = ChainParams::from_arm(&ArmParams::default());
+    /// let (fast, general) = (PlanarChain::new(p.clone())?, PlanarChain::general(p)?);
+    /// let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+    /// fast.derivative(&[0.1, 0.7, 0.5, -1.0], &[0.3, 0.1], &mut a)?;
+    /// general.derivative(&[0.1, 0.7, 0.5, -1.0], &[0.3, 0.1], &mut b)?;
+    /// assert!(a.iter().zip(&b).all(|(p, q)| (p - q).abs() < 1e-12));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn general(params: ChainParams) -> Result<Self, BiomechError> {
+        let mut chain = Self::new(params)?;
+        chain.two = None;
+        Ok(chain)
     }
 
     /// The parameters.
@@ -450,6 +490,12 @@ impl ContinuousDynamics for PlanarChain {
         self.inertia.k
     }
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        if let Some(core) = &self.two {
+            let e = core.eval(x, [u[0], u[1]]);
+            xdot[..2].copy_from_slice(&x[2..4]);
+            xdot[2..4].copy_from_slice(&e.acc);
+            return Ok(());
+        }
         let k = self.inertia.k;
         let e = self.inertia.eval(x, u)?;
         xdot[..k].copy_from_slice(&x[k..2 * k]);
@@ -457,6 +503,13 @@ impl ContinuousDynamics for PlanarChain {
         Ok(())
     }
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        if let Some(core) = &self.two {
+            let e = core.eval(x, [u[0], u[1]]);
+            core.jacobian_rows(x, &e, fx, 4);
+            fu[..4].fill(0.0);
+            fu[4..8].copy_from_slice(&e.minv);
+            return Ok(());
+        }
         let k = self.inertia.k;
         let n = 2 * k;
         let e = self.inertia.eval(x, u)?;

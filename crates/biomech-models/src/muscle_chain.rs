@@ -476,9 +476,9 @@ impl MuscleChain {
 }
 
 /// Muscles per run of the tension curves (the lanes of
-/// `TensionConsts::eval_all`): six, as the paper's arm (measured: the
-/// loaded paper arm's solve took 16.5 ms with 4 lanes, 13.6 ms with 6 and
-/// 14.1 ms with 8; the hand-written arm 9.1 ms).
+/// `TensionConsts::eval_all`): six, as the paper's arm (measured before
+/// the 2-link closed forms: the loaded paper arm's solve took 16.5 ms with 4
+/// lanes, 13.6 ms with 6 and 14.1 ms with 8; the hand-written arm 9.1 ms).
 const LANES: usize = 6;
 
 impl ContinuousDynamics for MuscleChain {

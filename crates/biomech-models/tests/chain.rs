@@ -13,6 +13,8 @@ mod common;
 
 use common::{check_jacobians, Rng};
 
+/// A random chain evaluated by the general sums (for two segments too:
+/// `PlanarChain::new` would use the 2-link closed forms).
 fn random_chain(rng: &mut Rng, k: usize, viscous: bool) -> PlanarChain {
     let segments = (0..k)
         .map(|_| {
@@ -35,7 +37,7 @@ fn random_chain(rng: &mut Rng, k: usize, viscous: bool) -> PlanarChain {
             }
         }
     }
-    PlanarChain::new(ChainParams {
+    PlanarChain::general(ChainParams {
         segments,
         viscosity,
         joint_range: vec![(-3.0, 3.0); k],
@@ -46,30 +48,34 @@ fn random_chain(rng: &mut Rng, k: usize, viscous: bool) -> PlanarChain {
 #[test]
 fn two_segments_are_the_papers_torque_arm() {
     let p = ArmParams::default();
-    let chain = PlanarChain::new(ChainParams::from_arm(&p)).unwrap();
     let arm = TorqueArm::new(p).unwrap();
     let mut rng = Rng(3);
-    for _ in 0..200 {
-        let x: Vec<f64> = (0..4).map(|_| rng.uniform(-3.0, 3.0)).collect();
-        let u = [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)];
-        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
-        chain.derivative(&x, &u, &mut a).unwrap();
-        arm.derivative(&x, &u, &mut b).unwrap();
-        let (mut fa, mut ua, mut fb, mut ub) = ([0.0; 16], [0.0; 8], [0.0; 16], [0.0; 8]);
-        chain.jacobians(&x, &u, &mut fa, &mut ua).unwrap();
-        arm.jacobians(&x, &u, &mut fb, &mut ub).unwrap();
-        for (what, p, q) in [
-            ("f", &a[..], &b[..]),
-            ("fx", &fa[..], &fb[..]),
-            ("fu", &ua[..], &ub[..]),
-        ] {
-            let scale = q.iter().fold(1.0f64, |s, v| s.max(v.abs()));
-            let err = p
-                .iter()
-                .zip(q)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max);
-            assert!(err <= 1e-12 * scale, "{what} at {x:?}: {err:e}");
+    for chain in [
+        PlanarChain::new(ChainParams::from_arm(&p)).unwrap(),
+        PlanarChain::general(ChainParams::from_arm(&p)).unwrap(),
+    ] {
+        for _ in 0..200 {
+            let x: Vec<f64> = (0..4).map(|_| rng.uniform(-3.0, 3.0)).collect();
+            let u = [rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0)];
+            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+            chain.derivative(&x, &u, &mut a).unwrap();
+            arm.derivative(&x, &u, &mut b).unwrap();
+            let (mut fa, mut ua, mut fb, mut ub) = ([0.0; 16], [0.0; 8], [0.0; 16], [0.0; 8]);
+            chain.jacobians(&x, &u, &mut fa, &mut ua).unwrap();
+            arm.jacobians(&x, &u, &mut fb, &mut ub).unwrap();
+            for (what, p, q) in [
+                ("f", &a[..], &b[..]),
+                ("fx", &fa[..], &fb[..]),
+                ("fu", &ua[..], &ub[..]),
+            ] {
+                let scale = q.iter().fold(1.0f64, |s, v| s.max(v.abs()));
+                let err = p
+                    .iter()
+                    .zip(q)
+                    .map(|(p, q)| (p - q).abs())
+                    .fold(0.0, f64::max);
+                assert!(err <= 1e-12 * scale, "{what} at {x:?}: {err:e}");
+            }
         }
     }
 }
