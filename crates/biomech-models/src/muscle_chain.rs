@@ -238,10 +238,36 @@ impl MuscleChainParams {
 #[derive(Debug, Clone)]
 struct MuscleConsts {
     arms: Vec<(usize, MomentArm)>,
+    /// The arms as evaluated from a shared `sin_cos(c θ_joint)`.
+    terms: Vec<ArmTerm>,
     k: f64,
     offset: f64,
     f0: f64,
 }
+
+/// A moment arm `a + b cos(c θ)` at `joint`, from `(s, co) = sin_cos(c θ)`
+/// (`(0, 1)` for a constant arm): `r = a + b co`, `dr/dθ = dr s`,
+/// excursion `ea θ + eb s` (as the hand-written arm's).
+#[derive(Debug, Clone, Copy)]
+struct ArmTerm {
+    joint: usize,
+    a: f64,
+    b: f64,
+    c: f64,
+    /// `−b c`.
+    dr: f64,
+    /// `a`, or `a + b` for a constant arm.
+    ea: f64,
+    /// `b / c`, or 0 for a constant arm.
+    eb: f64,
+    /// The shared wave: 0 for a constant arm, `1..` into the model's waves,
+    /// `usize::MAX` past the stack table (evaluated on its own).
+    slot: usize,
+}
+
+/// Distinct waves `(joint, c)` whose `sin_cos` one evaluation shares (slot
+/// 0 is the constant arms'); more are evaluated per arm.
+const WAVES: usize = 24;
 
 /// The muscle-driven planar chain: state `(θ (k), θ̇ (k), a (p))` for k
 /// segments and p muscles, control the neural inputs `u` (p). Jacobians
@@ -270,6 +296,9 @@ pub struct MuscleChain {
     skeleton: PlanarChain,
     muscles: Vec<MuscleConsts>,
     tension: Tension,
+    /// The distinct `(joint, c ≠ 0)` of the moment arms (at most
+    /// `WAVES − 1`): one `sin_cos` each per evaluation.
+    waves: Vec<(usize, f64)>,
 }
 
 /// The curves with their per-model constants.
@@ -319,19 +348,57 @@ impl MuscleChain {
         params.validate()?;
         let skeleton = PlanarChain::new(params.chain.clone())?;
         let (lo, hi): (Vec<f64>, Vec<f64>) = params.chain.joint_range.iter().copied().unzip();
+        let mut waves: Vec<(usize, f64)> = Vec::new();
         let muscles = (0..params.muscles.len())
             .map(|i| {
                 let m = &params.muscles[i];
                 let (e_lo, e_hi) = (params.excursion(i, &lo), params.excursion(i, &hi));
                 let k = (m.length_at_max - m.length_at_min) / (e_hi - e_lo);
+                let terms = m
+                    .moment_arms
+                    .iter()
+                    .map(|&(joint, r)| {
+                        if r.c == 0.0 {
+                            return ArmTerm {
+                                joint,
+                                a: r.a,
+                                b: r.b,
+                                c: 0.0,
+                                dr: 0.0,
+                                ea: r.a + r.b,
+                                eb: 0.0,
+                                slot: 0,
+                            };
+                        }
+                        let slot = match waves.iter().position(|w| *w == (joint, r.c)) {
+                            Some(s) => s + 1,
+                            None => {
+                                waves.push((joint, r.c));
+                                waves.len()
+                            }
+                        };
+                        ArmTerm {
+                            joint,
+                            a: r.a,
+                            b: r.b,
+                            c: r.c,
+                            dr: -r.b * r.c,
+                            ea: r.a,
+                            eb: r.b / r.c,
+                            slot: if slot < WAVES { slot } else { usize::MAX },
+                        }
+                    })
+                    .collect();
                 MuscleConsts {
                     arms: m.moment_arms.clone(),
+                    terms,
                     k,
                     offset: m.length_at_min - k * e_lo,
                     f0: m.max_force,
                 }
             })
             .collect();
+        waves.truncate(WAVES - 1);
         let tension = match &params.curves {
             Curves::Paper(t) => Tension::Paper(TensionConsts::new(t)),
             Curves::DeGroote {
@@ -344,6 +411,7 @@ impl MuscleChain {
             skeleton,
             muscles,
             tension,
+            waves,
         })
     }
 
@@ -396,15 +464,22 @@ impl MuscleChain {
     /// run lane by lane, as the hand-written arm's six): the joint torques
     /// `τ_j = Σ_i r_ij F_i`, and if `D` their derivatives — `∂τ/∂(θ, θ̇)`
     /// into `dtau` (k × 2k) and `∂τ_j/∂a_i` into `da(j, i)`.
-    fn torques<const D: bool>(
+    ///
+    /// `K` is the number of segments (a constant, so that the loops over
+    /// joints unroll).
+    fn torques<const D: bool, const K: usize>(
         &self,
         x: &[f64],
         dtau: &mut [f64; 2 * MAX_SEGMENTS * MAX_SEGMENTS],
         mut da: impl FnMut(usize, usize, f64),
     ) -> Result<[f64; MAX_SEGMENTS], BiomechError> {
-        let k = self.segments();
-        let ns = 2 * k;
+        let k = K;
+        let ns = 2 * K;
         let mut tau = [0.0; MAX_SEGMENTS];
+        let mut trig = [(0.0, 1.0); WAVES];
+        for (t, &(j, c)) in trig[1..].iter_mut().zip(&self.waves) {
+            *t = (c * x[j]).sin_cos();
+        }
         for (chunk, muscles) in self.muscles.chunks(LANES).enumerate() {
             // lanes past the last muscle compute at a = 0, l = 1, v = 0
             let (mut a, mut l, mut v) = ([0.0; LANES], [1.0; LANES], [0.0; LANES]);
@@ -412,16 +487,16 @@ impl MuscleChain {
             let mut slope = [[0.0; MAX_SEGMENTS]; LANES];
             for (lane, m) in muscles.iter().enumerate() {
                 let (mut exc, mut vel) = (0.0, 0.0);
-                for (j, arm) in &m.arms {
-                    let (s, c) = (arm.c * x[*j]).sin_cos();
-                    let rv = arm.a + arm.b * c;
-                    r[lane][*j] = rv;
-                    slope[lane][*j] = -arm.b * arm.c * s;
-                    exc += if arm.c == 0.0 {
-                        (arm.a + arm.b) * x[*j]
-                    } else {
-                        arm.a * x[*j] + arm.b / arm.c * s
+                for p in &m.terms {
+                    let j = p.joint;
+                    let (s, co) = match trig.get(p.slot) {
+                        Some(t) => *t,
+                        None => (p.c * x[j]).sin_cos(),
                     };
+                    let rv = p.a + p.b * co;
+                    r[lane][j] = rv;
+                    slope[lane][j] = p.dr * s;
+                    exc += p.ea * x[j] + p.eb * s;
                     vel += rv * x[k + j];
                 }
                 l[lane] = m.offset + m.k * exc;
@@ -491,7 +566,12 @@ impl ContinuousDynamics for MuscleChain {
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
         let k = self.segments();
         let mut unused = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
-        let tau = self.torques::<false>(x, &mut unused, |_, _, _| {})?;
+        let none = |_: usize, _: usize, _: f64| {};
+        let tau = match k {
+            1 => self.torques::<false, 1>(x, &mut unused, none),
+            2 => self.torques::<false, 2>(x, &mut unused, none),
+            _ => self.torques::<false, 3>(x, &mut unused, none),
+        }?;
         self.skeleton
             .derivative(&x[..2 * k], &tau[..k], &mut xdot[..2 * k])?;
         for i in 0..self.muscles.len() {
@@ -501,7 +581,24 @@ impl ContinuousDynamics for MuscleChain {
     }
 
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
-        let k = self.segments();
+        match self.segments() {
+            1 => self.jacobians_of::<1>(x, u, fx, fu),
+            2 => self.jacobians_of::<2>(x, u, fx, fu),
+            _ => self.jacobians_of::<3>(x, u, fx, fu),
+        }
+    }
+}
+
+impl MuscleChain {
+    /// [`ContinuousDynamics::jacobians`] for `K` segments.
+    fn jacobians_of<const K: usize>(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        let k = K;
         let p = self.muscles.len();
         let (n, ns) = (2 * k + p, 2 * k);
         fx[..n * n].fill(0.0);
@@ -509,7 +606,7 @@ impl ContinuousDynamics for MuscleChain {
         // ∂τ/∂(θ, θ̇) (k × 2k), and ∂τ_j/∂a_i parked in row k + j of fx's
         // activation columns until M⁻¹ is known
         let mut dtau = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
-        let tau = self.torques::<true>(x, &mut dtau, |j, i, d| {
+        let tau = self.torques::<true, K>(x, &mut dtau, |j, i, d| {
             fx[(k + j) * n + ns + i] += d;
         })?;
         // the chain's Jacobians at these torques: ∂(θ̇, θ̈)/∂(θ, θ̇) and M⁻¹
