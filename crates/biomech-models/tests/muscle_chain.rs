@@ -162,6 +162,19 @@ fn random_models_have_exact_jacobians() {
             check_jacobians(&model, &x, &u, 1e-5, 1e-5);
         }
     }
+    // more distinct moment-arm waves (joint, c) than the shared table holds
+    let model = random_model(&mut rng, 3, 30, Curves::Paper(TensionParams::default()));
+    let n = 6 + 30;
+    let mut x = vec![0.0; n];
+    for j in 0..3 {
+        x[j] = rng.uniform(0.3, 2.2);
+        x[3 + j] = rng.uniform(-2.0, 2.0);
+    }
+    for i in 0..30 {
+        x[6 + i] = rng.uniform(0.05, 0.9);
+    }
+    let u: Vec<f64> = (0..30).map(|i| (x[6 + i] + 0.3).min(1.0)).collect();
+    check_jacobians(&model, &x, &u, 1e-5, 1e-5);
 }
 
 #[test]
