@@ -446,7 +446,7 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                 let fill = std::mem::take(&mut self.fill);
                 self.solver.shift(s, &fill);
                 self.fill = fill;
-                self.resolve(x, t, window, Init::InPlace(self.options.warm), false)
+                self.resolve(x, t, window, false)
                     .inspect_err(|_| self.reset())?
             }
             None => {
@@ -456,7 +456,7 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                 let channels = p.noise.as_ref().map_or(0, |w| w.channels());
                 let len = crate::scratch::bound(p.state_dim(), p.control_dim(), channels);
                 crate::scratch::reserve(4, len);
-                self.resolve(x, t, window, Init::Controls(None), true)
+                self.resolve(x, t, window, true)
                     .inspect_err(|_| self.reset())?
             }
         };
@@ -467,14 +467,15 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
         Ok(&self.u)
     }
 
-    /// Re-solves over `window` steps from `t` in state `x`; on success the
-    /// plan starts at `t` and `self.u` is its first control.
+    /// Re-solves over `window` steps from `t` in state `x` — the `first`
+    /// solve from the initial controls, a later one from the shifted plan in
+    /// the workspace; on success the plan starts at `t` and `self.u` is its
+    /// first control.
     fn resolve(
         &mut self,
         x: &[f64],
         t: usize,
         window: usize,
-        init: Init<'_>,
         first: bool,
     ) -> Result<StepInfo, Error> {
         let m = self.u.len();
@@ -491,11 +492,11 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
             // a shrinking window after a reset starts later: its tail
             let init = match u {
                 Some(u) if u.len() >= window * m => Init::Controls(Some(&u[..window * m])),
-                _ => init,
+                _ => Init::Controls(None),
             };
             (&self.options.initial, init)
         } else {
-            (&self.options.solver, init)
+            (&self.options.solver, Init::InPlace(self.options.warm))
         };
         let mut deadline = Deadline {
             start: Instant::now(),

@@ -353,6 +353,20 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         options.validate()?;
         let p = Counted::at(&self.problem, self.time);
         let ws = &mut self.ws;
+        // a warm start from given trajectories is one from the workspace
+        // once they are copied in
+        let init = match init {
+            Init::Warm(xs, us, warm) => {
+                check_len("xs", xs, ws.xs.len())?;
+                check_finite("xs", xs)?;
+                check_len("us", us, ws.us.len())?;
+                check_finite("us", us)?;
+                ws.xs.copy_from_slice(xs);
+                ws.us.copy_from_slice(us);
+                Init::InPlace(warm)
+            }
+            other => other,
+        };
         let (cost, warm) = match init {
             Init::Controls(u_init) => {
                 match u_init {
@@ -367,20 +381,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 ws.ff.fill(0.0);
                 (rollout(&p, &mut ws.us, &mut ws.xs)?, Warm::default())
             }
-            Init::Warm(..) | Init::InPlace(_) => {
-                let warm = match init {
-                    Init::Warm(xs, us, warm) => {
-                        check_len("xs", xs, ws.xs.len())?;
-                        check_finite("xs", xs)?;
-                        check_len("us", us, ws.us.len())?;
-                        check_finite("us", us)?;
-                        ws.xs.copy_from_slice(xs);
-                        ws.us.copy_from_slice(us);
-                        warm
-                    }
-                    Init::InPlace(warm) => warm,
-                    Init::Controls(_) => unreachable!("matched above"),
-                };
+            Init::InPlace(warm) | Init::Warm(_, _, warm) => {
                 if !warm.gains {
                     ws.gains.fill(0.0);
                     ws.ff.fill(0.0);
