@@ -503,18 +503,39 @@ impl ContinuousDynamics for PlanarChain {
         Ok(())
     }
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
-        if let Some(core) = &self.two {
-            let e = core.eval(x, [u[0], u[1]]);
-            core.jacobian_rows(x, &e, fx, 4);
-            fu[..4].fill(0.0);
-            fu[4..8].copy_from_slice(&e.minv);
-            return Ok(());
-        }
         let k = self.inertia.k;
         let n = 2 * k;
-        let e = self.inertia.eval(x, u)?;
+        let minv = self.state_jacobian(x, u, fx, n)?;
+        fu[..n * k].fill(0.0);
+        fu[k * k..n * k].copy_from_slice(&minv[..k * k]);
+        Ok(())
+    }
+}
+
+impl PlanarChain {
+    /// `∂(θ̇, θ̈)/∂(θ, θ̇)` at torques `tau` held fixed, into rows `0..2k`,
+    /// columns `0..2k` of `fx` (row stride `n`; other columns untouched),
+    /// and `M⁻¹` (row-major k × k), which is `∂θ̈/∂τ`.
+    pub(crate) fn state_jacobian(
+        &self,
+        x: &[f64],
+        tau: &[f64],
+        fx: &mut [f64],
+        n: usize,
+    ) -> ModelResult<[f64; MAX_SEGMENTS * MAX_SEGMENTS]> {
+        if let Some(core) = &self.two {
+            let e = core.eval(x, [tau[0], tau[1]]);
+            core.jacobian_rows(x, &e, fx, n);
+            let mut minv = [0.0; MAX_SEGMENTS * MAX_SEGMENTS];
+            minv[..4].copy_from_slice(&e.minv);
+            return Ok(minv);
+        }
+        let k = self.inertia.k;
+        let e = self.inertia.eval(x, tau)?;
         let w = &self.inertia.w;
-        fx[..n * n].fill(0.0);
+        for r in 0..2 * k {
+            fx[r * n..r * n + 2 * k].fill(0.0);
+        }
         for j in 0..k {
             fx[j * n + k + j] = 1.0;
         }
@@ -567,8 +588,6 @@ impl ContinuousDynamics for PlanarChain {
                 fx[(k + j) * n + k + l] = (0..k).map(|i| row[i] * dr_w[i * k + l]).sum();
             }
         }
-        fu[..n * k].fill(0.0);
-        fu[k * k..n * k].copy_from_slice(&e.minv[..k * k]);
-        Ok(())
+        Ok(e.minv)
     }
 }

@@ -16,10 +16,14 @@
 //!                                               length mapping reads them
 //!   "muscles": [                                optional: none = torque-driven
 //!     { "name": "...",
-//!       "moment_arms": [                        the joints it spans
-//!         { "joint": j, "a": m, "b": m, "c": 1/rad } ],  r = a + b cos(c θ_j)
+//!       "moment_arms": [                        the joints it spans, each
+//!         { "joint": j, "a": m, "b": m, "c": 1/rad }     r = a + b cos(c θ_j)
+//!       | { "joint": j, "polynomial": [p0, p1, ...] } ], r = Σ_q p_q θ_j^q (≤ 6)
 //!       "max_force": N,                         or "pcsa": cm² (× specific_tension)
-//!       "length_at_min": L0, "length_at_max": L0 }       at the joint ranges' ends
+//!       "length_at_min": L0, "length_at_max": L0         at the joint ranges' ends
+//!       | "optimal_fiber_length": m, "tendon_slack_length": m,
+//!         "length_at_zero": m }                 muscle–tendon length at θ = 0
+//!                                               (rigid tendon, TendonGeometry)
 //!   ],
 //!   "specific_tension": N/cm²,                  optional, default 31.8 (the paper's)
 //!   "curves": "paper" | "degroote",             optional, default "paper"
@@ -64,7 +68,9 @@ use crate::chain::{ChainParams, PlanarChain, Segment};
 use crate::degroote::DeGrooteCurves;
 use crate::error::BiomechError;
 use crate::muscle::{MomentArm, TensionParams};
-use crate::muscle_chain::{Curves, MuscleChain, MuscleChainParams, MuscleSpec};
+use crate::muscle_chain::{
+    Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, TendonGeometry,
+};
 
 /// A model file as read (see the [module docs](self) for the schema).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -143,25 +149,65 @@ pub struct MuscleFile {
     #[serde(default)]
     pub pcsa: Option<f64>,
     /// Normalised length at the lower ends of the joint ranges (L0).
-    pub length_at_min: f64,
+    #[serde(default)]
+    pub length_at_min: Option<f64>,
     /// Normalised length at the upper ends of the joint ranges (L0).
-    pub length_at_max: f64,
+    #[serde(default)]
+    pub length_at_max: Option<f64>,
+    /// Or the geometry ([`TendonGeometry`]): optimal fibre length (m).
+    #[serde(default)]
+    pub optimal_fiber_length: Option<f64>,
+    /// Tendon slack length (m).
+    #[serde(default)]
+    pub tendon_slack_length: Option<f64>,
+    /// Muscle–tendon length with every joint at 0 rad (m).
+    #[serde(default)]
+    pub length_at_zero: Option<f64>,
 }
 
-/// A moment arm `a + b cos(c θ_joint)` (m) of a model file.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+/// A moment arm of a model file: `a + b cos(c θ_joint)` (m), or the
+/// coefficients of a polynomial in θ_joint.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MomentArmFile {
     /// The joint (0-based).
     pub joint: usize,
     /// m.
-    pub a: f64,
+    #[serde(default)]
+    pub a: Option<f64>,
     /// m (default 0: a constant arm).
     #[serde(default)]
-    pub b: f64,
+    pub b: Option<f64>,
     /// 1/rad (default 0).
     #[serde(default)]
-    pub c: f64,
+    pub c: Option<f64>,
+    /// `[p_0, p_1, …]` of `Σ_q p_q θ^q` (m/rad^q), instead of `a`, `b`, `c`.
+    #[serde(default)]
+    pub polynomial: Option<Vec<f64>>,
+}
+
+impl MomentArmFile {
+    fn arm(&self) -> Result<Arm, String> {
+        match (&self.polynomial, self.a) {
+            (Some(p), None) if self.b.is_none() && self.c.is_none() => {
+                Ok(Arm::Polynomial(p.clone()))
+            }
+            (None, Some(a)) => Ok(Arm::Cosine(MomentArm {
+                a,
+                b: self.b.unwrap_or(0.0),
+                c: self.c.unwrap_or(0.0),
+            })),
+            (None, None) => Err(format!(
+                "the moment arm at joint {} needs \"a\" (with optional \"b\", \"c\") or \
+                 \"polynomial\"",
+                self.joint
+            )),
+            _ => Err(format!(
+                "the moment arm at joint {} gives both \"polynomial\" and \"a\"/\"b\"/\"c\"",
+                self.joint
+            )),
+        }
+    }
 }
 
 /// The tension constants of a model file, each optional (the paper's by
@@ -349,25 +395,57 @@ impl ModelFile {
                         })
                     }
                 };
+                let named = |what: &'static str, reason: String| BiomechError::InvalidParameter {
+                    what,
+                    reason: format!("muscle {i} ({:?}): {reason}", m.name),
+                };
+                let moment_arms = m
+                    .moment_arms
+                    .iter()
+                    .map(|r| {
+                        Ok((
+                            r.joint,
+                            r.arm().map_err(|e| named("muscle.moment_arms", e))?,
+                        ))
+                    })
+                    .collect::<Result<Vec<_>, BiomechError>>()?;
+                let geometry = (
+                    m.optimal_fiber_length,
+                    m.tendon_slack_length,
+                    m.length_at_zero,
+                );
+                let (length_at_min, length_at_max) =
+                    match (m.length_at_min, m.length_at_max, geometry) {
+                        (Some(lo), Some(hi), (None, None, None)) => (lo, hi),
+                        (None, None, (Some(l0), Some(slack), Some(at_zero))) => {
+                            let g = TendonGeometry {
+                                optimal_fiber_length: l0,
+                                tendon_slack_length: slack,
+                                length_at_zero: at_zero,
+                            };
+                            g.validate().map_err(|e| match e {
+                                BiomechError::InvalidParameter { what, reason } => {
+                                    named(what, reason)
+                                }
+                                other => other,
+                            })?;
+                            g.range(&moment_arms, &chain.joint_range)
+                        }
+                        _ => {
+                            return Err(named(
+                                "muscle.length_at_min",
+                                "give either length_at_min and length_at_max (L0), or \
+                             optimal_fiber_length, tendon_slack_length and length_at_zero (m)"
+                                    .into(),
+                            ))
+                        }
+                    };
                 Ok(MuscleSpec {
                     name: m.name.clone(),
-                    moment_arms: m
-                        .moment_arms
-                        .iter()
-                        .map(|r| {
-                            (
-                                r.joint,
-                                MomentArm {
-                                    a: r.a,
-                                    b: r.b,
-                                    c: r.c,
-                                },
-                            )
-                        })
-                        .collect(),
+                    moment_arms,
                     max_force,
-                    length_at_min: m.length_at_min,
-                    length_at_max: m.length_at_max,
+                    length_at_min,
+                    length_at_max,
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;

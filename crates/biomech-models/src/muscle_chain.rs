@@ -2,8 +2,9 @@
 //! the paper's 6-muscle arm (section 3.2, eq. 30–31) generalised to other
 //! joints, muscles and moment arms — with exact Jacobians.
 //!
-//! Muscle `i` spans one or more joints `j` with moment arms
-//! `r_ij(θ_j) = a + b cos(c θ_j)` ([`MomentArm`]; positive = flexor). Its
+//! Muscle `i` spans one or more joints `j` with moment arms `r_ij(θ_j)`
+//! ([`Arm`]: the paper's `a + b cos(c θ_j)` or a polynomial `Σ_q p_q θ_j^q`;
+//! positive = flexor). Its
 //! normalised length maps its excursion `L_i(θ) = Σ_j ∫₀^θj r_ij` linearly
 //! onto its operating range over the chain's joint ranges, as the paper's
 //! arm does: `l_i = length_at_min_i + k_i (L_i(θ) − L_i(θ_min))` with
@@ -27,15 +28,150 @@ use crate::error::{finite, non_negative, positive, BiomechError};
 use crate::muscle::{MomentArm, MuscleParams, TensionConsts, TensionParams, Tensions, MUSCLES};
 use crate::ArmParams;
 
+/// The most coefficients of a polynomial moment arm (degree 5).
+pub const MAX_POLYNOMIAL: usize = 6;
+
+/// A muscle's moment arm at one joint (m; positive = flexor) as a function
+/// of that joint's angle θ (rad).
+///
+/// ```
+/// use biomech_models::muscle_chain::Arm;
+/// use biomech_models::MomentArm;
+/// let paper = Arm::from(MomentArm { a: 0.030, b: -0.011, c: 1.9 });
+/// assert!((paper.value(0.0) - 0.019).abs() < 1e-15);
+/// // r = 0.02 + 0.01 θ − 0.004 θ²: its slope and its integral from 0
+/// let fitted = Arm::Polynomial(vec![0.02, 0.01, -0.004]);
+/// assert!((fitted.value(1.0) - 0.026).abs() < 1e-15);
+/// assert!((fitted.slope(1.0) - 0.002).abs() < 1e-15);
+/// assert!((fitted.excursion(1.0) - (0.02 + 0.005 - 0.004 / 3.0)).abs() < 1e-15);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub enum Arm {
+    /// The paper's `a + b cos(c θ)`.
+    Cosine(MomentArm),
+    /// `Σ_q p_q θ^q` with the coefficients `p_0, p_1, …` (m/rad^q), at most
+    /// [`MAX_POLYNOMIAL`] of them: the form moment arms fitted to
+    /// cadaver or musculoskeletal-model data are usually given in.
+    Polynomial(Vec<f64>),
+}
+
+impl From<MomentArm> for Arm {
+    fn from(r: MomentArm) -> Self {
+        Arm::Cosine(r)
+    }
+}
+
+impl Arm {
+    /// `r(θ)` (m).
+    pub fn value(&self, theta: f64) -> f64 {
+        match self {
+            Arm::Cosine(r) => r.value(theta),
+            Arm::Polynomial(p) => p.iter().rev().fold(0.0, |acc, c| acc * theta + c),
+        }
+    }
+    /// `dr/dθ` (m/rad).
+    pub fn slope(&self, theta: f64) -> f64 {
+        match self {
+            Arm::Cosine(r) => r.slope(theta),
+            Arm::Polynomial(p) => (1..p.len())
+                .rev()
+                .fold(0.0, |acc, q| acc * theta + q as f64 * p[q]),
+        }
+    }
+    /// The excursion `∫₀^θ r` (m).
+    pub fn excursion(&self, theta: f64) -> f64 {
+        match self {
+            Arm::Cosine(r) => r.excursion(theta),
+            Arm::Polynomial(p) => {
+                theta
+                    * (0..p.len())
+                        .rev()
+                        .fold(0.0, |acc, q| acc * theta + p[q] / (q + 1) as f64)
+            }
+        }
+    }
+    /// Every coefficient finite, and at most [`MAX_POLYNOMIAL`] of a
+    /// polynomial (at least one).
+    fn check(&self) -> Result<(), String> {
+        match self {
+            Arm::Cosine(r) if ![r.a, r.b, r.c].iter().all(|v| v.is_finite()) => {
+                Err(format!("is not finite: {r:?}"))
+            }
+            Arm::Polynomial(p) if p.is_empty() || p.len() > MAX_POLYNOMIAL => Err(format!(
+                "a polynomial needs 1 to {MAX_POLYNOMIAL} coefficients, got {}",
+                p.len()
+            )),
+            Arm::Polynomial(p) if !p.iter().all(|v| v.is_finite()) => {
+                Err(format!("is not finite: {p:?}"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A muscle's geometry as musculoskeletal models give it, with a rigid
+/// tendon: the muscle–tendon length is `L_MT(θ) = length_at_zero − Σ_j
+/// ∫₀^θj r_ij` (a flexor shortens as its joints flex), and the normalised
+/// fibre length is `l = (L_MT − tendon_slack_length) / optimal_fiber_length`.
+/// [`TendonGeometry::range`] turns it into the normalised lengths at the
+/// joint ranges' ends that a [`MuscleSpec`] holds — the same linear map.
+///
+/// ```
+/// use biomech_models::muscle_chain::{Arm, TendonGeometry};
+/// let geometry = TendonGeometry {
+///     optimal_fiber_length: 0.1,
+///     tendon_slack_length: 0.2,
+///     length_at_zero: 0.31,
+/// };
+/// // a constant 2 cm flexor arm over an elbow range of [0, 2.5] rad
+/// let arms = [(0, Arm::Polynomial(vec![0.02]))];
+/// let (at_min, at_max) = geometry.range(&arms, &[(0.0, 2.5)]);
+/// assert!((at_min - 1.1).abs() < 1e-12 && (at_max - 0.6).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TendonGeometry {
+    /// Optimal fibre length `L0` (m), positive.
+    pub optimal_fiber_length: f64,
+    /// Tendon slack length (m), non-negative.
+    pub tendon_slack_length: f64,
+    /// Muscle–tendon length with every joint at 0 rad (m).
+    pub length_at_zero: f64,
+}
+
+impl TendonGeometry {
+    /// The normalised fibre lengths `(length_at_min, length_at_max)` with
+    /// every joint at the lower and at the upper end of its range.
+    pub fn range(&self, arms: &[(usize, Arm)], joint_range: &[(f64, f64)]) -> (f64, f64) {
+        let at = |upper: bool| {
+            let excursion: f64 = arms
+                .iter()
+                .map(|(j, r)| {
+                    let (lo, hi) = joint_range.get(*j).copied().unwrap_or((0.0, 0.0));
+                    r.excursion(if upper { hi } else { lo })
+                })
+                .sum();
+            (self.length_at_zero - excursion - self.tendon_slack_length) / self.optimal_fiber_length
+        };
+        (at(false), at(true))
+    }
+
+    /// Checks the three lengths (errors name the field).
+    pub fn validate(&self) -> Result<(), BiomechError> {
+        positive("muscle.optimal_fiber_length", self.optimal_fiber_length)?;
+        non_negative("muscle.tendon_slack_length", self.tendon_slack_length)?;
+        positive("muscle.length_at_zero", self.length_at_zero)
+    }
+}
+
 /// One muscle of a [`MuscleChain`].
 ///
 /// ```
-/// use biomech_models::muscle_chain::MuscleSpec;
+/// use biomech_models::muscle_chain::{Arm, MuscleSpec};
 /// use biomech_models::MomentArm;
 /// // an elbow flexor: 2 cm of moment arm at joint 1
 /// let biceps = MuscleSpec {
 ///     name: "biceps".into(),
-///     moment_arms: vec![(1, MomentArm::constant(0.02))],
+///     moment_arms: vec![(1, MomentArm::constant(0.02).into())],
 ///     max_force: 600.0,
 ///     length_at_min: 1.2,
 ///     length_at_max: 0.7,
@@ -48,7 +184,7 @@ pub struct MuscleSpec {
     pub name: String,
     /// The joints it spans (chain joint indices, each at most once) and its
     /// moment arm at each.
-    pub moment_arms: Vec<(usize, MomentArm)>,
+    pub moment_arms: Vec<(usize, Arm)>,
     /// Maximal isometric force `F_max` (N), non-negative (PCSA × specific
     /// tension).
     pub max_force: f64,
@@ -132,7 +268,7 @@ impl MuscleChainParams {
                         let r = muscles.moment_arms[i][j];
                         r.a != 0.0 || r.b != 0.0
                     })
-                    .map(|j| (j, muscles.moment_arms[i][j]))
+                    .map(|j| (j, muscles.moment_arms[i][j].into()))
                     .collect(),
                 max_force: muscles.specific_tension * muscles.pcsa[i],
                 length_at_min: muscles.length_at_min[i],
@@ -189,10 +325,10 @@ impl MuscleChainParams {
                 if m.moment_arms[..n].iter().any(|(other, _)| other == j) {
                     return bad("muscle.moment_arms", format!("joint {j} is listed twice"));
                 }
-                if ![r.a, r.b, r.c].iter().all(|v| v.is_finite()) {
+                if let Err(reason) = r.check() {
                     return bad(
                         "muscle.moment_arms",
-                        format!("the moment arm at joint {j} is not finite: {r:?}"),
+                        format!("the moment arm at joint {j} {reason}"),
                     );
                 }
             }
@@ -234,23 +370,14 @@ impl MuscleChainParams {
     }
 }
 
-/// One muscle's constants: `l = offset + k L(θ)`, `F_max`, `F_max k`.
-#[derive(Debug, Clone)]
-struct MuscleConsts {
-    arms: Vec<(usize, MomentArm)>,
-    /// The arms as evaluated from a shared `sin_cos(c θ_joint)`.
-    terms: Vec<ArmTerm>,
-    k: f64,
-    offset: f64,
-    f0: f64,
-}
-
-/// A moment arm `a + b cos(c θ)` at `joint`, from `(s, co) = sin_cos(c θ)`
-/// (`(0, 1)` for a constant arm): `r = a + b co`, `dr/dθ = dr s`,
-/// excursion `ea θ + eb s` (as the hand-written arm's).
-#[derive(Debug, Clone, Copy)]
+/// A moment arm at one joint as the evaluation reads it: from
+/// `(s, co) = sin_cos(c θ)` of a shared wave (`(0, 1)` for slot 0, the
+/// constant and polynomial arms), `r = a + b co`, `dr/dθ = dr s`, excursion
+/// `ea θ + eb s`, as the hand-written arm's; plus a polynomial's terms of
+/// degree ≥ 1 ([`PolyTerm`]). A joint the muscle does not span is all
+/// zeros.
+#[derive(Debug, Clone, Copy, Default)]
 struct ArmTerm {
-    joint: usize,
     a: f64,
     b: f64,
     c: f64,
@@ -260,9 +387,98 @@ struct ArmTerm {
     ea: f64,
     /// `b / c`, or 0 for a constant arm.
     eb: f64,
-    /// The shared wave: 0 for a constant arm, `1..` into the model's waves,
+    /// The shared wave: 0 for none, `1..` into the model's waves,
     /// `usize::MAX` past the stack table (evaluated on its own).
     slot: usize,
+}
+
+impl ArmTerm {
+    fn new(arm: &Arm, waves: &mut Vec<(usize, f64)>, joint: usize) -> Self {
+        let r = match arm {
+            Arm::Cosine(r) => *r,
+            // the polynomial's constant; its other terms are a PolyTerm's
+            Arm::Polynomial(p) => MomentArm::constant(p[0]),
+        };
+        if r.c == 0.0 {
+            return ArmTerm {
+                a: r.a,
+                b: r.b,
+                ea: r.a + r.b,
+                ..Default::default()
+            };
+        }
+        let slot = match waves.iter().position(|w| *w == (joint, r.c)) {
+            Some(s) => s + 1,
+            None => {
+                waves.push((joint, r.c));
+                waves.len()
+            }
+        };
+        ArmTerm {
+            a: r.a,
+            b: r.b,
+            c: r.c,
+            dr: -r.b * r.c,
+            ea: r.a,
+            eb: r.b / r.c,
+            slot: if slot < WAVES { slot } else { usize::MAX },
+        }
+    }
+}
+
+/// A polynomial arm's terms of degree `q ≥ 1`, by Horner: `r = Σ p_q θ^q`,
+/// `dr/dθ = Σ q p_q θ^(q−1)`, excursion `Σ p_q θ^(q+1) / (q + 1)`.
+#[derive(Debug, Clone, Copy, Default)]
+struct PolyTerm {
+    /// `p_q` at index `q` (index 0 unused).
+    p: [f64; MAX_POLYNOMIAL],
+    /// `q p_q` at index `q − 1`.
+    dp: [f64; MAX_POLYNOMIAL],
+    /// `p_q / (q + 1)` at index `q − 1`.
+    ep: [f64; MAX_POLYNOMIAL],
+}
+
+impl PolyTerm {
+    fn new(arm: &Arm) -> Self {
+        let mut t = PolyTerm::default();
+        if let Arm::Polynomial(p) = arm {
+            for q in 1..p.len() {
+                t.p[q] = p[q];
+                t.dp[q - 1] = q as f64 * p[q];
+                t.ep[q - 1] = p[q] / (q + 1) as f64;
+            }
+        }
+        t
+    }
+
+    /// `(r, dr/dθ, excursion)` of the terms of degree ≥ 1.
+    #[inline(always)]
+    fn eval(&self, theta: f64) -> (f64, f64, f64) {
+        let (mut r, mut dr, mut e) = (0.0, 0.0, 0.0);
+        for q in (1..MAX_POLYNOMIAL).rev() {
+            r = r * theta + self.p[q];
+            dr = dr * theta + self.dp[q - 1];
+            e = e * theta + self.ep[q - 1];
+        }
+        (r * theta, dr, e * theta * theta)
+    }
+}
+
+/// [`LANES`] muscles (the last chunk padded with muscles of no force at
+/// `l = 1`, `v = 0`) in a dense layout, every joint of a `K`-segment chain
+/// for each, so that the evaluation runs fixed-size loops: their arms and
+/// `l = offset + k L(θ)`, `F_max`.
+#[derive(Debug, Clone)]
+struct Chunk {
+    terms: [[ArmTerm; MAX_SEGMENTS]; LANES],
+    /// The polynomial terms, if any muscle of the chunk has one.
+    poly: Option<Box<[[PolyTerm; MAX_SEGMENTS]; LANES]>>,
+    k: [f64; LANES],
+    offset: [f64; LANES],
+    f0: [f64; LANES],
+    /// The first muscle's index and the number of real muscles.
+    first: usize,
+    len: usize,
 }
 
 /// Distinct waves `(joint, c)` whose `sin_cos` one evaluation shares (slot
@@ -294,7 +510,8 @@ const WAVES: usize = 24;
 pub struct MuscleChain {
     params: MuscleChainParams,
     skeleton: PlanarChain,
-    muscles: Vec<MuscleConsts>,
+    /// The muscles, [`LANES`] at a time.
+    chunks: Vec<Chunk>,
     tension: Tension,
     /// The distinct `(joint, c ≠ 0)` of the moment arms (at most
     /// `WAVES − 1`): one `sin_cos` each per evaluation.
@@ -349,53 +566,36 @@ impl MuscleChain {
         let skeleton = PlanarChain::new(params.chain.clone())?;
         let (lo, hi): (Vec<f64>, Vec<f64>) = params.chain.joint_range.iter().copied().unzip();
         let mut waves: Vec<(usize, f64)> = Vec::new();
-        let muscles = (0..params.muscles.len())
-            .map(|i| {
-                let m = &params.muscles[i];
-                let (e_lo, e_hi) = (params.excursion(i, &lo), params.excursion(i, &hi));
-                let k = (m.length_at_max - m.length_at_min) / (e_hi - e_lo);
-                let terms = m
-                    .moment_arms
-                    .iter()
-                    .map(|&(joint, r)| {
-                        if r.c == 0.0 {
-                            return ArmTerm {
-                                joint,
-                                a: r.a,
-                                b: r.b,
-                                c: 0.0,
-                                dr: 0.0,
-                                ea: r.a + r.b,
-                                eb: 0.0,
-                                slot: 0,
-                            };
+        let chunks = (0..params.muscles.len())
+            .step_by(LANES)
+            .map(|first| {
+                let len = LANES.min(params.muscles.len() - first);
+                let mut chunk = Chunk {
+                    terms: [[ArmTerm::default(); MAX_SEGMENTS]; LANES],
+                    poly: None,
+                    k: [0.0; LANES],
+                    offset: [1.0; LANES],
+                    f0: [0.0; LANES],
+                    first,
+                    len,
+                };
+                for lane in 0..len {
+                    let i = first + lane;
+                    let m = &params.muscles[i];
+                    let (e_lo, e_hi) = (params.excursion(i, &lo), params.excursion(i, &hi));
+                    let k = (m.length_at_max - m.length_at_min) / (e_hi - e_lo);
+                    chunk.k[lane] = k;
+                    chunk.offset[lane] = m.length_at_min - k * e_lo;
+                    chunk.f0[lane] = m.max_force;
+                    for (j, arm) in &m.moment_arms {
+                        chunk.terms[lane][*j] = ArmTerm::new(arm, &mut waves, *j);
+                        if matches!(arm, Arm::Polynomial(_)) {
+                            chunk.poly.get_or_insert_with(Default::default)[lane][*j] =
+                                PolyTerm::new(arm);
                         }
-                        let slot = match waves.iter().position(|w| *w == (joint, r.c)) {
-                            Some(s) => s + 1,
-                            None => {
-                                waves.push((joint, r.c));
-                                waves.len()
-                            }
-                        };
-                        ArmTerm {
-                            joint,
-                            a: r.a,
-                            b: r.b,
-                            c: r.c,
-                            dr: -r.b * r.c,
-                            ea: r.a,
-                            eb: r.b / r.c,
-                            slot: if slot < WAVES { slot } else { usize::MAX },
-                        }
-                    })
-                    .collect();
-                MuscleConsts {
-                    arms: m.moment_arms.clone(),
-                    terms,
-                    k,
-                    offset: m.length_at_min - k * e_lo,
-                    f0: m.max_force,
+                    }
                 }
+                chunk
             })
             .collect();
         waves.truncate(WAVES - 1);
@@ -409,7 +609,7 @@ impl MuscleChain {
         Ok(Self {
             params,
             skeleton,
-            muscles,
+            chunks,
             tension,
             waves,
         })
@@ -436,15 +636,12 @@ impl MuscleChain {
     /// # Ok::<(), biomech_models::BiomechError>(())
     /// ```
     pub fn lengths(&self, theta: &[f64]) -> Vec<f64> {
-        self.muscles
+        self.chunks
             .iter()
-            .map(|m| {
-                m.offset
-                    + m.k
-                        * m.arms
-                            .iter()
-                            .map(|(j, r)| r.excursion(theta[*j]))
-                            .sum::<f64>()
+            .flat_map(|c| {
+                (0..c.len).map(move |lane| {
+                    c.offset[lane] + c.k[lane] * self.params.excursion(c.first + lane, theta)
+                })
             })
             .collect()
     }
@@ -463,86 +660,94 @@ impl MuscleChain {
     /// One pass over the muscles in chunks of [`LANES`] (the tension curves
     /// run lane by lane, as the hand-written arm's six): the joint torques
     /// `τ_j = Σ_i r_ij F_i`, and if `D` their derivatives — `∂τ/∂(θ, θ̇)`
-    /// into `dtau` (k × 2k) and `∂τ_j/∂a_i` into `da(j, i)`.
+    /// into `dtau` (row j: `∂τ_j/∂θ`, then `∂τ_j/∂θ̇`) and, for muscle i,
+    /// `∂τ/∂a_i` to `da(i, ·)`.
     ///
     /// `K` is the number of segments (a constant, so that the loops over
-    /// joints unroll).
+    /// joints are fixed-size).
+    #[inline(always)]
     fn torques<const D: bool, const K: usize>(
         &self,
         x: &[f64],
-        dtau: &mut [f64; 2 * MAX_SEGMENTS * MAX_SEGMENTS],
-        mut da: impl FnMut(usize, usize, f64),
+        dtau: &mut [[f64; 2 * MAX_SEGMENTS]; MAX_SEGMENTS],
+        mut da: impl FnMut(usize, &[f64; MAX_SEGMENTS]),
     ) -> Result<[f64; MAX_SEGMENTS], BiomechError> {
-        let k = K;
-        let ns = 2 * K;
         let mut tau = [0.0; MAX_SEGMENTS];
         let mut trig = [(0.0, 1.0); WAVES];
         for (t, &(j, c)) in trig[1..].iter_mut().zip(&self.waves) {
             *t = (c * x[j]).sin_cos();
         }
-        for (chunk, muscles) in self.muscles.chunks(LANES).enumerate() {
-            // lanes past the last muscle compute at a = 0, l = 1, v = 0
+        for chunk in &self.chunks {
             let (mut a, mut l, mut v) = ([0.0; LANES], [1.0; LANES], [0.0; LANES]);
-            let mut r = [[0.0; MAX_SEGMENTS]; LANES];
-            let mut slope = [[0.0; MAX_SEGMENTS]; LANES];
-            for (lane, m) in muscles.iter().enumerate() {
+            let mut r = [[0.0; K]; LANES];
+            let mut slope = [[0.0; K]; LANES];
+            for lane in 0..LANES {
                 let (mut exc, mut vel) = (0.0, 0.0);
-                for p in &m.terms {
-                    let j = p.joint;
+                for j in 0..K {
+                    let p = &chunk.terms[lane][j];
                     let (s, co) = match trig.get(p.slot) {
                         Some(t) => *t,
                         None => (p.c * x[j]).sin_cos(),
                     };
-                    let rv = p.a + p.b * co;
-                    r[lane][j] = rv;
-                    slope[lane][j] = p.dr * s;
+                    let (mut rv, mut sl) = (p.a + p.b * co, p.dr * s);
                     exc += p.ea * x[j] + p.eb * s;
-                    vel += rv * x[k + j];
+                    if let Some(poly) = &chunk.poly {
+                        let (pr, ps, pe) = poly[lane][j].eval(x[j]);
+                        rv += pr;
+                        sl += ps;
+                        exc += pe;
+                    }
+                    r[lane][j] = rv;
+                    slope[lane][j] = sl;
+                    vel += rv * x[K + j];
                 }
-                l[lane] = m.offset + m.k * exc;
-                v[lane] = m.k * vel;
-                a[lane] = x[ns + chunk * LANES + lane];
+                l[lane] = chunk.offset[lane] + chunk.k[lane] * exc;
+                v[lane] = chunk.k[lane] * vel;
+                if lane < chunk.len {
+                    a[lane] = x[2 * K + chunk.first + lane];
+                }
             }
             let t = self.tension.eval::<D>(&a, &l, &v).map_err(|e| match e {
                 BiomechError::NonPositiveLength { muscle, length } => {
                     BiomechError::NonPositiveLength {
-                        muscle: chunk * LANES + muscle,
+                        muscle: chunk.first + muscle,
                         length,
                     }
                 }
                 BiomechError::ExponentOutOfRange { muscle, length, nf } => {
                     BiomechError::ExponentOutOfRange {
-                        muscle: chunk * LANES + muscle,
+                        muscle: chunk.first + muscle,
                         length,
                         nf,
                     }
                 }
                 other => other,
             })?;
-            for (lane, m) in muscles.iter().enumerate() {
-                let i = chunk * LANES + lane;
-                let force = m.f0 * t.t[lane];
-                for (j, _) in &m.arms {
-                    tau[*j] += r[lane][*j] * force;
+            for lane in 0..chunk.len {
+                let force = chunk.f0[lane] * t.t[lane];
+                for j in 0..K {
+                    tau[j] += r[lane][j] * force;
                 }
                 if D {
-                    let fk = m.f0 * m.k;
-                    // ∂F_i/∂θ_j and ∂F_i/∂θ̇_j for the spanned joints
+                    let fk = chunk.f0[lane] * chunk.k[lane];
+                    // ∂F_i/∂θ_j and ∂F_i/∂θ̇_j
                     let mut df = [0.0; 2 * MAX_SEGMENTS];
-                    for (j, _) in &m.arms {
-                        let (rv, sl) = (r[lane][*j], slope[lane][*j]);
-                        df[*j] = fk * (t.t_l[lane] * rv + t.t_v[lane] * sl * x[k + j]);
-                        df[k + j] = fk * t.t_v[lane] * rv;
+                    for j in 0..K {
+                        let (rv, sl) = (r[lane][j], slope[lane][j]);
+                        df[j] = fk * (t.t_l[lane] * rv + t.t_v[lane] * sl * x[K + j]);
+                        df[K + j] = fk * t.t_v[lane] * rv;
                     }
-                    let df_a = m.f0 * t.t_a[lane];
-                    for (j, _) in &m.arms {
-                        let rv = r[lane][*j];
-                        for c in 0..ns {
-                            dtau[j * ns + c] += rv * df[c];
+                    let df_a = chunk.f0[lane] * t.t_a[lane];
+                    let mut col = [0.0; MAX_SEGMENTS];
+                    for j in 0..K {
+                        let rv = r[lane][j];
+                        for c in 0..2 * K {
+                            dtau[j][c] += rv * df[c];
                         }
-                        dtau[j * ns + j] += slope[lane][*j] * force;
-                        da(*j, i, rv * df_a);
+                        dtau[j][j] += slope[lane][j] * force;
+                        col[j] = rv * df_a;
                     }
+                    da(chunk.first + lane, &col);
                 }
             }
         }
@@ -558,15 +763,15 @@ const LANES: usize = 6;
 
 impl ContinuousDynamics for MuscleChain {
     fn state_dim(&self) -> usize {
-        2 * self.segments() + self.muscles.len()
+        2 * self.segments() + self.params.muscles.len()
     }
     fn control_dim(&self) -> usize {
-        self.muscles.len()
+        self.params.muscles.len()
     }
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
         let k = self.segments();
-        let mut unused = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
-        let none = |_: usize, _: usize, _: f64| {};
+        let mut unused = [[0.0; 2 * MAX_SEGMENTS]; MAX_SEGMENTS];
+        let none = |_: usize, _: &[f64; MAX_SEGMENTS]| {};
         let tau = match k {
             1 => self.torques::<false, 1>(x, &mut unused, none),
             2 => self.torques::<false, 2>(x, &mut unused, none),
@@ -574,7 +779,7 @@ impl ContinuousDynamics for MuscleChain {
         }?;
         self.skeleton
             .derivative(&x[..2 * k], &tau[..k], &mut xdot[..2 * k])?;
-        for i in 0..self.muscles.len() {
+        for i in 0..self.params.muscles.len() {
             xdot[2 * k + i] = self.activation(x[2 * k + i], u[i]).0;
         }
         Ok(())
@@ -598,41 +803,35 @@ impl MuscleChain {
         fx: &mut [f64],
         fu: &mut [f64],
     ) -> ModelResult<()> {
-        let k = K;
-        let p = self.muscles.len();
-        let (n, ns) = (2 * k + p, 2 * k);
+        let p = self.params.muscles.len();
+        let (n, ns) = (2 * K + p, 2 * K);
         fx[..n * n].fill(0.0);
         fu[..n * p].fill(0.0);
-        // ∂τ/∂(θ, θ̇) (k × 2k), and ∂τ_j/∂a_i parked in row k + j of fx's
-        // activation columns until M⁻¹ is known
-        let mut dtau = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
-        let tau = self.torques::<true, K>(x, &mut dtau, |j, i, d| {
-            fx[(k + j) * n + ns + i] += d;
+        // ∂τ/∂(θ, θ̇), and ∂τ/∂a_i parked in rows K.. of fx's column 2K + i
+        // until M⁻¹ is known
+        let mut dtau = [[0.0; 2 * MAX_SEGMENTS]; MAX_SEGMENTS];
+        let tau = self.torques::<true, K>(x, &mut dtau, |i, col| {
+            for j in 0..K {
+                fx[(K + j) * n + ns + i] = col[j];
+            }
         })?;
-        // the chain's Jacobians at these torques: ∂(θ̇, θ̈)/∂(θ, θ̇) and M⁻¹
-        let mut sx = [0.0; 4 * MAX_SEGMENTS * MAX_SEGMENTS];
-        let mut su = [0.0; 2 * MAX_SEGMENTS * MAX_SEGMENTS];
-        self.skeleton
-            .jacobians(&x[..ns], &tau[..k], &mut sx[..ns * ns], &mut su[..ns * k])?;
-        let minv = &su[k * k..2 * k * k];
-        for r in 0..ns {
-            fx[r * n..r * n + ns].copy_from_slice(&sx[r * ns..(r + 1) * ns]);
-        }
-        for row in 0..k {
+        // the chain's ∂(θ̇, θ̈)/∂(θ, θ̇) at these torques, and M⁻¹ = ∂θ̈/∂τ
+        let minv = self.skeleton.state_jacobian(&x[..ns], &tau[..K], fx, n)?;
+        for row in 0..K {
+            let m = &minv[row * K..(row + 1) * K];
+            let out = &mut fx[(K + row) * n..(K + row) * n + ns];
             for c in 0..ns {
-                fx[(k + row) * n + c] += (0..k)
-                    .map(|j| minv[row * k + j] * dtau[j * ns + c])
-                    .sum::<f64>();
+                out[c] += (0..K).map(|j| m[j] * dtau[j][c]).sum::<f64>();
             }
         }
         // ∂θ̈/∂a_i = M⁻¹ ∂τ/∂a_i
         for i in 0..p {
             let mut g = [0.0; MAX_SEGMENTS];
-            for j in 0..k {
-                g[j] = fx[(k + j) * n + ns + i];
+            for j in 0..K {
+                g[j] = fx[(K + j) * n + ns + i];
             }
-            for row in 0..k {
-                fx[(k + row) * n + ns + i] = (0..k).map(|j| minv[row * k + j] * g[j]).sum();
+            for row in 0..K {
+                fx[(K + row) * n + ns + i] = (0..K).map(|j| minv[row * K + j] * g[j]).sum();
             }
             let (_, d_a, d_u) = self.activation(x[ns + i], u[i]);
             fx[(ns + i) * n + ns + i] = d_a;

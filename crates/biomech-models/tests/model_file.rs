@@ -172,6 +172,42 @@ fn malformed_files_name_the_field() {
             r#""joint_range": [[0.0, 3.0]], "t_act": -1,"#,
             "t_act",
         ),
+        (
+            r#""a": -0.019"#,
+            r#""a": -0.019, "polynomial": [0.01]"#,
+            "muscle 1 (\"extensor\"): the moment arm at joint 0 gives both",
+        ),
+        (r#""a": -0.019"#, r#""b": -0.019"#, "needs \"a\""),
+        (
+            r#""a": -0.019"#,
+            r#""polynomial": [-0.02, 0, 0, 0, 0, 0, 1e-4]"#,
+            "got 7",
+        ),
+        (
+            r#""a": -0.019"#,
+            r#""polynomial": []"#,
+            "a polynomial needs 1 to 6",
+        ),
+        (
+            r#""length_at_min": 0.8, "length_at_max": 1.25"#,
+            r#""length_at_min": 0.8"#,
+            "give either length_at_min and length_at_max",
+        ),
+        (
+            r#""length_at_min": 0.8, "length_at_max": 1.25"#,
+            r#""length_at_min": 0.8, "length_at_max": 1.25, "length_at_zero": 0.3"#,
+            "give either",
+        ),
+        (
+            r#""length_at_min": 0.8, "length_at_max": 1.25"#,
+            r#""optimal_fiber_length": 0.0, "tendon_slack_length": 0.1, "length_at_zero": 0.3"#,
+            "muscle.optimal_fiber_length: muscle 1 (\"extensor\")",
+        ),
+        (
+            r#""length_at_min": 0.8, "length_at_max": 1.25"#,
+            r#""optimal_fiber_length": 0.1, "tendon_slack_length": 0.3, "length_at_zero": 0.3"#,
+            "muscle.length_at_min",
+        ),
     ];
     for (from, to, what) in cases {
         assert!(
@@ -186,4 +222,45 @@ fn malformed_files_name_the_field() {
     }
     let e = load(models_dir().join("missing.json")).unwrap_err();
     assert!(e.to_string().contains("missing.json"), "{e}");
+}
+
+/// Polynomial moment arms and a muscle given by its tendon geometry load
+/// into the model built from the same numbers by hand.
+#[test]
+fn polynomial_arms_and_tendon_geometry_load() {
+    use biomech_models::muscle_chain::{Arm, MuscleChain, TendonGeometry};
+    let text = ELBOW
+        .replacen(
+            r#""a": 0.03, "b": -0.011, "c": 1.9"#,
+            r#""polynomial": [0.02, 0.008, -0.002]"#,
+            1,
+        )
+        .replacen(
+            r#""length_at_min": 0.8, "length_at_max": 1.25"#,
+            r#""optimal_fiber_length": 0.12, "tendon_slack_length": 0.15, "length_at_zero": 0.2"#,
+            1,
+        );
+    let file = ModelFile::from_json(&text).unwrap();
+    let params = file.muscle_chain().unwrap();
+    let flexor = &params.muscles[0];
+    assert_eq!(
+        flexor.moment_arms,
+        vec![(0, Arm::Polynomial(vec![0.02, 0.008, -0.002]))]
+    );
+    let extensor = &params.muscles[1];
+    let expect = TendonGeometry {
+        optimal_fiber_length: 0.12,
+        tendon_slack_length: 0.15,
+        length_at_zero: 0.2,
+    }
+    .range(&extensor.moment_arms, &[(0.0, 3.0)]);
+    // L_MT = 0.2 + 0.019 θ: (0.2 − 0.15) / 0.12 at 0, (0.257 − 0.15) / 0.12 at 3
+    assert!((expect.0 - 0.05 / 0.12).abs() < 1e-12);
+    assert!((expect.1 - 0.107 / 0.12).abs() < 1e-12);
+    assert_eq!((extensor.length_at_min, extensor.length_at_max), expect);
+    let model = MuscleChain::new(params).unwrap();
+    // the extensor's normalised length follows its geometry at any angle
+    let l = model.lengths(&[1.7]);
+    assert!((l[1] - (0.2 + 0.019 * 1.7 - 0.15) / 0.12).abs() < 1e-12);
+    check_jacobians(&model, &[1.1, 0.4, 0.3, 0.6], &[0.8, 0.1], 1e-5, 1e-5);
 }

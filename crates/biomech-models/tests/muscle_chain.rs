@@ -2,12 +2,15 @@
 //! the hand-written `MuscleArm` to 1e-12 (dynamics and Jacobians) at random
 //! states and controls; random chains of 1–3 segments with random muscle
 //! layouts, with the paper's or De Groote's curves, have exact Jacobians
-//! (fourth-order finite differences); bad muscles are named.
+//! (fourth-order finite differences), with cosine and polynomial moment
+//! arms; bad muscles are named.
 
 mod common;
 
 use biomech_models::chain::{ChainParams, Segment};
-use biomech_models::muscle_chain::{Curves, MuscleChain, MuscleChainParams, MuscleSpec};
+use biomech_models::muscle_chain::{
+    Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, TendonGeometry, MAX_POLYNOMIAL,
+};
 use biomech_models::{
     ArmParams, DeGrooteCurves, MomentArm, MuscleArm, MuscleParams, TensionParams,
 };
@@ -91,10 +94,22 @@ fn random_model(rng: &mut Rng, k: usize, p: usize, curves: Curves) -> MuscleChai
             let moment_arms = joints
                 .into_iter()
                 .map(|j| {
-                    let arm = MomentArm {
-                        a: sign * rng.uniform(0.015, 0.04),
-                        b: sign * rng.uniform(-0.01, 0.01),
-                        c: rng.uniform(0.0, 2.0),
+                    let a = sign * rng.uniform(0.015, 0.04);
+                    let arm = if rng.uniform(0.0, 1.0) < 0.3 {
+                        // a polynomial of degree 1–5 whose terms past the
+                        // constant stay below 4 mm each over [0, 2.5] rad
+                        let degree = 1 + (rng.next_u64() % 5) as usize;
+                        let mut p = vec![a];
+                        for q in 1..=degree {
+                            p.push(rng.uniform(-1.0, 1.0) * 0.004 / 2.5f64.powi(q as i32));
+                        }
+                        Arm::Polynomial(p)
+                    } else {
+                        Arm::Cosine(MomentArm {
+                            a,
+                            b: sign * rng.uniform(-0.01, 0.01),
+                            c: rng.uniform(0.0, 2.0),
+                        })
                     };
                     (j, arm)
                 })
@@ -205,12 +220,20 @@ fn bad_muscles_are_named() {
             "muscle.length_at_min",
         ),
         (
-            edit(&|p| p.muscles[5].moment_arms[0].1.a = f64::NAN),
+            edit(&|p| p.muscles[5].moment_arms[0].1 = Arm::Polynomial(vec![0.01, f64::NAN])),
             "not finite",
         ),
         (edit(&|p| p.t_deact = 0.0), "t_deact"),
         (
-            edit(&|p| p.muscles[0].moment_arms = vec![(1, MomentArm::constant(0.0))]),
+            edit(&|p| p.muscles[2].moment_arms[0].1 = Arm::Polynomial(vec![])),
+            "muscle 2 (\"SF\"): the moment arm at joint 0 a polynomial needs 1 to 6",
+        ),
+        (
+            edit(&|p| p.muscles[2].moment_arms[0].1 = Arm::Polynomial(vec![0.01; 7])),
+            "got 7",
+        ),
+        (
+            edit(&|p| p.muscles[0].moment_arms = vec![(1, MomentArm::constant(0.0).into())]),
             "cannot be mapped",
         ),
     ];
@@ -252,4 +275,100 @@ fn the_papers_reach_solves_the_same_with_the_arm_as_data() {
         b.cost
     );
     close(&a.controls, &b.controls, "controls");
+}
+
+/// An arm's slope is the derivative of its value and its value the
+/// derivative of its excursion (central differences), excursion(0) = 0,
+/// for both forms; a polynomial's value is the sum of its terms.
+#[test]
+fn moment_arm_forms_are_consistent() {
+    let arms = [
+        Arm::Cosine(MomentArm {
+            a: 0.03,
+            b: -0.011,
+            c: 1.9,
+        }),
+        Arm::Cosine(MomentArm::constant(-0.02)),
+        Arm::Polynomial(vec![0.02]),
+        Arm::Polynomial(vec![0.02, 0.01, -0.004, 0.0007, 0.0002, -0.00003]),
+    ];
+    assert_eq!(MAX_POLYNOMIAL, 6);
+    let h = 1e-5;
+    for arm in &arms {
+        assert_eq!(arm.excursion(0.0), 0.0);
+        for theta in [-0.7, 0.0, 0.4, 1.3, 2.4] {
+            let slope = (arm.value(theta + h) - arm.value(theta - h)) / (2.0 * h);
+            let value = (arm.excursion(theta + h) - arm.excursion(theta - h)) / (2.0 * h);
+            assert!((slope - arm.slope(theta)).abs() < 1e-9, "{arm:?} {theta}");
+            assert!((value - arm.value(theta)).abs() < 1e-9, "{arm:?} {theta}");
+        }
+    }
+    let p = [0.02, 0.01, -0.004, 0.0007, 0.0002, -0.00003];
+    let direct: f64 = p
+        .iter()
+        .enumerate()
+        .map(|(q, c)| c * 1.3f64.powi(q as i32))
+        .sum();
+    assert!((Arm::Polynomial(p.to_vec()).value(1.3) - direct).abs() < 1e-15);
+}
+
+/// A muscle whose arms are polynomials equal to a cosine arm's constant and
+/// linear parts is the model with those arms (the polynomial path and the
+/// cosine path agree); and the tendon geometry maps onto the same lengths
+/// as the range it gives.
+#[test]
+fn polynomial_arms_and_tendon_geometry_are_the_same_model() {
+    let mut cosine = MuscleChainParams::from_paper(&ArmParams::default(), &MuscleParams::default());
+    // constant arms in both forms
+    for m in cosine.muscles.iter_mut() {
+        for (_, arm) in m.moment_arms.iter_mut() {
+            let a = arm.value(0.8);
+            *arm = MomentArm::constant(a).into();
+        }
+    }
+    let mut poly = cosine.clone();
+    for m in poly.muscles.iter_mut() {
+        for (_, arm) in m.moment_arms.iter_mut() {
+            *arm = Arm::Polynomial(vec![arm.value(0.0), 0.0, 0.0]);
+        }
+    }
+    let (a, b) = (
+        MuscleChain::new(cosine).unwrap(),
+        MuscleChain::new(poly).unwrap(),
+    );
+    let mut x = [0.0; 10];
+    x[..4].copy_from_slice(&[0.4, 1.1, 0.3, -0.2]);
+    x[4..].copy_from_slice(&[0.1, 0.2, 0.3, 0.1, 0.05, 0.2]);
+    let u = [0.6; 6];
+    let (mut fa, mut fb) = ([0.0; 10], [0.0; 10]);
+    a.derivative(&x, &u, &mut fa).unwrap();
+    b.derivative(&x, &u, &mut fb).unwrap();
+    close(&fa, &fb, "derivative");
+    let (mut ja, mut jb, mut ua, mut ub) = ([0.0; 100], [0.0; 100], [0.0; 60], [0.0; 60]);
+    a.jacobians(&x, &u, &mut ja, &mut ua).unwrap();
+    b.jacobians(&x, &u, &mut jb, &mut ub).unwrap();
+    close(&ja, &jb, "fx");
+    close(&ua, &ub, "fu");
+
+    // a 2 cm flexor over [0, 2.5] rad: L_MT from 0.31 m to 0.26 m
+    let g = TendonGeometry {
+        optimal_fiber_length: 0.1,
+        tendon_slack_length: 0.2,
+        length_at_zero: 0.31,
+    };
+    let arms = [(0, Arm::Polynomial(vec![0.015, 0.004]))];
+    let (lo, hi) = g.range(&arms, &[(0.0, 2.5)]);
+    let exc = 0.015 * 2.5 + 0.002 * 2.5 * 2.5;
+    assert!((lo - 1.1).abs() < 1e-12);
+    assert!((hi - (0.31 - exc - 0.2) / 0.1).abs() < 1e-12);
+    assert!(g.validate().is_ok());
+    let bad = TendonGeometry {
+        optimal_fiber_length: 0.0,
+        ..g
+    };
+    assert!(bad
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("optimal_fiber_length"));
 }
