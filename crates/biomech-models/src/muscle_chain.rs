@@ -681,27 +681,32 @@ impl MuscleChain {
             let (mut a, mut l, mut v) = ([0.0; LANES], [1.0; LANES], [0.0; LANES]);
             let mut r = [[0.0; K]; LANES];
             let mut slope = [[0.0; K]; LANES];
+            let mut exc = [0.0; LANES];
             for lane in 0..LANES {
-                let (mut exc, mut vel) = (0.0, 0.0);
                 for j in 0..K {
                     let p = &chunk.terms[lane][j];
                     let (s, co) = match trig.get(p.slot) {
                         Some(t) => *t,
                         None => (p.c * x[j]).sin_cos(),
                     };
-                    let (mut rv, mut sl) = (p.a + p.b * co, p.dr * s);
-                    exc += p.ea * x[j] + p.eb * s;
-                    if let Some(poly) = &chunk.poly {
-                        let (pr, ps, pe) = poly[lane][j].eval(x[j]);
-                        rv += pr;
-                        sl += ps;
-                        exc += pe;
-                    }
-                    r[lane][j] = rv;
-                    slope[lane][j] = sl;
-                    vel += rv * x[K + j];
+                    r[lane][j] = p.a + p.b * co;
+                    slope[lane][j] = p.dr * s;
+                    exc[lane] += p.ea * x[j] + p.eb * s;
                 }
-                l[lane] = chunk.offset[lane] + chunk.k[lane] * exc;
+            }
+            if let Some(poly) = &chunk.poly {
+                for lane in 0..LANES {
+                    for j in 0..K {
+                        let (pr, ps, pe) = poly[lane][j].eval(x[j]);
+                        r[lane][j] += pr;
+                        slope[lane][j] += ps;
+                        exc[lane] += pe;
+                    }
+                }
+            }
+            for lane in 0..LANES {
+                let vel: f64 = (0..K).map(|j| r[lane][j] * x[K + j]).sum();
+                l[lane] = chunk.offset[lane] + chunk.k[lane] * exc[lane];
                 v[lane] = chunk.k[lane] * vel;
                 if lane < chunk.len {
                     a[lane] = x[2 * K + chunk.first + lane];
@@ -723,7 +728,7 @@ impl MuscleChain {
                 }
                 other => other,
             })?;
-            for lane in 0..chunk.len {
+            for lane in 0..LANES {
                 let force = chunk.f0[lane] * t.t[lane];
                 for j in 0..K {
                     tau[j] += r[lane][j] * force;
@@ -747,7 +752,9 @@ impl MuscleChain {
                         dtau[j][j] += slope[lane][j] * force;
                         col[j] = rv * df_a;
                     }
-                    da(chunk.first + lane, &col);
+                    if lane < chunk.len {
+                        da(chunk.first + lane, &col);
+                    }
                 }
             }
         }
