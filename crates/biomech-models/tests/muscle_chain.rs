@@ -243,9 +243,9 @@ fn bad_muscles_are_named() {
     }
 }
 
-/// The same reach (Table 1's muscle-arm row with default options) solved
-/// with the arm as data and with the hand-written arm: the same iterations,
-/// status and cost.
+/// The same reach (Table 1's muscle-arm row: every method, default options)
+/// solved with the arm as data and with the hand-written arm: the same
+/// iterations, status and cost for each.
 #[test]
 fn the_papers_reach_solves_the_same_with_the_arm_as_data() {
     use biomech_models::MuscleArmReach;
@@ -263,18 +263,32 @@ fn the_papers_reach_solves_the_same_with_the_arm_as_data() {
     .with_bounds(paper.bounds.clone().unwrap())
     .unwrap();
     let u0 = setup.initial_controls();
-    let (a, b) = (
-        solve(&problem, Some(&u0), &Options::default()).unwrap(),
-        solve(&paper, Some(&u0), &Options::default()).unwrap(),
-    );
-    assert_eq!((a.iterations, a.status), (b.iterations, b.status));
-    assert!(
-        (a.cost - b.cost).abs() <= 1e-9 * b.cost,
-        "{} vs {}",
-        a.cost,
-        b.cost
-    );
-    close(&a.controls, &b.controls, "controls");
+    // Table 1's row: every method of the comparison, default options
+    for method in ilqr_core::Method::DETERMINISTIC {
+        let options = Options {
+            method,
+            ..Options::default()
+        };
+        let (a, b) = (
+            solve(&problem, Some(&u0), &options).unwrap(),
+            solve(&paper, Some(&u0), &options).unwrap(),
+        );
+        let name = method.name();
+        assert_eq!(
+            (a.iterations, a.status),
+            (b.iterations, b.status),
+            "{name}"
+        );
+        assert!(
+            (a.cost - b.cost).abs() <= 1e-9 * b.cost,
+            "{name}: {} vs {}",
+            a.cost,
+            b.cost
+        );
+        if method == ilqr_core::Method::Ilqr {
+            close(&a.controls, &b.controls, "controls");
+        }
+    }
 }
 
 /// An arm's slope is the derivative of its value and its value the
