@@ -1,6 +1,7 @@
 //! Reaches with models from data: the paper's arm file with a joint-angle
 //! target is the paper's muscle-arm reach (same iterations and cost as
-//! `MuscleArmReach`); the hand-target cost has exact derivatives (against
+//! `MuscleArmReach`), and without its muscles the torque-arm reach; the
+//! hand-target cost has exact derivatives (against
 //! central differences, Hessian included); the 3-segment arm brings its
 //! hand to a point.
 
@@ -29,6 +30,44 @@ fn the_paper_arm_file_with_an_angle_target_is_the_papers_reach() {
         solve(
             &MuscleArmReach::default().problem().unwrap(),
             Some(&MuscleArmReach::default().initial_controls()),
+            &Options::default(),
+        )
+        .unwrap(),
+    );
+    assert_eq!((a.iterations, a.status), (b.iterations, b.status));
+    assert!(
+        (a.cost - b.cost).abs() <= 1e-12 * b.cost,
+        "{} vs {}",
+        a.cost,
+        b.cost
+    );
+}
+
+/// The paper arm's skeleton without its muscles, torque-driven, with an
+/// angle target is the paper's torque-arm reach.
+#[test]
+fn the_paper_arm_file_without_muscles_is_the_torque_arm_reach() {
+    use biomech_models::{ModelFile, TorqueArmReach};
+    let mut file = ModelFile::from_path(models_dir().join("paper_arm.json")).unwrap();
+    file.muscles.clear();
+    (file.specific_tension, file.curves, file.tension) = (None, None, None);
+    (file.max_velocity, file.t_act, file.t_deact) = (None, None, None);
+    let setup = ChainReach::new(
+        file.build().unwrap(),
+        vec![0.2, 0.5],
+        Target::Angles(vec![1.0, 1.5]),
+    );
+    let torque = TorqueArmReach::default();
+    let (a, b) = (
+        solve(
+            &setup.problem().unwrap(),
+            Some(&setup.initial_controls()),
+            &Options::default(),
+        )
+        .unwrap(),
+        solve(
+            &torque.problem().unwrap(),
+            Some(&torque.initial_controls()),
             &Options::default(),
         )
         .unwrap(),
