@@ -84,6 +84,15 @@ def test_a_torque_driven_chain_from_a_dict() -> None:
         (lambda d: d["muscles"][0].update(pcsa=-3.0), "muscle 0"),
         (lambda d: d["joint_range"][0].reverse(), "joint_range"),
         (lambda d: d["muscles"][0].update(tendon=1.0), "unknown field `tendon`"),
+        (
+            lambda d: d["muscles"][1]["moment_arms"][0].update(polynomial=[0.01]),
+            "gives both",
+        ),
+        (
+            lambda d: d["muscles"][1]["moment_arms"][0].update(a=None, polynomial=[0.01] * 7),
+            "got 7",
+        ),
+        (lambda d: d["muscles"][1].pop("length_at_max"), "give either length_at_min"),
     ],
 )
 def test_malformed_models_name_the_field(edit, what) -> None:  # type: ignore[no-untyped-def]
@@ -109,3 +118,49 @@ def test_the_docstring_examples_run() -> None:
 
     result = doctest.testmod(ilqr.models)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_polynomial_arms_and_tendon_geometry_from_a_dict() -> None:
+    """A constant arm written as a polynomial, and lengths written as the tendon
+    geometry that maps onto the same normalised lengths, are the same model: the
+    same solve."""
+    d = json.loads((MODELS / "elbow.json").read_text())
+    extensor = d["muscles"][1]
+    assert extensor["moment_arms"][0] == {"joint": 0, "a": -0.019}
+    # L_MT(θ) = 0.2 + 0.019 θ; (L_MT − 0.1) / L0 is 0.8 at θ = 0 with L0 = 0.125
+    lo, hi = extensor["length_at_min"], extensor["length_at_max"]
+    assert (lo, d["joint_range"][0][0]) == (0.8, 0.0)
+    optimal = 0.1 / lo
+    span = d["joint_range"][0][1]
+    variant = json.loads(json.dumps(d))
+    variant["muscles"][1] = {
+        "name": "extensor",
+        "moment_arms": [{"joint": 0, "polynomial": [-0.019, 0.0]}],
+        "max_force": extensor["max_force"],
+        "optimal_fiber_length": optimal,
+        "tendon_slack_length": 0.1,
+        "length_at_zero": 0.2,
+    }
+    # the same lengths at the range's upper end need the same excursion slope
+    hi_variant = (0.2 + 0.019 * span - 0.1) / optimal
+    variant_range = json.loads(json.dumps(d))
+    variant_range["muscles"][1]["length_at_max"] = hi_variant
+    results = []
+    for model in (ilqr.models.from_dict(variant), ilqr.models.from_dict(variant_range)):
+        p = ilqr.Problem(
+            model,
+            ilqr.QuadraticCost(
+                Q=np.zeros(4), R=np.full(2, 1e-4), Qf=[1.0, 0, 0, 0], x_target=[1.5, 0, 0, 0]
+            ),
+            x0=[0.5, 0.0, 0.0, 0.0],
+            horizon=50,
+            dt=0.01,
+            bounds=(0.0, 1.0),
+            initial_control=0.1,
+        )
+        results.append(ilqr.solve(p))
+    assert hi != pytest.approx(hi_variant)  # the geometry is not the file's range
+    a, b = results
+    assert a.success and abs(a.x[-1, 0] - 1.5) < 0.05
+    assert (a.nit, a.status) == (b.nit, b.status)
+    np.testing.assert_allclose(a.u, b.u, rtol=0, atol=1e-9)
