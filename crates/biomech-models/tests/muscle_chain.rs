@@ -274,11 +274,7 @@ fn the_papers_reach_solves_the_same_with_the_arm_as_data() {
             solve(&paper, Some(&u0), &options).unwrap(),
         );
         let name = method.name();
-        assert_eq!(
-            (a.iterations, a.status),
-            (b.iterations, b.status),
-            "{name}"
-        );
+        assert_eq!((a.iterations, a.status), (b.iterations, b.status), "{name}");
         assert!(
             (a.cost - b.cost).abs() <= 1e-9 * b.cost,
             "{name}: {} vs {}",

@@ -30,7 +30,9 @@ mod common;
 
 use biomech_models::chain::{ChainParams, Segment};
 use biomech_models::model_file::{Model, ModelFile};
-use biomech_models::muscle_chain::{Curves, MuscleChain, MuscleChainParams, MuscleSpec};
+use biomech_models::muscle_chain::{
+    Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, MAX_POLYNOMIAL,
+};
 use biomech_models::{ArmParams, DeGrooteCurves, MomentArm, MuscleParams, TensionParams};
 use common::Rng;
 use ilqr_core::ContinuousDynamics;
@@ -53,15 +55,30 @@ const JACOBIAN_TOL: f64 = 1e-10;
 enum ArmForm {
     /// `r(θ) = a + b cos(c θ)` (`c = 0`: the constant `a + b`).
     Cosine { a: f64, b: f64, c: f64 },
+    /// `r(θ) = Σ_q p_q θ^q` over the first `len` coefficients.
+    Polynomial {
+        p: [f64; MAX_POLYNOMIAL],
+        len: usize,
+    },
 }
 
 impl ArmForm {
     /// The form of one of the library's moment arms.
-    fn of(r: &MomentArm) -> Self {
-        ArmForm::Cosine {
-            a: r.a,
-            b: r.b,
-            c: r.c,
+    fn of(r: &Arm) -> Self {
+        match r {
+            Arm::Cosine(r) => ArmForm::Cosine {
+                a: r.a,
+                b: r.b,
+                c: r.c,
+            },
+            Arm::Polynomial(coefficients) => {
+                let mut p = [0.0; MAX_POLYNOMIAL];
+                p[..coefficients.len()].copy_from_slice(coefficients);
+                ArmForm::Polynomial {
+                    p,
+                    len: coefficients.len(),
+                }
+            }
         }
     }
 }
@@ -76,6 +93,17 @@ fn moment_arm<D: Scalar>(form: &ArmForm, theta: D) -> (D, D) {
                 let ct = theta * c;
                 (ct.cos() * b + a, theta * a + ct.sin() * (b / c))
             }
+        }
+        ArmForm::Polynomial { p, len } => {
+            // term by term, powers by repeated multiplication (not Horner,
+            // as the library evaluates them)
+            let (mut r, mut e, mut power) = (D::from(0.0), D::from(0.0), D::from(1.0));
+            for (q, coefficient) in p[..len].iter().enumerate() {
+                r += power * *coefficient;
+                power *= theta;
+                e += power * (*coefficient / (q + 1) as f64);
+            }
+            (r, e)
         }
     }
 }
@@ -602,7 +630,7 @@ fn random_model(rng: &mut Rng, k: usize, p: usize, curves: Curves) -> MuscleChai
             // mixed signs: redraw until the excursion's span is at least
             // 1/1.6 of its variation over the ranges (lengths stay sane)
             let moment_arms = loop {
-                let arms: Vec<(usize, MomentArm)> = joints
+                let arms: Vec<(usize, Arm)> = joints
                     .iter()
                     .enumerate()
                     .map(|(n, &j)| {
@@ -612,10 +640,23 @@ fn random_model(rng: &mut Rng, k: usize, p: usize, curves: Curves) -> MuscleChai
                         } else {
                             rng.uniform(0.3, 2.0)
                         };
-                        let arm = MomentArm {
-                            a: s * rng.uniform(0.015, 0.04),
-                            b: s * rng.uniform(-0.01, 0.01),
-                            c,
+                        let a = s * rng.uniform(0.015, 0.04);
+                        let arm = if rng.uniform(0.0, 1.0) < 0.3 {
+                            // degree 1–5, each term past the constant
+                            // below 4 mm over the joint's range
+                            let degree = 1 + (rng.next_u64() % 5) as usize;
+                            let reach = lo[j].abs().max(hi[j].abs()).max(1.0);
+                            let mut p = vec![a];
+                            for q in 1..=degree {
+                                p.push(rng.uniform(-1.0, 1.0) * 0.004 / reach.powi(q as i32));
+                            }
+                            Arm::Polynomial(p)
+                        } else {
+                            Arm::Cosine(MomentArm {
+                                a,
+                                b: s * rng.uniform(-0.01, 0.01),
+                                c,
+                            })
                         };
                         (j, arm)
                     })
@@ -786,8 +827,10 @@ fn the_check_catches_a_slightly_different_model() {
         "{value:e} {jac:e}"
     );
     let mut bad = Generic::new(model.params());
-    let ArmForm::Cosine { a, .. } = &mut bad.muscles[0].arms[0].1;
-    *a *= 1.0 + 1e-6;
+    match &mut bad.muscles[0].arms[0].1 {
+        ArmForm::Cosine { a, .. } => *a *= 1.0 + 1e-6,
+        ArmForm::Polynomial { p, .. } => p[0] *= 1.0 + 1e-6,
+    }
     let (value, jac) = errors(&model, &bad, &x, &u);
     assert!(
         value > 1e3 * VALUE_TOL && jac > 10.0 * JACOBIAN_TOL,
