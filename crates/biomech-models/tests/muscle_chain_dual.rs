@@ -4,8 +4,9 @@
 //! `num_dual::DualNum`: its values must equal `MuscleChain::derivative` to
 //! rounding (so that it is the same model) and its dual-number Jacobians
 //! the library's hand-derived ones, for seeded random chains of 1–3
-//! segments with random muscle layouts and both curve families, for the
-//! paper's arm as data and for the three shipped model files.
+//! segments with random muscle layouts (cosine and polynomial moment arms)
+//! and both curve families, for the paper's arm as data and for the three
+//! shipped model files.
 //!
 //! The implementation shares no code with the library: the rigid-body part
 //! is derived from the segments' centre-of-mass kinematics (Kane's
