@@ -98,6 +98,101 @@ pub struct HandCost {
 }
 
 impl HandCost {
+    /// The cost `½ w_h |p(θ(T)) − p*|² + ½ w_v |θ̇(T)|²` terminal,
+    /// `dt ½ r |u|²` running, of a chain of segments of `lengths` (1 to
+    /// [`MAX_SEGMENTS`](crate::chain::MAX_SEGMENTS), proximal first, each
+    /// positive) in states of dimension `state_dim` (θ, θ̇ first, then
+    /// anything else, e.g. activations: at least `2 · lengths.len()`).
+    ///
+    /// `target` must be finite, `hand_weight`, `r` and `dt` positive and
+    /// finite, `terminal_velocity_weight` non-negative and finite; an error
+    /// names the argument.
+    ///
+    /// ```
+    /// use biomech_models::reach::HandCost;
+    /// use ilqr_core::Cost;
+    /// let cost = HandCost::new(vec![0.3, 0.33], [0.3, 0.33], 100.0, 0.0, 1e-4, 0.01, 4)?;
+    /// // θ = (0, π/2): the hand at (0.3, 0.33), on the target
+    /// assert!(cost.terminal(&[0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0])? < 1e-20);
+    /// assert!(HandCost::new(vec![0.3, 0.33], [0.3, 0.33], 100.0, 0.0, 1e-4, 0.01, 3).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(
+        lengths: Vec<f64>,
+        target: [f64; 2],
+        hand_weight: f64,
+        terminal_velocity_weight: f64,
+        r: f64,
+        dt: f64,
+        state_dim: usize,
+    ) -> Result<Self, BiomechError> {
+        let k = lengths.len();
+        if k == 0 || k > crate::chain::MAX_SEGMENTS {
+            return Err(BiomechError::InvalidParameter {
+                what: "lengths",
+                reason: format!(
+                    "a chain has 1 to {} segments, got {k}",
+                    crate::chain::MAX_SEGMENTS
+                ),
+            });
+        }
+        for &l in &lengths {
+            crate::error::positive("lengths", l)?;
+        }
+        finite("target", &target)?;
+        crate::error::positive("hand_weight", hand_weight)?;
+        non_negative("terminal_velocity_weight", terminal_velocity_weight)?;
+        crate::error::positive("r", r)?;
+        crate::error::positive("dt", dt)?;
+        if state_dim < 2 * k {
+            return Err(BiomechError::InvalidParameter {
+                what: "state_dim",
+                reason: format!(
+                    "must be at least {} (the angles and velocities of {k} joints), got {state_dim}",
+                    2 * k
+                ),
+            });
+        }
+        Ok(Self {
+            lengths,
+            target,
+            hand_weight,
+            velocity_weight: terminal_velocity_weight,
+            r,
+            dt,
+            n: state_dim,
+        })
+    }
+
+    /// The segment lengths (m), proximal first.
+    pub fn lengths(&self) -> &[f64] {
+        &self.lengths
+    }
+    /// The hand target p* (m).
+    pub fn target(&self) -> [f64; 2] {
+        self.target
+    }
+    /// The weight `w_h` of the hand term.
+    pub fn hand_weight(&self) -> f64 {
+        self.hand_weight
+    }
+    /// The terminal weight `w_v` on the joint velocities.
+    pub fn terminal_velocity_weight(&self) -> f64 {
+        self.velocity_weight
+    }
+    /// The control weight `r`.
+    pub fn r(&self) -> f64 {
+        self.r
+    }
+    /// The time step weighting the running cost.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// The state dimension.
+    pub fn state_dim(&self) -> usize {
+        self.n
+    }
+
     /// The hand position and the absolute segment angles at joint angles θ.
     fn hand(&self, theta: &[f64]) -> ([f64; 2], [f64; crate::chain::MAX_SEGMENTS]) {
         let mut phi = [0.0; crate::chain::MAX_SEGMENTS];
@@ -287,15 +382,15 @@ impl ChainReach {
                         c.params().chain.segments.iter().map(|s| s.length).collect()
                     }
                 };
-                ReachCost::Hand(HandCost {
+                ReachCost::Hand(HandCost::new(
                     lengths,
-                    target: *p,
-                    hand_weight: self.hand_weight,
-                    velocity_weight: self.terminal_velocity_weight,
-                    r: self.r,
-                    dt: self.dt,
+                    *p,
+                    self.hand_weight,
+                    self.terminal_velocity_weight,
+                    self.r,
+                    self.dt,
                     n,
-                })
+                )?)
             }
         };
         let mut x0 = vec![0.0; n];

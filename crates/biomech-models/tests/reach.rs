@@ -163,3 +163,66 @@ fn bad_reaches_are_named() {
         assert!(e.to_string().contains(what), "{what}: {e}");
     }
 }
+
+#[test]
+fn hand_costs_are_validated_and_built_as_the_reach_builds_them() {
+    use biomech_models::reach::HandCost;
+    let ok = |lengths: Vec<f64>, n| HandCost::new(lengths, [0.1, 0.4], 100.0, 0.3, 1e-4, 0.01, n);
+    assert!(ok(vec![0.3], 2).is_ok());
+    assert!(ok(vec![0.3, 0.33, 0.18], 14).is_ok());
+    for (cost, what) in [
+        (ok(vec![], 4), "lengths"),
+        (ok(vec![0.1; 4], 8), "lengths"),
+        (ok(vec![0.3, -0.33], 4), "lengths"),
+        (ok(vec![0.3, f64::NAN], 4), "lengths"),
+        (ok(vec![0.3, 0.33], 3), "state_dim"),
+        (
+            HandCost::new(vec![0.3], [f64::INFINITY, 0.0], 100.0, 0.0, 1e-4, 0.01, 2),
+            "target",
+        ),
+        (
+            HandCost::new(vec![0.3], [0.0, 0.0], 0.0, 0.0, 1e-4, 0.01, 2),
+            "hand_weight",
+        ),
+        (
+            HandCost::new(vec![0.3], [0.0, 0.0], 1.0, -1.0, 1e-4, 0.01, 2),
+            "terminal_velocity_weight",
+        ),
+        (
+            HandCost::new(vec![0.3], [0.0, 0.0], 1.0, 0.0, f64::NAN, 0.01, 2),
+            "r",
+        ),
+        (
+            HandCost::new(vec![0.3], [0.0, 0.0], 1.0, 0.0, 1e-4, 0.0, 2),
+            "dt",
+        ),
+    ] {
+        let e = cost.unwrap_err().to_string();
+        assert!(e.starts_with(what), "{what}: {e}");
+    }
+    // the reach's cost is the one HandCost::new gives, with the same values
+    let model = load(models_dir().join("paper_arm.json")).unwrap();
+    let setup = ChainReach {
+        terminal_velocity_weight: 0.3,
+        ..ChainReach::new(model, vec![0.2, 0.5], Target::Hand([0.1, 0.4]))
+    };
+    let problem = setup.problem().unwrap();
+    let ReachCost::Hand(cost) = &problem.cost else {
+        panic!("a hand cost")
+    };
+    assert_eq!(cost.lengths(), &[0.30, 0.33]);
+    assert_eq!(cost.target(), [0.1, 0.4]);
+    assert_eq!(
+        (
+            cost.hand_weight(),
+            cost.terminal_velocity_weight(),
+            cost.r(),
+            cost.dt()
+        ),
+        (100.0, 0.3, 1e-4, 0.01)
+    );
+    assert_eq!(cost.state_dim(), 10);
+    let rebuilt = ok(vec![0.30, 0.33], 10).unwrap();
+    let x: Vec<f64> = (0..10).map(|i| 0.1 * i as f64).collect();
+    assert_eq!(cost.terminal(&x).unwrap(), rebuilt.terminal(&x).unwrap());
+}
