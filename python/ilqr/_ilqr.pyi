@@ -22,6 +22,8 @@ __all__ = [
     "AdditiveNoise",
     "Noise",
     "SignalDependentNoise",
+    "chain_reach",
+    "HandCost",
     "MPC",
     "simulate_mpc",
     "simulate",
@@ -144,6 +146,35 @@ class Cost:
     def __new__(
         cls, running: Callable[[_F, _F], float], terminal: Callable[[_F], float]
     ) -> Self: ...
+
+@final
+class HandCost:
+    def __new__(
+        cls,
+        lengths: ArrayLike,
+        target: ArrayLike,
+        state_dim: int,
+        hand_weight: float | None = None,
+        terminal_velocity_weight: float | None = None,
+        r: float | None = None,
+        dt: float | None = None,
+    ) -> Self: ...
+    @property
+    def lengths(self) -> _F: ...
+    @property
+    def target(self) -> _F: ...
+    @property
+    def hand_weight(self) -> float: ...
+    @property
+    def terminal_velocity_weight(self) -> float: ...
+    @property
+    def r(self) -> float: ...
+    @property
+    def dt(self) -> float | None: ...
+    @property
+    def joints(self) -> int: ...
+    @property
+    def state_dim(self) -> int: ...
 
 @final
 class AdditiveNoise:
@@ -314,6 +345,19 @@ def simulate(
     threads: int | None = None,
 ) -> dict[str, Any]: ...
 def paper_problem(name: str) -> dict[str, Any]: ...
+def chain_reach(
+    model: ChainModel,
+    theta0: ArrayLike,
+    target: ArrayLike | None = None,
+    hand: ArrayLike | None = None,
+    dt: float | None = None,
+    horizon: int | None = None,
+    r: float | None = None,
+    hand_weight: float | None = None,
+    terminal_velocity_weight: float | None = None,
+    integrator: str | None = None,
+    initial_control: float | None = None,
+) -> dict[str, Any]: ...
 
 @final
 class MPC:

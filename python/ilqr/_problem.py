@@ -31,7 +31,8 @@ class Problem:
         ``jacobian(xs, us)`` with ``xs`` (N, n), ``us`` (N, m) returns ``A``
         (N, n, n) and ``B`` (N, n, m) for all knots in one call.
     objective
-        ``QuadraticCost`` or ``Cost``.
+        ``QuadraticCost``, ``HandCost`` (the hand-position cost of a reach, see
+        :func:`ilqr.problems.chain_reach`) or ``Cost``.
     x0
         Initial state, shape (n,).
     horizon

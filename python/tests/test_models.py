@@ -11,7 +11,8 @@ import pytest
 import ilqr
 from ilqr import _ilqr
 
-PROBLEMS = ilqr.problems.__all__
+# the paper's three (chain_reach takes a model from data: test_chain_reach.py)
+PROBLEMS = [name for name in ilqr.problems.__all__ if name != "chain_reach"]
 
 
 @pytest.mark.parametrize("name", PROBLEMS)

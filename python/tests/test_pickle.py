@@ -4,6 +4,7 @@ cluster use), giving objects that solve to bit-identical results."""
 from __future__ import annotations
 
 import copy
+import pathlib
 import pickle
 
 import numpy as np
@@ -98,7 +99,26 @@ PROBLEMS = {
     ),
 }
 PROBLEMS.update(
-    {f"problems.{name}": getattr(ilqr.problems, name) for name in ilqr.problems.__all__}
+    {
+        f"problems.{name}": getattr(ilqr.problems, name)
+        for name in ilqr.problems.__all__
+        if name != "chain_reach"  # takes a model: below
+    }
+)
+MODELS = pathlib.Path(__file__).resolve().parents[2] / "models"
+PROBLEMS.update(
+    {
+        "problems.chain_reach target": lambda: ilqr.problems.chain_reach(
+            ilqr.models.from_file(MODELS / "elbow.json"), [0.5], target=[1.5], horizon=30
+        ),
+        "problems.chain_reach hand": lambda: ilqr.problems.chain_reach(
+            ilqr.models.from_file(MODELS / "paper_arm.json"),
+            [0.2, 0.5],
+            hand=[0.1, 0.45],
+            terminal_velocity_weight=0.1,
+            horizon=30,
+        ),
+    }
 )
 
 ROUND_TRIPS = {

@@ -522,6 +522,18 @@ impl PyQuadraticCost {
         self.core.read().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// The class around a validated core cost; `dt` is the time step it
+    /// keeps (None: the problem's), the core's own running weight being
+    /// replaced by [`build`](Self::build) when they differ.
+    pub(crate) fn from_core(cost: QuadraticCost, dt: Option<f64>) -> Self {
+        Self {
+            n: cost.state_dim(),
+            m: cost.control_dim(),
+            dt,
+            core: RwLock::new(cost),
+        }
+    }
+
     /// The core cost with running weight `dt`.
     pub(crate) fn build(&self, dt: f64) -> PyResult<QuadraticCost> {
         let c = self.core();

@@ -30,6 +30,7 @@ mod convert;
 mod models;
 mod mpc;
 mod noise;
+mod reach;
 mod simulate;
 mod solve;
 mod testing;
@@ -53,6 +54,8 @@ mod _ilqr {
     use crate::mpc::{simulate_mpc, PyMpc};
     #[pymodule_export]
     use crate::noise::{PyAdditiveNoise, PyNoise, PySignalDependentNoise};
+    #[pymodule_export]
+    use crate::reach::{chain_reach, PyHandCost};
     #[pymodule_export]
     use crate::simulate::simulate;
     #[pymodule_export]

@@ -20,6 +20,7 @@ use crate::convert::{
     count, dense, fmt_shape, optional_real, real, shaped, vector, vector_or_scalar, CoreResultExt,
 };
 use crate::noise::shared_noise;
+use crate::reach::PyHandCost;
 use crate::type_name;
 
 /// The core problem every Python problem becomes.
@@ -133,11 +134,20 @@ pub(crate) fn build_problem<'py>(
         let cost = q.build(q.dt.or(dt).unwrap_or(1.0))?;
         reference_steps = cost.reference_steps();
         Box::new(cost)
+    } else if let Ok(h) = objective.cast::<PyHandCost>() {
+        let h = h.get();
+        if h.state_dim() != n {
+            return Err(PyValueError::new_err(format!(
+                "objective: the HandCost is for n = {}, but the dynamics have n = {n}",
+                h.state_dim()
+            )));
+        }
+        Box::new(h.build(h.dt.or(dt).unwrap_or(1.0))?)
     } else if let Ok(c) = objective.cast::<PyCost>() {
         Box::new(c.get().inner.clone_ref(py))
     } else {
         return Err(PyTypeError::new_err(format!(
-            "objective: expected QuadraticCost or Cost, got {}",
+            "objective: expected QuadraticCost, HandCost or Cost, got {}",
             type_name(objective)
         )));
     };
