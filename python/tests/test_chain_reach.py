@@ -8,6 +8,7 @@ import doctest
 import math
 import pathlib
 import pickle
+import re
 from typing import Any
 
 import numpy as np
@@ -276,3 +277,18 @@ def test_problem_settings_of_a_quadratic_cost_refuse_a_hand_cost() -> None:
 def test_the_docstring_example_runs() -> None:
     result = doctest.testmod(ilqr.problems)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_the_readme_example_runs(monkeypatch: pytest.MonkeyPatch) -> None:
+    root = MODELS.parent
+    blocks = re.findall(r"```python\n(.*?)```", (root / "README.md").read_text(), flags=re.S)
+    example = [b for b in blocks if "chain_reach" in b]
+    assert example, "README has no chain_reach example"
+    monkeypatch.chdir(root)  # the example's path is relative to the repository
+    namespace: dict[str, Any] = {}
+    exec(compile("import ilqr\n" + example[0], "README.md", "exec"), namespace)  # noqa: S102
+    res, reach = namespace["res"], namespace["reach"]
+    assert res.success
+    hand = hand_of(res.x[-1, :2], reach.objective.lengths)
+    assert np.linalg.norm(hand - reach.objective.target) < 0.01
+    assert repr(reach.objective).startswith("HandCost(lengths=[0.3, 0.33], target=[-0.2, 0.3], ")
