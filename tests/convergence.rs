@@ -184,3 +184,26 @@ fn muscle_arm_default_convergence() {
         plain.cost
     );
 }
+
+/// The first-step test never ends a solve: where μ cannot grow (here
+/// `mu_init = mu_min = mu_max`), the first step, whose actual reduction
+/// falls short of 0.9 of the predicted one, is taken as the line search
+/// found it (before the fix the solve stopped at once with `no_descent`
+/// and returned the initial controls; a 3-segment hand reach did so with
+/// default options, its μ driven to the maximum by an indefinite hand
+/// Hessian).
+#[test]
+fn the_first_step_test_gives_way_at_the_largest_regularisation() {
+    let m = MuscleArmReach::default();
+    let p = m.problem().unwrap();
+    let pinned = Options {
+        mu_init: 1.0,
+        mu_min: 1.0,
+        mu_max: 1.0,
+        ..Options::default()
+    };
+    let sol = solve(&p, Some(&m.initial_controls()), &pinned).unwrap();
+    assert!(sol.trace[0].accepted, "{:?}", sol.trace[0]);
+    assert!(sol.iterations > 1 && sol.status != Status::NoDescent);
+    assert!(sol.cost < 0.5 * sol.cost_history[0], "{:e}", sol.cost);
+}

@@ -130,6 +130,47 @@ fn the_hand_cost_has_exact_derivatives() {
     }
 }
 
+/// A hand target far from the start: the hand Hessian is indefinite there
+/// and drives μ to its maximum in the first iteration, where the first-step
+/// test once ended the solve with `no_descent` at the initial controls
+/// (cost 37.6). Default options now take the step and go on.
+#[test]
+fn a_far_hand_target_is_not_a_dead_end() {
+    let model = load(models_dir().join("three_segment_arm.json")).unwrap();
+    let biomech_models::Model::Muscles(chain) = &model else {
+        panic!("muscle-driven")
+    };
+    let lengths: Vec<f64> = chain
+        .params()
+        .chain
+        .segments
+        .iter()
+        .map(|s| s.length)
+        .collect();
+    let (mut phi, mut p) = (0.0f64, [0.0f64; 2]);
+    for (l, a) in lengths.iter().zip([1.0, 1.5, 0.3]) {
+        phi += a;
+        p[0] += l * phi.cos();
+        p[1] += l * phi.sin();
+    }
+    let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(p));
+    let problem = setup.problem().unwrap();
+    let sol = solve(
+        &problem,
+        Some(&setup.initial_controls()),
+        &Options::default(),
+    )
+    .unwrap();
+    assert!(sol.cost_history[0] > 30.0, "{:e}", sol.cost_history[0]);
+    assert!(
+        sol.iterations > 100,
+        "{:?} at {}",
+        sol.status,
+        sol.iterations
+    );
+    assert!(sol.cost < 1e-4, "{:?}: {:e}", sol.status, sol.cost);
+}
+
 #[test]
 fn the_three_segment_arm_brings_its_hand_to_a_point() {
     let model = load(models_dir().join("three_segment_arm.json")).unwrap();

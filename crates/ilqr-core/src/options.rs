@@ -123,7 +123,8 @@ pub struct Options {
     /// only if its actual cost reduction is at least this fraction of the
     /// predicted one; otherwise it is rejected and the iteration repeated
     /// with μ raised to `mu_min` (default 0.9; 0 accepts it as the line
-    /// search does). On a linear-quadratic problem the ratio is 1 and the
+    /// search does). Where μ cannot be raised (it is at `mu_max`) the step
+    /// is taken. On a linear-quadratic problem the ratio is 1 and the
     /// first step stays exact.
     pub first_step_ratio: f64,
     /// Line search: first step 1, multiplied by `alpha_factor` (default 0.5)

@@ -153,8 +153,14 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
         if std::mem::take(&mut self.test_first) && search.alpha.is_some() {
             let ratio = (cost - search.cost) / search.expected;
             if ratio < cx.opts.first_step_ratio {
-                let failure = (!self.reg.increase()).then_some(Status::NoDescent);
-                return Ok(Step::rejected(cost, search.expected, failure));
+                // repeat the iteration with a larger μ; at μ's maximum the
+                // test gives way and the line search's step is taken (it
+                // found a descent step: the solve must not end "no descent")
+                let reg = self.reg;
+                if self.reg.increase() {
+                    return Ok(Step::rejected(cost, search.expected, None));
+                }
+                self.reg = reg;
             }
         }
         Ok(match search.alpha {
