@@ -2,10 +2,14 @@
 //! paper's arm loaded from `models/paper_arm.json` against the hand-written
 //! `MuscleArm` on the same reach, one model evaluation and one Jacobian of
 //! each, and the 3-segment arm of `models/three_segment_arm.json` reaching
-//! (1, 1.5, 0.3) rad. Minimum and median wall time over R repeats.
+//! (1, 1.5, 0.3) rad, and both chains reaching with their hand to where
+//! those angles put it (default options but 2000 iterations, and the
+//! musculoskeletal setting `mu_init = 1, first_step_ratio = 0`). Minimum
+//! and median wall time over R repeats (at most 5 for the hand targets).
 //!
 //! `cargo run --release --example model_files [-- R]` (default R = 30)
 use biomech_models::problems::MuscleArmReach;
+use biomech_models::reach::{ChainReach, Target};
 use biomech_models::{load, Model};
 use ilqr::core::{
     Bounds, ContinuousDynamics, Cost, Dynamics, Euler, Options, Problem, QuadraticCost, Solver,
@@ -30,10 +34,20 @@ fn times(reps: usize, mut f: impl FnMut()) -> (f64, f64) {
 }
 
 fn solve_times<D: Dynamics, C: Cost>(name: &str, p: &Problem<D, C>, u0: &[f64], reps: usize) {
+    solve_times_with(name, p, u0, reps, &Options::default());
+}
+
+fn solve_times_with<D: Dynamics, C: Cost>(
+    name: &str,
+    p: &Problem<D, C>,
+    u0: &[f64],
+    reps: usize,
+    options: &Options,
+) {
     let mut solver = Solver::new(p).expect("valid problem");
-    let sol = solver.solve(Some(u0), &Options::default()).expect("solve");
+    let sol = solver.solve(Some(u0), options).expect("solve");
     let (min, med) = times(reps, || {
-        solver.solve(Some(u0), &Options::default()).expect("solve");
+        solver.solve(Some(u0), options).expect("solve");
     });
     println!(
         "| {name} | {} | {:?} | {:.6e} | {:.3} | {:.3} |",
@@ -112,6 +126,52 @@ fn main() {
         &vec![0.1; 50 * m],
         reps,
     );
+
+    // hand targets: the hand where the angle targets put it
+    let musculoskeletal = Options {
+        max_iter: 2000,
+        mu_init: 1.0,
+        first_step_ratio: 0.0,
+        ..Options::default()
+    };
+    let long = Options {
+        max_iter: 2000,
+        ..Options::default()
+    };
+    for (file, theta0, angles) in [
+        ("paper_arm.json", vec![0.2, 0.5], vec![1.0, 1.5]),
+        (
+            "three_segment_arm.json",
+            vec![0.2, 0.5, 0.0],
+            vec![1.0, 1.5, 0.3],
+        ),
+    ] {
+        let model = load(models_dir().join(file)).expect("model file");
+        let hand = match &model {
+            Model::Muscles(m) => {
+                let points = m.params().chain.forward_kinematics(&angles);
+                points[points.len() - 1]
+            }
+            Model::Torques(_) => unreachable!("muscle-driven files"),
+        };
+        let setup = ChainReach::new(model, theta0, Target::Hand(hand));
+        let p = setup.problem().expect("problem");
+        let u0 = setup.initial_controls();
+        solve_times_with(
+            &format!("`{file}`, hand target, max_iter 2000"),
+            &p,
+            &u0,
+            reps.min(5),
+            &long,
+        );
+        solve_times_with(
+            &format!("`{file}`, hand target, `mu_init = 1, first_step_ratio = 0`"),
+            &p,
+            &u0,
+            reps.min(5),
+            &musculoskeletal,
+        );
+    }
 
     let mut x = [0.0; 10];
     x[..4].copy_from_slice(&[0.6, 1.0, 0.5, -0.3]);

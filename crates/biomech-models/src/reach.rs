@@ -17,6 +17,12 @@ use ilqr_core::{
 use crate::error::{finite, non_negative, BiomechError};
 use crate::model_file::Model;
 
+/// [`ChainReach`]'s default control weight `r` (the paper's).
+pub const DEFAULT_R: f64 = 1e-4;
+/// [`ChainReach`]'s default hand weight `w_h` (1/m²): a 1 cm miss costs as
+/// much as a 0.1 rad one with a joint-angle target.
+pub const DEFAULT_HAND_WEIGHT: f64 = 100.0;
+
 /// Where a [`ChainReach`] goes.
 ///
 /// ```
@@ -321,8 +327,8 @@ impl ChainReach {
             target,
             dt: 0.01,
             horizon: 50,
-            r: 1e-4,
-            hand_weight: 100.0,
+            r: DEFAULT_R,
+            hand_weight: DEFAULT_HAND_WEIGHT,
             terminal_velocity_weight: 0.0,
             integrator: Integrator::Euler,
             initial_control: if muscles { 0.1 } else { 0.0 },

@@ -5,7 +5,9 @@
 
 use std::str::FromStr;
 
-use biomech_models::reach::{ChainReach, HandCost, ReachCost, Target};
+use biomech_models::reach::{
+    ChainReach, HandCost, ReachCost, Target, DEFAULT_HAND_WEIGHT, DEFAULT_R,
+};
 use ilqr_core::{ContinuousDynamics, Integrator};
 use numpy::PyArray1;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -91,9 +93,9 @@ impl PyHandCost {
         let lengths = vector(lengths, "lengths", None)?;
         let target = point(target, "target")?;
         let state_dim = count(state_dim, "state_dim")?;
-        let hand_weight = real_or(hand_weight, "hand_weight", 100.0)?;
+        let hand_weight = real_or(hand_weight, "hand_weight", DEFAULT_HAND_WEIGHT)?;
         let velocity = real_or(terminal_velocity_weight, "terminal_velocity_weight", 0.0)?;
-        let r = real_or(r, "r", 1e-4)?;
+        let r = real_or(r, "r", DEFAULT_R)?;
         let dt = optional_real(dt, "dt")?;
         let core = HandCost::new(
             lengths,
