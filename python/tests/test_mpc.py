@@ -4,6 +4,9 @@ under ilqr.simulate."""
 from __future__ import annotations
 
 import doctest
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -275,3 +278,38 @@ def test_a_receding_window_follows_a_tracking_reference_in_time() -> None:
 def dynamics_step(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     """The double integrator of the tracking test."""
     return np.array([x[0] + 0.1 * x[1], x[1] + 0.1 * u[0]])
+
+
+CTRL_C = textwrap.dedent(
+    """
+    import os, signal, sys, threading, time
+    import ilqr
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    p = ilqr.problems.muscle_arm_reach()
+    mpc = ilqr.MPC(p, max_iter=3)
+    def interrupt():
+        time.sleep(0.5)
+        global sent
+        sent = time.perf_counter()
+        os.kill(os.getpid(), signal.SIGINT)
+    threading.Thread(target=interrupt, daemon=True).start()
+    try:
+        ilqr.simulate(p, mpc, trials=100000)
+    except KeyboardInterrupt:
+        print(f"interrupted after {time.perf_counter() - sent:.3f}")
+        # the controller is usable afterwards
+        mpc.step(p.x0, 0)
+        sys.exit(0)
+    print("not interrupted")
+    sys.exit(1)
+    """
+)
+
+
+def test_ctrl_c_stops_a_closed_loop_simulation() -> None:
+    out = subprocess.run(
+        [sys.executable, "-c", CTRL_C], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    delay = float(out.stdout.split()[-1])
+    assert delay < 2.0, delay

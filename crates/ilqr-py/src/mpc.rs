@@ -264,7 +264,15 @@ struct Recording<'a> {
     trial: Option<usize>,
     times: Vec<f64>,
     iterations: Vec<usize>,
+    /// When Ctrl-C was last checked, and the KeyboardInterrupt (or other
+    /// signal handler's error) that stopped the loop.
+    checked: Instant,
+    interrupt: Option<PyErr>,
 }
+
+/// How often the simulation loop checks for Ctrl-C (it attaches to the
+/// interpreter for that, about a microsecond).
+const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(20);
 
 impl<'a> Recording<'a> {
     fn new(mpc: &'a mut CoreMpc, horizon: usize) -> Self {
@@ -274,6 +282,8 @@ impl<'a> Recording<'a> {
             trial: None,
             times: Vec::new(),
             iterations: Vec::new(),
+            checked: Instant::now(),
+            interrupt: None,
         }
     }
 
@@ -288,6 +298,16 @@ impl<'a> Recording<'a> {
 impl Policy for Recording<'_> {
     fn control(&mut self, x: &[f64], k: usize, u: &mut [f64]) -> Result<(), ilqr_core::Error> {
         let start = Instant::now();
+        if start.duration_since(self.checked) >= SIGNAL_POLL {
+            self.checked = start;
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.interrupt = Some(e);
+                return Err(ilqr_core::Error::Invalid {
+                    what: "simulate",
+                    reason: "interrupted".into(),
+                });
+            }
+        }
         u.copy_from_slice(self.mpc.step(x, k)?);
         let at = self.trial.unwrap_or(0) * self.horizon + k;
         self.times[at] = start.elapsed().as_secs_f64();
@@ -343,16 +363,25 @@ pub fn simulate_mpc<'py>(
     let options = simulation_options(trials, seed, perturbation, big_n, n, 1)?;
     let trials = options.trials;
     let inner = &mut *guard;
-    let (sim, nominal, times, iterations) = py
-        .detach(|| {
-            let mut recording = Recording::new(inner, big_n);
-            let sim = simulate_policy(&plant, &mut recording, &options)?;
-            let (times, iterations) = recording.into_records(trials);
-            let (quiet, once) = noise_free(&plant, &options);
-            let nominal = simulate_policy(&quiet, &mut Recording::new(inner, big_n), &once)?;
-            Ok((sim, nominal, times, iterations))
-        })
-        .py()?;
+    let mut interrupt = None;
+    let outcome = py.detach(|| {
+        let mut recording = Recording::new(inner, big_n);
+        let sim = simulate_policy(&plant, &mut recording, &options);
+        interrupt = recording.interrupt.take();
+        let sim = sim?;
+        let (times, iterations) = recording.into_records(trials);
+        let (quiet, once) = noise_free(&plant, &options);
+        let mut recording = Recording::new(inner, big_n);
+        let nominal = simulate_policy(&quiet, &mut recording, &once);
+        interrupt = recording.interrupt.take();
+        Ok((sim, nominal?, times, iterations))
+    });
+    if let Some(e) = interrupt {
+        // Ctrl-C: the controller is left mid-trial; start it afresh
+        inner.reset();
+        return Err(e);
+    }
+    let (sim, nominal, times, iterations) = outcome.py()?;
     let d = simulation_dict(py, sim, nominal)?;
     d.set_item(
         "step_time",
