@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -47,7 +48,10 @@ class MPC:
 
     Every step after the first allocates nothing in the solver; the GIL is
     released while it runs. The controller is built from the problem as it is
-    now: later changes to ``problem`` do not reach it.
+    now: later changes to ``problem`` do not reach it. It pickles (for
+    ``multiprocessing`` or Dask) with its problem and settings but not its
+    plan: the copy starts afresh, as after :meth:`reset` (a ``fill`` callable
+    must then be picklable itself).
 
     >>> import ilqr
     >>> p = ilqr.problems.torque_arm_reach()
@@ -82,6 +86,22 @@ class MPC:
             raise TypeError(f"method: expected a string, got {type(method).__name__}")
         if not isinstance(window, str):
             raise TypeError(f"window: expected a string, got {type(window).__name__}")
+        # what a pickled copy is rebuilt from: the problem as it is now
+        self._settings: tuple[Problem, dict[str, Any]] = (
+            copy.deepcopy(problem),
+            {
+                "method": method,
+                "max_iter": max_iter,
+                "initial_max_iter": initial_max_iter,
+                "max_time": max_time,
+                "window": window,
+                "resolve_every": resolve_every,
+                "fill": fill,
+                "keep_gains": keep_gains,
+                "u_init": u_init,
+                **options,
+            },
+        )
         self._inner = _ilqr.MPC(
             *problem._args(),
             u_init=u_init,
@@ -138,3 +158,12 @@ class MPC:
 
     def __repr__(self) -> str:
         return repr(self._inner)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        problem, settings = self._settings
+        return (_rebuild, (problem, settings))
+
+
+def _rebuild(problem: Problem, settings: dict[str, Any]) -> MPC:
+    """An unpickled :class:`MPC`: a fresh controller with the same settings."""
+    return MPC(problem, **settings)

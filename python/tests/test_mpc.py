@@ -313,3 +313,23 @@ def test_ctrl_c_stops_a_closed_loop_simulation() -> None:
     assert out.returncode == 0, out.stdout + out.stderr
     delay = float(out.stdout.split()[-1])
     assert delay < 2.0, delay
+
+
+def test_a_controller_pickles_with_its_settings_and_starts_afresh() -> None:
+    import pickle
+
+    p = ilqr.problems.muscle_arm_reach()
+    mpc = ilqr.MPC(p, max_iter=2, resolve_every=2, fill="zero", max_time=1.0, mu_init=1.0)
+    mpc.step(p.x0, 0)
+    p.horizon = 10  # later changes to the problem reach neither the controller nor its copy
+    copy = pickle.loads(pickle.dumps(mpc))
+    assert copy.plan is None and mpc.plan is not None
+    plant = ilqr.problems.muscle_arm_reach()
+    a = ilqr.simulate(plant, mpc, perturbation=kick(plant))
+    b = ilqr.simulate(plant, copy, perturbation=kick(plant))
+    np.testing.assert_array_equal(a.x, b.x)
+    # the settings came along: 2 iterations per re-solve, every second step
+    assert a.step_iterations[0, 1:].max() == 2
+    np.testing.assert_array_equal(a.step_iterations[0, 1::2], 0)
+    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):  # a lambda fill
+        pickle.dumps(ilqr.MPC(plant, fill=lambda x, t: np.zeros(6)))
