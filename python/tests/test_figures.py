@@ -20,6 +20,7 @@ SCRIPTS = {
     "fig4.py": ["fig4_muscle_cost_vs_iteration.png"],
     "fig5.py": ["fig5_muscle_random_starts.png", "fig5_muscle_random_starts.json"],
     "fig_ilqg.py": ["fig_ilqg_endpoints.png"],
+    "fig_models.py": ["fig_models_from_data.png"],
     "fig_mpc.py": ["fig_mpc_push.png"],
 }
 
