@@ -51,22 +51,8 @@ impl Generic {
             let l = exc * self.k[i] + self.offset[i];
             let v = vel * self.k[i];
             let a = x[4 + i];
-            let nf = (l.recip() - 1.0) * t.nf1 + t.nf0;
-            let act = if a.re() > 0.0 {
-                // 1 - exp(-(a / (af nf))^nf)
-                -(-((a / (nf * t.af)).ln() * nf).exp()).exp() + 1.0
-            } else {
-                D::from(0.0)
-            };
-            let q = (l.powf(t.fl_beta) - 1.0) / t.fl_omega;
-            let fl = (-(q.abs().powf(t.fl_rho))).exp();
-            let fv = if v.re() <= 0.0 {
-                (-v + t.vmax) / (v * (l * t.cv1 + t.cv0) + t.vmax)
-            } else {
-                (-(v * (l * l * t.av2 + l * t.av1 + t.av0)) + t.bv) / (v + t.bv)
-            };
-            let fp = (l * (-t.fp_slope) + t.fp_offset).exp() * t.fp_scale;
-            let force = act * (fl * fv + fp) * (self.mp.specific_tension * self.mp.pcsa[i]);
+            let force =
+                common::paper_tension(t, a, l, v) * (self.mp.specific_tension * self.mp.pcsa[i]);
             tau[0] += r[0] * force;
             tau[1] += r[1] * force;
         }

@@ -7,14 +7,13 @@
 
 mod common;
 
-use biomech_models::chain::{ChainParams, Segment};
 use biomech_models::muscle_chain::{
-    Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, TendonGeometry, MAX_POLYNOMIAL,
+    Arm, Curves, MuscleChain, MuscleChainParams, TendonGeometry, MAX_POLYNOMIAL,
 };
 use biomech_models::{
     ArmParams, DeGrooteCurves, MomentArm, MuscleArm, MuscleParams, TensionParams,
 };
-use common::{check_jacobians, Rng};
+use common::{check_jacobians, random_chain_point, random_muscle_chain, Rng};
 use ilqr_core::ContinuousDynamics;
 
 fn close(a: &[f64], b: &[f64], what: &str) {
@@ -59,84 +58,23 @@ fn the_papers_arm_as_data_is_the_hand_written_muscle_arm() {
     close(&l, &paper.lengths([0.7, 1.2]), "lengths");
 }
 
-/// A random chain of k segments with `p` random muscles, each spanning one
-/// or two (adjacent) joints with random moment arms.
-fn random_model(rng: &mut Rng, k: usize, p: usize, curves: Curves) -> MuscleChain {
-    let segments = (0..k)
-        .map(|_| {
-            let (mass, length) = (rng.uniform(0.5, 3.0), rng.uniform(0.15, 0.45));
-            let com = rng.uniform(0.3, 0.6) * length;
-            Segment {
-                mass,
-                length,
-                com,
-                inertia: mass * com * com + rng.uniform(0.005, 0.05),
+/// A point with every activation at least 0.05 and each control still off
+/// the activation switch: the paper's `A(a)` has a kink at `a = 0` (it is 0
+/// below), which central differences straddle.
+fn away_from_zero_activation(
+    (mut x, mut u): (Vec<f64>, Vec<f64>),
+    k: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    for (i, ui) in u.iter_mut().enumerate() {
+        let a = &mut x[2 * k + i];
+        if *a < 0.05 {
+            *a = 0.05;
+            if (*ui - *a).abs() < 1e-3 {
+                *ui = 0.5;
             }
-        })
-        .collect();
-    let mut viscosity = vec![0.0; k * k];
-    for j in 0..k {
-        viscosity[j * k + j] = 0.05;
+        }
     }
-    let chain = ChainParams {
-        segments,
-        viscosity,
-        joint_range: vec![(0.0, 2.5); k],
-    };
-    let muscles = (0..p)
-        .map(|i| {
-            let first = (rng.next_u64() % k as u64) as usize;
-            let mut joints = vec![first];
-            if first + 1 < k && rng.uniform(0.0, 1.0) < 0.4 {
-                joints.push(first + 1);
-            }
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-            let moment_arms = joints
-                .into_iter()
-                .map(|j| {
-                    let a = sign * rng.uniform(0.015, 0.04);
-                    let arm = if rng.uniform(0.0, 1.0) < 0.3 {
-                        // a polynomial of degree 1–5 whose terms past the
-                        // constant stay below 4 mm each over [0, 2.5] rad
-                        let degree = 1 + (rng.next_u64() % 5) as usize;
-                        let mut p = vec![a];
-                        for q in 1..=degree {
-                            p.push(rng.uniform(-1.0, 1.0) * 0.004 / 2.5f64.powi(q as i32));
-                        }
-                        Arm::Polynomial(p)
-                    } else {
-                        Arm::Cosine(MomentArm {
-                            a,
-                            b: sign * rng.uniform(-0.01, 0.01),
-                            c: rng.uniform(0.0, 2.0),
-                        })
-                    };
-                    (j, arm)
-                })
-                .collect();
-            let (short, long) = (rng.uniform(0.6, 0.8), rng.uniform(1.1, 1.25));
-            let (length_at_min, length_at_max) = if sign > 0.0 {
-                (long, short)
-            } else {
-                (short, long)
-            };
-            MuscleSpec {
-                name: format!("m{i}"),
-                moment_arms,
-                max_force: rng.uniform(100.0, 800.0),
-                length_at_min,
-                length_at_max,
-            }
-        })
-        .collect();
-    MuscleChain::new(MuscleChainParams {
-        chain,
-        muscles,
-        curves,
-        t_act: 0.05,
-        t_deact: 0.066,
-    })
-    .unwrap()
+    (x, u)
 }
 
 #[test]
@@ -153,42 +91,14 @@ fn random_models_have_exact_jacobians() {
             } else {
                 Curves::Paper(TensionParams::default())
             };
-            let model = random_model(&mut rng, k, p, curves);
-            let n = 2 * k + p;
-            let mut x = vec![0.0; n];
-            for j in 0..k {
-                x[j] = rng.uniform(0.3, 2.2);
-                x[k + j] = rng.uniform(-2.0, 2.0);
-            }
-            for i in 0..p {
-                x[2 * k + i] = rng.uniform(0.05, 0.9);
-            }
-            // controls away from the activation switch u = a
-            let u: Vec<f64> = (0..p)
-                .map(|i| {
-                    let a = x[2 * k + i];
-                    if case % 2 == 0 {
-                        (a + 0.3).min(1.0)
-                    } else {
-                        a * 0.5
-                    }
-                })
-                .collect();
+            let model = random_muscle_chain(&mut rng, k, p, curves);
+            let (x, u) = away_from_zero_activation(random_chain_point(&mut rng, &model, false), k);
             check_jacobians(&model, &x, &u, 1e-5, 1e-5);
         }
     }
     // more distinct moment-arm waves (joint, c) than the shared table holds
-    let model = random_model(&mut rng, 3, 30, Curves::Paper(TensionParams::default()));
-    let n = 6 + 30;
-    let mut x = vec![0.0; n];
-    for j in 0..3 {
-        x[j] = rng.uniform(0.3, 2.2);
-        x[3 + j] = rng.uniform(-2.0, 2.0);
-    }
-    for i in 0..30 {
-        x[6 + i] = rng.uniform(0.05, 0.9);
-    }
-    let u: Vec<f64> = (0..30).map(|i| (x[6 + i] + 0.3).min(1.0)).collect();
+    let model = random_muscle_chain(&mut rng, 3, 30, Curves::Paper(TensionParams::default()));
+    let (x, u) = away_from_zero_activation(random_chain_point(&mut rng, &model, false), 3);
     check_jacobians(&model, &x, &u, 1e-5, 1e-5);
 }
 

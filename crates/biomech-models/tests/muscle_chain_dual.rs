@@ -34,8 +34,8 @@ use biomech_models::model_file::{Model, ModelFile};
 use biomech_models::muscle_chain::{
     Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, MAX_POLYNOMIAL,
 };
-use biomech_models::{ArmParams, DeGrooteCurves, MomentArm, MuscleParams, TensionParams};
-use common::Rng;
+use biomech_models::{ArmParams, DeGrooteCurves, MuscleParams, TensionParams};
+use common::{paper_tension, random_chain_point, random_muscle_chain, Rng};
 use ilqr_core::ContinuousDynamics;
 use num_dual::{DualNum, DualSVec64};
 
@@ -144,26 +144,6 @@ fn muscle_length<D: Scalar>(map: &LengthMap, exc: D, rate: D) -> (D, D) {
 
 // ---------------------------------------------------------------------------
 // Tension curves.
-
-/// The paper's `T(a, l, v) = A(a, l) (FL FV + FP)` (`TensionParams` docs).
-fn paper_tension<D: Scalar>(t: &TensionParams, a: D, l: D, v: D) -> D {
-    let nf = (l.recip() - 1.0) * t.nf1 + t.nf0;
-    let act = if a.re() > 0.0 {
-        // 1 − exp(−(a / (af Nf))^Nf)
-        -(-((a / (nf * t.af)).ln() * nf).exp()).exp() + 1.0
-    } else {
-        D::from(0.0)
-    };
-    let q = (l.powf(t.fl_beta) - 1.0) / t.fl_omega;
-    let fl = (-(q.abs().powf(t.fl_rho))).exp();
-    let fv = if v.re() <= 0.0 {
-        (-v + t.vmax) / (v * (l * t.cv1 + t.cv0) + t.vmax)
-    } else {
-        (-(v * (l * l * t.av2 + l * t.av1 + t.av0)) + t.bv) / (v + t.bv)
-    };
-    let fp = (l * (-t.fp_slope) + t.fp_offset).exp() * t.fp_scale;
-    act * (fl * fv + fp)
-}
 
 /// De Groote et al.'s `T = a f_L(l) f_V(v / v_max) + f_PE(l)` (rigid
 /// tendon), from the closed forms of `degroote.rs`'s module docs.
@@ -525,178 +505,6 @@ impl Worst {
 // ---------------------------------------------------------------------------
 // Points and models.
 
-/// A random point of `model`: joint angles inside the joint ranges (where
-/// every muscle length is in `[0.5, 1.6]`), velocities in ±3 rad/s,
-/// activations and controls in `[0, 1]` (some exactly 0 or 1), the
-/// controls off the activation switch `u = a`; `rest` zeroes the joint
-/// velocities (muscle velocities exactly 0).
-fn random_point(
-    rng: &mut Rng,
-    g: &Generic,
-    chain: &ChainParams,
-    rest: bool,
-) -> (Vec<f64>, Vec<f64>) {
-    let (k, p) = (g.k(), g.muscles.len());
-    let theta = (0..1000)
-        .map(|_| {
-            chain
-                .joint_range
-                .iter()
-                .map(|&(lo, hi)| rng.uniform(lo, hi))
-                .collect::<Vec<_>>()
-        })
-        .find(|t| g.lengths(t).iter().all(|l| (0.5..=1.6).contains(l)))
-        .expect("a point with valid muscle lengths");
-    let mut x = theta;
-    for _ in 0..k {
-        x.push(if rest { 0.0 } else { rng.uniform(-3.0, 3.0) });
-    }
-    let pick = |rng: &mut Rng| match rng.next_u64() % 10 {
-        0 => 0.0,
-        1 => 1.0,
-        _ => rng.uniform(0.0, 1.0),
-    };
-    for _ in 0..p {
-        x.push(pick(rng));
-    }
-    let mut u = Vec::with_capacity(p);
-    for i in 0..p {
-        let mut v = pick(rng);
-        while (v - x[2 * k + i]).abs() < 1e-3 {
-            v = rng.uniform(0.0, 1.0);
-        }
-        u.push(v);
-    }
-    (x, u)
-}
-
-/// A random chain of k segments with `p` random muscles. Each muscle spans
-/// one joint, two (any pair, adjacent or not) or, for three segments,
-/// sometimes all three, with random cosine or constant moment arms of one
-/// sign (mostly) or mixed signs; the joint ranges, viscosity (with coupling
-/// terms), time constants and curve constants are random too.
-fn random_model(rng: &mut Rng, k: usize, p: usize, curves: Curves) -> MuscleChain {
-    let segments = (0..k)
-        .map(|_| {
-            let (mass, length) = (rng.uniform(0.5, 3.0), rng.uniform(0.15, 0.45));
-            let com = rng.uniform(0.3, 0.6) * length;
-            Segment {
-                mass,
-                length,
-                com,
-                inertia: mass * com * com + rng.uniform(0.005, 0.05),
-            }
-        })
-        .collect();
-    let mut viscosity = vec![0.0; k * k];
-    for j in 0..k {
-        for l in 0..k {
-            viscosity[j * k + l] = if j == l {
-                rng.uniform(0.02, 0.1)
-            } else {
-                rng.uniform(-0.02, 0.02)
-            };
-        }
-    }
-    let joint_range: Vec<(f64, f64)> = (0..k)
-        .map(|_| {
-            let lo = rng.uniform(-1.0, 0.5);
-            (lo, lo + rng.uniform(1.5, 2.8))
-        })
-        .collect();
-    let chain = ChainParams {
-        segments,
-        viscosity,
-        joint_range,
-    };
-    let lo: Vec<f64> = chain.joint_range.iter().map(|r| r.0).collect();
-    let hi: Vec<f64> = chain.joint_range.iter().map(|r| r.1).collect();
-    let muscles = (0..p)
-        .map(|i| {
-            let spans = match rng.next_u64() % 10 {
-                0..=5 => 1,
-                6..=8 => 2,
-                _ => 3,
-            }
-            .min(k);
-            let mut joints: Vec<usize> = (0..k).collect();
-            // a random subset of `spans` joints, in random order
-            for a in 0..spans {
-                let b = a + (rng.next_u64() % (k - a) as u64) as usize;
-                joints.swap(a, b);
-            }
-            joints.truncate(spans);
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-            let mixed = spans > 1 && rng.uniform(0.0, 1.0) < 0.2;
-            // mixed signs: redraw until the excursion's span is at least
-            // 1/1.6 of its variation over the ranges (lengths stay sane)
-            let moment_arms = loop {
-                let arms: Vec<(usize, Arm)> = joints
-                    .iter()
-                    .enumerate()
-                    .map(|(n, &j)| {
-                        let s = if mixed && n % 2 == 1 { -sign } else { sign };
-                        let c = if rng.uniform(0.0, 1.0) < 0.2 {
-                            0.0
-                        } else {
-                            rng.uniform(0.3, 2.0)
-                        };
-                        let a = s * rng.uniform(0.015, 0.04);
-                        let arm = if rng.uniform(0.0, 1.0) < 0.3 {
-                            // degree 1–5, each term past the constant
-                            // below 4 mm over the joint's range
-                            let degree = 1 + (rng.next_u64() % 5) as usize;
-                            let reach = lo[j].abs().max(hi[j].abs()).max(1.0);
-                            let mut p = vec![a];
-                            for q in 1..=degree {
-                                p.push(rng.uniform(-1.0, 1.0) * 0.004 / reach.powi(q as i32));
-                            }
-                            Arm::Polynomial(p)
-                        } else {
-                            Arm::Cosine(MomentArm {
-                                a,
-                                b: s * rng.uniform(-0.01, 0.01),
-                                c,
-                            })
-                        };
-                        (j, arm)
-                    })
-                    .collect();
-                let forms: Vec<_> = arms.iter().map(|(j, r)| (*j, ArmForm::of(r))).collect();
-                let span = excursion(&forms, &hi) - excursion(&forms, &lo);
-                let variation: f64 = forms
-                    .iter()
-                    .map(|&(j, f)| (moment_arm(&f, hi[j]).1 - moment_arm(&f, lo[j]).1).abs())
-                    .sum();
-                if span.abs() * 1.6 >= variation {
-                    break arms;
-                }
-            };
-            let (short, long) = (rng.uniform(0.6, 0.8), rng.uniform(1.1, 1.25));
-            let (length_at_min, length_at_max) = if sign > 0.0 {
-                (long, short)
-            } else {
-                (short, long)
-            };
-            MuscleSpec {
-                name: format!("m{i}"),
-                moment_arms,
-                max_force: rng.uniform(100.0, 800.0),
-                length_at_min,
-                length_at_max,
-            }
-        })
-        .collect();
-    MuscleChain::new(MuscleChainParams {
-        chain,
-        muscles,
-        curves,
-        t_act: rng.uniform(0.03, 0.06),
-        t_deact: rng.uniform(0.05, 0.09),
-    })
-    .unwrap()
-}
-
 /// Curves for random model `case`: the paper's (default or every constant
 /// scaled by a random factor in [0.97, 1.03]) or De Groote's (default,
 /// OpenSim's, or scaled), with a random `v_max`.
@@ -739,7 +547,7 @@ fn check_model(rng: &mut Rng, model: &MuscleChain, points: usize, worst: &mut Wo
     let g = Generic::new(model.params());
     // the recomputed length mapping is the library's
     for _ in 0..3 {
-        let (x, _) = random_point(rng, &g, &model.params().chain, false);
+        let (x, _) = random_chain_point(rng, model, false);
         let theta = &x[..g.k()];
         let (a, b) = (model.lengths(theta), g.lengths(theta));
         for (p, q) in a.iter().zip(&b) {
@@ -747,7 +555,7 @@ fn check_model(rng: &mut Rng, model: &MuscleChain, points: usize, worst: &mut Wo
         }
     }
     for n in 0..points {
-        let (x, u) = random_point(rng, &g, &model.params().chain, n == 0);
+        let (x, u) = random_chain_point(rng, model, n == 0);
         worst.check(model, &g, &x, &u, what);
     }
 }
@@ -762,7 +570,7 @@ fn random_muscle_chains_have_the_dual_number_jacobians() {
         for case in 0..30 {
             let p = 1 + (case * 3 + k) % 8;
             let curves = random_curves(&mut rng, case);
-            let model = random_model(&mut rng, k, p, curves);
+            let model = random_muscle_chain(&mut rng, k, p, curves);
             let what = format!("{k} segments, case {case} ({p} muscles, {curves:?})");
             check_model(&mut rng, &model, 5, &mut worst, &what);
         }
@@ -811,9 +619,9 @@ fn the_papers_arm_and_the_shipped_models_have_the_dual_number_jacobians() {
 #[test]
 fn the_check_catches_a_slightly_different_model() {
     let mut rng = Rng(7);
-    let model = random_model(&mut rng, 3, 6, Curves::Paper(TensionParams::default()));
+    let model = random_muscle_chain(&mut rng, 3, 6, Curves::Paper(TensionParams::default()));
     let good = Generic::new(model.params());
-    let (mut x, u) = random_point(&mut rng, &good, &model.params().chain, false);
+    let (mut x, u) = random_chain_point(&mut rng, &model, false);
     // every muscle active (at a = 0 the paper's T and its derivatives are 0)
     for i in 0..6 {
         x[6 + i] = 0.2 + 0.1 * i as f64;

@@ -362,17 +362,27 @@ fn parts<'py, D: Dynamics>(
     d.set_item("horizon", problem.horizon)?;
     d.set_item("integrator", integrator.name())?;
     d.set_item("initial_control", PyArray1::from_vec(py, initial_control))?;
-    match &problem.bounds {
+    set_bounds(&d, problem.bounds.as_ref())?;
+    Ok(d)
+}
+
+/// `d["bounds"]`: `(lower, upper)` arrays, or None when unbounded (as the
+/// problem dicts of `paper_problem` and `chain_reach` give them).
+pub(crate) fn set_bounds(
+    d: &Bound<'_, PyDict>,
+    bounds: Option<&ilqr_core::Bounds>,
+) -> PyResult<()> {
+    let py = d.py();
+    match bounds {
         Some(b) => d.set_item(
             "bounds",
             (
                 PyArray1::from_slice(py, b.lower()),
                 PyArray1::from_slice(py, b.upper()),
             ),
-        )?,
-        None => d.set_item("bounds", py.None())?,
+        ),
+        None => d.set_item("bounds", py.None()),
     }
-    Ok(d)
 }
 
 /// The names of the paper's problems (those of `ilqr.problems`).

@@ -16,7 +16,7 @@ use pyo3::types::{PyDict, PyString, PyTuple};
 
 use crate::classes::PyQuadraticCost;
 use crate::convert::{count, optional_real, real, vector, CoreResultExt};
-use crate::models::{bio_err, PyChainModel};
+use crate::models::{bio_err, set_bounds, PyChainModel};
 use crate::type_name;
 
 /// The hand-position cost of a reach (the Rust `biomech_models::reach::HandCost`):
@@ -294,15 +294,6 @@ pub fn chain_reach<'py>(
         "initial_control",
         PyArray1::from_vec(py, vec![setup.initial_control; m]),
     )?;
-    match &problem.bounds {
-        Some(b) => d.set_item(
-            "bounds",
-            (
-                PyArray1::from_slice(py, b.lower()),
-                PyArray1::from_slice(py, b.upper()),
-            ),
-        )?,
-        None => d.set_item("bounds", py.None())?,
-    }
+    set_bounds(&d, problem.bounds.as_ref())?;
     Ok(d)
 }
