@@ -1,7 +1,7 @@
 //! The 2-link arm of section 3.1 (eq. 20–27), moving in the horizontal
 //! plane, and its torque-controlled form.
 
-use ilqr_core::{ContinuousDynamics, ModelResult};
+use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::error::{check_len, finite, non_negative, positive, BiomechError};
 use crate::params::{array, Param};
@@ -372,6 +372,18 @@ impl ContinuousDynamics for TorqueArm {
         xdot[2] = e.acc[0];
         xdot[3] = e.acc[1];
         Ok(())
+    }
+    /// Differences of the exact Jacobians along the states only: the
+    /// torques enter linearly (`θ̈ = M⁻¹ (τ − …)`), so the second derivatives
+    /// in them vanish, and the mixed ones come from the state directions.
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        ilqr_core::state_second_derivatives(self, x, u, w, out)
     }
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
         let e = self.core.eval(x, [u[0], u[1]]);

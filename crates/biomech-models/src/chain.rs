@@ -28,7 +28,7 @@
 // Index loops mirror the sums over segments they implement.
 #![allow(clippy::needless_range_loop)]
 
-use ilqr_core::{ContinuousDynamics, ModelResult};
+use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::arm::{ArmCore, ArmParams};
 use crate::error::{finite, non_negative, positive, BiomechError};
@@ -501,6 +501,18 @@ impl ContinuousDynamics for PlanarChain {
         xdot[..k].copy_from_slice(&x[k..2 * k]);
         xdot[k..2 * k].copy_from_slice(&e.acc[..k]);
         Ok(())
+    }
+    /// Differences of the exact Jacobians along the states only: the
+    /// torques enter linearly (`θ̈ = M⁻¹ (τ − …)`), so the second derivatives
+    /// in them vanish, and the mixed ones come from the state directions.
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        ilqr_core::state_second_derivatives(self, x, u, w, out)
     }
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
         let k = self.inertia.k;

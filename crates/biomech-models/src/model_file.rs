@@ -61,7 +61,7 @@
 
 use std::path::Path;
 
-use ilqr_core::{ContinuousDynamics, ModelResult};
+use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 use serde::Deserialize;
 
 use crate::chain::{ChainParams, PlanarChain, Segment};
@@ -305,6 +305,30 @@ impl ContinuousDynamics for Model {
         match self {
             Model::Torques(c) => c.jacobians(x, u, fx, fu),
             Model::Muscles(m) => m.jacobians(x, u, fx, fu),
+        }
+    }
+    fn jacobians_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        match self {
+            Model::Torques(c) => c.jacobians_along(xs, us, fx, fu),
+            Model::Muscles(m) => m.jacobians_along(xs, us, fx, fu),
+        }
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        match self {
+            Model::Torques(c) => c.second_derivatives(x, u, w, out),
+            Model::Muscles(m) => m.second_derivatives(x, u, w, out),
         }
     }
 }

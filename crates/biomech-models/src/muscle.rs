@@ -4,7 +4,7 @@
 //! elbow extensors (EE), shoulder flexors (SF), shoulder extensors (SE),
 //! biarticulate flexors (BF), biarticulate extensors (BE).
 
-use ilqr_core::{ContinuousDynamics, ModelResult};
+use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::arm::{ArmCore, ArmParams};
 use crate::error::{check_len, finite, negative, non_negative, positive, BiomechError};
@@ -982,15 +982,65 @@ impl MuscleArm {
     /// `(ȧ, ∂ȧ/∂a, ∂ȧ/∂u)` of eq. (30) for one muscle.
     #[inline]
     fn activation(&self, a: f64, u: f64) -> (f64, f64, f64) {
-        let (ta, td) = (self.muscles.t_act, self.muscles.t_deact);
-        if u > a {
-            let t = td + u * (ta - td);
-            let adot = (u - a) / t;
-            (adot, -1.0 / t, (t - (u - a) * (ta - td)) / (t * t))
-        } else {
-            ((u - a) / td, -1.0 / td, 1.0 / td)
-        }
+        activation(self.muscles.t_act, self.muscles.t_deact, a, u)
     }
+}
+
+/// `(ȧ, ∂ȧ/∂a, ∂ȧ/∂u)` of eq. (30): `ȧ = (u − a) / t(u, a)` with
+/// `t = t_deact + u (t_act − t_deact)` while activating (`u > a`), else
+/// `t_deact`.
+#[inline]
+pub(crate) fn activation(t_act: f64, t_deact: f64, a: f64, u: f64) -> (f64, f64, f64) {
+    let (ta, td) = (t_act, t_deact);
+    if u > a {
+        let t = td + u * (ta - td);
+        let adot = (u - a) / t;
+        (adot, -1.0 / t, (t - (u - a) * (ta - td)) / (t * t))
+    } else {
+        ((u - a) / td, -1.0 / td, 1.0 / td)
+    }
+}
+
+/// `(∂²ȧ/∂a∂u, ∂²ȧ/∂u²)` of eq. (30) (`∂²ȧ/∂a² = 0`): with `c = t_act −
+/// t_deact`, `c / t²` and `−2c (t − (u − a) c) / t³` while activating, 0
+/// while deactivating.
+#[inline]
+pub(crate) fn activation_second(t_act: f64, t_deact: f64, a: f64, u: f64) -> (f64, f64) {
+    if u > a {
+        let c = t_act - t_deact;
+        let t = t_deact + u * c;
+        (c / (t * t), -2.0 * c * (t - (u - a) * c) / (t * t * t))
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// Second derivatives of `w · F` for a muscle-driven model whose first
+/// `ns` states are the skeleton's `(θ, θ̇)` (which do not depend on the
+/// neural inputs) and whose other states are the activations driven one by
+/// one by the controls (eq. 30): the skeleton rows by central differences
+/// of the exact Jacobians along the states only
+/// ([`ilqr_core::state_second_derivatives`]: 2n Jacobians instead of the
+/// default's 2 (n + m)), the activation rows exactly.
+pub(crate) fn muscle_second_derivatives<S: ContinuousDynamics + ?Sized>(
+    sys: &S,
+    ns: usize,
+    (t_act, t_deact): (f64, f64),
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    let n = x.len();
+    let Hessians { xx, ux, uu } = out;
+    ilqr_core::state_second_derivatives(sys, x, u, &w[..ns], Hessians { xx, ux, uu })?;
+    let p = u.len();
+    for i in 0..p {
+        let (au, uu_i) = activation_second(t_act, t_deact, x[ns + i], u[i]);
+        ux[i * n + ns + i] += w[ns + i] * au;
+        uu[i * p + i] += w[ns + i] * uu_i;
+    }
+    Ok(())
 }
 
 impl ContinuousDynamics for MuscleArm {
@@ -1011,6 +1061,20 @@ impl ContinuousDynamics for MuscleArm {
             xdot[4 + i] = self.activation(x[4 + i], u[i]).0;
         }
         Ok(())
+    }
+
+    /// The skeleton rows by differences of the exact Jacobians along the
+    /// states only (their second derivatives in the neural inputs are 0),
+    /// the activation rows exactly: 20 Jacobians where the default takes 32.
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let t = (self.muscles.t_act, self.muscles.t_deact);
+        muscle_second_derivatives(self, 4, t, x, u, w, out)
     }
 
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {

@@ -20,12 +20,15 @@
 // Index loops mirror the sums over muscles and joints they implement.
 #![allow(clippy::needless_range_loop)]
 
-use ilqr_core::{ContinuousDynamics, ModelResult};
+use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::chain::{ChainParams, PlanarChain, MAX_SEGMENTS};
 use crate::degroote::DeGrooteCurves;
 use crate::error::{finite, non_negative, positive, BiomechError};
-use crate::muscle::{MomentArm, MuscleParams, TensionConsts, TensionParams, Tensions, MUSCLES};
+use crate::muscle::{
+    muscle_second_derivatives, MomentArm, MuscleParams, TensionConsts, TensionParams, Tensions,
+    MUSCLES,
+};
 use crate::ArmParams;
 
 /// The most coefficients of a polynomial moment arm (degree 5).
@@ -648,13 +651,7 @@ impl MuscleChain {
 
     /// `(ȧ, ∂ȧ/∂a, ∂ȧ/∂u)` of eq. (30) for one muscle.
     fn activation(&self, a: f64, u: f64) -> (f64, f64, f64) {
-        let (ta, td) = (self.params.t_act, self.params.t_deact);
-        if u > a {
-            let t = td + u * (ta - td);
-            ((u - a) / t, -1.0 / t, (t - (u - a) * (ta - td)) / (t * t))
-        } else {
-            ((u - a) / td, -1.0 / td, 1.0 / td)
-        }
+        crate::muscle::activation(self.params.t_act, self.params.t_deact, a, u)
     }
 
     /// One pass over the muscles in chunks of [`LANES`] (the tension curves
@@ -790,6 +787,19 @@ impl ContinuousDynamics for MuscleChain {
             xdot[2 * k + i] = self.activation(x[2 * k + i], u[i]).0;
         }
         Ok(())
+    }
+
+    /// The skeleton rows by differences of the exact Jacobians along the
+    /// states only, the activation rows exactly (as the hand-written arm's).
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let t = (self.params.t_act, self.params.t_deact);
+        muscle_second_derivatives(self, 2 * self.segments(), t, x, u, w, out)
     }
 
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {

@@ -333,3 +333,83 @@ fn jacobians_of_random_chains_match_dual_numbers() {
         }
     }
 }
+
+/// The chain without its own second derivatives: the core's default.
+struct DefaultSecond<'a, S>(&'a S);
+
+impl<S: ContinuousDynamics> ContinuousDynamics for DefaultSecond<'_, S> {
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.0.control_dim()
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
+        self.0.derivative(x, u, xdot)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ilqr_core::ModelResult<()> {
+        self.0.jacobians(x, u, fx, fu)
+    }
+}
+
+/// Second derivatives of `w · F` along the states only (the torques enter
+/// linearly) agree with the core's default differences along every
+/// direction: the state block to rounding, the mixed block to the
+/// default's truncation error, the torque block zero; for random chains of
+/// 1–3 segments and the paper's torque arm.
+#[test]
+fn second_derivatives_along_the_states_are_the_default_ones() {
+    use biomech_models::{ArmParams, TorqueArm};
+    use ilqr_core::Hessians;
+    fn check(
+        sys: &dyn ContinuousDynamics,
+        d: &dyn ContinuousDynamics,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+    ) {
+        let (n, m) = (x.len(), u.len());
+        let blocks = |s: &dyn ContinuousDynamics| {
+            let (mut xx, mut ux, mut uu) = (vec![0.0; n * n], vec![0.0; m * n], vec![0.0; m * m]);
+            let out = Hessians {
+                xx: &mut xx,
+                ux: &mut ux,
+                uu: &mut uu,
+            };
+            s.second_derivatives(x, u, w, out).unwrap();
+            [xx, ux, uu]
+        };
+        let (ours, default) = (blocks(sys), blocks(d));
+        let scale = default.iter().flatten().fold(1.0f64, |s, v| s.max(v.abs()));
+        for (block, tol) in [(0, 1e-9), (1, 1e-6), (2, 1e-6)] {
+            for (a, b) in ours[block].iter().zip(&default[block]) {
+                assert!((a - b).abs() <= tol * scale, "block {block}: {a} vs {b}");
+            }
+        }
+        assert!(ours[2].iter().all(|v| *v == 0.0));
+    }
+    let mut rng = Rng(31);
+    for k in 1..=3 {
+        for _ in 0..5 {
+            let chain = random_chain(&mut rng, k, true);
+            let x: Vec<f64> = (0..2 * k).map(|_| rng.uniform(-1.5, 1.5)).collect();
+            let u: Vec<f64> = (0..k).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let w: Vec<f64> = (0..2 * k).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            check(&chain, &DefaultSecond(&chain), &x, &u, &w);
+        }
+    }
+    let arm = TorqueArm::new(ArmParams::default()).unwrap();
+    check(
+        &arm,
+        &DefaultSecond(&arm),
+        &[0.3, 1.2, 0.4, -0.7],
+        &[0.2, -0.1],
+        &[0.5, -0.3, 0.8, 0.1],
+    );
+}

@@ -155,6 +155,115 @@ fn dual_number_jacobians_equal_the_hand_derived_ones() {
     }
 }
 
+/// The muscle model without its own second derivatives: the core's default
+/// (central differences of the Jacobians along all 2 (n + m) directions).
+struct Default_<'a, S>(&'a S);
+
+impl<S: ContinuousDynamics> ContinuousDynamics for Default_<'_, S> {
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.0.control_dim()
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
+        self.0.derivative(x, u, xdot)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ilqr_core::ModelResult<()> {
+        self.0.jacobians(x, u, fx, fu)
+    }
+}
+
+/// The muscle arm's second derivatives of `w · F` (skeleton rows by
+/// differences of the exact Jacobians along the states, activation rows
+/// exact) against the exact Hessian of `w · F` by second-order dual
+/// numbers, at random points off the activation switch `u = a` and off
+/// `a = 0`: the blocks in the controls exact (measured 2e-16 of the
+/// Hessian's largest entry, the core's default differences 2e-9), the state
+/// block the default's (the same differences: equal to 1e-12, and within
+/// their truncation error, 6e-5 measured, of the exact one).
+#[test]
+fn second_derivatives_equal_the_dual_number_hessian() {
+    use ilqr_core::Hessians;
+    use num_dual::{hessian, Dual2SVec64};
+    let g = Generic::new();
+    let sys = MuscleArm::new(ArmParams::default(), MuscleParams::default()).unwrap();
+    let mut rng = Rng(13);
+    let (mut state, mut control, mut default_control, mut same) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for case in 0..100 {
+        let (mut x, mut u) = random_point(&mut rng);
+        for i in 0..6 {
+            x[4 + i] = x[4 + i].max(0.05);
+            // half the cases activating, half deactivating
+            u[i] = if case % 2 == 0 {
+                (x[4 + i] + 0.2).min(1.0)
+            } else {
+                x[4 + i] * 0.5
+            };
+        }
+        let w: [f64; 10] = std::array::from_fn(|_| rng.uniform(-1.0, 1.0));
+        let blocks = |sys: &dyn ContinuousDynamics| {
+            let (mut xx, mut ux, mut uu) = ([0.0; 100], [0.0; 60], [0.0; 36]);
+            let out = Hessians {
+                xx: &mut xx,
+                ux: &mut ux,
+                uu: &mut uu,
+            };
+            sys.second_derivatives(&x, &u, &w, out).unwrap();
+            (xx, ux, uu)
+        };
+        let (xx, ux, uu) = blocks(&sys);
+        let (dxx, dux, duu) = blocks(&Default_(&sys));
+        let z: nalgebra::SVector<f64, 16> =
+            nalgebra::SVector::from_iterator(x.iter().chain(&u).copied());
+        let (_, _, h) = hessian(
+            |z: nalgebra::SVector<Dual2SVec64<16>, 16>| {
+                let xd: [Dual2SVec64<16>; 10] = std::array::from_fn(|i| z[i]);
+                let ud: [Dual2SVec64<16>; 6] = std::array::from_fn(|i| z[10 + i]);
+                let f = g.f(&xd, &ud);
+                f.iter()
+                    .zip(&w)
+                    .fold(Dual2SVec64::<16>::from(0.0), |acc, (fi, wi)| {
+                        acc + *fi * *wi
+                    })
+            },
+            &z,
+        );
+        let scale = h.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for i in 0..10 {
+            for j in 0..10 {
+                state = state.max((xx[i * 10 + j] - h[(i, j)]).abs() / scale);
+                same = same.max((xx[i * 10 + j] - dxx[i * 10 + j]).abs() / scale);
+            }
+        }
+        for i in 0..6 {
+            for j in 0..10 {
+                control = control.max((ux[i * 10 + j] - h[(10 + i, j)]).abs() / scale);
+                default_control =
+                    default_control.max((dux[i * 10 + j] - h[(10 + i, j)]).abs() / scale);
+            }
+            for j in 0..6 {
+                control = control.max((uu[i * 6 + j] - h[(10 + i, 10 + j)]).abs() / scale);
+                default_control =
+                    default_control.max((duu[i * 6 + j] - h[(10 + i, 10 + j)]).abs() / scale);
+            }
+        }
+    }
+    println!(
+        "relative to the Hessian's largest entry: controls {control:.1e} (the default's \
+         {default_control:.1e}), states {state:.1e}, states against the default's {same:.1e}"
+    );
+    assert!(control < 1e-10, "{control:e}");
+    assert!(same < 1e-9, "{same:e}");
+    assert!(state < 2e-4, "{state:e}");
+}
+
 #[test]
 #[ignore = "timing; run with --release --ignored --nocapture"]
 fn time_hand_derived_vs_dual_jacobians() {

@@ -292,3 +292,101 @@ fn polynomial_arms_and_tendon_geometry_are_the_same_model() {
         .to_string()
         .contains("optimal_fiber_length"));
 }
+
+/// The model without its own second derivatives: the core's default.
+struct DefaultSecond<'a>(&'a MuscleChain);
+
+impl ContinuousDynamics for DefaultSecond<'_> {
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.0.control_dim()
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
+        self.0.derivative(x, u, xdot)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ilqr_core::ModelResult<()> {
+        self.0.jacobians(x, u, fx, fu)
+    }
+}
+
+/// `(xx, ux, uu)` of `w · F` at `(x, u)`.
+fn second(sys: &dyn ContinuousDynamics, x: &[f64], u: &[f64], w: &[f64]) -> [Vec<f64>; 3] {
+    let (n, m) = (x.len(), u.len());
+    let (mut xx, mut ux, mut uu) = (vec![0.0; n * n], vec![0.0; m * n], vec![0.0; m * m]);
+    let out = ilqr_core::Hessians {
+        xx: &mut xx,
+        ux: &mut ux,
+        uu: &mut uu,
+    };
+    sys.second_derivatives(x, u, w, out).unwrap();
+    [xx, ux, uu]
+}
+
+/// The muscle chains' second derivatives (the skeleton's by differences
+/// along the states, the activations' exact: the hand-written arm's scheme,
+/// whose exactness `tests/dual_numbers.rs` checks against dual numbers)
+/// agree with the core's default differences along every direction, for
+/// random chains (the state block to rounding, the control blocks to the
+/// default's truncation error); the paper's arm as data gives the
+/// hand-written arm's; a loaded `Model` forwards them.
+#[test]
+fn second_derivatives_agree_with_the_default_differences() {
+    let mut rng = Rng(21);
+    for k in 1..=3 {
+        for case in 0..6 {
+            let curves = if case % 2 == 0 {
+                Curves::Paper(TensionParams::default())
+            } else {
+                Curves::DeGroote {
+                    curves: DeGrooteCurves::default(),
+                    max_velocity: 10.0,
+                }
+            };
+            let model = random_muscle_chain(&mut rng, k, 1 + case, curves);
+            let (x, u) = away_from_zero_activation(random_chain_point(&mut rng, &model, false), k);
+            let w: Vec<f64> = (0..x.len()).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            let ours = second(&model, &x, &u, &w);
+            let default = second(&DefaultSecond(&model), &x, &u, &w);
+            let scale = ours[0]
+                .iter()
+                .chain(&default[1])
+                .chain(&default[2])
+                .fold(1.0f64, |s, v| s.max(v.abs()));
+            for (block, tol) in [(0, 1e-9), (1, 1e-6), (2, 1e-6)] {
+                for (a, b) in ours[block].iter().zip(&default[block]) {
+                    assert!(
+                        (a - b).abs() <= tol * scale,
+                        "k {k} case {case} block {block}: {a} vs {b} (scale {scale})"
+                    );
+                }
+            }
+        }
+    }
+    let (arm, muscles) = (ArmParams::default(), MuscleParams::default());
+    let data = MuscleChain::new(MuscleChainParams::from_paper(&arm, &muscles)).unwrap();
+    let paper = MuscleArm::new(arm, muscles).unwrap();
+    let loaded = biomech_models::Model::Muscles(Box::new(data.clone()));
+    let x = [0.4, 1.1, 0.3, -0.2, 0.1, 0.2, 0.3, 0.1, 0.05, 0.2];
+    let u = [0.5, 0.1, 0.6, 0.05, 0.3, 0.1];
+    let w: Vec<f64> = (0..10).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    let (a, b, c) = (
+        second(&data, &x, &u, &w),
+        second(&paper, &x, &u, &w),
+        second(&loaded, &x, &u, &w),
+    );
+    for block in 0..3 {
+        let scale = b[block].iter().fold(1.0f64, |s, v| s.max(v.abs()));
+        for (p, q) in a[block].iter().zip(&b[block]) {
+            assert!((p - q).abs() <= 1e-9 * scale, "block {block}: {p} vs {q}");
+        }
+        assert_eq!(a[block], c[block]);
+    }
+}

@@ -282,6 +282,58 @@ pub trait ContinuousDynamics {
     }
 }
 
+/// Second derivatives of `w · F(x, u)` for a continuous-time model whose
+/// rows weighted by `w` do not depend on the control through its second
+/// derivatives (`∂²F_i/∂u² = 0`): central differences of the Jacobians
+/// along the n states only — 2n perturbed points from one
+/// [`jacobians_along`](ContinuousDynamics::jacobians_along) call where the
+/// default [`second_derivatives`](ContinuousDynamics::second_derivatives)
+/// takes 2 (n + m) — giving `Σ_i w_i ∂²F_i/∂x²` and `Σ_i w_i ∂²F_i/∂u∂x`,
+/// with `∂²/∂u²` set to zero. `w` may be shorter than n: rows past it weigh
+/// nothing, so a model can pass the rows that qualify and add the exact
+/// second derivatives of the others itself (the muscle models of
+/// `biomech-models` do so for their activation dynamics). Allocates nothing
+/// after its first call on a thread.
+///
+/// ```
+/// use ilqr_core::{state_second_derivatives, ContinuousDynamics, Hessians, ModelResult};
+/// /// ẋ = (x₁ x₂, u): the first row does not depend on u
+/// struct Product;
+/// impl ContinuousDynamics for Product {
+///     fn state_dim(&self) -> usize { 2 }
+///     fn control_dim(&self) -> usize { 1 }
+///     fn derivative(&self, x: &[f64], u: &[f64], xd: &mut [f64]) -> ModelResult<()> {
+///         xd[0] = x[0] * x[1];
+///         xd[1] = u[0];
+///         Ok(())
+///     }
+/// }
+/// let (mut xx, mut ux, mut uu) = ([0.0; 4], [0.0; 2], [0.0; 1]);
+/// let out = Hessians { xx: &mut xx, ux: &mut ux, uu: &mut uu };
+/// state_second_derivatives(&Product, &[1.0, 2.0], &[0.5], &[3.0], out)?;
+/// // 3 · ∂²(x₁ x₂)/∂x²
+/// assert!((xx[1] - 3.0).abs() < 1e-6 && (xx[2] - 3.0).abs() < 1e-6 && xx[0].abs() < 1e-6);
+/// assert_eq!((ux, uu), ([0.0; 2], [0.0]));
+/// # Ok::<(), ilqr_core::ModelError>(())
+/// ```
+pub fn state_second_derivatives<S: ContinuousDynamics + ?Sized>(
+    sys: &S,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    finite_diff::second_derivatives_along(
+        sys.state_dim(),
+        x,
+        u,
+        w,
+        x.len(),
+        |xs, us, a, b| sys.jacobians_along(xs, us, a, b),
+        out,
+    )
+}
+
 /// The number of knots K of a batch of Jacobians, checking that `xs`
 /// (K · n), `us` (K · m), `a` (K · n · n) and `b` (K · n · m) agree.
 pub(crate) fn check_along(

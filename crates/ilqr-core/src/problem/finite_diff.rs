@@ -95,11 +95,28 @@ pub(crate) fn contracted_second_derivatives_along(
     x: &[f64],
     u: &[f64],
     w: &[f64],
+    jac_along: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    second_derivatives_along(n_out, x, u, w, x.len() + u.len(), jac_along, out)
+}
+
+/// [`contracted_second_derivatives_along`] along the first `directions`
+/// coordinates of `(x, u)` only (the derivatives along the others taken as
+/// zero: `2 · directions` points), and with `w` weighting the first
+/// `w.len()` of the `n_out` rows only (the rest weigh 0).
+pub(crate) fn second_derivatives_along(
+    n_out: usize,
+    x: &[f64],
+    u: &[f64],
+    w: &[f64],
+    directions: usize,
     mut jac_along: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
     out: Hessians<'_>,
 ) -> ModelResult<()> {
     let (n, m) = (x.len(), u.len());
-    let points = 2 * (n + m);
+    let directions = directions.min(n + m);
+    let points = 2 * directions;
     let len = points * (n + m + n_out * (n + m)) + 2 * (n + m) + (n + m);
     with_scratch(len, |s| {
         let (xs, s) = s.split_at_mut(points * n);
@@ -108,7 +125,7 @@ pub(crate) fn contracted_second_derivatives_along(
         let (b, s) = s.split_at_mut(points * n_out * m);
         let (gp, s) = s.split_at_mut(n + m);
         let (gm, steps) = s.split_at_mut(n + m);
-        for j in 0..n + m {
+        for j in 0..directions {
             let h = step_for(if j < n { x[j] } else { u[j - n] }, STEP_SECOND);
             steps[j] = h;
             for (p, sign) in [(2 * j, 1.0), (2 * j + 1, -1.0)] {
@@ -128,7 +145,7 @@ pub(crate) fn contracted_second_derivatives_along(
             let a = &a[p * n_out * n..(p + 1) * n_out * n];
             let b = &b[p * n_out * m..(p + 1) * n_out * m];
             grad.fill(0.0);
-            for i in 0..n_out {
+            for i in 0..n_out.min(w.len()) {
                 let wi = w[i];
                 for j in 0..n {
                     grad[j] += a[i * n + j] * wi;
@@ -138,7 +155,12 @@ pub(crate) fn contracted_second_derivatives_along(
                 }
             }
         };
-        for j in 0..n + m {
+        if directions < n + m {
+            out.xx.fill(0.0);
+            out.ux.fill(0.0);
+            out.uu.fill(0.0);
+        }
+        for j in 0..directions {
             let h = steps[j];
             contract(2 * j, gp);
             contract(2 * j + 1, gm);
