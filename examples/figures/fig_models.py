@@ -11,7 +11,7 @@
   (a hand target leaves the posture free: the solve picks one), with
   ``mu_init = 1, first_step_ratio = 0`` (the musculoskeletal setting of
   BENCHMARKS.md: on the hand reach measured there 37 iterations where the
-  defaults take 305);
+  defaults take 331);
 - (D) the 1-joint elbow (``elbow.json``, De Groote et al.'s 2016 muscle curves)
   flexing from 0.5 to 1.5 rad: the angle and its antagonist pair's activations.
 
