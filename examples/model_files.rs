@@ -1,6 +1,7 @@
 //! Solve times of the musculoskeletal models from data (issue 16): the
-//! paper's arm loaded from `models/paper_arm.json` against the hand-written
-//! `MuscleArm` on the same reach, one model evaluation and one Jacobian of
+//! paper's arm loaded from `models/paper_arm.json` (run by the hand-written
+//! arm's kernel, and by the general code of `MuscleChain::general`) against
+//! the hand-written `MuscleArm` on the same reach, one model evaluation and one Jacobian of
 //! each, and the 3-segment arm of `models/three_segment_arm.json` reaching
 //! (1, 1.5, 0.3) rad, and both chains reaching with their hand to where
 //! those angles put it (default options but 2000 iterations, and the
@@ -106,6 +107,22 @@ fn main() {
     println!("|---|---|---|---|---|---|");
     solve_times("muscle arm, hand-written `MuscleArm`", &paper, &u0, reps);
     solve_times("muscle arm, `models/paper_arm.json`", &from_file, &u0, reps);
+    let general = biomech_models::muscle_chain::MuscleChain::general(loaded.params().clone())
+        .expect("the same parameters");
+    let by_general_code = Problem::new(
+        Euler::new(general.clone(), setup.dt).expect("dt"),
+        paper.cost.clone(),
+        paper.x0.clone(),
+        paper.horizon,
+    )
+    .and_then(|p| p.with_bounds(paper.bounds.clone().expect("bounds")))
+    .expect("problem");
+    solve_times(
+        "muscle arm, `models/paper_arm.json`, `MuscleChain::general`",
+        &by_general_code,
+        &u0,
+        reps,
+    );
 
     let three = load(models_dir().join("three_segment_arm.json")).expect("model file");
     let (n, m, k) = (three.state_dim(), three.control_dim(), three.joints());
@@ -181,4 +198,5 @@ fn main() {
     println!("|---|---|---|");
     eval_times("`MuscleArm`", &setup.model().expect("model"), &x, &u, reps);
     eval_times("`MuscleChain` from the file", &*loaded, &x, &u, reps);
+    eval_times("`MuscleChain::general` of the file", &general, &x, &u, reps);
 }

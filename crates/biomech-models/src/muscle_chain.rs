@@ -25,6 +25,7 @@ use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 use crate::chain::{ChainParams, PlanarChain, MAX_SEGMENTS};
 use crate::degroote::DeGrooteCurves;
 use crate::error::{finite, non_negative, positive, BiomechError};
+use crate::muscle::MuscleArm;
 use crate::muscle::{
     muscle_second_derivatives, MomentArm, MuscleParams, TensionConsts, TensionParams, Tensions,
     MUSCLES,
@@ -519,6 +520,10 @@ pub struct MuscleChain {
     /// The distinct `(joint, c ≠ 0)` of the moment arms (at most
     /// `WAVES − 1`): one `sin_cos` each per evaluation.
     waves: Vec<(usize, f64)>,
+    /// The model in the hand-written arm's layout — two segments, six
+    /// muscles with `a + b cos(c θ)` arms, the paper's curves — which then
+    /// evaluates it with its fixed-size kernel (see [`MuscleChain::new`]).
+    paper: Option<Box<MuscleArm>>,
 }
 
 /// The curves with their per-model constants.
@@ -563,8 +568,37 @@ impl Tension {
 }
 
 impl MuscleChain {
-    /// The model from validated parameters.
+    /// The model from validated parameters. A model in the hand-written
+    /// arm's layout (two segments, six muscles with `a + b cos(c θ)` moment
+    /// arms, the paper's curves: the paper's arm and any variant of its
+    /// numbers) is evaluated by [`MuscleArm`]'s fixed-size kernel, the same
+    /// equations (measured on the paper's arm from its file: 1.01× the
+    /// hand-written arm's solve time with the kernel, 1.04–1.05× with the
+    /// general code); [`MuscleChain::general`] keeps the general code for
+    /// every model, as [`PlanarChain::general`] does for the chain.
     pub fn new(params: MuscleChainParams) -> Result<Self, BiomechError> {
+        let mut model = Self::general(params)?;
+        model.paper = model.paper_arm().map(Box::new);
+        Ok(model)
+    }
+
+    /// The model evaluated by the general code whatever its layout (a
+    /// reference for tests).
+    ///
+    /// ```
+    /// use biomech_models::muscle_chain::{MuscleChain, MuscleChainParams};
+    /// use biomech_models::{ArmParams, MuscleParams};
+    /// use ilqr_core::ContinuousDynamics;
+    /// let p = MuscleChainParams::from_paper(&ArmParams::default(), &MuscleParams::default());
+    /// let (fast, general) = (MuscleChain::new(p.clone())?, MuscleChain::general(p)?);
+    /// let x = [0.4, 1.1, 0.3, -0.2, 0.1, 0.2, 0.3, 0.1, 0.05, 0.2];
+    /// let (mut a, mut b) = ([0.0; 10], [0.0; 10]);
+    /// fast.derivative(&x, &[0.5; 6], &mut a)?;
+    /// general.derivative(&x, &[0.5; 6], &mut b)?;
+    /// assert!(a.iter().zip(&b).all(|(p, q)| (p - q).abs() <= 1e-12 * q.abs().max(1.0)));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn general(params: MuscleChainParams) -> Result<Self, BiomechError> {
         params.validate()?;
         let skeleton = PlanarChain::new(params.chain.clone())?;
         let (lo, hi): (Vec<f64>, Vec<f64>) = params.chain.joint_range.iter().copied().unzip();
@@ -615,7 +649,53 @@ impl MuscleChain {
             chunks,
             tension,
             waves,
+            paper: None,
         })
+    }
+
+    /// The model as a [`MuscleArm`], if it has that arm's layout: two
+    /// segments, six muscles with cosine arms, the paper's curves (forces
+    /// as `specific_tension = 1` N/cm² times `pcsa = F_max`, exact).
+    fn paper_arm(&self) -> Option<MuscleArm> {
+        let p = &self.params;
+        let Curves::Paper(tension) = p.curves else {
+            return None;
+        };
+        if p.chain.segment_count() != 2 || p.muscles.len() != MUSCLES {
+            return None;
+        }
+        let s = &p.chain.segments;
+        let mut friction = [0.0; 4];
+        friction.copy_from_slice(&p.chain.viscosity);
+        let arm = ArmParams {
+            mass: [s[0].mass, s[1].mass],
+            length: [s[0].length, s[1].length],
+            com: [s[0].com, s[1].com],
+            inertia: [s[0].inertia, s[1].inertia],
+            friction,
+        };
+        let mut muscles = MuscleParams {
+            specific_tension: 1.0,
+            joint_min: [p.chain.joint_range[0].0, p.chain.joint_range[1].0],
+            joint_max: [p.chain.joint_range[0].1, p.chain.joint_range[1].1],
+            tension,
+            t_act: p.t_act,
+            t_deact: p.t_deact,
+            ..MuscleParams::default()
+        };
+        for (i, m) in p.muscles.iter().enumerate() {
+            muscles.moment_arms[i] = [MomentArm::constant(0.0); 2];
+            for (j, arm) in &m.moment_arms {
+                let Arm::Cosine(r) = arm else {
+                    return None;
+                };
+                muscles.moment_arms[i][*j] = *r;
+            }
+            muscles.pcsa[i] = m.max_force;
+            muscles.length_at_min[i] = m.length_at_min;
+            muscles.length_at_max[i] = m.length_at_max;
+        }
+        MuscleArm::new(arm, muscles).ok()
     }
 
     /// The parameters.
@@ -773,6 +853,9 @@ impl ContinuousDynamics for MuscleChain {
         self.params.muscles.len()
     }
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        if let Some(arm) = &self.paper {
+            return arm.derivative(x, u, xdot);
+        }
         let k = self.segments();
         let mut unused = [[0.0; 2 * MAX_SEGMENTS]; MAX_SEGMENTS];
         let none = |_: usize, _: &[f64; MAX_SEGMENTS]| {};
@@ -803,6 +886,9 @@ impl ContinuousDynamics for MuscleChain {
     }
 
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        if let Some(arm) = &self.paper {
+            return arm.jacobians(x, u, fx, fu);
+        }
         match self.segments() {
             1 => self.jacobians_of::<1>(x, u, fx, fu),
             2 => self.jacobians_of::<2>(x, u, fx, fu),

@@ -26,11 +26,34 @@ fn close(a: &[f64], b: &[f64], what: &str) {
     assert!(err <= 1e-12 * scale, "{what}: {err:e} (scale {scale})");
 }
 
+/// The paper's arm as data, by the general code and by `MuscleChain::new`
+/// (which runs the hand-written kernel for this layout), and a variant of
+/// its numbers (other forces, moment arms, segments and time constants,
+/// some arms constant) by both: the hand-written arm of the same numbers.
 #[test]
 fn the_papers_arm_as_data_is_the_hand_written_muscle_arm() {
     let (arm, muscles) = (ArmParams::default(), MuscleParams::default());
-    let data = MuscleChain::new(MuscleChainParams::from_paper(&arm, &muscles)).unwrap();
-    let paper = MuscleArm::new(arm, muscles).unwrap();
+    let mut other = (arm, muscles);
+    other.0.mass[1] *= 1.3;
+    other.0.length[0] = 0.27;
+    other.0.friction[1] = 0.01;
+    other.1.pcsa[2] *= 0.6;
+    other.1.moment_arms[4][1].b *= 1.5;
+    other.1.moment_arms[0][1] = biomech_models::MomentArm::constant(0.03);
+    other.1.t_deact = 0.08;
+    for (arm, muscles) in [(arm, muscles), other] {
+        let params = MuscleChainParams::from_paper(&arm, &muscles);
+        let paper = MuscleArm::new(arm, muscles).unwrap();
+        for data in [
+            MuscleChain::new(params.clone()).unwrap(),
+            MuscleChain::general(params).unwrap(),
+        ] {
+            same_as_the_hand_written_arm(&data, &paper);
+        }
+    }
+}
+
+fn same_as_the_hand_written_arm(data: &MuscleChain, paper: &MuscleArm) {
     assert_eq!((data.state_dim(), data.control_dim()), (10, 6));
     let mut rng = Rng(11);
     for _ in 0..300 {
