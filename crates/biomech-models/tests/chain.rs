@@ -334,30 +334,6 @@ fn jacobians_of_random_chains_match_dual_numbers() {
     }
 }
 
-/// The chain without its own second derivatives: the core's default.
-struct DefaultSecond<'a, S>(&'a S);
-
-impl<S: ContinuousDynamics> ContinuousDynamics for DefaultSecond<'_, S> {
-    fn state_dim(&self) -> usize {
-        self.0.state_dim()
-    }
-    fn control_dim(&self) -> usize {
-        self.0.control_dim()
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
-        self.0.derivative(x, u, xdot)
-    }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        fx: &mut [f64],
-        fu: &mut [f64],
-    ) -> ilqr_core::ModelResult<()> {
-        self.0.jacobians(x, u, fx, fu)
-    }
-}
-
 /// Second derivatives of `w · F` along the states only (the torques enter
 /// linearly) agree with the core's default differences along every
 /// direction: the state block to rounding, the mixed block to the
@@ -401,13 +377,13 @@ fn second_derivatives_along_the_states_are_the_default_ones() {
             let x: Vec<f64> = (0..2 * k).map(|_| rng.uniform(-1.5, 1.5)).collect();
             let u: Vec<f64> = (0..k).map(|_| rng.uniform(-2.0, 2.0)).collect();
             let w: Vec<f64> = (0..2 * k).map(|_| rng.uniform(-1.0, 1.0)).collect();
-            check(&chain, &DefaultSecond(&chain), &x, &u, &w);
+            check(&chain, &common::DefaultSecond(&chain), &x, &u, &w);
         }
     }
     let arm = TorqueArm::new(ArmParams::default()).unwrap();
     check(
         &arm,
-        &DefaultSecond(&arm),
+        &common::DefaultSecond(&arm),
         &[0.3, 1.2, 0.4, -0.7],
         &[0.2, -0.1],
         &[0.5, -0.3, 0.8, 0.1],

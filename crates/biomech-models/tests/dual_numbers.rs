@@ -155,31 +155,6 @@ fn dual_number_jacobians_equal_the_hand_derived_ones() {
     }
 }
 
-/// The muscle model without its own second derivatives: the core's default
-/// (central differences of the Jacobians along all 2 (n + m) directions).
-struct Default_<'a, S>(&'a S);
-
-impl<S: ContinuousDynamics> ContinuousDynamics for Default_<'_, S> {
-    fn state_dim(&self) -> usize {
-        self.0.state_dim()
-    }
-    fn control_dim(&self) -> usize {
-        self.0.control_dim()
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
-        self.0.derivative(x, u, xdot)
-    }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        fx: &mut [f64],
-        fu: &mut [f64],
-    ) -> ilqr_core::ModelResult<()> {
-        self.0.jacobians(x, u, fx, fu)
-    }
-}
-
 /// The muscle arm's second derivatives of `w · F` (skeleton rows by
 /// differences of the exact Jacobians along the states, activation rows
 /// exact) against the exact Hessian of `w · F` by second-order dual
@@ -219,7 +194,7 @@ fn second_derivatives_equal_the_dual_number_hessian() {
             (xx, ux, uu)
         };
         let (xx, ux, uu) = blocks(&sys);
-        let (dxx, dux, duu) = blocks(&Default_(&sys));
+        let (dxx, dux, duu) = blocks(&common::DefaultSecond(&sys));
         let z: nalgebra::SVector<f64, 16> =
             nalgebra::SVector::from_iterator(x.iter().chain(&u).copied());
         let (_, _, h) = hessian(

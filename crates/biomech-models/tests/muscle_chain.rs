@@ -316,30 +316,6 @@ fn polynomial_arms_and_tendon_geometry_are_the_same_model() {
         .contains("optimal_fiber_length"));
 }
 
-/// The model without its own second derivatives: the core's default.
-struct DefaultSecond<'a>(&'a MuscleChain);
-
-impl ContinuousDynamics for DefaultSecond<'_> {
-    fn state_dim(&self) -> usize {
-        self.0.state_dim()
-    }
-    fn control_dim(&self) -> usize {
-        self.0.control_dim()
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
-        self.0.derivative(x, u, xdot)
-    }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        fx: &mut [f64],
-        fu: &mut [f64],
-    ) -> ilqr_core::ModelResult<()> {
-        self.0.jacobians(x, u, fx, fu)
-    }
-}
-
 /// `(xx, ux, uu)` of `w · F` at `(x, u)`.
 fn second(sys: &dyn ContinuousDynamics, x: &[f64], u: &[f64], w: &[f64]) -> [Vec<f64>; 3] {
     let (n, m) = (x.len(), u.len());
@@ -377,7 +353,7 @@ fn second_derivatives_agree_with_the_default_differences() {
             let (x, u) = away_from_zero_activation(random_chain_point(&mut rng, &model, false), k);
             let w: Vec<f64> = (0..x.len()).map(|_| rng.uniform(-1.0, 1.0)).collect();
             let ours = second(&model, &x, &u, &w);
-            let default = second(&DefaultSecond(&model), &x, &u, &w);
+            let default = second(&common::DefaultSecond(&model), &x, &u, &w);
             let scale = ours[0]
                 .iter()
                 .chain(&default[1])

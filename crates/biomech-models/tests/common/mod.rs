@@ -289,3 +289,29 @@ pub fn paper_tension<D: DualNum<Primitive = f64> + Copy>(t: &TensionParams, a: D
     let fp = (l * (-t.fp_slope) + t.fp_offset).exp() * t.fp_scale;
     act * (fl * fv + fp)
 }
+
+/// A model without its own second derivatives: the core's default (central
+/// differences of the Jacobians along all n + m directions), to compare a
+/// model's `second_derivatives` with.
+pub struct DefaultSecond<'a, S>(pub &'a S);
+
+impl<S: ContinuousDynamics> ContinuousDynamics for DefaultSecond<'_, S> {
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.0.control_dim()
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
+        self.0.derivative(x, u, xdot)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ilqr_core::ModelResult<()> {
+        self.0.jacobians(x, u, fx, fu)
+    }
+}
