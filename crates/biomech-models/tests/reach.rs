@@ -20,20 +20,26 @@ fn models_dir() -> std::path::PathBuf {
 fn the_paper_arm_file_with_an_angle_target_is_the_papers_reach() {
     let model = load(models_dir().join("paper_arm.json")).unwrap();
     let setup = ChainReach::new(model, vec![0.2, 0.5], Target::Angles(vec![1.0, 1.5]));
-    let (a, b) = (
-        solve(
-            &setup.problem().unwrap(),
-            Some(&setup.initial_controls()),
-            &Options::default(),
-        )
-        .unwrap(),
-        solve(
-            &MuscleArmReach::default().problem().unwrap(),
-            Some(&MuscleArmReach::default().initial_controls()),
-            &Options::default(),
-        )
-        .unwrap(),
+    let paper = MuscleArmReach::default();
+    same_solve(
+        (&setup.problem().unwrap(), &setup.initial_controls()),
+        (&paper.problem().unwrap(), &paper.initial_controls()),
     );
+}
+
+/// Default-option solves of two problems from their starts: the same
+/// iterations and status, the same cost to 1e-12.
+fn same_solve<D1, C1, D2, C2>(
+    (p, u): (&ilqr_core::Problem<D1, C1>, &[f64]),
+    (q, v): (&ilqr_core::Problem<D2, C2>, &[f64]),
+) where
+    D1: ilqr_core::Dynamics,
+    C1: Cost,
+    D2: ilqr_core::Dynamics,
+    C2: Cost,
+{
+    let a = solve(p, Some(u), &Options::default()).unwrap();
+    let b = solve(q, Some(v), &Options::default()).unwrap();
     assert_eq!((a.iterations, a.status), (b.iterations, b.status));
     assert!(
         (a.cost - b.cost).abs() <= 1e-12 * b.cost,
@@ -58,26 +64,9 @@ fn the_paper_arm_file_without_muscles_is_the_torque_arm_reach() {
         Target::Angles(vec![1.0, 1.5]),
     );
     let torque = TorqueArmReach::default();
-    let (a, b) = (
-        solve(
-            &setup.problem().unwrap(),
-            Some(&setup.initial_controls()),
-            &Options::default(),
-        )
-        .unwrap(),
-        solve(
-            &torque.problem().unwrap(),
-            Some(&torque.initial_controls()),
-            &Options::default(),
-        )
-        .unwrap(),
-    );
-    assert_eq!((a.iterations, a.status), (b.iterations, b.status));
-    assert!(
-        (a.cost - b.cost).abs() <= 1e-12 * b.cost,
-        "{} vs {}",
-        a.cost,
-        b.cost
+    same_solve(
+        (&setup.problem().unwrap(), &setup.initial_controls()),
+        (&torque.problem().unwrap(), &torque.initial_controls()),
     );
 }
 
