@@ -297,9 +297,10 @@ def test_a_nan_jacobian_ends_the_solve_as_it_does_per_knot():
 
 
 @pytest.mark.parametrize("form", ["discrete", "continuous"])
-def test_second_order_terms_take_one_vectorized_call_per_knot(form):
-    # DDP's finite-difference second derivatives: the 2 (n + m) = 6 points of
-    # a knot in one call of 6 rows, besides one call per linearisation
+def test_second_order_terms_take_one_vectorized_call_per_linearisation(form):
+    # DDP's finite-difference second derivatives: the 2 (n + m) = 6 perturbed
+    # points of all 200 knots in one call of 1200 rows, made after the
+    # linearisation's own call (of 200 rows) and reused by retried sweeps
     rows = []
     along = euler_jacobian_along if form == "discrete" else pendulum_jacobian_along
 
@@ -313,6 +314,7 @@ def test_second_order_terms_take_one_vectorized_call_per_knot(form):
     else:
         p.dynamics = ilqr.ContinuousDynamics(pendulum_xdot, 2, 1, jac, vectorized=True)
     r = ilqr.solve(p, method="ddp", max_iter=5)
-    assert r.nhev > 0
-    assert rows.count(6) == r.nhev and rows.count(200) * 200 == r.njev
-    assert len(rows) == r.nhev + r.njev // 200
+    assert set(rows) == {200, 1200}
+    assert all(rows[i - 1] == 200 for i, n in enumerate(rows) if n == 1200)
+    assert rows.count(200) * 200 == r.njev
+    assert r.nhev % 200 == 0 and r.nhev >= 200 * rows.count(1200) > 0

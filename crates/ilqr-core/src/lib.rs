@@ -62,9 +62,9 @@ pub use error::{Error, ModelError, ModelResult};
 pub use mpc::{Mpc, MpcOptions};
 pub use options::{Method, Options};
 pub use problem::{
-    state_second_derivatives, AdditiveNoise, Bounds, ContinuousDynamics, Cost, Discretized,
-    Dynamics, Euler, Hessians, Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost,
-    Rk4, Rollout, SemiImplicitEuler, SignalDependentNoise,
+    state_second_derivatives, AdditiveNoise, BatchedDifferences, Bounds, ContinuousDynamics, Cost,
+    Discretized, Dynamics, Euler, Hessians, Integrator, LinearDynamics, Noise, Parallel, Problem,
+    QuadraticCost, Rk4, Rollout, SemiImplicitEuler, SignalDependentNoise,
 };
 pub use simulate::{
     simulate, simulate_policy, simulate_solution, Policy, Simulation, SimulationOptions,

@@ -4,7 +4,10 @@
 //! Python exception travels through the core inside `ModelError` and is
 //! re-raised unchanged by [`crate::convert::core_err`].
 
-use ilqr_core::{ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult, Noise};
+use ilqr_core::{
+    BatchedDifferences, ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult,
+    Noise,
+};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -36,6 +39,17 @@ fn call_vector(
 ) -> ModelResult<()> {
     Python::attach(|py| {
         let r = call(py, f, x, Some(u))?;
+        // the common case, a contiguous float64 vector, read in place
+        if let Ok(a) = r.cast::<PyArray1<f64>>() {
+            if let Ok(view) = a.try_readonly() {
+                if let Ok(v) = view.as_slice() {
+                    if v.len() == out.len() {
+                        out.copy_from_slice(v);
+                        return Ok(());
+                    }
+                }
+            }
+        }
         let v = vector(&r, what, Some(out.len()))?;
         out.copy_from_slice(&v);
         Ok::<(), PyErr>(())
@@ -174,10 +188,20 @@ impl Dynamics for PyDiscreteJac {
 
 /// `f(x, u) -> x_next` with a vectorized `jacobian(xs, us) -> (A, B)`,
 /// called once for all knots of a linearisation (and with one row where a
-/// single knot is asked for).
+/// single knot is asked for). The second-order terms' finite differences
+/// take the perturbed points of every knot from one call too
+/// ([`BatchedDifferences`]).
 pub(crate) struct PyDiscreteJacAlong {
-    pub base: PyDiscrete,
-    pub jac: Py<PyAny>,
+    base: PyDiscrete,
+    jac: Py<PyAny>,
+    second: BatchedDifferences,
+}
+
+impl PyDiscreteJacAlong {
+    pub fn new(base: PyDiscrete, jac: Py<PyAny>) -> Self {
+        let second = BatchedDifferences::new(base.n, base.n, base.m);
+        Self { base, jac, second }
+    }
 }
 
 impl Dynamics for PyDiscreteJacAlong {
@@ -208,11 +232,9 @@ impl Dynamics for PyDiscreteJacAlong {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
+        self.second.remember(xs, us);
         call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, a, b)
     }
-    /// The core's finite differences of the Jacobians, taking the 2 (n + m)
-    /// perturbed points from one call (a Python callable has no knot index,
-    /// so the points of one knot may share a call).
     fn second_derivatives(
         &self,
         x: &[f64],
@@ -221,36 +243,11 @@ impl Dynamics for PyDiscreteJacAlong {
         w: &[f64],
         out: Hessians<'_>,
     ) -> ModelResult<()> {
-        ContinuousDynamics::second_derivatives(&Points(self), x, u, w, out)
-    }
-}
-
-/// A vectorized discrete system seen as a function of points `(x, u)`, so
-/// that the core's [`ContinuousDynamics::second_derivatives`] default
-/// (finite differences of one `jacobians_along` call) serves it.
-struct Points<'a>(&'a PyDiscreteJacAlong);
-
-impl ContinuousDynamics for Points<'_> {
-    fn state_dim(&self) -> usize {
-        self.0.base.n
-    }
-    fn control_dim(&self) -> usize {
-        self.0.base.m
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], out: &mut [f64]) -> ModelResult<()> {
-        self.0.step(x, u, 0, out)
-    }
-    fn jacobians(&self, x: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
-        self.0.jacobians(x, u, 0, a, b)
-    }
-    fn jacobians_along(
-        &self,
-        xs: &[f64],
-        us: &[f64],
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> ModelResult<()> {
-        self.0.jacobians_along(0, xs, us, a, b)
+        let dims = (self.base.n, self.base.m);
+        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
+            call_jacobians_along(&self.jac, dims, xs, us, a, b)
+        };
+        self.second.second_derivatives(x, u, w, jac, out)
     }
 }
 
@@ -297,8 +294,16 @@ impl ContinuousDynamics for PyContinuousJac {
 /// `f(x, u) -> xdot` with a vectorized `jacobian(xs, us) -> (dF/dx, dF/du)`
 /// (see [`PyDiscreteJacAlong`]).
 pub(crate) struct PyContinuousJacAlong {
-    pub base: PyContinuous,
-    pub jac: Py<PyAny>,
+    base: PyContinuous,
+    jac: Py<PyAny>,
+    second: BatchedDifferences,
+}
+
+impl PyContinuousJacAlong {
+    pub fn new(base: PyContinuous, jac: Py<PyAny>) -> Self {
+        let second = BatchedDifferences::new(base.n, base.n, base.m);
+        Self { base, jac, second }
+    }
 }
 
 impl ContinuousDynamics for PyContinuousJacAlong {
@@ -321,7 +326,21 @@ impl ContinuousDynamics for PyContinuousJacAlong {
         fx: &mut [f64],
         fu: &mut [f64],
     ) -> ModelResult<()> {
+        self.second.remember(xs, us);
         call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, fx, fu)
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let dims = (self.base.n, self.base.m);
+        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
+            call_jacobians_along(&self.jac, dims, xs, us, a, b)
+        };
+        self.second.second_derivatives(x, u, w, jac, out)
     }
 }
 

@@ -241,10 +241,7 @@ impl PyDiscreteDynamics {
         };
         let jacobian = jacobian_arg(jacobian, vectorized)?;
         let inner: SharedDynamics = match jacobian {
-            Some(j) if vectorized => Arc::new(PyDiscreteJacAlong {
-                base,
-                jac: j.clone().unbind(),
-            }),
+            Some(j) if vectorized => Arc::new(PyDiscreteJacAlong::new(base, j.clone().unbind())),
             Some(j) => Arc::new(PyDiscreteJac {
                 base,
                 jac: j.clone().unbind(),
@@ -352,10 +349,7 @@ impl PyContinuousDynamics {
         };
         let jacobian = jacobian_arg(jacobian, vectorized)?;
         let inner: SharedContinuous = match jacobian {
-            Some(j) if vectorized => Arc::new(PyContinuousJacAlong {
-                base,
-                jac: j.clone().unbind(),
-            }),
+            Some(j) if vectorized => Arc::new(PyContinuousJacAlong::new(base, j.clone().unbind())),
             Some(j) => Arc::new(PyContinuousJac {
                 base,
                 jac: j.clone().unbind(),

@@ -123,64 +123,95 @@ pub(crate) fn second_derivatives_along(
         let (us, s) = s.split_at_mut(points * m);
         let (a, s) = s.split_at_mut(points * n_out * n);
         let (b, s) = s.split_at_mut(points * n_out * m);
-        let (gp, s) = s.split_at_mut(n + m);
-        let (gm, steps) = s.split_at_mut(n + m);
-        for j in 0..directions {
-            let h = step_for(if j < n { x[j] } else { u[j - n] }, STEP_SECOND);
-            steps[j] = h;
-            for (p, sign) in [(2 * j, 1.0), (2 * j + 1, -1.0)] {
-                let (xp, up) = (&mut xs[p * n..(p + 1) * n], &mut us[p * m..(p + 1) * m]);
-                xp.copy_from_slice(x);
-                up.copy_from_slice(u);
-                if j < n {
-                    xp[j] = x[j] + sign * h;
-                } else {
-                    up[j - n] = u[j - n] + sign * h;
-                }
-            }
-        }
+        let (grad, steps) = s.split_at_mut(2 * (n + m));
+        perturbed_points(x, u, directions, xs, us, &mut steps[..directions]);
         jac_along(xs, us, a, b)?;
-        // ∇(w·g) = [Aᵀw; Bᵀw]; differentiate it along each coordinate.
-        let contract = |p: usize, grad: &mut [f64]| {
-            let a = &a[p * n_out * n..(p + 1) * n_out * n];
-            let b = &b[p * n_out * m..(p + 1) * n_out * m];
-            grad.fill(0.0);
-            for i in 0..n_out.min(w.len()) {
-                let wi = w[i];
-                for j in 0..n {
-                    grad[j] += a[i * n + j] * wi;
-                }
-                for j in 0..m {
-                    grad[n + j] += b[i * m + j] * wi;
-                }
-            }
-        };
-        if directions < n + m {
-            out.xx.fill(0.0);
-            out.ux.fill(0.0);
-            out.uu.fill(0.0);
-        }
-        for j in 0..directions {
-            let h = steps[j];
-            contract(2 * j, gp);
-            contract(2 * j + 1, gm);
-            if j < n {
-                for i in 0..n {
-                    out.xx[i * n + j] = (gp[i] - gm[i]) / (2.0 * h);
-                }
-                for i in 0..m {
-                    out.ux[i * n + j] = (gp[n + i] - gm[n + i]) / (2.0 * h);
-                }
-            } else {
-                for i in 0..m {
-                    out.uu[i * m + (j - n)] = (gp[n + i] - gm[n + i]) / (2.0 * h);
-                }
-            }
-        }
-        symmetrize(out.xx, n);
-        symmetrize(out.uu, m);
+        contract_differences(n_out, (n, m), w, (a, b), &steps[..directions], grad, out);
         Ok(())
     })
+}
+
+/// The points of [`second_derivatives_along`] along the first
+/// `steps.len()` coordinates of `(x, u)`: `x ± h_j e_j`, then `u ± h_j e_j`,
+/// each `+` before its `−`, written to `xs` (points × n) and `us`
+/// (points × m), with the steps `h_j` written to `steps`.
+pub(crate) fn perturbed_points(
+    x: &[f64],
+    u: &[f64],
+    directions: usize,
+    xs: &mut [f64],
+    us: &mut [f64],
+    steps: &mut [f64],
+) {
+    let (n, m) = (x.len(), u.len());
+    for j in 0..directions {
+        let h = step_for(if j < n { x[j] } else { u[j - n] }, STEP_SECOND);
+        steps[j] = h;
+        for (p, sign) in [(2 * j, 1.0), (2 * j + 1, -1.0)] {
+            let (xp, up) = (&mut xs[p * n..(p + 1) * n], &mut us[p * m..(p + 1) * m]);
+            xp.copy_from_slice(x);
+            up.copy_from_slice(u);
+            if j < n {
+                xp[j] = x[j] + sign * h;
+            } else {
+                up[j - n] = u[j - n] + sign * h;
+            }
+        }
+    }
+}
+
+/// The second derivatives of `w · g(x, u)` (`x` of length n, `u` of m)
+/// from the Jacobians `a` (n_out × n per point) and `b` (n_out × m per point) of `g` at the
+/// [`perturbed_points`] with these `steps`; `grad` is scratch of 2 (n + m).
+pub(crate) fn contract_differences(
+    n_out: usize,
+    (n, m): (usize, usize),
+    w: &[f64],
+    (a, b): (&[f64], &[f64]),
+    steps: &[f64],
+    grad: &mut [f64],
+    out: Hessians<'_>,
+) {
+    let directions = steps.len();
+    let (gp, gm) = grad.split_at_mut(n + m);
+    // ∇(w·g) = [Aᵀw; Bᵀw]; differentiate it along each coordinate.
+    let contract = |p: usize, grad: &mut [f64]| {
+        let a = &a[p * n_out * n..(p + 1) * n_out * n];
+        let b = &b[p * n_out * m..(p + 1) * n_out * m];
+        grad.fill(0.0);
+        for i in 0..n_out.min(w.len()) {
+            let wi = w[i];
+            for j in 0..n {
+                grad[j] += a[i * n + j] * wi;
+            }
+            for j in 0..m {
+                grad[n + j] += b[i * m + j] * wi;
+            }
+        }
+    };
+    if directions < n + m {
+        out.xx.fill(0.0);
+        out.ux.fill(0.0);
+        out.uu.fill(0.0);
+    }
+    for (j, &h) in steps.iter().enumerate() {
+        contract(2 * j, &mut gp[..]);
+        contract(2 * j + 1, &mut gm[..]);
+        if j < n {
+            for i in 0..n {
+                out.xx[i * n + j] = (gp[i] - gm[i]) / (2.0 * h);
+            }
+            for i in 0..m {
+                out.ux[i * n + j] = (gp[n + i] - gm[n + i]) / (2.0 * h);
+            }
+        } else {
+            for i in 0..m {
+                out.uu[i * m + (j - n)] = (gp[n + i] - gm[n + i]) / (2.0 * h);
+            }
+        }
+    }
+    symmetrize(out.xx, n);
+    symmetrize(out.uu, m);
 }
 
 /// Gradient and Hessian blocks of a scalar function `c(x, u)` from function

@@ -3,6 +3,7 @@
 //! [`Problem`], which holds them together with the initial state and the
 //! horizon; [`parallel`] linearises on several threads.
 
+pub mod batched;
 pub mod bounds;
 pub mod cost;
 pub(crate) mod counted;
@@ -13,6 +14,7 @@ pub mod linear;
 pub mod noise;
 pub mod parallel;
 
+pub use batched::BatchedDifferences;
 pub use bounds::Bounds;
 pub use cost::{Cost, QuadraticCost};
 pub use dynamics::{state_second_derivatives, ContinuousDynamics, Dynamics, Hessians};
