@@ -205,8 +205,9 @@ impl PyLinearDynamics {
 /// With `vectorized=True` the Jacobian callable takes every knot at once:
 /// `jacobian(xs, us) -> (A, B)` with `xs` (N, n), `us` (N, m), `A`
 /// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N, and
-/// one per knot (2 (n + m) rows) for the finite-difference second-order
-/// terms instead of 2 (n + m).
+/// for the finite-difference second-order terms one more per linearisation,
+/// with the 2 (n + m) perturbed points of every knot as rows, instead of
+/// 2 (n + m) per knot.
 #[pyclass(frozen, name = "DiscreteDynamics", module = "ilqr._ilqr")]
 pub struct PyDiscreteDynamics {
     pub(crate) inner: SharedDynamics,
@@ -311,7 +312,8 @@ impl PyDiscreteDynamics {
 /// as for `DiscreteDynamics`; the Euler integrators then call it once per
 /// linearisation, RK4 (whose stage points depend on each other) once per
 /// stage point, with arrays of one row; the finite-difference second-order
-/// terms once per knot, with 2 (n + m) rows.
+/// terms of the Euler integrators once more per linearisation, with the
+/// 2 (n + m) perturbed points of every knot as rows.
 #[pyclass(frozen, name = "ContinuousDynamics", module = "ilqr._ilqr")]
 pub struct PyContinuousDynamics {
     pub(crate) inner: SharedContinuous,
