@@ -7,7 +7,8 @@ at the returned controls (checked here from an exact numpy gradient), on LQ
 problems success only at the reference optimum, the cost never above the
 initial one, bounds exact, the reported cost that of ``problem.rollout``,
 ``non_finite`` whenever a Jacobian returned NaN at the returned trajectory
-(NaN only at trial or finite-difference points may be stepped back from). Bad inputs raise only
+(NaN only at trial or finite-difference points may be stepped back from); with the Jacobian
+vectorized, the per-knot solve bit for bit. Bad inputs raise only
 TypeError, ValueError or OverflowError naming the argument.
 
 ``ILQR_FUZZ_EXAMPLES`` sets the number of LQ examples (the other tests scale
@@ -349,6 +350,50 @@ def _smooth_problem(seed, bounded, with_jacobian, nan_after):
         bounds=bounds,
     )
     return problem, sys, (Q, R, Qf, target, x0, dt, N, lo, hi)
+
+
+def _smooth_rows(sys, xs, us):
+    """The exact Jacobians of ``sys`` (a ``Smooth``) at the rows of ``xs``
+    (K, n) and ``us`` (K, m), entry by entry in a fixed order, so that one
+    row gives the same numbers as many."""
+    pre = np.tile(sys.b, (len(xs), 1))
+    for j in range(xs.shape[1]):
+        pre += xs[:, j : j + 1] * sys.W[:, j]
+    for j in range(us.shape[1]):
+        pre += us[:, j : j + 1] * sys.V[:, j]
+    d = sys.s * (1 - np.tanh(pre) ** 2)
+    return d[:, :, None] * sys.W + sys.D, d[:, :, None] * sys.V
+
+
+@settings(max_examples=NONLINEAR_EXAMPLES, **SETTINGS)
+@given(seed=st.integers(0, 2**32 - 1), bounded=st.booleans())
+def test_random_smooth_problems_vectorized_jacobian_gives_the_per_knot_solve(seed, bounded):
+    # the same Jacobians one knot at a time and all knots at once (and, for
+    # the finite-difference second-order terms, every knot's perturbed
+    # points at once): every method must return the same solve, bit for bit
+    results = {}
+    for vectorized in (False, True):
+        problem, sys, _ = _smooth_problem(seed, bounded, False, None)
+        n, m = sys.V.shape
+
+        def along(xs, us, sys=sys):
+            return _smooth_rows(sys, xs, us)
+
+        def per_knot(x, u, sys=sys):
+            a, b = _smooth_rows(sys, x[None], u[None])
+            return a[0], b[0]
+
+        jac = along if vectorized else per_knot
+        problem.dynamics = ilqr.ContinuousDynamics(sys.f, n, m, jac, vectorized=vectorized)
+        for method in ilqr.METHODS:
+            results[vectorized, method] = timed_solve(problem, method, max_iter=50)
+    for method in ilqr.METHODS:
+        ref, r = results[False, method], results[True, method]
+        FUZZ_COUNTS[("vectorized", method, r.status)] += 1
+        assert (r.status, r.nit, r.njev, r.nhev) == (ref.status, ref.nit, ref.njev, ref.nhev)
+        assert r.cost == ref.cost, method
+        np.testing.assert_array_equal(r.u, ref.u)
+        np.testing.assert_array_equal(r.K, ref.K)
 
 
 # --- random bad inputs --------------------------------------------------------
