@@ -186,22 +186,58 @@ impl Dynamics for PyDiscreteJac {
     }
 }
 
-/// `f(x, u) -> x_next` with a vectorized `jacobian(xs, us) -> (A, B)`,
-/// called once for all knots of a linearisation (and with one row where a
-/// single knot is asked for). The second-order terms' finite differences
-/// take the perturbed points of every knot from one call too
-/// ([`BatchedDifferences`]).
-pub(crate) struct PyDiscreteJacAlong {
-    base: PyDiscrete,
+/// A vectorized `jacobian(xs, us) -> (A, B)` callable of a system with `n`
+/// states and `m` controls: called once for all knots of a linearisation
+/// (and with one row where a single knot is asked for), and once more for
+/// the perturbed points of every knot that the second-order terms' finite
+/// differences need ([`BatchedDifferences`]).
+pub(crate) struct VectorizedJacobian {
     jac: Py<PyAny>,
+    dims: (usize, usize),
     second: BatchedDifferences,
 }
 
-impl PyDiscreteJacAlong {
-    pub fn new(base: PyDiscrete, jac: Py<PyAny>) -> Self {
-        let second = BatchedDifferences::new(base.n, base.n, base.m);
-        Self { base, jac, second }
+impl VectorizedJacobian {
+    pub fn new(jac: Py<PyAny>, n: usize, m: usize) -> Self {
+        let second = BatchedDifferences::new(n, n, m);
+        Self {
+            jac,
+            dims: (n, m),
+            second,
+        }
     }
+
+    /// The Jacobians at one point (a call with one row).
+    fn at(&self, x: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+        call_jacobians_along(&self.jac, self.dims, x, u, a, b)
+    }
+
+    /// The Jacobians at the knots of a linearisation, remembered for
+    /// [`second_derivatives`](Self::second_derivatives).
+    fn along(&self, xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+        self.second.remember(xs, us);
+        call_jacobians_along(&self.jac, self.dims, xs, us, a, b)
+    }
+
+    /// The finite-difference second derivatives of `w · f` at `(x, u)`.
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
+            call_jacobians_along(&self.jac, self.dims, xs, us, a, b)
+        };
+        self.second.second_derivatives(x, u, w, jac, out)
+    }
+}
+
+/// `f(x, u) -> x_next` with a [`VectorizedJacobian`].
+pub(crate) struct PyDiscreteJacAlong {
+    pub base: PyDiscrete,
+    pub jac: VectorizedJacobian,
 }
 
 impl Dynamics for PyDiscreteJacAlong {
@@ -222,7 +258,7 @@ impl Dynamics for PyDiscreteJacAlong {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        call_jacobians_along(&self.jac, (self.base.n, self.base.m), x, u, a, b)
+        self.jac.at(x, u, a, b)
     }
     fn jacobians_along(
         &self,
@@ -232,8 +268,7 @@ impl Dynamics for PyDiscreteJacAlong {
         a: &mut [f64],
         b: &mut [f64],
     ) -> ModelResult<()> {
-        self.second.remember(xs, us);
-        call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, a, b)
+        self.jac.along(xs, us, a, b)
     }
     fn second_derivatives(
         &self,
@@ -243,11 +278,7 @@ impl Dynamics for PyDiscreteJacAlong {
         w: &[f64],
         out: Hessians<'_>,
     ) -> ModelResult<()> {
-        let dims = (self.base.n, self.base.m);
-        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
-            call_jacobians_along(&self.jac, dims, xs, us, a, b)
-        };
-        self.second.second_derivatives(x, u, w, jac, out)
+        self.jac.second_derivatives(x, u, w, out)
     }
 }
 
@@ -291,19 +322,10 @@ impl ContinuousDynamics for PyContinuousJac {
     }
 }
 
-/// `f(x, u) -> xdot` with a vectorized `jacobian(xs, us) -> (dF/dx, dF/du)`
-/// (see [`PyDiscreteJacAlong`]).
+/// `f(x, u) -> xdot` with a [`VectorizedJacobian`] giving `(dF/dx, dF/du)`.
 pub(crate) struct PyContinuousJacAlong {
-    base: PyContinuous,
-    jac: Py<PyAny>,
-    second: BatchedDifferences,
-}
-
-impl PyContinuousJacAlong {
-    pub fn new(base: PyContinuous, jac: Py<PyAny>) -> Self {
-        let second = BatchedDifferences::new(base.n, base.n, base.m);
-        Self { base, jac, second }
-    }
+    pub base: PyContinuous,
+    pub jac: VectorizedJacobian,
 }
 
 impl ContinuousDynamics for PyContinuousJacAlong {
@@ -317,7 +339,7 @@ impl ContinuousDynamics for PyContinuousJacAlong {
         self.base.derivative(x, u, xdot)
     }
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
-        call_jacobians_along(&self.jac, (self.base.n, self.base.m), x, u, fx, fu)
+        self.jac.at(x, u, fx, fu)
     }
     fn jacobians_along(
         &self,
@@ -326,8 +348,7 @@ impl ContinuousDynamics for PyContinuousJacAlong {
         fx: &mut [f64],
         fu: &mut [f64],
     ) -> ModelResult<()> {
-        self.second.remember(xs, us);
-        call_jacobians_along(&self.jac, (self.base.n, self.base.m), xs, us, fx, fu)
+        self.jac.along(xs, us, fx, fu)
     }
     fn second_derivatives(
         &self,
@@ -336,11 +357,7 @@ impl ContinuousDynamics for PyContinuousJacAlong {
         w: &[f64],
         out: Hessians<'_>,
     ) -> ModelResult<()> {
-        let dims = (self.base.n, self.base.m);
-        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
-            call_jacobians_along(&self.jac, dims, xs, us, a, b)
-        };
-        self.second.second_derivatives(x, u, w, jac, out)
+        self.jac.second_derivatives(x, u, w, out)
     }
 }
 

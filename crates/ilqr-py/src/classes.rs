@@ -11,7 +11,7 @@ use pyo3::types::PyTuple;
 
 use crate::callables::{
     PyCallableCost, PyContinuous, PyContinuousJac, PyContinuousJacAlong, PyDiscrete, PyDiscreteJac,
-    PyDiscreteJacAlong,
+    PyDiscreteJacAlong, VectorizedJacobian,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::type_name;
@@ -242,7 +242,10 @@ impl PyDiscreteDynamics {
         };
         let jacobian = jacobian_arg(jacobian, vectorized)?;
         let inner: SharedDynamics = match jacobian {
-            Some(j) if vectorized => Arc::new(PyDiscreteJacAlong::new(base, j.clone().unbind())),
+            Some(j) if vectorized => Arc::new(PyDiscreteJacAlong {
+                jac: VectorizedJacobian::new(j.clone().unbind(), base.n, base.m),
+                base,
+            }),
             Some(j) => Arc::new(PyDiscreteJac {
                 base,
                 jac: j.clone().unbind(),
@@ -351,7 +354,10 @@ impl PyContinuousDynamics {
         };
         let jacobian = jacobian_arg(jacobian, vectorized)?;
         let inner: SharedContinuous = match jacobian {
-            Some(j) if vectorized => Arc::new(PyContinuousJacAlong::new(base, j.clone().unbind())),
+            Some(j) if vectorized => Arc::new(PyContinuousJacAlong {
+                jac: VectorizedJacobian::new(j.clone().unbind(), base.n, base.m),
+                base,
+            }),
             Some(j) => Arc::new(PyContinuousJac {
                 base,
                 jac: j.clone().unbind(),
