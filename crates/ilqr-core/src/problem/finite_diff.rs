@@ -131,10 +131,10 @@ pub(crate) fn second_derivatives_along(
     })
 }
 
-/// The points of [`second_derivatives_along`] along the first
-/// `steps.len()` coordinates of `(x, u)`: `x ± h_j e_j`, then `u ± h_j e_j`,
-/// each `+` before its `−`, written to `xs` (points × n) and `us`
-/// (points × m), with the steps `h_j` written to `steps`.
+/// The 2 · `directions` points of [`second_derivatives_along`] along the
+/// first `directions` coordinates of `(x, u)`: `x ± h_j e_j`, then
+/// `u ± h_j e_j`, each `+` before its `−`, written to `xs` (points × n) and
+/// `us` (points × m), with the steps `h_j` written to `steps[..directions]`.
 pub(crate) fn perturbed_points(
     x: &[f64],
     u: &[f64],
@@ -161,8 +161,9 @@ pub(crate) fn perturbed_points(
 }
 
 /// The second derivatives of `w · g(x, u)` (`x` of length n, `u` of m)
-/// from the Jacobians `a` (n_out × n per point) and `b` (n_out × m per point) of `g` at the
-/// [`perturbed_points`] with these `steps`; `grad` is scratch of 2 (n + m).
+/// from the Jacobians `a` (n_out × n per point) and `b` (n_out × m per
+/// point) of `g` at the [`perturbed_points`] with these `steps` (one per
+/// direction); `grad` is scratch of 2 (n + m).
 pub(crate) fn contract_differences(
     n_out: usize,
     (n, m): (usize, usize),
