@@ -207,16 +207,16 @@ impl VectorizedJacobian {
         }
     }
 
-    /// The Jacobians at one point (a call with one row).
-    fn at(&self, x: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
-        call_jacobians_along(&self.jac, self.dims, x, u, a, b)
+    /// The Jacobians at the points `xs`, `us` (one call, a row per point).
+    fn at(&self, xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+        call_jacobians_along(&self.jac, self.dims, xs, us, a, b)
     }
 
     /// The Jacobians at the knots of a linearisation, remembered for
     /// [`second_derivatives`](Self::second_derivatives).
     fn along(&self, xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
         self.second.remember(xs, us);
-        call_jacobians_along(&self.jac, self.dims, xs, us, a, b)
+        self.at(xs, us, a, b)
     }
 
     /// The finite-difference second derivatives of `w · f` at `(x, u)`.
@@ -227,9 +227,7 @@ impl VectorizedJacobian {
         w: &[f64],
         out: Hessians<'_>,
     ) -> ModelResult<()> {
-        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| {
-            call_jacobians_along(&self.jac, self.dims, xs, us, a, b)
-        };
+        let jac = |xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]| self.at(xs, us, a, b);
         self.second.second_derivatives(x, u, w, jac, out)
     }
 }

@@ -99,7 +99,9 @@ impl BatchedDifferences {
 
     /// Remembers the knots `xs` (K × n) and `us` (K × m) of a linearisation
     /// and forgets the Jacobians of the previous ones. Slices whose lengths
-    /// do not hold the same K knots are ignored (nothing is remembered).
+    /// do not hold the same K knots leave nothing remembered; while another
+    /// call holds the cache the old knots stay (their Jacobians are still
+    /// theirs: a knot is found by its point, never by its index).
     pub fn remember(&self, xs: &[f64], us: &[f64]) {
         let Ok(mut c) = self.cache.try_lock() else {
             return;
