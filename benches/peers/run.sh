@@ -3,6 +3,10 @@
 # all in one sitting. Writes benches/peers/RESULTS.md.
 #
 #   benches/peers/run.sh [--repeats R] [--rounds K] [--only PROBLEM ...] [--no-write]
+#   benches/peers/run.sh --muscle [--starts R] [--no-single-shooting] [--no-write]
+#
+# The second form runs muscle.py instead: the muscle arm's iterations and minima
+# against IPOPT and Crocoddyl's box DDP (writes benches/peers/MUSCLE.md).
 #
 # Environment: PYTHON (default python3.11, else python3), JOBS (cargo -j, default 2).
 set -euo pipefail
@@ -25,8 +29,12 @@ print("crocoddyl", crocoddyl.__version__, "pinocchio", pinocchio.__version__,
       "casadi", casadi.__version__, "fatrop:", casadi.has_nlpsol("fatrop"))'
 "$venv/bin/ruff" check "$here"
 
-(cd "$root" && cargo build --release -j"${JOBS:-2}" --example peer_timings)
+(cd "$root" && cargo build --release -j"${JOBS:-2}" --example peer_timings --example muscle_convergence)
 
 # Single-threaded peers, as ilqr is (MUMPS/BLAS/OpenMP).
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+if [[ "${1:-}" == "--muscle" ]]; then
+    shift
+    exec "$venv/bin/python" "$here/muscle.py" "$@"
+fi
 exec "$venv/bin/python" "$here/peers.py" "$@"
