@@ -563,6 +563,7 @@ def git_state() -> str:
                 "Cargo.toml",
                 "Cargo.lock",
                 "examples/peer_timings.rs",
+                "examples/muscle_convergence.rs",
             ],
             capture_output=True,
             text=True,
