@@ -15,6 +15,8 @@ same controls, the state guess being their rollout (a feasible start).
   Lagrangian from CasADi, ``tol`` 1e-12.  An iterate counts only once its
   constraint violation is at most 1e-8 (before that its objective is not the
   cost of any trajectory).
+* The same with ``mu_strategy = "adaptive"``, the fewest iterations among the
+  settings tried (default, adaptive, ``mu_init`` 1e-4 … 1e-8, no scaling).
 * IPOPT, single shooting (the controls as the only variables): from the
   default start only (about 10 s a solve).
 * Crocoddyl ``SolverBoxFDDP`` and ``SolverBoxDDP`` with a Python action model
@@ -171,12 +173,11 @@ def run_ilqr(starts: int) -> tuple[list[Run], list[np.ndarray], float, list[np.n
     return runs, u0s, check, finals
 
 
-def run_ipopt(start: str, u0: np.ndarray, single_shooting: bool) -> Run:
-    opts = {
-        "expand": True,
-        "print_time": False,
-        "ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 3000},
-    }
+def run_ipopt(start: str, u0: np.ndarray, single_shooting: bool, adaptive: bool = False) -> Run:
+    ipopt = {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 3000}
+    if adaptive:
+        ipopt["mu_strategy"] = "adaptive"
+    opts = {"expand": True, "print_time": False, "ipopt": ipopt}
     if single_shooting:
         U = ca.SX.sym("U", NU, N)
         x, cost = ca.SX(ca.DM(X0)), 0
@@ -218,7 +219,7 @@ def run_ipopt(start: str, u0: np.ndarray, single_shooting: bool) -> Run:
     it = st["iterations"]
     # Before its constraints hold, an iterate's objective is no trajectory's cost.
     costs = [o if p <= 1e-8 else float("inf") for o, p in zip(it["obj"], it["inf_pr"])]
-    name = "ipopt-ss" if single_shooting else "ipopt-ms"
+    name = ("ipopt-ss" if single_shooting else "ipopt-ms") + ("-adaptive" if adaptive else "")
     return Run(name, start, costs, str(st["return_status"]), seconds)
 
 
@@ -352,14 +353,14 @@ def main() -> int:
     final_check = max(rel(rollout_cost(u), c) for u, c in zip(finals, ours))
     print(f"rollout of u = 0.1: Δ {model_check:.1e}", file=sys.stderr)
     print(f"ilqr's final costs re-evaluated: Δ {final_check:.1e}", file=sys.stderr)
-    solvers = ["ilqr", "ipopt-ms", "ipopt-ss"]
+    solvers = ["ilqr", "ipopt-ms", "ipopt-ms-adaptive", "ipopt-ss"]
     problem = None
     if crocoddyl is not None:
         problem = crocoddyl_problem()
         solvers += ["croc-boxfddp", "croc-boxddp"]
     for r, u0 in zip(list(runs), u0s):
         start = r.start
-        todo = [run_ipopt(start, u0, False)]
+        todo = [run_ipopt(start, u0, False), run_ipopt(start, u0, False, adaptive=True)]
         if start == "default" and not args.no_single_shooting:
             todo.append(run_ipopt(start, u0, True))
         if problem is not None:
@@ -393,7 +394,10 @@ The model, checked against ilqr's: the cost of the rollout of u = 0.1 differs by
 Starts: u = 0.1 and {args.starts} seeded random control sequences, uniform in [0, 1] (those of
 `table1 --convergence`), the same for every solver. ilqr: default `Options`. IPOPT: exact
 Hessian, `tol` 1e-12, multiple shooting (`ipopt-ms`; an iterate counts once its constraint
-violation is at most 1e-8) and single shooting (`ipopt-ss`, default start only). Crocoddyl:
+violation is at most 1e-8), the same with `mu_strategy = "adaptive"` (`ipopt-ms-adaptive`, the
+fewest iterations of the IPOPT settings tried; it stops with the controls on bounds 1e-12
+inside them, about 1e-5 above the minimum's cost) and single shooting (`ipopt-ss`, default
+start only). Crocoddyl:
 `SolverBoxFDDP`, `SolverBoxDDP`, `th_stop` 1e-12, a Python action model (its times are not
 comparable). "its to 1e-k": iterations until within 1e-k of the run's own final cost.
 
