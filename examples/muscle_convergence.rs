@@ -10,13 +10,11 @@
 //!
 //! `cargo run --release --example muscle_convergence -- [STARTS (default 20)]`
 
+use ilqr::bench_problems::CONVERGENCE_SEED as SEED;
 use ilqr::core::{Options, Solver};
 use ilqr::models::MuscleArmReach;
 use std::error::Error;
 use std::time::Instant;
-
-/// Seed of the first random start, as in `table1 --convergence`.
-const SEED: u64 = 20_261_213;
 
 /// `[a, b, …]` with every number in full precision (non-finite as `null`).
 fn json_list(v: &[f64]) -> String {

@@ -14,6 +14,18 @@ pub const LQ_SIZES: [(usize, usize, usize); 7] = [
     (50, 20, 100),
 ];
 
+/// Seed of the first random start of the convergence benchmark
+/// (`table1 --convergence`) and of the muscle-arm peer comparison
+/// (`examples/muscle_convergence.rs`): start `i` uses `CONVERGENCE_SEED + i`.
+///
+/// ```
+/// use ilqr::bench_problems::CONVERGENCE_SEED;
+/// use ilqr::models::MuscleArmReach;
+/// let u0 = MuscleArmReach::default().random_initial_controls(CONVERGENCE_SEED);
+/// assert!(u0.iter().all(|u| (0.0..=1.0).contains(u)));
+/// ```
+pub const CONVERGENCE_SEED: u64 = 20_261_213;
+
 /// Seeded, reproducible values in [-1, 1): SplitMix64 from `seed`, the top
 /// 53 bits of each output `z` mapped to `2 z / 2⁵³ − 1`
 /// ([`random_controls`](biomech_models::problems::random_controls)).

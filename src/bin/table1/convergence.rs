@@ -17,8 +17,8 @@ const TOLERANCES: [f64; 4] = [1e-2, 1e-4, 1e-6, 1e-9];
 /// Relative distance to the best cost of the problem that counts as
 /// reaching the best minimum.
 const BEST_BASIN: f64 = 1e-3;
-/// Seed of the first random start (start `i` uses `SEED + i`).
-const SEED: u64 = 20_261_213;
+// Seed of the first random start (start `i` uses `SEED + i`).
+use ilqr::bench_problems::CONVERGENCE_SEED as SEED;
 
 /// One solve: the cost after each iteration and the time spent until then.
 struct Run {
