@@ -42,11 +42,22 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from peers import ROOT, cpu_model, git_state, rel, versions
+from peers import (
+    ROOT,
+    Problem,
+    casadi_costs,
+    casadi_nlp,
+    casadi_rollout,
+    cpu_model,
+    git_state,
+    rel,
+    versions,
+)
 
 try:
     import crocoddyl
@@ -77,7 +88,7 @@ L_END = np.array([0.6, 1.25, 0.7, 1.1, 0.6, 1.2])
 T_ACT, T_DEACT = 0.050, 0.066
 
 
-def moment_arm(p, th, sin=np.sin, cos=np.cos):
+def moment_arm(p, th, cos=np.cos):
     a, b, c = p
     return a + b * cos(c * th) if c else a
 
@@ -119,7 +130,7 @@ def muscle_step() -> ca.Function:
     fric = [0.05 * w[0] + 0.025 * w[1], 0.025 * w[0] + 0.05 * w[1]]
     tau = [0, 0]
     for i in range(6):
-        arms = [moment_arm(ARMS[i][j], th[j], ca.sin, ca.cos) for j in range(2)]
+        arms = [moment_arm(ARMS[i][j], th[j], ca.cos) for j in range(2)]
         length = L_BASE[i] + K[i] * sum(excursion(ARMS[i][j], th[j], ca.sin) for j in range(2))
         velocity = K[i] * (arms[0] * w[0] + arms[1] * w[1])
         force = 31.8 * PCSA[i] * tension(act[i], length, velocity)
@@ -134,14 +145,26 @@ def muscle_step() -> ca.Function:
 
 
 STEP = muscle_step()
+# The cost in the peers' form: dt·½ uᵀ(R I)u per step, ½|θ(T) − θ*|² at the end.
+PROBLEM = Problem(
+    name="muscle_arm",
+    kind="muscle",
+    n=NX,
+    m=NU,
+    horizon=N,
+    dt=DT,
+    x0=X0,
+    q=np.zeros((NX, NX)),
+    r=R * np.eye(NU),
+    qf=np.diag([1.0, 1.0] + [0.0] * (NX - 2)),
+    target=np.concatenate([TARGET, np.zeros(NX - 2)]),
+)
+RUNNING, TERMINAL = casadi_costs(PROBLEM)
 
 
 def rollout_cost(us: np.ndarray) -> float:
-    x = X0
-    for k in range(N):
-        x = np.array(STEP(x, us[k])).ravel()
-    e = x[0:2] - TARGET
-    return float(0.5 * e @ e + DT * 0.5 * R * np.sum(us**2))
+    xs = casadi_rollout(PROBLEM, STEP, us)
+    return sum(float(RUNNING(xs[k], us[k])) for k in range(N)) + float(TERMINAL(xs[N]))
 
 
 @dataclass
@@ -173,45 +196,38 @@ def run_ilqr(starts: int) -> tuple[list[Run], list[np.ndarray], float, list[np.n
     return runs, u0s, check, finals
 
 
-def run_ipopt(start: str, u0: np.ndarray, single_shooting: bool, adaptive: bool = False) -> Run:
+@cache
+def ipopt_solver(single_shooting: bool, adaptive: bool) -> ca.Function:
+    """IPOPT on the muscle arm: the controls only, or multiple shooting."""
     ipopt = {"print_level": 0, "sb": "yes", "tol": 1e-12, "max_iter": 3000}
     if adaptive:
         ipopt["mu_strategy"] = "adaptive"
-    opts = {"expand": True, "print_time": False, "ipopt": ipopt}
     if single_shooting:
         U = ca.SX.sym("U", NU, N)
         x, cost = ca.SX(ca.DM(X0)), 0
         for k in range(N):
-            cost += DT * 0.5 * R * ca.sumsqr(U[:, k])
+            cost += RUNNING(x, U[:, k])
             x = STEP(x, U[:, k])
-        cost += 0.5 * ca.sumsqr(x[0:2] - TARGET)
-        nlp = {"x": ca.vec(U), "f": cost}
+        nlp = {"x": ca.vec(U), "f": cost + TERMINAL(x)}
+    else:
+        nlp = casadi_nlp(PROBLEM, STEP)[0]
+    return ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": ipopt})
+
+
+def run_ipopt(start: str, u0: np.ndarray, single_shooting: bool, adaptive: bool = False) -> Run:
+    solver = ipopt_solver(single_shooting, adaptive)
+    if single_shooting:
         w0, lbx, ubx = u0.ravel(), np.zeros(NU * N), np.ones(NU * N)
         bounds = {}
     else:
-        xs = [ca.SX.sym(f"x{k}", NX) for k in range(N + 1)]
-        us = [ca.SX.sym(f"u{k}", NU) for k in range(N)]
-        guess = [X0]
-        for k in range(N):
-            guess.append(np.array(STEP(guess[-1], u0[k])).ravel())
-        w, g, cost, w0, lbx, ubx = [], [xs[0] - X0], 0, [], [], []
-        for k in range(N):
-            w += [xs[k], us[k]]
-            w0 += [guess[k], u0[k]]
-            lbx += [np.full(NX, -np.inf), np.zeros(NU)]
-            ubx += [np.full(NX, np.inf), np.ones(NU)]
-            cost += DT * 0.5 * R * ca.sumsqr(us[k])
-            g.append(xs[k + 1] - STEP(xs[k], us[k]))
-        w.append(xs[N])
-        w0.append(guess[N])
-        lbx.append(np.full(NX, -np.inf))
-        ubx.append(np.full(NX, np.inf))
-        cost += 0.5 * ca.sumsqr(xs[N][0:2] - TARGET)
-        g = ca.vertcat(*g)
-        nlp = {"x": ca.vertcat(*w), "f": cost, "g": g}
-        w0, lbx, ubx = np.concatenate(w0), np.concatenate(lbx), np.concatenate(ubx)
-        bounds = {"lbg": np.zeros(g.shape[0]), "ubg": np.zeros(g.shape[0])}
-    solver = ca.nlpsol("S", "ipopt", nlp, opts)
+        # x0, u0, x1, u1, …, xN, the states from the rollout of u0
+        xs = casadi_rollout(PROBLEM, STEP, u0)
+        w0 = np.concatenate([np.concatenate([xs[k], u0[k]]) for k in range(N)] + [xs[N]])
+        free, box = np.full(NX, np.inf), np.ones(NU)
+        lbx = np.concatenate([np.concatenate([-free, 0 * box])] * N + [-free])
+        ubx = np.concatenate([np.concatenate([free, box])] * N + [free])
+        ng = NX * (N + 1)
+        bounds = {"lbg": np.zeros(ng), "ubg": np.zeros(ng)}
     t0 = time.perf_counter()
     solver(x0=w0, lbx=lbx, ubx=ubx, **bounds)
     seconds = time.perf_counter() - t0

@@ -426,11 +426,12 @@ def casadi_rollout(p: Problem, step: ca.Function, us: np.ndarray):
     return np.array(xs)
 
 
-def casadi_nlp(p: Problem):
+def casadi_nlp(p: Problem, step: ca.Function | None = None):
     """Multiple shooting, variables ordered x0, u0, x1, u1, …, xN and
     constraints stage by stage (x0 − x̂0, then x_{k+1} − F(x_k, u_k)), the
-    layout fatrop's structure detection expects."""
-    step = casadi_step(p)
+    layout fatrop's structure detection expects. ``step`` defaults to
+    ``casadi_step(p)``."""
+    step = step if step is not None else casadi_step(p)
     run, term = casadi_costs(p)
     xs = [ca.SX.sym(f"x{k}", p.n) for k in range(p.horizon + 1)]
     us = [ca.SX.sym(f"u{k}", p.m) for k in range(p.horizon)]
