@@ -3,8 +3,9 @@
 //! file, so that a method's own file holds only its mathematics (the
 //! executor of argmin, the `solve` of Crocoddyl's solver base).
 //!
-//! Each iteration is two calls into the method
-//! ([`Algorithm`](crate::methods::Algorithm)):
+//! Each iteration is two calls into the method ([`Algorithm`], the
+//! protocol every method implements, defined here beside the loop that
+//! calls it):
 //!
 //! 1. `direction` — at the current iterate: derivatives if they are stale,
 //!    then the search direction (ILQR's backward pass, CGD's conjugate
@@ -18,13 +19,51 @@
 
 use std::time::Instant;
 
+use crate::counted::Counted;
 use crate::error::{Error, ModelResult};
 use crate::options::Options;
-use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics};
 use crate::solution::{IterationRecord, Observer, ObserverAction, Status};
-use crate::stages::linearize::{adjoint_gradient, linearize};
+use crate::stages::linearize::{adjoint, linearize, projected_norm};
 use crate::workspace::Workspace;
+
+/// One method: its part of every iteration. [`run`] calls `start` once,
+/// then `direction` and `step` until its stopping rule ends the loop, then
+/// `finish`.
+pub(crate) trait Algorithm<D: Dynamics, C: Cost> {
+    /// Prepares to iterate from the nominal trajectory in `cx.ws` (rolled
+    /// out, of cost `cost`); keeps the regularisation of the previous solve
+    /// if asked. Returns the cost of the iterate it starts from.
+    fn start(
+        &mut self,
+        cx: &mut Context<'_, '_, D, C>,
+        cost: f64,
+        keep_regularization: bool,
+    ) -> Result<f64, Error>;
+
+    /// The search direction at the current iterate (of cost `cost`),
+    /// computing the derivatives first if they are stale.
+    fn direction(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64) -> Result<Direction, Error>;
+
+    /// A step along the last direction from the current iterate (of cost
+    /// `cost`), moving to the new iterate if one is accepted.
+    fn step(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64) -> Result<Step, Error>;
+
+    /// Leaves the iterate to return in `cx.ws` with its derivatives and
+    /// feedback gains; returns its cost and gradient norm (`end` as the loop
+    /// left them).
+    fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, end: End) -> Result<End, Error>;
+
+    /// Whether the method's own buffers are sized for the horizon (so that
+    /// the solver rebuilds it when the horizon changes): true unless the
+    /// method keeps only per-solve state in the shared workspace.
+    fn sized_for_horizon(&self) -> bool {
+        true
+    }
+}
+
+/// A boxed method.
+pub(crate) type Boxed<D, C> = Box<dyn Algorithm<D, C> + Send>;
 
 /// What a method works with: the counted problem, the shared workspace,
 /// the options, and the clock of the derivative stage.
@@ -53,17 +92,19 @@ impl<'a, 'p, D: Dynamics, C: Cost> Context<'a, 'p, D, C> {
     }
 
     /// Linearises the dynamics and expands the cost along the nominal
-    /// `ws.xs`, `ws.us` (eq. 3), then the adjoint gradient; returns the
-    /// projected gradient norm, NaN if any derivative is not finite. Timed
-    /// as the iteration's derivatives.
+    /// `ws.traj` (eq. 3), then the adjoint gradient; returns the projected
+    /// gradient norm, NaN if any derivative is not finite. Timed as the
+    /// iteration's derivatives.
     pub(crate) fn linearize(&mut self) -> ModelResult<f64> {
         let t = Instant::now();
-        linearize(self.p, self.ws)?;
-        let gnorm = if self.ws.derivatives_finite() {
-            adjoint_gradient(self.ws)
+        let ws = &mut *self.ws;
+        linearize(self.p, ws.dims, &ws.traj, &mut ws.lin)?;
+        let gnorm = if ws.lin.finite() {
+            adjoint(ws.dims, &ws.lin, &mut ws.adjoint, |_, _| {});
+            projected_norm(&ws.adjoint.grad, &ws.traj.us, &ws.bounds)
         } else {
             // no gradient exists here: every consumer of it sees NaN
-            self.ws.grad.fill(f64::NAN);
+            ws.adjoint.grad.fill(f64::NAN);
             f64::NAN
         };
         self.derivative_time += t.elapsed().as_secs_f64();
@@ -326,7 +367,7 @@ impl Log {
 /// cost `cost`) until the stopping rule, a failure or the observer ends
 /// it; leaves the returned iterate and its gains in `cx.ws`.
 pub(crate) fn run<D: Dynamics, C: Cost>(
-    method: &mut dyn crate::methods::Algorithm<D, C>,
+    method: &mut dyn Algorithm<D, C>,
     cx: &mut Context<'_, '_, D, C>,
     cost: f64,
     warm: Warm,
@@ -336,7 +377,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     let mut rule = StoppingRule::new(cx.opts, warm.gradient_reference);
     if warm.gradient_reference.is_none() {
         // a new solve: its first linearisation sets the scale
-        cx.ws.control_scale = f64::NAN;
+        cx.ws.lin.control_scale = f64::NAN;
     }
     cx.gradient_reference = rule.reference();
     let mut cost = method.start(cx, cost, warm.regularization)?;
@@ -402,13 +443,13 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     };
     let mut end = method.finish(cx, end)?;
     // `finish` leaves the returned iterate's derivatives in the workspace
-    if !cx.ws.derivatives_finite() && !matches!(end.status, Status::Stopped | Status::Unbounded) {
+    if !cx.ws.lin.finite() && !matches!(end.status, Status::Stopped | Status::Unbounded) {
         end.status = Status::NonFinite;
     } else if !rule.holds(end.status, end.gradient_norm) {
         // the returned iterate is not the converged one
         end.status = Status::Stalled;
     }
-    cx.ws.clear_non_finite_gains();
+    cx.ws.policy.clear_non_finite();
     Ok((end, iterations, rule.reference()))
 }
 

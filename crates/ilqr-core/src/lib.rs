@@ -42,9 +42,12 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+mod counted;
 mod driver;
 pub mod error;
+mod evaluate;
 mod linalg;
+pub mod lq;
 mod memory;
 mod methods;
 pub mod mpc;

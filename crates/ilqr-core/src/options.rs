@@ -1,8 +1,125 @@
-//! Solver options and the choice of method.
+//! Solver options and the choice of method: [`Method`] names each method
+//! (its implementation is in `methods/`), [`Options`] holds the settings
+//! every method shares.
 
 use crate::error::Error;
 
-pub use crate::methods::Method;
+/// The optimisation method.
+///
+/// ```
+/// use ilqr_core::Method;
+/// assert_eq!(Method::default(), Method::Ilqr);
+/// for method in Method::ALL {
+///     assert_eq!(method.name().parse::<Method>().unwrap(), method);
+/// }
+/// assert!("newton".parse::<Method>().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Method {
+    /// Iterative LQR (the default): the Gauss–Newton backward pass — the
+    /// Riccati recursion of eq. (13)–(18) generalised to any cost through its
+    /// quadratic expansion — with Levenberg–Marquardt regularisation, a
+    /// box-QP for bounded controls, and a line-searched forward pass on the
+    /// nonlinear system.
+    #[default]
+    Ilqr,
+    /// ILQR exactly as written in section 2 of the paper: `δu` from eq. (12)
+    /// applied to the linearised system (19), then the new nominal trajectory
+    /// by open-loop rollout of `u + δu` (clipped to the bounds). No
+    /// regularisation, no line search: kept for fidelity to Table 1; it may
+    /// diverge, and then its status says so. With active bounds the clipped
+    /// update can stall short of the constrained optimum (its cost then stops
+    /// changing); use [`Method::Ilqr`] for bounded problems.
+    IlqrPaper,
+    /// Differential dynamic programming (Jacobson & Mayne 1970): the ILQR
+    /// backward pass plus the second-order dynamics terms `V_x · f_xx`,
+    /// `V_x · f_ux`, `V_x · f_uu`.
+    Ddp,
+    /// Nonlinear conjugate gradient (Polak–Ribière+, strong Wolfe line
+    /// search) on the control sequence, with the gradient from the adjoint
+    /// recursion of the Maximum Principle; bounds by projection.
+    Cgd,
+    /// The Maximum Principle as a two-point boundary-value problem in
+    /// states and costates, the controls eliminated by pointwise
+    /// minimisation of the Hamiltonian, solved by a damped Newton method.
+    Ode,
+    /// Iterative LQG (Todorov & Li 2005): ILQR planning for the problem's
+    /// [noise](crate::problem::noise) — the backward pass adds the
+    /// linearised noise's terms (`Q_u += Σᵢ Cᵢᵀ S cᵢ`, `Q_uu += Σᵢ Cᵢᵀ S
+    /// Cᵢ`), and the line search and the stopping rule measure the
+    /// expected cost of the noisy closed loop (the cost plus `½ Σᵢ cᵢᵀ S
+    /// cᵢ` per step), reported as [`Solution::expected_cost`]. With
+    /// signal-dependent noise this is an extra, state-dependent control
+    /// penalty, and the gains differ from ILQR's; without noise it is ILQR
+    /// exactly.
+    ///
+    /// [`Solution::expected_cost`]: crate::Solution::expected_cost
+    Ilqg,
+}
+
+impl Method {
+    /// Every method, in the order of the paper's Table 1 (ODE, CGD, DDP,
+    /// ILQR), then the paper's literal ILQR, then iLQG.
+    pub const ALL: [Method; 6] = [
+        Method::Ode,
+        Method::Cgd,
+        Method::Ddp,
+        Method::Ilqr,
+        Method::IlqrPaper,
+        Method::Ilqg,
+    ];
+
+    /// The deterministic methods the paper compares (Table 1) and its
+    /// literal ILQR: [`Method::ALL`] without iLQG.
+    pub const DETERMINISTIC: [Method; 5] = [
+        Method::Ode,
+        Method::Cgd,
+        Method::Ddp,
+        Method::Ilqr,
+        Method::IlqrPaper,
+    ];
+
+    /// The method's name as used in logs and the Python API.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ilqr => "ilqr",
+            Method::IlqrPaper => "ilqr-paper",
+            Method::Ddp => "ddp",
+            Method::Cgd => "cgd",
+            Method::Ode => "ode",
+            Method::Ilqg => "ilqg",
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = Error;
+    /// Parses a [`Method::name`] (case-insensitive, `_` for `-`; `"paper"`
+    /// for [`Method::IlqrPaper`]).
+    fn from_str(s: &str) -> Result<Self, Error> {
+        let key = s.to_ascii_lowercase().replace('_', "-");
+        if key == "paper" {
+            return Ok(Method::IlqrPaper);
+        }
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == key)
+            .ok_or_else(|| Error::Invalid {
+                what: "method",
+                reason: format!(
+                    "unknown method {s:?}; expected one of {}",
+                    crate::error::quoted_list(Method::ALL.iter().map(|m| m.name()))
+                ),
+            })
+    }
+}
 
 /// Options of a solve. Every field has a documented default
 /// ([`Options::default`]).

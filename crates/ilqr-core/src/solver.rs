@@ -4,16 +4,16 @@
 
 use std::time::Instant;
 
-use crate::driver::{run, Context, End, Log, Warm};
+use crate::counted::Counted;
+use crate::driver::{run, Boxed, Context, End, Log, Warm};
 use crate::error::{check_finite, check_len, Error};
-use crate::methods::{build, Boxed, Method};
-use crate::options::Options;
+use crate::methods::build;
+use crate::options::{Method, Options};
 use crate::problem::bounds::clamp_controls;
-use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics, Problem};
 use crate::solution::{IterationRecord, Observer, ObserverAction, Solution, Status};
 use crate::stages::forward_pass::{forward_pass, rollout};
-use crate::workspace::Workspace;
+use crate::workspace::{Dims, Workspace};
 
 /// Solves `problem` from the initial controls `u_init` (`N · m`, flat; zeros
 /// if `None`; clamped into the bounds) with `options`.
@@ -126,10 +126,11 @@ pub(crate) struct Outcome {
 
 impl<D, C> std::fmt::Debug for Solver<D, C> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let d = self.ws.dims;
         f.debug_struct("Solver")
-            .field("n", &self.ws.n)
-            .field("m", &self.ws.m)
-            .field("horizon", &self.ws.horizon)
+            .field("n", &d.n)
+            .field("m", &d.m)
+            .field("horizon", &d.horizon)
             .field("x0", &self.problem.x0)
             .finish_non_exhaustive()
     }
@@ -180,15 +181,16 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// the problem's time (the models are called at `time + k` for step
     /// `k`), with the horizon set to `horizon` (≥ 1): a receding-horizon
     /// controller's window. Within the largest horizon so far nothing is
-    /// allocated; a method whose own buffers depend on the horizon (not
-    /// ILQR, DDP or iLQG) is rebuilt on its next solve after a change.
+    /// allocated; a method whose own buffers depend on the horizon
+    /// (`Algorithm::sized_for_horizon`: not ILQR, DDP or iLQG) is rebuilt on
+    /// its next solve after a change.
     pub(crate) fn set_window(&mut self, time: usize, horizon: usize) -> Result<(), Error> {
         if horizon == 0 {
             return Err(Error::ZeroHorizon);
         }
-        if horizon != self.ws.horizon {
+        if horizon != self.ws.dims.horizon {
             if horizon > self.capacity {
-                let (n, m) = (self.ws.n, self.ws.m);
+                let Dims { n, m, .. } = self.ws.dims;
                 let p = self.ws.noise.p;
                 crate::memory::check(Workspace::floats(n, m, horizon, p), horizon, n, m)?;
                 self.capacity = horizon;
@@ -196,7 +198,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             self.ws.set_horizon(horizon);
             self.problem.horizon = horizon;
             self.methods
-                .retain(|(method, _)| matches!(method, Method::Ilqr | Method::Ddp | Method::Ilqg));
+                .retain(|(_, method)| !method.sized_for_horizon());
         }
         self.time = time;
         Ok(())
@@ -209,25 +211,30 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// (feedforward 0). `steps` may exceed the horizon.
     pub(crate) fn shift(&mut self, steps: usize, fill: &[f64]) {
         let ws = &mut self.ws;
-        let (n, m, big_n) = (ws.n, ws.m, ws.horizon);
+        let Dims {
+            n,
+            m,
+            horizon: big_n,
+        } = ws.dims;
         let s = steps.min(big_n);
         if s == 0 {
             return;
         }
-        ws.xs.copy_within(s * n.., 0);
+        let (xs, us) = (&mut ws.traj.xs, &mut ws.traj.us);
+        let (gains, ff) = (&mut ws.policy.gains, &mut ws.policy.feedforward);
+        xs.copy_within(s * n.., 0);
         for k in big_n + 1 - s..=big_n {
-            ws.xs
-                .copy_within((big_n - s) * n..(big_n - s + 1) * n, k * n);
+            xs.copy_within((big_n - s) * n..(big_n - s + 1) * n, k * n);
         }
         let (kept, mn) = (big_n - s, m * n);
-        ws.us.copy_within(s * m.., 0);
-        ws.ff.copy_within(s * m.., 0);
-        ws.gains.copy_within(s * mn.., 0);
+        us.copy_within(s * m.., 0);
+        ff.copy_within(s * m.., 0);
+        gains.copy_within(s * mn.., 0);
         for k in kept..big_n {
-            ws.us[k * m..(k + 1) * m].copy_from_slice(fill);
-            ws.ff[k * m..(k + 1) * m].fill(0.0);
+            us[k * m..(k + 1) * m].copy_from_slice(fill);
+            ff[k * m..(k + 1) * m].fill(0.0);
             if k > 0 {
-                ws.gains.copy_within((k - 1) * mn..k * mn, k * mn);
+                gains.copy_within((k - 1) * mn..k * mn, k * mn);
             }
         }
     }
@@ -236,7 +243,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// feedforward `N · m` the last solve left (its returned iterate).
     pub(crate) fn trajectory(&self) -> (&[f64], &[f64], &[f64], &[f64]) {
         let ws = &self.ws;
-        (&ws.xs, &ws.us, &ws.gains, &ws.ff)
+        (
+            &ws.traj.xs,
+            &ws.traj.us,
+            &ws.policy.gains,
+            &ws.policy.feedforward,
+        )
     }
 
     /// The problem.
@@ -258,7 +270,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// assert!(solver.set_initial_state(&[f64::NAN]).is_err());
     /// ```
     pub fn set_initial_state(&mut self, x0: &[f64]) -> Result<(), Error> {
-        check_len("x0", x0, self.ws.n)?;
+        check_len("x0", x0, self.ws.dims.n)?;
         check_finite("x0", x0)?;
         self.problem.x0.copy_from_slice(x0);
         Ok(())
@@ -321,13 +333,13 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let ws = &self.ws;
         Ok(Solution {
             method: options.method,
-            n: ws.n,
-            m: ws.m,
-            horizon: ws.horizon,
-            states: ws.xs.clone(),
-            controls: ws.us.clone(),
-            gains: ws.gains.clone(),
-            feedforward: ws.ff.clone(),
+            n: ws.dims.n,
+            m: ws.dims.m,
+            horizon: ws.dims.horizon,
+            states: ws.traj.xs.clone(),
+            controls: ws.traj.us.clone(),
+            gains: ws.policy.gains.clone(),
+            feedforward: ws.policy.feedforward.clone(),
             cost: outcome.end.cost,
             expected_cost: outcome.end.expected_cost,
             cost_history: log.history,
@@ -357,38 +369,36 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         // once they are copied in
         let init = match init {
             Init::Warm(xs, us, warm) => {
-                check_len("xs", xs, ws.xs.len())?;
+                check_len("xs", xs, ws.traj.xs.len())?;
                 check_finite("xs", xs)?;
-                check_len("us", us, ws.us.len())?;
+                check_len("us", us, ws.traj.us.len())?;
                 check_finite("us", us)?;
-                ws.xs.copy_from_slice(xs);
-                ws.us.copy_from_slice(us);
+                ws.traj.xs.copy_from_slice(xs);
+                ws.traj.us.copy_from_slice(us);
                 Init::InPlace(warm)
             }
             other => other,
         };
         let (cost, warm) = match init {
             Init::Controls(u_init) => {
+                let traj = &mut ws.traj;
                 match u_init {
                     Some(u) => {
                         self.problem.check_controls(u)?;
-                        ws.us.copy_from_slice(u);
+                        traj.us.copy_from_slice(u);
                     }
-                    None => ws.us.fill(0.0),
+                    None => traj.us.fill(0.0),
                 }
-                clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
-                ws.gains.fill(0.0);
-                ws.ff.fill(0.0);
-                (rollout(&p, &mut ws.us, &mut ws.xs)?, Warm::default())
+                clamp_controls(&ws.bounds.lower, &ws.bounds.upper, &mut traj.us);
+                ws.policy.clear();
+                (rollout(&p, &mut traj.us, &mut traj.xs)?, Warm::default())
             }
             Init::InPlace(warm) | Init::Warm(_, _, warm) => {
                 if !warm.gains {
-                    ws.gains.fill(0.0);
-                    ws.ff.fill(0.0);
+                    ws.policy.clear();
                 }
-                let cost = forward_pass(&p, ws, 0.0)?;
-                std::mem::swap(&mut ws.xs, &mut ws.xs_new);
-                std::mem::swap(&mut ws.us, &mut ws.us_new);
+                let cost = forward_pass(&p, &mut ws.traj, &ws.policy, &ws.bounds, &mut ws.dx, 0.0)?;
+                ws.traj.accept();
                 let carried = Warm {
                     regularization: warm.regularization,
                     gradient_reference: self.gradient_reference,

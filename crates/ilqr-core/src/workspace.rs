@@ -1,103 +1,150 @@
 //! The memory every method shares, sized once per problem so that the
-//! iteration loop allocates nothing. (A method's own buffers live in its
-//! struct, made once per solver.)
+//! iteration loop allocates nothing, in typed parts — the trajectory, its
+//! linearisation, the policy and value function of the LQ subproblem, the
+//! adjoint gradient, the Riccati scratch, the control bounds, DDP's second
+//! derivatives and iLQG's noise — so that each stage's signature shows
+//! which parts it reads and writes (Clarabel's solver blocks, Crocoddyl's
+//! model-data / solver-data split). A method's own buffers live in its
+//! struct, made once per solver.
+//!
+//! Matrices are row-major (see [`crate::problem::dynamics`]).
 
+use crate::lq::{self, ControlBox, Lq, Policy, ValueFunction};
 use crate::problem::Bounds;
-use crate::stages::box_qp::BoxQp;
 
-/// Trajectory buffers, derivatives along the trajectory, gains and the
-/// backward pass's temporaries. Matrices are row-major (see
-/// [`crate::problem::dynamics`]).
-#[derive(Debug, Clone)]
-pub(crate) struct Workspace {
+/// The sizes of a problem: n states, m controls, N steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Dims {
     pub n: usize,
     pub m: usize,
     pub horizon: usize,
-    /// Nominal states (N + 1) n and controls N m.
+}
+
+/// The nominal trajectory (the current iterate) and a candidate one (a
+/// forward pass's trial): states (N + 1) · n, controls N · m each.
+#[derive(Debug, Clone)]
+pub(crate) struct Trajectory {
     pub xs: Vec<f64>,
     pub us: Vec<f64>,
-    /// Candidate trajectory of the forward pass.
     pub xs_new: Vec<f64>,
     pub us_new: Vec<f64>,
-    /// Dynamics Jacobians A[k] (n × n) and B[k] (n × m) along the nominal.
+}
+
+impl Trajectory {
+    /// Makes the candidate the nominal (and the old nominal the candidate).
+    pub(crate) fn accept(&mut self) {
+        std::mem::swap(&mut self.xs, &mut self.xs_new);
+        std::mem::swap(&mut self.us, &mut self.us_new);
+    }
+}
+
+/// The linearisation along the nominal (eq. 3): dynamics Jacobians and the
+/// cost's quadratic expansion, index N of the cost's holding the terminal
+/// cost's — the data of the LQ subproblem.
+#[derive(Debug, Clone)]
+pub(crate) struct Linearization {
+    /// `A[k]` (n × n) and `B[k]` (n × m).
     pub a: Vec<f64>,
     pub b: Vec<f64>,
-    /// Cost derivatives along the nominal; index N holds the terminal cost's.
     pub lx: Vec<f64>,
     pub lu: Vec<f64>,
     pub lxx: Vec<f64>,
     pub luu: Vec<f64>,
     pub lux: Vec<f64>,
-    /// Feedback gains K[k] (m × n) and feedforward k[k] (m).
-    pub gains: Vec<f64>,
-    pub ff: Vec<f64>,
-    /// Gradient of the total cost with respect to the controls (N m).
-    pub grad: Vec<f64>,
-    /// Backward pass: the value function's expansion `V_x`, `V_xx` at the
-    /// next step, the Q-function's blocks, `Q_uu + μI`, and products.
-    pub vx: Vec<f64>,
-    pub vxx: Vec<f64>,
-    pub qx: Vec<f64>,
-    pub qu: Vec<f64>,
-    pub qxx: Vec<f64>,
-    pub quu: Vec<f64>,
-    pub quu_reg: Vec<f64>,
     /// The solve's control scale (NaN until its first linearisation):
     /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale).
     pub control_scale: f64,
-    pub qux: Vec<f64>,
-    /// `V_xx A` (n × n) and `V_xx B` (n × m).
-    pub vxx_a: Vec<f64>,
-    pub vxx_b: Vec<f64>,
-    /// `−[Q_u Q_ux]` (m × (n + 1)), solved in place for `[k K]`.
-    pub rhs: Vec<f64>,
-    /// An m × n temporary (gain rows, `Q_uu K + Q_ux`).
-    pub tmp_mn: Vec<f64>,
-    /// An m-vector temporary (`Q_uu k + Q_u`, a control step).
-    pub tmp_m: Vec<f64>,
-    /// Costates `λ_{k+1}` and `λ_k` of the adjoint recursion.
+}
+
+impl Linearization {
+    /// Whether every derivative is finite.
+    pub(crate) fn finite(&self) -> bool {
+        [
+            &self.a, &self.b, &self.lx, &self.lu, &self.lxx, &self.luu, &self.lux,
+        ]
+        .iter()
+        .all(|v| crate::linalg::all_finite(v))
+    }
+
+    /// The LQ subproblem of this linearisation, with `bounds` on the
+    /// controls if given.
+    pub(crate) fn lq<'a>(&'a self, dims: Dims, bounds: Option<ControlBox<'a>>) -> Lq<'a> {
+        Lq {
+            state_dim: dims.n,
+            control_dim: dims.m,
+            horizon: dims.horizon,
+            a: &self.a,
+            b: &self.b,
+            c: None,
+            lxx: &self.lxx,
+            luu: &self.luu,
+            lux: Some(&self.lux),
+            lx: Some(&self.lx),
+            lu: Some(&self.lu),
+            bounds,
+        }
+    }
+}
+
+/// The gradient of the total cost with respect to the controls (N · m) and
+/// the costates `λ_{k+1}`, `λ_k` of the adjoint recursion.
+#[derive(Debug, Clone)]
+pub(crate) struct Adjoint {
+    pub grad: Vec<f64>,
     pub costate: Vec<f64>,
     pub costate_prev: Vec<f64>,
-    /// A state deviation `δx` (forward passes), and an n-vector temporary.
-    pub dx: Vec<f64>,
-    pub tmp_n: Vec<f64>,
-    /// DDP's contracted second derivatives of the dynamics.
-    pub fxx: Vec<f64>,
-    pub fux: Vec<f64>,
-    pub fuu: Vec<f64>,
-    pub box_qp: BoxQp,
-    /// Control bounds (±∞ where absent) and whether any is finite.
+}
+
+/// The control bounds (±∞ where absent) and whether any is finite.
+#[derive(Debug, Clone)]
+pub(crate) struct ControlBounds {
     pub lower: Vec<f64>,
     pub upper: Vec<f64>,
     pub bounded: bool,
-    /// The box of the control step `δu` at one knot.
-    pub du_lo: Vec<f64>,
-    pub du_hi: Vec<f64>,
-    /// iLQG's noise along the nominal (empty without noise): p channels,
-    /// `cᵢ` (N · p · n) and `Cᵢ` (N · p · n · m) of the linearised noise,
-    /// `V_xx` of the step after each knot (N · n²) for the expected-cost
-    /// merit, and one knot's directions (`h`, `g`) and their control
-    /// derivatives.
-    pub noise: NoiseBuffers,
 }
 
-/// iLQG's buffers ([`Workspace::noise`]).
+impl ControlBounds {
+    /// The box of the LQ subproblem around the nominal controls `us`, if
+    /// any bound is finite.
+    pub(crate) fn around<'a>(&'a self, us: &'a [f64]) -> Option<ControlBox<'a>> {
+        self.bounded.then_some(ControlBox {
+            lower: &self.lower,
+            upper: &self.upper,
+            offset: Some(us),
+        })
+    }
+}
+
+/// DDP's second derivatives of the dynamics at one knot, contracted with
+/// `V_x` (`V_x · f_xx`, `V_x · f_ux`, `V_x · f_uu`).
+#[derive(Debug, Clone)]
+pub(crate) struct SecondOrder {
+    pub fxx: Vec<f64>,
+    pub fux: Vec<f64>,
+    pub fuu: Vec<f64>,
+}
+
+/// iLQG's noise along the nominal (empty without noise): p channels, `cᵢ`
+/// (N · p · n) and `Cᵢ` (N · p · n · m) of the linearised noise, one
+/// knot's directions (`h`, `g`) and their control derivatives, and
+/// products.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct NoiseBuffers {
     pub p: usize,
     pub c: Vec<f64>,
     pub cu: Vec<f64>,
-    pub s_next: Vec<f64>,
     pub h: Vec<f64>,
     pub g: Vec<f64>,
     pub hu: Vec<f64>,
     pub gu: Vec<f64>,
     /// `V_xx cᵢ` (n) and `V_xx Cᵢ` (n × m) at one knot.
     pub vc: Vec<f64>,
+    pub vcu: Vec<f64>,
+    /// An n-vector temporary of the merit.
+    pub tmp_n: Vec<f64>,
     /// The gradient of the cost alone (N · m), to which the merit's
     /// gradient adds the noise's.
     pub grad_j: Vec<f64>,
-    pub vcu: Vec<f64>,
     /// `½ Σ_k Σᵢ cᵢᵀ V_xx cᵢ` of the last backward pass: the noise's share
     /// of the expected cost.
     pub cost: f64,
@@ -113,31 +160,51 @@ impl NoiseBuffers {
             p,
             c: z(knots * p * n),
             cu: z(knots * p * n * m),
-            s_next: z(knots * n * n),
             h: z(p * n),
             g: z(p * m),
             hu: z(p * n * m),
             gu: z(p * m * m),
             vc: z(n),
             vcu: z(n * m),
+            tmp_n: z(n),
             grad_j: z(knots * m),
             cost: 0.0,
         }
     }
 }
 
+/// Every part, sized for one problem (module docs).
+#[derive(Debug, Clone)]
+pub(crate) struct Workspace {
+    pub dims: Dims,
+    pub traj: Trajectory,
+    pub lin: Linearization,
+    /// The gains `K[k]` (m × n) and feedforward `k[k]` (m) of the last
+    /// backward pass.
+    pub policy: Policy,
+    /// Its value function `V_k`, `v_k` (k ≤ N).
+    pub value: ValueFunction,
+    pub adjoint: Adjoint,
+    /// The backward pass's per-knot scratch.
+    pub riccati: lq::Workspace,
+    pub bounds: ControlBounds,
+    pub second: SecondOrder,
+    pub noise: NoiseBuffers,
+    /// A state deviation `δx` of the closed-loop forward pass (n).
+    pub dx: Vec<f64>,
+}
+
 impl Workspace {
     /// The f64 values of a workspace and of the result of a solve
     /// (trajectories, gains), `None` if the count overflows.
     pub(crate) fn floats(n: usize, m: usize, horizon: usize, p: usize) -> Option<usize> {
-        let noise = p
-            .checked_mul(n)?
-            .checked_mul(m + 1)?
-            .checked_add(n * n + m)?;
-        let per_knot = (2 * n * n + 4 * n * m + m * m + 4 * n + 8 * m)
-            .checked_add(4 * n)?
-            .checked_add(noise)?;
-        crate::memory::mul_add(horizon.checked_add(1)?, per_knot, 16 * (n + m) * (n + m))
+        let noise = p.checked_mul(n)?.checked_mul(m + 1)?.checked_add(m)?;
+        // the trajectory (nominal, candidate and the result's), the
+        // linearisation, the policy (and the result's), the value function
+        // and the gradient
+        let per_knot = (3 * n * n + 4 * n * m + m * m + 5 * n + 8 * m + 1).checked_add(noise)?;
+        let fixed = lq::Workspace::floats(n, m) + 16 * (n + m) * (n + m);
+        crate::memory::mul_add(horizon.checked_add(1)?, per_knot, fixed)
     }
 
     /// A workspace for `horizon` steps of `n` states and `m` controls (and
@@ -163,51 +230,43 @@ impl Workspace {
         let bounded = lower.iter().chain(&upper).any(|v| v.is_finite());
         let knots = horizon;
         Self {
-            n,
-            m,
-            horizon,
-            xs: z((knots + 1) * n),
-            us: z(knots * m),
-            xs_new: z((knots + 1) * n),
-            us_new: z(knots * m),
-            a: z(knots * n * n),
-            b: z(knots * n * m),
-            lx: z((knots + 1) * n),
-            lu: z(knots * m),
-            lxx: z((knots + 1) * n * n),
-            luu: z(knots * m * m),
-            lux: z(knots * m * n),
-            gains: z(knots * m * n),
-            ff: z(knots * m),
-            grad: z(knots * m),
-            vx: z(n),
-            vxx: z(n * n),
-            qx: z(n),
-            qu: z(m),
-            qxx: z(n * n),
-            quu: z(m * m),
-            quu_reg: z(m * m),
-            control_scale: f64::NAN,
-            qux: z(m * n),
-            vxx_a: z(n * n),
-            vxx_b: z(n * m),
-            rhs: z(m * (n + 1)),
-            tmp_mn: z(m * n),
-            tmp_m: z(m),
-            costate: z(n),
-            costate_prev: z(n),
-            dx: z(n),
-            tmp_n: z(n),
-            fxx: z(n * n),
-            fux: z(m * n),
-            fuu: z(m * m),
-            box_qp: BoxQp::new(m),
-            lower,
-            upper,
-            bounded,
-            du_lo: z(m),
-            du_hi: z(m),
+            dims: Dims { n, m, horizon },
+            traj: Trajectory {
+                xs: z((knots + 1) * n),
+                us: z(knots * m),
+                xs_new: z((knots + 1) * n),
+                us_new: z(knots * m),
+            },
+            lin: Linearization {
+                a: z(knots * n * n),
+                b: z(knots * n * m),
+                lx: z((knots + 1) * n),
+                lu: z(knots * m),
+                lxx: z((knots + 1) * n * n),
+                luu: z(knots * m * m),
+                lux: z(knots * m * n),
+                control_scale: f64::NAN,
+            },
+            policy: Policy::new(n, m, knots),
+            value: ValueFunction::new(n, knots),
+            adjoint: Adjoint {
+                grad: z(knots * m),
+                costate: z(n),
+                costate_prev: z(n),
+            },
+            riccati: lq::Workspace::new(n, m),
+            bounds: ControlBounds {
+                lower,
+                upper,
+                bounded,
+            },
+            second: SecondOrder {
+                fxx: z(n * n),
+                fux: z(m * n),
+                fuu: z(m * m),
+            },
             noise: NoiseBuffers::new(n, m, knots, p),
+            dx: z(n),
         }
     }
 
@@ -216,53 +275,30 @@ impl Workspace {
     /// had, nothing is allocated: a shrinking-horizon controller solves
     /// ever shorter problems in the memory of the first.
     pub(crate) fn set_horizon(&mut self, horizon: usize) {
-        let (n, m, knots) = (self.n, self.m, horizon);
+        let Dims { n, m, .. } = self.dims;
+        let knots = horizon;
         let size = |v: &mut Vec<f64>, len: usize| v.resize(len, 0.0);
-        for v in [&mut self.xs, &mut self.xs_new, &mut self.lx] {
+        let (t, l) = (&mut self.traj, &mut self.lin);
+        for v in [&mut t.xs, &mut t.xs_new, &mut l.lx] {
             size(v, (knots + 1) * n);
         }
-        for v in [
-            &mut self.us,
-            &mut self.us_new,
-            &mut self.lu,
-            &mut self.ff,
-            &mut self.grad,
-        ] {
+        for v in [&mut t.us, &mut t.us_new, &mut l.lu, &mut self.adjoint.grad] {
             size(v, knots * m);
         }
-        size(&mut self.a, knots * n * n);
-        size(&mut self.b, knots * n * m);
-        size(&mut self.lxx, (knots + 1) * n * n);
-        size(&mut self.luu, knots * m * m);
-        size(&mut self.lux, knots * m * n);
-        size(&mut self.gains, knots * m * n);
+        size(&mut l.a, knots * n * n);
+        size(&mut l.b, knots * n * m);
+        size(&mut l.lxx, (knots + 1) * n * n);
+        size(&mut l.luu, knots * m * m);
+        size(&mut l.lux, knots * m * n);
+        self.policy.set_horizon(knots);
+        self.value.set_horizon(knots);
         let nb = &mut self.noise;
         if nb.p > 0 {
             let p = nb.p;
             size(&mut nb.c, knots * p * n);
             size(&mut nb.cu, knots * p * n * m);
-            size(&mut nb.s_next, knots * n * n);
             size(&mut nb.grad_j, knots * m);
         }
-        self.horizon = horizon;
-    }
-
-    /// Whether every derivative along the nominal is finite.
-    pub(crate) fn derivatives_finite(&self) -> bool {
-        [
-            &self.a, &self.b, &self.lx, &self.lu, &self.lxx, &self.luu, &self.lux,
-        ]
-        .iter()
-        .all(|v| crate::linalg::all_finite(v))
-    }
-
-    /// Zeroes the gains and feedforward unless all are finite, so that a
-    /// solve never returns a NaN feedback law.
-    pub(crate) fn clear_non_finite_gains(&mut self) {
-        let finite = crate::linalg::all_finite;
-        if !finite(&self.gains) || !finite(&self.ff) {
-            self.gains.fill(0.0);
-            self.ff.fill(0.0);
-        }
+        self.dims.horizon = horizon;
     }
 }

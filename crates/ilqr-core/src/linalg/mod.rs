@@ -109,6 +109,17 @@ pub(crate) fn all_finite(v: &[f64]) -> bool {
     acc.iter().sum::<f64>() == 0.0
 }
 
+/// Replaces a square row-major matrix by its symmetric part.
+pub(crate) fn symmetrize(a: &mut [f64], n: usize) {
+    for i in 0..n {
+        for j in i + 1..n {
+            let s = 0.5 * (a[i * n + j] + a[j * n + i]);
+            a[i * n + j] = s;
+            a[j * n + i] = s;
+        }
+    }
+}
+
 /// Dot product.
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()

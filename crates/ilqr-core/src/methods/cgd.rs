@@ -10,16 +10,15 @@
 //! path `P(u + α d)` and blocked components (at a bound with the gradient
 //! pointing out) are removed from the gradient and the direction.
 
-use crate::driver::{Context, Direction, End, Step};
+use crate::driver::{Algorithm, Context, Direction, End, Step};
 use crate::error::{Error, ModelResult};
 use crate::linalg::dot;
-use crate::methods::Algorithm;
 use crate::problem::bounds::{clamp_controls, is_blocked};
 use crate::problem::{Cost, Dynamics};
 use crate::solution::Status;
 use crate::stages::backward_pass::feedback_gains;
 use crate::stages::forward_pass::rollout;
-use crate::stages::linearize::projected_norm_of;
+use crate::stages::linearize::projected_norm;
 use crate::workspace::Workspace;
 
 /// Sufficient-decrease and curvature constants of the strong Wolfe test.
@@ -28,9 +27,11 @@ const C2: f64 = 0.1;
 const MAX_EXPAND: usize = 40;
 const MAX_ZOOM: usize = 40;
 
-/// CGD's own buffers and the state of its iteration.
+/// CGD's own buffers — the current iterate, the direction, two gradients
+/// and the blocked set: n + 5 m values per knot, sized for the horizon —
+/// and the state of its iteration.
 pub(crate) struct Cgd {
-    /// The current iterate (`ws.xs`, `ws.us` hold line-search trials).
+    /// The current iterate (`ws.traj` holds line-search trials).
     xs_current: Vec<f64>,
     us_current: Vec<f64>,
     /// Search direction, projected gradient at the current iterate and at
@@ -48,10 +49,12 @@ pub(crate) struct Cgd {
 }
 
 impl Cgd {
-    pub(crate) fn new(ws: &Workspace) -> Self {
-        let len = ws.us.len();
-        Self {
-            xs_current: vec![0.0; ws.xs.len()],
+    pub(crate) fn new(ws: &Workspace) -> Result<Self, Error> {
+        let d = ws.dims;
+        super::check_memory(ws, d.n + 5 * d.m)?;
+        let len = d.horizon * d.m;
+        Ok(Self {
+            xs_current: vec![0.0; (d.horizon + 1) * d.n],
             us_current: vec![0.0; len],
             dir: vec![0.0; len],
             grad_current: vec![0.0; len],
@@ -61,37 +64,38 @@ impl Cgd {
             slope: 0.0,
             previous_step: None,
             steepest: true,
-        }
+        })
     }
 
     /// Evaluation of `φ(α) = J(P(u_current + α d))` and its derivative,
-    /// leaving the trial trajectory and gradient in `ws.xs`, `ws.us`,
-    /// `ws.grad`.
+    /// leaving the trial trajectory and gradient in `ws.traj` and
+    /// `ws.adjoint`.
     fn trial<D: Dynamics, C: Cost>(
         &self,
         cx: &mut Context<'_, '_, D, C>,
         alpha: f64,
     ) -> ModelResult<(f64, f64)> {
         let ws = &mut *cx.ws;
-        for ((u, c), d) in ws.us.iter_mut().zip(&self.us_current).zip(&self.dir) {
+        let (traj, bounds) = (&mut ws.traj, &ws.bounds);
+        for ((u, c), d) in traj.us.iter_mut().zip(&self.us_current).zip(&self.dir) {
             *u = c + alpha * d;
         }
-        if ws.bounded {
-            clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
+        if bounds.bounded {
+            clamp_controls(&bounds.lower, &bounds.upper, &mut traj.us);
         }
-        let phi = rollout(cx.p, &mut ws.us, &mut ws.xs)?;
+        let phi = rollout(cx.p, &mut traj.us, &mut traj.xs)?;
         if !phi.is_finite() {
             return Ok((phi, f64::NAN));
         }
         cx.linearize()?;
         let ws = &*cx.ws;
-        let m = ws.m;
+        let (m, b, grad) = (ws.dims.m, &ws.bounds, &ws.adjoint.grad);
         let mut dphi = 0.0;
-        for i in 0..ws.us.len() {
+        for i in 0..grad.len() {
             let j = i % m;
             let v = self.us_current[i] + alpha * self.dir[i];
-            if !ws.bounded || (v > ws.lower[j] && v < ws.upper[j]) {
-                dphi += ws.grad[i] * self.dir[i];
+            if !b.bounded || (v > b.lower[j] && v < b.upper[j]) {
+                dphi += grad[i] * self.dir[i];
             }
         }
         Ok((phi, dphi))
@@ -209,24 +213,24 @@ impl Cgd {
         Ok(None)
     }
 
-    /// Takes the gradient `ws.grad` at the new current iterate as
+    /// Takes the gradient `ws.adjoint.grad` at the new current iterate as
     /// `grad_current` and projects it: blocked components are zeroed and
     /// flagged. Returns whether the blocked set changed.
     fn project_gradient(&mut self, ws: &Workspace) -> bool {
-        let m = ws.m;
+        let (m, b) = (ws.dims.m, &ws.bounds);
         let mut changed = false;
-        self.grad_current.copy_from_slice(&ws.grad);
+        self.grad_current.copy_from_slice(&ws.adjoint.grad);
         for i in 0..self.grad_current.len() {
             let j = i % m;
             let (u, g) = (self.us_current[i], self.grad_current[i]);
-            let blocked = is_blocked(u, ws.lower[j], ws.upper[j], g);
+            let blocked = is_blocked(u, b.lower[j], b.upper[j], g);
             changed |= blocked != self.blocked[i];
             self.blocked[i] = blocked;
             if blocked {
                 self.grad_current[i] = 0.0;
             }
         }
-        self.gradient_norm = projected_norm_of(&self.grad_current, &self.us_current, ws);
+        self.gradient_norm = projected_norm(&self.grad_current, &self.us_current, b);
         changed
     }
 
@@ -244,8 +248,8 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Cgd {
     /// direction.
     fn start(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64, _: bool) -> Result<f64, Error> {
         cx.linearize()?;
-        self.us_current.copy_from_slice(&cx.ws.us);
-        self.xs_current.copy_from_slice(&cx.ws.xs);
+        self.us_current.copy_from_slice(&cx.ws.traj.us);
+        self.xs_current.copy_from_slice(&cx.ws.traj.xs);
         self.blocked.fill(false);
         self.project_gradient(cx.ws);
         self.restart();
@@ -286,14 +290,14 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Cgd {
         };
         let (Some((alpha, new_cost)), None) = (found, failure) else {
             // the nominal buffers hold the current iterate again
-            cx.ws.us.copy_from_slice(&self.us_current);
-            cx.ws.xs.copy_from_slice(&self.xs_current);
+            cx.ws.traj.us.copy_from_slice(&self.us_current);
+            cx.ws.traj.xs.copy_from_slice(&self.xs_current);
             return Ok(Step::rejected(cost, 0.0, failure));
         };
         self.previous_step = Some((alpha, self.slope));
         // accept the trial left in ws; keep the old projected gradient
-        self.us_current.copy_from_slice(&cx.ws.us);
-        self.xs_current.copy_from_slice(&cx.ws.xs);
+        self.us_current.copy_from_slice(&cx.ws.traj.us);
+        self.xs_current.copy_from_slice(&cx.ws.traj.xs);
         std::mem::swap(&mut self.grad_previous, &mut self.grad_current);
         let changed = self.project_gradient(cx.ws);
         // Polak–Ribière+ with restarts
@@ -321,8 +325,8 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Cgd {
 
     /// The current iterate, with feedback gains from one ILQR backward pass.
     fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, end: End) -> Result<End, Error> {
-        cx.ws.us.copy_from_slice(&self.us_current);
-        cx.ws.xs.copy_from_slice(&self.xs_current);
+        cx.ws.traj.us.copy_from_slice(&self.us_current);
+        cx.ws.traj.xs.copy_from_slice(&self.xs_current);
         feedback_gains(cx.p, cx.ws, cx.opts)?;
         Ok(End {
             gradient_norm: self.gradient_norm,

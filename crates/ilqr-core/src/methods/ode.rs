@@ -24,21 +24,20 @@
 //! theorem. The controls are then evaluated on the discrete cost like
 //! every other method's.
 
-use crate::driver::{Context, Direction, End, Step};
+use crate::counted::Counted;
+use crate::driver::{Algorithm, Context, Direction, End, Step};
 use crate::error::{outside_domain, Error, ModelResult};
 use crate::linalg;
 use crate::linalg::banded::BandedMatrix;
-use crate::methods::Algorithm;
+use crate::lq::box_qp::{box_qp, BoxQp};
 use crate::problem::bounds::clamp_controls;
-use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics, Hessians};
 use crate::solution::Status;
 use crate::stages::backward_pass::feedback_gains;
-use crate::stages::box_qp::{box_qp, BoxQp};
 use crate::stages::forward_pass::rollout;
 use crate::stages::linearize::adjoint;
 use crate::stages::regularization::{Regularization, Schedule};
-use crate::workspace::Workspace;
+use crate::workspace::{ControlBounds, Dims, Workspace};
 
 /// Newton steps of the pointwise minimisation of the Hamiltonian.
 const MAX_INNER: usize = 30;
@@ -154,7 +153,7 @@ impl Bvp {
     fn evaluate<D: Dynamics, C: Cost>(
         &mut self,
         p: &Counted<'_, D, C>,
-        ws: &Workspace,
+        bounds: &ControlBounds,
         trial: bool,
     ) -> ModelResult<f64> {
         let (y, res) = if trial {
@@ -162,7 +161,12 @@ impl Bvp {
         } else {
             (&self.y, &mut self.res)
         };
-        let r = residual(p, &mut self.blocks, &mut self.point, ws, y, res);
+        let dims = Dims {
+            n: self.n,
+            m: self.m,
+            horizon: self.horizon,
+        };
+        let r = residual(p, &mut self.blocks, &mut self.point, dims, bounds, y, res);
         Ok(outside_domain(r)?.unwrap_or(f64::INFINITY))
     }
 }
@@ -184,7 +188,7 @@ fn lcol(n: usize, k: usize) -> usize {
 fn minimize_hamiltonian<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     pt: &mut Point,
-    ws: &Workspace,
+    bounds: &ControlBounds,
     k: usize,
     x: &[f64],
     lam_next: &[f64],
@@ -193,7 +197,7 @@ fn minimize_hamiltonian<D: Dynamics, C: Cost>(
     b: &mut [f64],
 ) -> ModelResult<bool> {
     let (n, m) = (x.len(), u.len());
-    clamp_controls(&ws.lower, &ws.upper, u);
+    clamp_controls(&bounds.lower, &bounds.upper, u);
     let mut last_step = f64::INFINITY;
     for inner in 1.. {
         p.jacobians(x, u, k, a, b)?;
@@ -215,8 +219,8 @@ fn minimize_hamiltonian<D: Dynamics, C: Cost>(
             pt.huu[i] = pt.luu[i] + pt.fuu[i];
         }
         for i in 0..m {
-            pt.du_lo[i] = ws.lower[i] - u[i];
-            pt.du_hi[i] = ws.upper[i] - u[i];
+            pt.du_lo[i] = bounds.lower[i] - u[i];
+            pt.du_hi[i] = bounds.upper[i] - u[i];
         }
         // the Newton step of H in u on the box, with H_uu + μI
         let scale = pt.huu.iter().fold(1e-12f64, |s, v| s.max(v.abs()));
@@ -255,7 +259,7 @@ fn minimize_hamiltonian<D: Dynamics, C: Cost>(
         for i in 0..m {
             u[i] += pt.qp.x[i];
         }
-        clamp_controls(&ws.lower, &ws.upper, u);
+        clamp_controls(&bounds.lower, &bounds.upper, u);
     }
     Ok(true)
 }
@@ -265,11 +269,16 @@ fn residual<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     blk: &mut Blocks,
     pt: &mut Point,
-    ws: &Workspace,
+    dims: Dims,
+    bounds: &ControlBounds,
     y: &[f64],
     res: &mut [f64],
 ) -> ModelResult<f64> {
-    let (n, m, knots) = (ws.n, ws.m, ws.horizon);
+    let Dims {
+        n,
+        m,
+        horizon: knots,
+    } = dims;
     for k in 0..knots {
         let x: &[f64] = if k == 0 {
             p.x0
@@ -280,7 +289,7 @@ fn residual<D: Dynamics, C: Cost>(
         let u = &mut blk.u[k * m..(k + 1) * m];
         let a = &mut blk.a[k * n * n..(k + 1) * n * n];
         let b = &mut blk.b[k * n * m..(k + 1) * n * m];
-        if !minimize_hamiltonian(p, pt, ws, k, x, lam_next, u, a, b)? {
+        if !minimize_hamiltonian(p, pt, bounds, k, x, lam_next, u, a, b)? {
             return Ok(f64::INFINITY);
         }
         // residual of the state equation: x_{k+1} − f(x_k, u_k)
@@ -430,15 +439,19 @@ pub(crate) struct Ode {
 }
 
 impl Ode {
-    pub(crate) fn new(ws: &Workspace) -> Self {
-        Self {
-            bvp: Bvp::new(ws.n, ws.m, ws.horizon),
-            u_current: vec![0.0; ws.us.len()],
-            u_best: vec![0.0; ws.us.len()],
+    /// The boundary-value solve's buffers (about 20 n² + 12 n + 5 n m + m
+    /// values per knot, sized for the horizon) and the iterate's controls.
+    pub(crate) fn new(ws: &Workspace) -> Result<Self, Error> {
+        let Dims { n, m, horizon } = ws.dims;
+        super::check_memory(ws, 18 * n * n + 12 * n + 2 * n * n + 5 * n * m + m)?;
+        Ok(Self {
+            bvp: Bvp::new(n, m, horizon),
+            u_current: vec![0.0; horizon * m],
+            u_best: vec![0.0; horizon * m],
             best: f64::INFINITY,
             rnorm: f64::INFINITY,
             gradient_norm: f64::NAN,
-        }
+        })
     }
 
     /// Rolls out the controls of the BVP iterate on the problem, linearises
@@ -448,8 +461,9 @@ impl Ode {
         &mut self,
         cx: &mut Context<'_, '_, D, C>,
     ) -> ModelResult<f64> {
-        cx.ws.us.copy_from_slice(&self.bvp.blocks.u);
-        let cost = rollout(cx.p, &mut cx.ws.us, &mut cx.ws.xs)?;
+        let traj = &mut cx.ws.traj;
+        traj.us.copy_from_slice(&self.bvp.blocks.u);
+        let cost = rollout(cx.p, &mut traj.us, &mut traj.xs)?;
         if cost.is_finite() {
             self.gradient_norm = cx.linearize()?;
         }
@@ -467,33 +481,37 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
     /// reasonable). The iterate stays the initial controls until the first
     /// Newton step is accepted.
     fn start(&mut self, cx: &mut Context<'_, '_, D, C>, cost: f64, _: bool) -> Result<f64, Error> {
-        let (n, knots) = (cx.ws.n, cx.ws.horizon);
-        self.u_best.copy_from_slice(&cx.ws.us);
+        let Dims {
+            n, horizon: knots, ..
+        } = cx.ws.dims;
+        self.u_best.copy_from_slice(&cx.ws.traj.us);
         self.best = cost;
-        self.u_current.copy_from_slice(&cx.ws.us);
+        self.u_current.copy_from_slice(&cx.ws.traj.us);
         self.gradient_norm = cx.linearize()?;
         let bvp = &mut self.bvp;
+        let ws = &mut *cx.ws;
         for k in 1..=knots {
-            bvp.y[xcol(n, k)..xcol(n, k) + n].copy_from_slice(&cx.ws.xs[k * n..(k + 1) * n]);
+            bvp.y[xcol(n, k)..xcol(n, k) + n].copy_from_slice(&ws.traj.xs[k * n..(k + 1) * n]);
         }
-        adjoint(cx.ws, |k, lam| {
+        adjoint(ws.dims, &ws.lin, &mut ws.adjoint, |k, lam| {
             bvp.y[lcol(n, k)..lcol(n, k) + n].copy_from_slice(lam);
         });
-        bvp.blocks.u.copy_from_slice(&cx.ws.us);
-        let r_adjoint = bvp.evaluate(cx.p, cx.ws, false)?;
+        let (us, bounds) = (&ws.traj.us, &ws.bounds);
+        bvp.blocks.u.copy_from_slice(us);
+        let r_adjoint = bvp.evaluate(cx.p, bounds, false)?;
         bvp.y_trial.copy_from_slice(&bvp.y);
         for k in 1..=knots {
             bvp.y_trial[lcol(n, k)..lcol(n, k) + n].fill(0.0);
         }
-        bvp.blocks.u.copy_from_slice(&cx.ws.us);
-        let r_zero = bvp.evaluate(cx.p, cx.ws, true)?;
+        bvp.blocks.u.copy_from_slice(us);
+        let r_zero = bvp.evaluate(cx.p, bounds, true)?;
         self.rnorm = if r_zero < r_adjoint {
             std::mem::swap(&mut bvp.y, &mut bvp.y_trial);
             std::mem::swap(&mut bvp.res, &mut bvp.res_trial);
             r_zero
         } else {
-            bvp.blocks.u.copy_from_slice(&cx.ws.us);
-            bvp.evaluate(cx.p, cx.ws, false)?
+            bvp.blocks.u.copy_from_slice(us);
+            bvp.evaluate(cx.p, bounds, false)?
         };
         Ok(cost)
     }
@@ -527,7 +545,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
             for i in 0..bvp.y.len() {
                 bvp.y_trial[i] = bvp.y[i] + alpha * bvp.delta[i];
             }
-            let r = bvp.evaluate(cx.p, cx.ws, true)?;
+            let r = bvp.evaluate(cx.p, &cx.ws.bounds, true)?;
             if r.is_finite() {
                 bvp.simplified.copy_from_slice(&bvp.res_trial);
                 bvp.jac.solve(&mut bvp.simplified);
@@ -567,8 +585,9 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ode {
     /// the cost), rolled out, with their gradient and feedback gains from
     /// one ILQR backward pass.
     fn finish(&mut self, cx: &mut Context<'_, '_, D, C>, end: End) -> Result<End, Error> {
-        cx.ws.us.copy_from_slice(&self.u_best);
-        let cost = rollout(cx.p, &mut cx.ws.us, &mut cx.ws.xs)?;
+        let traj = &mut cx.ws.traj;
+        traj.us.copy_from_slice(&self.u_best);
+        let cost = rollout(cx.p, &mut traj.us, &mut traj.xs)?;
         let gradient_norm = cx.linearize()?;
         feedback_gains(cx.p, cx.ws, cx.opts)?;
         Ok(End {

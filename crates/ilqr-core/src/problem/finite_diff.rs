@@ -4,6 +4,7 @@
 //! allocate nothing after their first call.
 
 use crate::error::ModelResult;
+use crate::linalg;
 use crate::problem::dynamics::Hessians;
 use crate::scratch::with_scratch;
 
@@ -211,8 +212,8 @@ pub(crate) fn contract_differences(
             }
         }
     }
-    symmetrize(out.xx, n);
-    symmetrize(out.uu, m);
+    linalg::symmetrize(out.xx, n);
+    linalg::symmetrize(out.uu, m);
 }
 
 /// Gradient and Hessian blocks of a scalar function `c(x, u)` from function
@@ -283,15 +284,4 @@ pub(crate) fn gradient_hessian(
         }
         Ok(())
     })
-}
-
-/// Replaces a square row-major matrix by its symmetric part.
-pub(crate) fn symmetrize(a: &mut [f64], n: usize) {
-    for i in 0..n {
-        for j in i + 1..n {
-            let s = 0.5 * (a[i * n + j] + a[j * n + i]);
-            a[i * n + j] = s;
-            a[j * n + i] = s;
-        }
-    }
 }

@@ -2,16 +2,14 @@
 //! closed-loop [`forward_pass`] around the nominal, and the backtracking
 //! [`line_search`] over it.
 
+use crate::counted::Counted;
 use crate::error::{outside_domain, ModelResult};
 use crate::linalg;
+use crate::lq::{ExpectedReduction, Policy};
 use crate::options::Options;
 use crate::problem::bounds::clamp_controls_onto;
-use crate::problem::counted::Counted;
-use crate::problem::Noise;
 use crate::problem::{Cost, Dynamics};
-use crate::stages::backward_pass::Expected;
-use crate::stages::noise::noise_merit;
-use crate::workspace::Workspace;
+use crate::workspace::{ControlBounds, Trajectory};
 
 /// Simulates the system from `x0` under a control law into `xs`
 /// (`(N + 1) · n`) and `us` (`N · m`): at step k, `law(k, x[k], u[k])` may
@@ -64,28 +62,26 @@ pub(crate) fn rollout<D: Dynamics, C: Cost>(
 }
 
 /// Rolls out `u = ū + α k + K (x − x̄)` (clamped to the bounds,
-/// [`clamp_controls_onto`]) on the
-/// nonlinear system into `ws.xs_new`, `ws.us_new` ([`simulate`]); returns
-/// the total cost, or +∞ if the trajectory turned non-finite.
+/// [`clamp_controls_onto`]) on the nonlinear system from the nominal
+/// `traj.xs`, `traj.us` into the candidate `traj.xs_new`, `traj.us_new`
+/// ([`simulate`]), `dx` (n) holding `x − x̄`; returns the total cost, or +∞
+/// if the trajectory turned non-finite.
 pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
-    ws: &mut Workspace,
+    traj: &mut Trajectory,
+    policy: &Policy,
+    bounds: &ControlBounds,
+    dx: &mut [f64],
     alpha: f64,
 ) -> ModelResult<f64> {
-    let (n, m) = (ws.n, ws.m);
-    let Workspace {
+    let (n, m) = (p.state_dim(), p.control_dim());
+    let Trajectory {
         xs,
         us,
         xs_new,
         us_new,
-        gains,
-        ff,
-        dx,
-        lower,
-        upper,
-        bounded,
-        ..
-    } = ws;
+    } = traj;
+    let (gains, ff) = (&policy.gains, &policy.feedforward);
     simulate(p, xs_new, us_new, |k, x, u| {
         for i in 0..n {
             dx[i] = x[i] - xs[k * n + i];
@@ -94,8 +90,8 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
             u[i] = us[k * m + i] + alpha * ff[k * m + i];
         }
         linalg::add_matvec(u, &gains[k * m * n..(k + 1) * m * n], dx, m, n);
-        if *bounded {
-            clamp_controls_onto(lower, upper, u);
+        if bounds.bounded {
+            clamp_controls_onto(&bounds.lower, &bounds.upper, u);
         }
     })
 }
@@ -107,8 +103,8 @@ pub(crate) struct LineSearch {
     pub alpha: Option<f64>,
     /// Whether a trial's cost was −∞ (the problem is unbounded below).
     pub unbounded: bool,
-    /// Cost of the accepted candidate (in `ws.xs_new`, `ws.us_new`): its
-    /// merit when the search measures one (iLQG's expected cost).
+    /// Cost of the accepted candidate (in `traj.xs_new`, `traj.us_new`):
+    /// its merit when the search measures one (iLQG's expected cost).
     pub cost: f64,
     /// The accepted candidate's own cost `J` (= `cost` without a merit).
     pub deterministic: f64,
@@ -116,24 +112,43 @@ pub(crate) struct LineSearch {
     pub expected: f64,
 }
 
+/// The parts of the workspace a line search works on: the trajectory
+/// (whose candidate it writes), the policy, the bounds and a state
+/// deviation (n).
+pub(crate) struct SearchParts<'a> {
+    pub traj: &'a mut Trajectory,
+    pub policy: &'a Policy,
+    pub bounds: &'a ControlBounds,
+    pub dx: &'a mut [f64],
+}
+
+/// A merit's addition to a candidate's cost, from the trajectory whose
+/// candidate it is (iLQG's noise share, [`crate::stages::noise`]).
+pub(crate) type Merit<'a> = &'a mut dyn FnMut(&Trajectory) -> ModelResult<f64>;
+
 /// Backtracking line search over α = 1, ρ, ρ², … ≥ α_min, accepting the
 /// first step whose actual reduction is positive and at least
-/// `accept_ratio` times the predicted one. With `noise` it measures iLQG's
-/// merit, the cost plus the noise's share of the expected cost
-/// ([`noise_merit`]).
+/// `accept_ratio` times the predicted one. With a `merit` it measures the
+/// cost plus the merit's addition (iLQG's expected cost).
 pub(crate) fn line_search<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
-    ws: &mut Workspace,
+    parts: SearchParts<'_>,
     cost: f64,
-    expected: Expected,
+    expected: ExpectedReduction,
     opts: &Options,
-    noise: Option<&dyn Noise>,
+    mut merit: Option<Merit<'_>>,
 ) -> ModelResult<LineSearch> {
+    let SearchParts {
+        traj,
+        policy,
+        bounds,
+        dx,
+    } = parts;
     let mut alpha = 1.0;
     while alpha >= opts.alpha_min {
-        let deterministic = forward_pass(p, ws, alpha)?;
-        let new_cost = match noise {
-            Some(w) if deterministic.is_finite() => deterministic + noise_merit(w, ws, true)?,
+        let deterministic = forward_pass(p, traj, policy, bounds, dx, alpha)?;
+        let new_cost = match merit.as_mut() {
+            Some(merit) if deterministic.is_finite() => deterministic + merit(traj)?,
             _ => deterministic,
         };
         if new_cost == f64::NEG_INFINITY {

@@ -1,31 +1,34 @@
 //! The stages an iteration is made of, each with explicit inputs and
-//! outputs in the shared workspace:
+//! outputs among the shared workspace's typed parts:
 //!
 //! - `linearize`: dynamics Jacobians and cost expansion along the nominal
 //!   (eq. 3), and the gradient by the adjoint recursion;
-//! - `backward_pass` (with its fixed-size path `backward_fixed` and the
-//!   box QP `box_qp`): the Riccati-like recursion of eq. (13)–(18) with
-//!   Levenberg–Marquardt `regularization`;
+//! - `backward_pass`: the LQ subproblem of the linearisation solved by
+//!   [`crate::lq`]'s Riccati recursion (eq. 13–18), with DDP's
+//!   second-order terms, the bounds as a box QP and Levenberg–Marquardt
+//!   `regularization`;
+//! - `noise`: iLQG's linearised noise, its backward-pass terms and its
+//!   expected-cost merit;
 //! - `forward_pass`: rollouts on the nonlinear system and the line search.
 //!
 //! Methods (`crate::methods`) compose them. [`IterationStages`] runs
 //! ILQR's stages one at a time, for benchmarking and profiling.
 
-pub(crate) mod backward_fixed;
 pub(crate) mod backward_pass;
-pub(crate) mod box_qp;
 pub(crate) mod forward_pass;
 pub(crate) mod linearize;
 pub(crate) mod noise;
 pub(crate) mod regularization;
 
+use crate::counted::Counted;
 use crate::error::Error;
+use crate::lq::ExpectedReduction;
 use crate::options::{Method, Options};
 use crate::problem::bounds::clamp_controls;
-use crate::problem::counted::Counted;
 use crate::problem::{Cost, Dynamics, Problem};
 use crate::workspace::Workspace;
-use backward_pass::{regularized_backward_pass, Expansion, Expected, Regularized};
+use backward_pass::{regularized_backward_pass, Expansion, Regularized};
+use forward_pass::SearchParts;
 use regularization::Regularization;
 
 /// One ILQR iteration split into its stages, around a fixed nominal
@@ -50,7 +53,7 @@ pub struct IterationStages<'p, D, C> {
     ws: Workspace,
     options: Options,
     cost: f64,
-    expected: Expected,
+    expected: ExpectedReduction,
 }
 
 impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
@@ -66,15 +69,16 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
             problem.bounds.as_ref(),
             0,
         )?;
-        ws.us.copy_from_slice(u);
-        clamp_controls(&ws.lower, &ws.upper, &mut ws.us);
-        let cost = forward_pass::rollout(&Counted::new(problem), &mut ws.us, &mut ws.xs)?;
+        let traj = &mut ws.traj;
+        traj.us.copy_from_slice(u);
+        clamp_controls(&ws.bounds.lower, &ws.bounds.upper, &mut traj.us);
+        let cost = forward_pass::rollout(&Counted::new(problem), &mut traj.us, &mut traj.xs)?;
         Ok(Self {
             problem,
             ws,
             options,
             cost,
-            expected: Expected { dv1: 0.0, dv2: 0.0 },
+            expected: ExpectedReduction::default(),
         })
     }
 
@@ -85,7 +89,8 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
 
     /// Dynamics Jacobians and cost derivatives at every knot.
     pub fn linearize(&mut self) -> Result<(), Error> {
-        linearize::linearize(&Counted::new(self.problem), &mut self.ws)?;
+        let ws = &mut self.ws;
+        linearize::linearize(&Counted::new(self.problem), ws.dims, &ws.traj, &mut ws.lin)?;
         Ok(())
     }
 
@@ -119,14 +124,15 @@ impl<'p, D: Dynamics, C: Cost> IterationStages<'p, D, C> {
     /// it accepts (the nominal's cost if none).
     pub fn line_search(&mut self) -> Result<f64, Error> {
         let p = Counted::new(self.problem);
-        let search = forward_pass::line_search(
-            &p,
-            &mut self.ws,
-            self.cost,
-            self.expected,
-            &self.options,
-            None,
-        )?;
+        let ws = &mut self.ws;
+        let parts = SearchParts {
+            traj: &mut ws.traj,
+            policy: &ws.policy,
+            bounds: &ws.bounds,
+            dx: &mut ws.dx,
+        };
+        let search =
+            forward_pass::line_search(&p, parts, self.cost, self.expected, &self.options, None)?;
         Ok(search.cost)
     }
 }

@@ -3,7 +3,6 @@
 //! positive definite, and its schedule.
 
 use crate::options::Options;
-use crate::workspace::Workspace;
 
 /// How μ grows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,16 +54,16 @@ impl Regularization {
         }
     }
 
-    /// Makes μ relative to the control cost of the solve (`ws.control_scale`,
+    /// Makes μ relative to the control cost of the solve (`control_scale`,
     /// fixed by its first linearisation,
-    /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale)),
-    /// so that the options' μ are relative and scaling the cost scales
-    /// nothing else.
-    pub(crate) fn relative_to_control_cost(&mut self, ws: &Workspace) {
-        self.scale = if ws.control_scale.is_nan() {
+    /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale);
+    /// NaN before it), so that the options' μ are relative and scaling the
+    /// cost scales nothing else.
+    pub(crate) fn relative_to_control_cost(&mut self, control_scale: f64) {
+        self.scale = if control_scale.is_nan() {
             1.0
         } else {
-            ws.control_scale
+            control_scale
         };
     }
 

@@ -1,0 +1,197 @@
+//! What the backward pass writes — the [`Policy`] and its
+//! [`ValueFunction`] — and what it returns: the [`ExpectedReduction`], or
+//! why it stopped ([`Failure`]).
+
+use crate::error::ModelError;
+use crate::linalg;
+
+/// The affine feedback policy `δu_k = k_k + K_k δx_k` of an LQ solve: gains
+/// `K_k` (m × n, row-major) and feedforward `k_k` (m) for k < N.
+///
+/// ```
+/// use ilqr_core::lq::Policy;
+/// let p = Policy::new(2, 1, 10);
+/// assert_eq!((p.gain(3).len(), p.feedforward(3).len()), (2, 1));
+/// assert_eq!(p.gains().len(), 10 * 2);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Policy {
+    n: usize,
+    m: usize,
+    horizon: usize,
+    pub(crate) gains: Vec<f64>,
+    pub(crate) feedforward: Vec<f64>,
+}
+
+impl Policy {
+    /// A zero policy for `horizon` steps of `n` states and `m` controls.
+    pub fn new(n: usize, m: usize, horizon: usize) -> Self {
+        Self {
+            n,
+            m,
+            horizon,
+            gains: vec![0.0; horizon * m * n],
+            feedforward: vec![0.0; horizon * m],
+        }
+    }
+
+    /// The number of steps N.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// `K_k` (m × n, row-major).
+    pub fn gain(&self, k: usize) -> &[f64] {
+        let mn = self.m * self.n;
+        &self.gains[k * mn..(k + 1) * mn]
+    }
+
+    /// `k_k` (m).
+    pub fn feedforward(&self, k: usize) -> &[f64] {
+        &self.feedforward[k * self.m..(k + 1) * self.m]
+    }
+
+    /// Every gain, knot after knot (N · m · n).
+    pub fn gains(&self) -> &[f64] {
+        &self.gains
+    }
+
+    /// Every feedforward, knot after knot (N · m).
+    pub fn feedforwards(&self) -> &[f64] {
+        &self.feedforward
+    }
+
+    /// Resizes for `horizon` steps (contents not kept; within the largest
+    /// horizon so far nothing is allocated).
+    pub(crate) fn set_horizon(&mut self, horizon: usize) {
+        self.gains.resize(horizon * self.m * self.n, 0.0);
+        self.feedforward.resize(horizon * self.m, 0.0);
+        self.horizon = horizon;
+    }
+
+    /// Zeroes the gains and feedforward unless all are finite, so that a
+    /// solve never returns a NaN feedback law.
+    pub(crate) fn clear_non_finite(&mut self) {
+        if !linalg::all_finite(&self.gains) || !linalg::all_finite(&self.feedforward) {
+            self.clear();
+        }
+    }
+
+    /// Zeroes the gains and feedforward.
+    pub(crate) fn clear(&mut self) {
+        self.gains.fill(0.0);
+        self.feedforward.fill(0.0);
+    }
+}
+
+/// The optimal cost-to-go of an LQ problem under its [`Policy`]:
+/// `V_k(δx) = ½ δxᵀ V_k δx + v_kᵀ δx + w_k` for k ≤ N (`V_N`, `v_N` the
+/// terminal weights, `w_N = 0`), the Hessians `V_k` row-major.
+///
+/// ```
+/// use ilqr_core::lq::ValueFunction;
+/// let v = ValueFunction::new(2, 10);
+/// assert_eq!((v.hessian(10).len(), v.gradient(10).len()), (4, 2));
+/// assert_eq!(v.value(0, &[1.0, 2.0]), 0.0);
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValueFunction {
+    pub(crate) n: usize,
+    horizon: usize,
+    pub(crate) hessians: Vec<f64>,
+    pub(crate) gradients: Vec<f64>,
+    pub(crate) constants: Vec<f64>,
+}
+
+impl ValueFunction {
+    /// A zero value function for `horizon` steps of `n` states.
+    pub fn new(n: usize, horizon: usize) -> Self {
+        Self {
+            n,
+            horizon,
+            hessians: vec![0.0; (horizon + 1) * n * n],
+            gradients: vec![0.0; (horizon + 1) * n],
+            constants: vec![0.0; horizon + 1],
+        }
+    }
+
+    /// `V_k` (n × n).
+    pub fn hessian(&self, k: usize) -> &[f64] {
+        let nn = self.n * self.n;
+        &self.hessians[k * nn..(k + 1) * nn]
+    }
+
+    /// `v_k` (n).
+    pub fn gradient(&self, k: usize) -> &[f64] {
+        &self.gradients[k * self.n..(k + 1) * self.n]
+    }
+
+    /// `w_k`: the cost-to-go from `δx_k = 0`.
+    pub fn constant(&self, k: usize) -> f64 {
+        self.constants[k]
+    }
+
+    /// `V_k(δx)`: the cost from knot `k` in the state deviation `dx` (n)
+    /// under the policy (for bounded controls, while no bound becomes
+    /// active or inactive).
+    pub fn value(&self, k: usize, dx: &[f64]) -> f64 {
+        let n = self.n;
+        let h = self.hessian(k);
+        let quad: f64 = (0..n)
+            .map(|i| dx[i] * linalg::dot(&h[i * n..(i + 1) * n], dx))
+            .sum();
+        0.5 * quad + linalg::dot(self.gradient(k), dx) + self.constant(k)
+    }
+
+    /// The number of steps N.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// Resizes for `horizon` steps (contents not kept).
+    pub(crate) fn set_horizon(&mut self, horizon: usize) {
+        let n = self.n;
+        self.hessians.resize((horizon + 1) * n * n, 0.0);
+        self.gradients.resize((horizon + 1) * n, 0.0);
+        self.constants.resize(horizon + 1, 0.0);
+        self.horizon = horizon;
+    }
+}
+
+/// The cost change the policy predicts when its feedforward is scaled by
+/// α (and δx_0 = 0, no affine term): `α dv1 + α² dv2`.
+///
+/// ```
+/// use ilqr_core::lq::ExpectedReduction;
+/// let e = ExpectedReduction { dv1: -2.0, dv2: 1.0 };
+/// assert_eq!(e.reduction(1.0), 1.0);
+/// assert_eq!(e.reduction(0.5), 0.75);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExpectedReduction {
+    /// `Σ_k k_kᵀ Q_u`.
+    pub dv1: f64,
+    /// `Σ_k ½ k_kᵀ Q_uu k_k`.
+    pub dv2: f64,
+}
+
+impl ExpectedReduction {
+    /// The predicted cost *reduction* for step α (positive for descent).
+    pub fn reduction(self, alpha: f64) -> f64 {
+        -(alpha * self.dv1 + alpha * alpha * self.dv2)
+    }
+}
+
+/// Why the backward pass stopped.
+#[derive(Debug)]
+pub(crate) enum Failure {
+    /// `Q_uu + μI` is not positive definite at this knot.
+    NotPositiveDefinite {
+        /// The knot.
+        knot: usize,
+    },
+    /// The Q-function's expansion is not finite (NaN or infinite data).
+    NonFinite,
+    /// A method's terms failed (user dynamics in DDP's second derivatives).
+    Model(ModelError),
+}
