@@ -346,3 +346,61 @@ fn a_tracking_cost_evaluates_and_shifts_without_allocating() {
     assert_eq!(allocations(), before);
     assert!(total > 0.0);
 }
+
+#[test]
+fn lq_solves_into_sized_buffers_allocate_nothing() {
+    use ilqr_core::lq::{self, ControlBox, Lq, Policy, ValueFunction, Workspace};
+    // a double integrator with every term, bounded, at the dynamic and the
+    // fixed-size sizes
+    for (n, m) in [(2, 1), (3, 2)] {
+        let big_n = 20;
+        let mut a = vec![0.0; big_n * n * n];
+        for k in 0..big_n {
+            for i in 0..n {
+                a[k * n * n + i * n + i] = 1.0;
+                if i + 1 < n {
+                    a[k * n * n + i * n + i + 1] = 0.1;
+                }
+            }
+        }
+        let b = vec![0.1; big_n * n * m];
+        let c = vec![0.01; big_n * n];
+        let mut lxx = vec![0.0; (big_n + 1) * n * n];
+        let mut luu = vec![0.0; big_n * m * m];
+        for k in 0..=big_n {
+            for i in 0..n {
+                lxx[k * n * n + i * n + i] = 1.0;
+            }
+        }
+        for k in 0..big_n {
+            for i in 0..m {
+                luu[k * m * m + i * m + i] = 0.1;
+            }
+        }
+        let lux = vec![0.0; big_n * m * n];
+        let lx = vec![0.5; (big_n + 1) * n];
+        let lu = vec![0.1; big_n * m];
+        let offset = vec![0.0; big_n * m];
+        let (lo, hi) = (vec![-0.2; m], vec![0.2; m]);
+        let bx = ControlBox {
+            lower: &lo,
+            upper: &hi,
+            offset: Some(&offset),
+        };
+        let plain = Lq::new(n, m, big_n, &a, &b, &lxx, &luu)
+            .with_cross(&lux)
+            .with_linear(Some(&lx), Some(&lu));
+        let full = plain.with_affine(&c).with_bounds(bx);
+        let mut ws = Workspace::new(n, m);
+        let mut policy = Policy::new(n, m, big_n);
+        let mut value = ValueFunction::new(n, big_n);
+        let (mut dx, mut du) = (vec![0.0; (big_n + 1) * n], vec![0.0; big_n * m]);
+        let dx0 = vec![1.0; n];
+        for problem in [plain, full] {
+            let before = allocations();
+            lq::backward_pass(&problem, 0.0, &mut ws, &mut policy, &mut value).unwrap();
+            lq::rollout(&problem, &policy, 1.0, &dx0, &mut dx, &mut du).unwrap();
+            assert_eq!(allocations(), before, "(n, m) = ({n}, {m})");
+        }
+    }
+}

@@ -197,7 +197,7 @@ impl<'a> Lq<'a> {
             });
         }
         let sized = |what: &'static str, v: &[f64], knots: usize, per: usize| {
-            let len = knots.checked_mul(per).ok_or(Error::Invalid {
+            let len = knots.checked_mul(per).ok_or_else(|| Error::Invalid {
                 what,
                 reason: "its length overflows".into(),
             })?;
