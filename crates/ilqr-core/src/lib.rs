@@ -13,6 +13,11 @@
 //! [`Bounds`]. [`solve`] returns a [`Solution`] with the trajectory, the
 //! feedback gains, the status and a per-iteration trace.
 //!
+//! Every iteration of ILQR, DDP, iLQG and the paper's ILQR solves the
+//! linear-quadratic subproblem of its linearisation (eq. 4) with [`lq`],
+//! which is public: a time-varying LQ problem and its Riccati solver, as
+//! plain functions on caller-owned buffers.
+//!
 //! Vectors and matrices cross the public interface as plain `&[f64]`;
 //! matrices are dense row-major (see [`problem::dynamics`]).
 //!
