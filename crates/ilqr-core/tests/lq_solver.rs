@@ -12,33 +12,12 @@ use ilqr_core::lq::{self, ControlBox, Lq, Policy, ValueFunction, Workspace};
 use ilqr_core::Error;
 use nalgebra::{DMatrix, DVector};
 
-/// SplitMix64, seeded.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn vec(&mut self, len: usize, lo: f64, hi: f64) -> Vec<f64> {
-        (0..len).map(|_| self.uniform(lo, hi)).collect()
-    }
-    fn matrix(&mut self, r: usize, c: usize, scale: f64) -> DMatrix<f64> {
-        DMatrix::from_row_slice(r, c, &self.vec(r * c, -scale, scale))
-    }
-}
+mod common;
 
-fn row_major(a: &DMatrix<f64>) -> Vec<f64> {
-    let mut v = Vec::with_capacity(a.len());
-    for i in 0..a.nrows() {
-        for j in 0..a.ncols() {
-            v.push(a[(i, j)]);
-        }
-    }
-    v
+use common::{row_major, Rng};
+
+fn matrix(rng: &mut Rng, r: usize, c: usize, scale: f64) -> DMatrix<f64> {
+    DMatrix::from_row_slice(r, c, &rng.vec(r * c, -scale, scale))
 }
 
 /// What a random problem has.
@@ -85,7 +64,7 @@ impl Data {
         for k in 0..=big_n {
             // the stage Hessian W = MᵀM ⪰ 0 over (x, u), R made definite
             let rank = if s.singular_q { n.div_ceil(2) } else { n + m };
-            let mm = rng.matrix(rank, n + m, 1.0);
+            let mm = matrix(rng, rank, n + m, 1.0);
             let mut w = mm.transpose() * &mm;
             if !s.singular_q {
                 for i in 0..n {
@@ -111,11 +90,11 @@ impl Data {
             d.lux.extend(row_major(&cross));
             d.lu.extend(rng.vec(m, -1.0, 1.0));
             // A near the identity (a stable-ish discretisation), B random
-            let a = DMatrix::identity(n, n) + rng.matrix(n, n, 0.3 / n as f64);
+            let a = DMatrix::identity(n, n) + matrix(rng, n, n, 0.3 / n as f64);
             let b = if s.rank_one_b {
-                rng.matrix(n, 1, 1.0) * rng.matrix(1, m, 1.0)
+                matrix(rng, n, 1, 1.0) * matrix(rng, 1, m, 1.0)
             } else {
-                rng.matrix(n, m, 1.0)
+                matrix(rng, n, m, 1.0)
             };
             d.a.extend(row_major(&a));
             d.b.extend(row_major(&b));
@@ -285,7 +264,7 @@ fn shapes() -> Vec<Shape> {
 
 #[test]
 fn random_lq_problems_match_the_dense_kkt_solution() {
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     for shape in shapes() {
         let data = Data::random(&mut rng, shape);
         let problem = data.lq();
@@ -307,7 +286,7 @@ fn random_lq_problems_match_the_dense_kkt_solution() {
 
 #[test]
 fn the_value_function_predicts_every_rollout_of_its_policy() {
-    let mut rng = Rng(2);
+    let mut rng = Rng::new(2);
     for shape in shapes() {
         let data = Data::random(&mut rng, shape);
         let problem = data.lq();
@@ -354,7 +333,7 @@ fn the_value_function_predicts_every_rollout_of_its_policy() {
 fn the_expected_reduction_is_the_cost_of_the_scaled_feedforward() {
     // δx_0 = 0 and no affine term: the rollout with the feedforward scaled
     // by α costs exactly α dv1 + α² dv2 (what the line search predicts)
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     for mut shape in shapes() {
         shape.full = false;
         let data = Data::random(&mut rng, shape);
@@ -380,7 +359,7 @@ fn the_expected_reduction_is_the_cost_of_the_scaled_feedforward() {
 
 #[test]
 fn bounds_that_do_not_bind_change_nothing() {
-    let mut rng = Rng(4);
+    let mut rng = Rng::new(4);
     for shape in shapes() {
         let data = Data::random(&mut rng, shape);
         let dx0 = rng.vec(shape.n, -1.0, 1.0);
@@ -401,7 +380,8 @@ fn bounds_that_do_not_bind_change_nothing() {
 }
 
 /// The box-constrained QP `min ½ uᵀ H u + gᵀ u, lo ≤ u ≤ hi` solved by
-/// accelerated projected gradient, then exactly on its active set (the
+/// accelerated projected gradient to a step of 1e-14 (no restarts: the
+/// common reference's are slow here), then exactly on its active set (the
 /// free components' Newton system); checks its KKT conditions.
 fn box_qp_reference(h: &DMatrix<f64>, g: &DVector<f64>, lo: &[f64], hi: &[f64]) -> Vec<f64> {
     let len = g.len();
@@ -458,7 +438,7 @@ fn with_binding_bounds_the_optimum_is_a_fixed_point_and_iterating_reaches_it() {
     // the deviations' problem has the gradient of the cost as its linear
     // terms and the bounds as a box around ū; at the constrained optimum
     // its solution is zero, and from anywhere repeated solves reach it
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     for mut shape in shapes() {
         shape.full = false;
         let (n, m, big_n) = (shape.n, shape.m, shape.horizon);
