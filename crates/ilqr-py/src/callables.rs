@@ -4,6 +4,8 @@
 //! Python exception travels through the core inside `ModelError` and is
 //! re-raised unchanged by [`crate::convert::core_err`].
 
+use std::marker::PhantomData;
+
 use ilqr_core::{
     BatchedDifferences, ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult,
     Noise,
@@ -139,50 +141,50 @@ fn pair<'py>(
     })
 }
 
-/// `f(x, u) -> x_next`, Jacobians by finite differences.
-pub(crate) struct PyDiscrete {
-    pub f: Py<PyAny>,
-    pub n: usize,
-    pub m: usize,
+/// The kind of a [`PyCallable`]: `f(x, u)` is the next state.
+pub(crate) struct Discrete;
+/// The kind of a [`PyCallable`]: `f(x, u)` is ẋ.
+pub(crate) struct Continuous;
+
+/// A Python callable `f(x, u)` of a system of `n` states and `m` controls,
+/// [`Discrete`] (a core `Dynamics`) or [`Continuous`] (a core
+/// `ContinuousDynamics`); Jacobians by the core's finite differences.
+pub(crate) struct PyCallable<K> {
+    f: Py<PyAny>,
+    n: usize,
+    m: usize,
+    kind: PhantomData<K>,
 }
 
-impl Dynamics for PyDiscrete {
-    fn state_dim(&self) -> usize {
-        self.n
+impl<K> PyCallable<K> {
+    pub fn new(f: Py<PyAny>, n: usize, m: usize) -> Self {
+        Self {
+            f,
+            n,
+            m,
+            kind: PhantomData,
+        }
     }
-    fn control_dim(&self) -> usize {
-        self.m
-    }
-    fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
-        call_vector(&self.f, "dynamics f(x, u)", x, u, x_next)
+
+    /// `f(x, u)` into `out`.
+    fn eval(&self, x: &[f64], u: &[f64], out: &mut [f64]) -> ModelResult<()> {
+        call_vector(&self.f, "dynamics f(x, u)", x, u, out)
     }
 }
 
-/// `f(x, u) -> x_next` with `jacobian(x, u) -> (A, B)`.
-pub(crate) struct PyDiscreteJac {
-    pub base: PyDiscrete,
-    pub jac: Py<PyAny>,
+/// A [`PyCallable`] with a Jacobian callable: [`PerKnot`] or
+/// [`VectorizedJacobian`].
+pub(crate) struct WithJacobian<K, J> {
+    pub base: PyCallable<K>,
+    pub jac: J,
 }
 
-impl Dynamics for PyDiscreteJac {
-    fn state_dim(&self) -> usize {
-        self.base.n
-    }
-    fn control_dim(&self) -> usize {
-        self.base.m
-    }
-    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
-        self.base.step(x, u, k, x_next)
-    }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        _k: usize,
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> ModelResult<()> {
-        call_jacobian(&self.jac, PER_KNOT, x, u, a, b)
+/// A `jacobian(x, u) -> (A, B)` callable, called once per knot.
+pub(crate) struct PerKnot(pub Py<PyAny>);
+
+impl PerKnot {
+    fn at(&self, x: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
+        call_jacobian(&self.0, PER_KNOT, x, u, a, b)
     }
 }
 
@@ -232,32 +234,63 @@ impl VectorizedJacobian {
     }
 }
 
-/// `f(x, u) -> x_next` with a [`VectorizedJacobian`].
-pub(crate) struct PyDiscreteJacAlong {
-    pub base: PyDiscrete,
-    pub jac: VectorizedJacobian,
+/// What every [`WithJacobian`] of a core trait (`Dynamics` or
+/// `ContinuousDynamics`) shares: its base's dimensions and `f`, its
+/// callable's Jacobians.
+macro_rules! with_jacobian {
+    (@dims) => {
+        fn state_dim(&self) -> usize {
+            self.base.n
+        }
+        fn control_dim(&self) -> usize {
+            self.base.m
+        }
+    };
+    (Dynamics) => {
+        with_jacobian!(@dims);
+        fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+            self.base.eval(x, u, x_next)
+        }
+        fn jacobians(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            _k: usize,
+            a: &mut [f64],
+            b: &mut [f64],
+        ) -> ModelResult<()> {
+            self.jac.at(x, u, a, b)
+        }
+    };
+    (ContinuousDynamics) => {
+        with_jacobian!(@dims);
+        fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+            self.base.eval(x, u, xdot)
+        }
+        fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+            self.jac.at(x, u, fx, fu)
+        }
+    };
 }
 
-impl Dynamics for PyDiscreteJacAlong {
+impl Dynamics for PyCallable<Discrete> {
     fn state_dim(&self) -> usize {
-        self.base.n
+        self.n
     }
     fn control_dim(&self) -> usize {
-        self.base.m
+        self.m
     }
-    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
-        self.base.step(x, u, k, x_next)
+    fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        self.eval(x, u, x_next)
     }
-    fn jacobians(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        _k: usize,
-        a: &mut [f64],
-        b: &mut [f64],
-    ) -> ModelResult<()> {
-        self.jac.at(x, u, a, b)
-    }
+}
+
+impl Dynamics for WithJacobian<Discrete, PerKnot> {
+    with_jacobian!(Dynamics);
+}
+
+impl Dynamics for WithJacobian<Discrete, VectorizedJacobian> {
+    with_jacobian!(Dynamics);
     fn jacobians_along(
         &self,
         _first: usize,
@@ -280,14 +313,7 @@ impl Dynamics for PyDiscreteJacAlong {
     }
 }
 
-/// `f(x, u) -> xdot`, Jacobians by finite differences.
-pub(crate) struct PyContinuous {
-    pub f: Py<PyAny>,
-    pub n: usize,
-    pub m: usize,
-}
-
-impl ContinuousDynamics for PyContinuous {
+impl ContinuousDynamics for PyCallable<Continuous> {
     fn state_dim(&self) -> usize {
         self.n
     }
@@ -295,50 +321,16 @@ impl ContinuousDynamics for PyContinuous {
         self.m
     }
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
-        call_vector(&self.f, "dynamics f(x, u)", x, u, xdot)
+        self.eval(x, u, xdot)
     }
 }
 
-/// `f(x, u) -> xdot` with `jacobian(x, u) -> (dF/dx, dF/du)`.
-pub(crate) struct PyContinuousJac {
-    pub base: PyContinuous,
-    pub jac: Py<PyAny>,
+impl ContinuousDynamics for WithJacobian<Continuous, PerKnot> {
+    with_jacobian!(ContinuousDynamics);
 }
 
-impl ContinuousDynamics for PyContinuousJac {
-    fn state_dim(&self) -> usize {
-        self.base.n
-    }
-    fn control_dim(&self) -> usize {
-        self.base.m
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
-        self.base.derivative(x, u, xdot)
-    }
-    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
-        call_jacobian(&self.jac, PER_KNOT, x, u, fx, fu)
-    }
-}
-
-/// `f(x, u) -> xdot` with a [`VectorizedJacobian`] giving `(dF/dx, dF/du)`.
-pub(crate) struct PyContinuousJacAlong {
-    pub base: PyContinuous,
-    pub jac: VectorizedJacobian,
-}
-
-impl ContinuousDynamics for PyContinuousJacAlong {
-    fn state_dim(&self) -> usize {
-        self.base.n
-    }
-    fn control_dim(&self) -> usize {
-        self.base.m
-    }
-    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
-        self.base.derivative(x, u, xdot)
-    }
-    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
-        self.jac.at(x, u, fx, fu)
-    }
+impl ContinuousDynamics for WithJacobian<Continuous, VectorizedJacobian> {
+    with_jacobian!(ContinuousDynamics);
     fn jacobians_along(
         &self,
         xs: &[f64],

@@ -10,8 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::callables::{
-    PyCallableCost, PyContinuous, PyContinuousJac, PyContinuousJacAlong, PyDiscrete, PyDiscreteJac,
-    PyDiscreteJacAlong, VectorizedJacobian,
+    Continuous, Discrete, PerKnot, PyCallable, PyCallableCost, VectorizedJacobian, WithJacobian,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::type_name;
@@ -39,26 +38,6 @@ pub(crate) fn check_callable(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<()>
             type_name(obj)
         )))
     }
-}
-
-/// The Jacobian callable if one is given (not None), checked callable;
-/// `vectorized` needs one.
-fn jacobian_arg<'a, 'py>(
-    jacobian: Option<&'a Bound<'py, PyAny>>,
-    vectorized: bool,
-) -> PyResult<Option<&'a Bound<'py, PyAny>>> {
-    let jacobian = jacobian.filter(|j| !j.is_none());
-    match jacobian {
-        Some(j) => check_callable(j, "jacobian")?,
-        None if vectorized => {
-            return Err(PyValueError::new_err(
-                "vectorized: True needs a jacobian callable (jacobian(xs, us) for all knots); \
-                 without one the Jacobians are finite differences of f",
-            ))
-        }
-        None => {}
-    }
-    Ok(jacobian)
 }
 
 pub(crate) fn dim(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<usize> {
@@ -200,139 +179,20 @@ impl PyLinearDynamics {
     }
 }
 
-/// Discrete dynamics `x_next = f(x, u)` given by a Python callable, with an
-/// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
-/// With `vectorized=True` the Jacobian callable takes every knot at once:
-/// `jacobian(xs, us) -> (A, B)` with `xs` (N, n), `us` (N, m), `A`
-/// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N, and
-/// for the finite-difference second-order terms one more per linearisation,
-/// with the 2 (n + m) perturbed points of every knot as rows, instead of
-/// 2 (n + m) per knot.
-#[pyclass(frozen, name = "DiscreteDynamics", module = "ilqr._ilqr")]
-pub struct PyDiscreteDynamics {
-    pub(crate) inner: SharedDynamics,
+/// What `DiscreteDynamics` and `ContinuousDynamics` keep of their
+/// arguments, checked: the dimensions, the number of positions `nq`
+/// (continuous only), and `f`, `jacobian` and `vectorized` as given (for
+/// pickling).
+struct CallableArgs {
     n: usize,
     m: usize,
-    /// `f`, `jacobian` and `vectorized` as given, for pickling.
+    nq: Option<usize>,
     f: Py<PyAny>,
     jacobian: Option<Py<PyAny>>,
     vectorized: bool,
 }
 
-#[pymethods]
-impl PyDiscreteDynamics {
-    #[new]
-    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, vectorized=false))]
-    fn new(
-        f: &Bound<'_, PyAny>,
-        state_dim: &Bound<'_, PyAny>,
-        control_dim: &Bound<'_, PyAny>,
-        jacobian: Option<&Bound<'_, PyAny>>,
-        vectorized: bool,
-    ) -> PyResult<Self> {
-        check_callable(f, "f")?;
-        let (n, m) = (
-            dim(state_dim, "state_dim")?,
-            dim(control_dim, "control_dim")?,
-        );
-        let base = PyDiscrete {
-            f: f.clone().unbind(),
-            n,
-            m,
-        };
-        let jacobian = jacobian_arg(jacobian, vectorized)?;
-        let inner: SharedDynamics = match jacobian {
-            Some(j) if vectorized => Arc::new(PyDiscreteJacAlong {
-                jac: VectorizedJacobian::new(j.clone().unbind(), base.n, base.m),
-                base,
-            }),
-            Some(j) => Arc::new(PyDiscreteJac {
-                base,
-                jac: j.clone().unbind(),
-            }),
-            None => Arc::new(base),
-        };
-        Ok(Self {
-            inner,
-            n,
-            m,
-            f: f.clone().unbind(),
-            jacobian: jacobian.map(|j| j.clone().unbind()),
-            vectorized,
-        })
-    }
-
-    /// Pickling: the class and `(f, state_dim, control_dim, jacobian,
-    /// vectorized)`; it pickles if the callables do (module-level functions,
-    /// not lambdas).
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        let (py, d) = (slf.py(), slf.get());
-        let args = (
-            d.f.clone_ref(py),
-            d.n,
-            d.m,
-            d.jacobian.as_ref().map(|j| j.clone_ref(py)),
-            d.vectorized,
-        );
-        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
-    }
-    /// State dimension n.
-    #[getter]
-    fn state_dim(&self) -> usize {
-        self.n
-    }
-    /// Control dimension m.
-    #[getter]
-    fn control_dim(&self) -> usize {
-        self.m
-    }
-    /// Whether the Jacobian callable takes all knots at once.
-    #[getter]
-    fn vectorized(&self) -> bool {
-        self.vectorized
-    }
-    fn __repr__(&self) -> String {
-        format!(
-            "DiscreteDynamics(n={}, m={}{})",
-            self.n,
-            self.m,
-            if self.vectorized {
-                ", vectorized=True"
-            } else {
-                ""
-            }
-        )
-    }
-}
-
-/// Continuous dynamics `xdot = f(x, u)` given by a Python callable, with an
-/// optional `jacobian(x, u) -> (dF/dx, dF/du)` (finite differences
-/// otherwise); the problem's `dt` and `integrator` discretise it. `nq` (the
-/// number of positions) is needed only by the semi-implicit Euler integrator.
-/// With `vectorized=True` the Jacobian callable takes every knot at once,
-/// as for `DiscreteDynamics`; the Euler integrators then call it once per
-/// linearisation, RK4 (whose stage points depend on each other) once per
-/// stage point, with arrays of one row; the finite-difference second-order
-/// terms of the Euler integrators once more per linearisation, with the
-/// 2 (n + m) perturbed points of every knot as rows.
-#[pyclass(frozen, name = "ContinuousDynamics", module = "ilqr._ilqr")]
-pub struct PyContinuousDynamics {
-    pub(crate) inner: SharedContinuous,
-    pub(crate) nq: Option<usize>,
-    n: usize,
-    m: usize,
-    /// `f`, `jacobian` and `vectorized` as given, for pickling.
-    f: Py<PyAny>,
-    jacobian: Option<Py<PyAny>>,
-    vectorized: bool,
-}
-
-#[pymethods]
-impl PyContinuousDynamics {
-    #[new]
-    #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, nq=None, vectorized=false))]
+impl CallableArgs {
     fn new(
         f: &Bound<'_, PyAny>,
         state_dim: &Bound<'_, PyAny>,
@@ -347,69 +207,31 @@ impl PyContinuousDynamics {
             dim(control_dim, "control_dim")?,
         );
         let nq = nq.map(|q| dim(q, "nq")).transpose()?;
-        let base = PyContinuous {
-            f: f.clone().unbind(),
-            n,
-            m,
-        };
-        let jacobian = jacobian_arg(jacobian, vectorized)?;
-        let inner: SharedContinuous = match jacobian {
-            Some(j) if vectorized => Arc::new(PyContinuousJacAlong {
-                jac: VectorizedJacobian::new(j.clone().unbind(), base.n, base.m),
-                base,
-            }),
-            Some(j) => Arc::new(PyContinuousJac {
-                base,
-                jac: j.clone().unbind(),
-            }),
-            None => Arc::new(base),
-        };
+        // a Jacobian callable if one is given (not None); `vectorized` needs one
+        let jacobian = jacobian.filter(|j| !j.is_none());
+        match jacobian {
+            Some(j) => check_callable(j, "jacobian")?,
+            None if vectorized => {
+                return Err(PyValueError::new_err(
+                    "vectorized: True needs a jacobian callable (jacobian(xs, us) for all knots); \
+                     without one the Jacobians are finite differences of f",
+                ))
+            }
+            None => {}
+        }
         Ok(Self {
-            inner,
-            nq,
             n,
             m,
+            nq,
             f: f.clone().unbind(),
             jacobian: jacobian.map(|j| j.clone().unbind()),
             vectorized,
         })
     }
 
-    /// Pickling: the class and `(f, state_dim, control_dim, jacobian, nq,
-    /// vectorized)`; it pickles if the callables do (module-level functions,
-    /// not lambdas).
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        let (py, d) = (slf.py(), slf.get());
-        let args = (
-            d.f.clone_ref(py),
-            d.n,
-            d.m,
-            d.jacobian.as_ref().map(|j| j.clone_ref(py)),
-            d.nq,
-            d.vectorized,
-        );
-        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
-    }
-    /// State dimension n.
-    #[getter]
-    fn state_dim(&self) -> usize {
-        self.n
-    }
-    /// Control dimension m.
-    #[getter]
-    fn control_dim(&self) -> usize {
-        self.m
-    }
-    /// Whether the Jacobian callable takes all knots at once.
-    #[getter]
-    fn vectorized(&self) -> bool {
-        self.vectorized
-    }
-    fn __repr__(&self) -> String {
+    fn repr(&self, class: &str) -> String {
         format!(
-            "ContinuousDynamics(n={}, m={}{})",
+            "{class}(n={}, m={}{})",
             self.n,
             self.m,
             if self.vectorized {
@@ -418,6 +240,123 @@ impl PyContinuousDynamics {
                 ""
             }
         )
+    }
+}
+
+/// A Python class of dynamics given by callables, `DiscreteDynamics` or
+/// `ContinuousDynamics` (whose extra argument `nq` is given as `+ nq`):
+/// the two differ only in the core trait their callable implements.
+macro_rules! callable_dynamics_class {
+    (
+        $(#[$doc:meta])*
+        $class:ident = $name:literal, $kind:ty, $object:ty $(, + $nq:ident)?
+    ) => {
+        $(#[$doc])*
+        #[pyclass(frozen, name = $name, module = "ilqr._ilqr")]
+        pub struct $class {
+            pub(crate) inner: Arc<$object>,
+            args: CallableArgs,
+        }
+
+        #[pymethods]
+        impl $class {
+            #[new]
+            #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, $($nq=None,)?
+                                vectorized=false))]
+            fn new(
+                f: &Bound<'_, PyAny>,
+                state_dim: &Bound<'_, PyAny>,
+                control_dim: &Bound<'_, PyAny>,
+                jacobian: Option<&Bound<'_, PyAny>>,
+                $($nq: Option<&Bound<'_, PyAny>>,)?
+                vectorized: bool,
+            ) -> PyResult<Self> {
+                let nq: Option<&Bound<'_, PyAny>> = None $(.or($nq))?;
+                let args = CallableArgs::new(f, state_dim, control_dim, jacobian, nq, vectorized)?;
+                let (py, n, m) = (f.py(), args.n, args.m);
+                let base = PyCallable::<$kind>::new(args.f.clone_ref(py), n, m);
+                // `base` alone, or with its Jacobian callable, per knot or
+                // vectorized
+                let inner: Arc<$object> = match args.jacobian.as_ref().map(|j| j.clone_ref(py)) {
+                    Some(j) if args.vectorized => Arc::new(WithJacobian {
+                        jac: VectorizedJacobian::new(j, n, m),
+                        base,
+                    }),
+                    Some(j) => Arc::new(WithJacobian { base, jac: PerKnot(j) }),
+                    None => Arc::new(base),
+                };
+                Ok(Self { inner, args })
+            }
+
+            /// Pickling: the class and its arguments as given; it pickles if
+            /// the callables do (module-level functions, not lambdas).
+            fn __reduce__<'py>(
+                slf: &Bound<'py, Self>,
+            ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+                let (py, a) = (slf.py(), &slf.get().args);
+                let args = (
+                    a.f.clone_ref(py),
+                    a.n,
+                    a.m,
+                    a.jacobian.as_ref().map(|j| j.clone_ref(py)),
+                    $(a.$nq,)?
+                    a.vectorized,
+                );
+                Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
+            }
+            /// State dimension n.
+            #[getter]
+            fn state_dim(&self) -> usize {
+                self.args.n
+            }
+            /// Control dimension m.
+            #[getter]
+            fn control_dim(&self) -> usize {
+                self.args.m
+            }
+            /// Whether the Jacobian callable takes all knots at once.
+            #[getter]
+            fn vectorized(&self) -> bool {
+                self.args.vectorized
+            }
+            fn __repr__(&self) -> String {
+                self.args.repr($name)
+            }
+        }
+    };
+}
+
+callable_dynamics_class! {
+    /// Discrete dynamics `x_next = f(x, u)` given by a Python callable, with an
+    /// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
+    /// With `vectorized=True` the Jacobian callable takes every knot at once:
+    /// `jacobian(xs, us) -> (A, B)` with `xs` (N, n), `us` (N, m), `A`
+    /// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N, and
+    /// for the finite-difference second-order terms one more per linearisation,
+    /// with the 2 (n + m) perturbed points of every knot as rows, instead of
+    /// 2 (n + m) per knot.
+    PyDiscreteDynamics = "DiscreteDynamics", Discrete, dyn Dynamics + Send + Sync
+}
+
+callable_dynamics_class! {
+    /// Continuous dynamics `xdot = f(x, u)` given by a Python callable, with an
+    /// optional `jacobian(x, u) -> (dF/dx, dF/du)` (finite differences
+    /// otherwise); the problem's `dt` and `integrator` discretise it. `nq` (the
+    /// number of positions) is needed only by the semi-implicit Euler integrator.
+    /// With `vectorized=True` the Jacobian callable takes every knot at once,
+    /// as for `DiscreteDynamics`; the Euler integrators then call it once per
+    /// linearisation, RK4 (whose stage points depend on each other) once per
+    /// stage point, with arrays of one row; the finite-difference second-order
+    /// terms of the Euler integrators once more per linearisation, with the
+    /// 2 (n + m) perturbed points of every knot as rows.
+    PyContinuousDynamics = "ContinuousDynamics", Continuous,
+    dyn ContinuousDynamics + Send + Sync, + nq
+}
+
+impl PyContinuousDynamics {
+    /// The number of positions, if given.
+    pub(crate) fn nq(&self) -> Option<usize> {
+        self.args.nq
     }
 }
 

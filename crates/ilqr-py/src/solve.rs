@@ -45,7 +45,7 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
     }
     if let Ok(d) = obj.cast::<PyContinuousDynamics>() {
         let d = d.get();
-        return Ok(Kind::Continuous(d.inner.clone(), d.nq));
+        return Ok(Kind::Continuous(d.inner.clone(), d.nq()));
     }
     Err(PyTypeError::new_err(format!(
         "dynamics: expected LinearDynamics, DiscreteDynamics, ContinuousDynamics or a model \
