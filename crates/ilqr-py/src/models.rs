@@ -13,11 +13,13 @@ use biomech_models::{
     ArmParams, BiomechError, Integrator, MuscleArm, MuscleArmReach, MuscleParams, Param, Pendulum,
     PendulumParams, PendulumSwingUp, TensionParams, TorqueArm, TorqueArmReach, MUSCLES,
 };
-use ilqr_core::{Dynamics, Problem, QuadraticCost};
+use ilqr_core::{ContinuousDynamics, Discretized, Dynamics, Problem, QuadraticCost};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::pyclass_init::PyClassInitializer;
 use pyo3::types::{PyDict, PyTuple};
+use pyo3::PyClass;
 
 use crate::classes::SharedContinuous;
 use crate::convert::{core_err, real, shaped};
@@ -82,12 +84,6 @@ fn put_params<P>(d: &Bound<'_, PyDict>, table: &[Param<P>], p: &P) -> PyResult<(
     Ok(())
 }
 
-fn params_dict<'py, P>(py: Python<'py>, table: &[Param<P>], p: &P) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    put_params(&d, table, p)?;
-    Ok(d)
-}
-
 /// `(copyreg.__newobj_ex__, (type(obj), (), params))`: pickle rebuilds a
 /// model by calling its class with the parameters as keywords.
 fn reduce<'py>(
@@ -108,152 +104,155 @@ fn repr_of(name: &str, d: &Bound<'_, PyDict>) -> PyResult<String> {
     Ok(format!("{name}({})", parts?.join(", ")))
 }
 
-/// The inverted pendulum of eq. (33–34), θ from upright; keywords `mass`,
-/// `length`, `gravity`, `friction` (defaults 1, 1, 9.8, 0.01).
-#[pyclass(frozen, name = "Pendulum", module = "ilqr._ilqr")]
-pub struct PyPendulum {
-    pub(crate) model: Arc<Pendulum>,
+/// The model `new(p)` of the parameters `p` of one table, each keyword of
+/// `params` setting one of them (the others keep their defaults).
+fn from_table<P: Default, M>(
+    class: &str,
+    params: Option<&Bound<'_, PyDict>>,
+    table: &[Param<P>],
+    new: impl FnOnce(P) -> Result<M, BiomechError>,
+) -> PyResult<M> {
+    let mut p = P::default();
+    set_params(class, params, |key, v| set_param(table, &mut p, key, v))?;
+    new(p).map_err(bio_err)
 }
 
-#[pymethods]
-impl PyPendulum {
-    #[new]
-    #[pyo3(signature = (**params))]
-    fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut p = PendulumParams::default();
-        set_params("Pendulum", params, |key, v| {
-            set_param(&PendulumParams::FIELDS, &mut p, key, v)
-        })?;
-        Ok(Self {
-            model: Arc::new(Pendulum::new(p).map_err(bio_err)?),
-        })
+/// A model of `biomech-models` with its parameters as keywords.
+pub(crate) trait ParamModel: Sized {
+    /// The number of positions (for semi-implicit Euler).
+    const NQ: usize;
+    /// The model of the keywords `params` (each a parameter of its
+    /// `FIELDS` tables; any not given keeps its default) of the class
+    /// `class`.
+    fn from_params(class: &str, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self>;
+    /// Adds its parameters to `d`.
+    fn put_params(&self, d: &Bound<'_, PyDict>) -> PyResult<()>;
+}
+
+impl ParamModel for Pendulum {
+    const NQ: usize = 1;
+    fn from_params(class: &str, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        from_table(class, params, &PendulumParams::FIELDS, Pendulum::new)
     }
-    /// The parameters, as a dict.
-    #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        params_dict(py, &PendulumParams::FIELDS, self.model.params())
-    }
-    /// State dimension (2).
-    #[getter]
-    fn state_dim(&self) -> usize {
-        2
-    }
-    /// Control dimension (1).
-    #[getter]
-    fn control_dim(&self) -> usize {
-        1
-    }
-    /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls, (),
-    /// params)`, that is `Pendulum(**params)`).
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        reduce(slf.as_any(), slf.get().params(slf.py())?)
-    }
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        repr_of("Pendulum", &self.params(py)?)
+    fn put_params(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        put_params(d, &PendulumParams::FIELDS, self.params())
     }
 }
 
-/// The torque-controlled 2-link arm of eq. (20–27); keywords `mass`,
-/// `length`, `com`, `inertia` (pairs) and `friction` (2 × 2).
-#[pyclass(frozen, name = "TorqueArm", module = "ilqr._ilqr")]
-pub struct PyTorqueArm {
-    pub(crate) model: Arc<TorqueArm>,
-}
-
-#[pymethods]
-impl PyTorqueArm {
-    #[new]
-    #[pyo3(signature = (**params))]
-    fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let mut p = ArmParams::default();
-        set_params("TorqueArm", params, |key, v| {
-            set_param(&ArmParams::FIELDS, &mut p, key, v)
-        })?;
-        Ok(Self {
-            model: Arc::new(TorqueArm::new(p).map_err(bio_err)?),
-        })
+impl ParamModel for TorqueArm {
+    const NQ: usize = 2;
+    fn from_params(class: &str, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        from_table(class, params, &ArmParams::FIELDS, TorqueArm::new)
     }
-    /// The parameters, as a dict.
-    #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        params_dict(py, &ArmParams::FIELDS, self.model.params())
-    }
-    /// State dimension (4).
-    #[getter]
-    fn state_dim(&self) -> usize {
-        4
-    }
-    /// Control dimension (2).
-    #[getter]
-    fn control_dim(&self) -> usize {
-        2
-    }
-    /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls, (),
-    /// params)`, that is `TorqueArm(**params)`).
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        reduce(slf.as_any(), slf.get().params(slf.py())?)
-    }
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        repr_of("TorqueArm", &self.params(py)?)
+    fn put_params(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        put_params(d, &ArmParams::FIELDS, self.params())
     }
 }
 
-/// The 2-link arm with 6 muscles of eq. (30–31): the `TorqueArm` keywords
-/// plus the muscle parameters and the tension-curve constants (see
-/// `ilqr.models`; names and values: `MuscleArm().params`).
-#[pyclass(frozen, name = "MuscleArm", module = "ilqr._ilqr")]
-pub struct PyMuscleArm {
-    pub(crate) model: Arc<MuscleArm>,
-}
-
-#[pymethods]
-impl PyMuscleArm {
-    #[new]
-    #[pyo3(signature = (**params))]
-    fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+impl ParamModel for MuscleArm {
+    const NQ: usize = 2;
+    fn from_params(class: &str, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let (mut arm, mut muscles) = (ArmParams::default(), MuscleParams::default());
-        set_params("MuscleArm", params, |key, v| {
+        set_params(class, params, |key, v| {
             Ok(set_param(&ArmParams::FIELDS, &mut arm, key, v)?
                 || set_param(&MuscleParams::FIELDS, &mut muscles, key, v)?
                 || set_param(&TensionParams::FIELDS, &mut muscles.tension, key, v)?)
         })?;
-        Ok(Self {
-            model: Arc::new(MuscleArm::new(arm, muscles).map_err(bio_err)?),
-        })
+        MuscleArm::new(arm, muscles).map_err(bio_err)
     }
-    /// The parameters, as a dict.
-    #[getter]
-    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let muscles = self.model.muscle_params();
-        let d = params_dict(py, &ArmParams::FIELDS, self.model.arm_params())?;
-        put_params(&d, &MuscleParams::FIELDS, muscles)?;
-        put_params(&d, &TensionParams::FIELDS, &muscles.tension)?;
-        Ok(d)
+    fn put_params(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        let muscles = self.muscle_params();
+        put_params(d, &ArmParams::FIELDS, self.arm_params())?;
+        put_params(d, &MuscleParams::FIELDS, muscles)?;
+        put_params(d, &TensionParams::FIELDS, &muscles.tension)
     }
-    /// State dimension (10).
-    #[getter]
-    fn state_dim(&self) -> usize {
-        10
-    }
-    /// Control dimension (6).
-    #[getter]
-    fn control_dim(&self) -> usize {
-        MUSCLES
-    }
-    /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls, (),
-    /// params)`, that is `MuscleArm(**params)`).
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        reduce(slf.as_any(), slf.get().params(slf.py())?)
-    }
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        repr_of("MuscleArm", &self.params(py)?)
-    }
+}
+
+/// The Python class of a [`ParamModel`]: built from keywords, showing and
+/// pickling its parameters. (pyo3 classes cannot be generic: one macro
+/// writes the three.)
+macro_rules! model_class {
+    ($(#[$doc:meta])* $class:ident = $name:literal, $model:ty) => {
+        $(#[$doc])*
+        #[pyclass(frozen, name = $name, module = "ilqr._ilqr")]
+        pub struct $class {
+            pub(crate) model: Arc<$model>,
+        }
+
+        impl From<Arc<$model>> for $class {
+            fn from(model: Arc<$model>) -> Self {
+                Self { model }
+            }
+        }
+
+        impl $class {
+            /// The model as continuous dynamics, with its number of positions.
+            fn continuous(&self) -> (SharedContinuous, usize) {
+                (self.model.clone(), <$model as ParamModel>::NQ)
+            }
+        }
+
+        #[pymethods]
+        impl $class {
+            #[new]
+            #[pyo3(signature = (**params))]
+            fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                Ok(Self {
+                    model: Arc::new(<$model as ParamModel>::from_params($name, params)?),
+                })
+            }
+            /// The parameters, as a dict.
+            #[getter]
+            fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                let d = PyDict::new(py);
+                self.model.put_params(&d)?;
+                Ok(d)
+            }
+            /// State dimension n.
+            #[getter]
+            fn state_dim(&self) -> usize {
+                ContinuousDynamics::state_dim(&*self.model)
+            }
+            /// Control dimension m.
+            #[getter]
+            fn control_dim(&self) -> usize {
+                ContinuousDynamics::control_dim(&*self.model)
+            }
+            /// Pickling: rebuilt from its parameters (`copyreg.__newobj_ex__(cls,
+            /// (), params)`, that is the class called with the parameters as
+            /// keywords).
+            fn __reduce__<'py>(
+                slf: &Bound<'py, Self>,
+            ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+                reduce(slf.as_any(), slf.get().params(slf.py())?)
+            }
+            fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+                repr_of($name, &self.params(py)?)
+            }
+        }
+    };
+}
+
+model_class! {
+    /// The inverted pendulum of eq. (33–34), θ from upright; keywords `mass`,
+    /// `length`, `gravity`, `friction` (defaults 1, 1, 9.8, 0.01); 2 states,
+    /// 1 control.
+    PyPendulum = "Pendulum", Pendulum
+}
+
+model_class! {
+    /// The torque-controlled 2-link arm of eq. (20–27); keywords `mass`,
+    /// `length`, `com`, `inertia` (pairs) and `friction` (2 × 2); 4 states,
+    /// 2 controls.
+    PyTorqueArm = "TorqueArm", TorqueArm
+}
+
+model_class! {
+    /// The 2-link arm with 6 muscles of eq. (30–31): the `TorqueArm` keywords
+    /// plus the muscle parameters and the tension-curve constants (see
+    /// `ilqr.models`; names and values: `MuscleArm().params`); 10 states,
+    /// 6 controls.
+    PyMuscleArm = "MuscleArm", MuscleArm
 }
 
 /// The model classes as continuous dynamics with their number of positions.
@@ -330,13 +329,13 @@ pub(crate) fn continuous(obj: &Bound<'_, PyAny>) -> Option<(SharedContinuous, us
         return Some((m.model.clone(), m.model.joints()));
     }
     if let Ok(m) = obj.cast::<PyPendulum>() {
-        return Some((m.get().model.clone(), 1));
+        return Some(m.get().continuous());
     }
     if let Ok(m) = obj.cast::<PyTorqueArm>() {
-        return Some((m.get().model.clone(), 2));
+        return Some(m.get().continuous());
     }
     if let Ok(m) = obj.cast::<PyMuscleArm>() {
-        return Some((m.get().model.clone(), 2));
+        return Some(m.get().continuous());
     }
     None
 }
@@ -398,6 +397,22 @@ pub(crate) fn unknown_problem(name: &str) -> PyErr {
     ))
 }
 
+/// The settings of one of the paper's problems, with its model as the
+/// Python class `C`.
+fn paper<'py, M: Clone, C>(
+    py: Python<'py>,
+    problem: &Problem<Discretized<M>, QuadraticCost>,
+    integrator: Integrator,
+    initial_control: Vec<f64>,
+) -> PyResult<Bound<'py, PyDict>>
+where
+    Discretized<M>: Dynamics,
+    C: PyClass + From<Arc<M>> + Into<PyClassInitializer<C>>,
+{
+    let model = Bound::new(py, C::from(Arc::new(problem.dynamics.system().clone())))?;
+    parts(py, problem, model.into_any(), integrator, initial_control)
+}
+
 /// The settings of one of the paper's problems, as the Rust builders
 /// (`PendulumSwingUp`, `TorqueArmReach`, `MuscleArmReach`) make them.
 #[pyfunction]
@@ -406,53 +421,17 @@ pub fn paper_problem<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, Py
         "pendulum_swing_up" => {
             let s = PendulumSwingUp::default();
             let p = s.problem().map_err(bio_err)?;
-            let model = Bound::new(
-                py,
-                PyPendulum {
-                    model: Arc::new(*p.dynamics.system()),
-                },
-            )?;
-            parts(
-                py,
-                &p,
-                model.into_any(),
-                s.integrator,
-                vec![s.initial_control],
-            )
+            paper::<_, PyPendulum>(py, &p, s.integrator, vec![s.initial_control])
         }
         "torque_arm_reach" => {
             let s = TorqueArmReach::default();
             let p = s.problem().map_err(bio_err)?;
-            let model = Bound::new(
-                py,
-                PyTorqueArm {
-                    model: Arc::new(*p.dynamics.system()),
-                },
-            )?;
-            parts(
-                py,
-                &p,
-                model.into_any(),
-                s.integrator,
-                s.initial_control.to_vec(),
-            )
+            paper::<_, PyTorqueArm>(py, &p, s.integrator, s.initial_control.to_vec())
         }
         "muscle_arm_reach" => {
             let s = MuscleArmReach::default();
             let p = s.problem().map_err(bio_err)?;
-            let model = Bound::new(
-                py,
-                PyMuscleArm {
-                    model: Arc::new(*p.dynamics.system()),
-                },
-            )?;
-            parts(
-                py,
-                &p,
-                model.into_any(),
-                s.integrator,
-                vec![s.initial_control; MUSCLES],
-            )
+            paper::<_, PyMuscleArm>(py, &p, s.integrator, vec![s.initial_control; MUSCLES])
         }
         _ => Err(unknown_problem(name)),
     }
