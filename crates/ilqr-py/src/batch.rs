@@ -13,7 +13,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{optional_real, real, CoreResultExt};
-use crate::solve::{build_problem, options, solution_dict, CoreProblem, Start};
+use crate::options::options;
+use crate::problem::{build_problem, CoreProblem, Start};
+use crate::result::solution_dict;
 use crate::type_name;
 
 /// How often the waiting thread checks for Ctrl-C.

@@ -13,8 +13,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use crate::convert::{count, optional_real, vector, vector_or_scalar, CoreResultExt};
+use crate::options::options;
+use crate::problem::{build_problem, CoreProblem, Start};
 use crate::simulate::{noise_free, simulation_dict, simulation_options};
-use crate::solve::{build_problem, options, CoreProblem, Start};
 
 type CoreMpc =
     Mpc<Box<dyn ilqr_core::Dynamics + Send + Sync>, Box<dyn ilqr_core::Cost + Send + Sync>>;

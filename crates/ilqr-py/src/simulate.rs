@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{count, optional_real, shaped, CoreResultExt};
-use crate::solve::{build_problem, controls, CoreProblem};
+use crate::problem::{build_problem, controls, CoreProblem};
 
 /// `threads`: None, or a count of at least 1.
 pub(crate) fn threads_arg(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {

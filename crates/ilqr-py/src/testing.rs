@@ -11,7 +11,7 @@ use pyo3::types::PyDict;
 
 use crate::convert::CoreResultExt;
 use crate::models::bio_err;
-use crate::solve::solution_dict;
+use crate::result::solution_dict;
 
 fn solve_native<D: Dynamics + Sync, C: Cost + Sync>(
     py: Python<'_>,
