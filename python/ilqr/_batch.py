@@ -38,11 +38,7 @@ def random_initial_controls(
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem: expected ilqr.Problem, got {type(problem).__name__}")
-    return _ilqr.random_initial_controls(*problem._args(), count=count, seed=seed, range=range)
-
-
-def _batch_args(problem: Problem) -> tuple[Any, ...]:
-    return (*problem._args(), problem.initial_control)
+    return _ilqr.random_initial_controls(problem, count, seed=seed, range=range)
 
 
 def _jobs(
@@ -127,7 +123,7 @@ def solve_many(
     plist, jobs = _jobs(problems, u_inits)
     wall = time.perf_counter()
     raw = _ilqr.solve_many(
-        [_batch_args(p) for p in plist],
+        plist,
         jobs,
         method=method,
         max_iter=max_iter,

@@ -7,6 +7,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from typing_extensions import Self
 
+from ._problem import Problem
+
 # the names pyo3 exports, in its order
 __all__ = [
     "ContinuousDynamics",
@@ -59,6 +61,9 @@ OPTION_DEFAULTS: dict[str, float]
 INTEGRATORS: tuple[str, ...]
 #: ``IterationRecord::FIELD_NAMES``: the keys of a callback record and of the trace.
 RECORD_FIELDS: tuple[str, ...]
+
+# Every function of a problem takes the ``ilqr.Problem`` itself (its attributes are
+# read, checked and converted at the call).
 
 _F = NDArray[np.float64]
 
@@ -264,14 +269,7 @@ class MuscleArm:
     def control_dim(self) -> int: ...
 
 def solve(
-    dynamics: Any,
-    objective: Any,
-    x0: ArrayLike,
-    horizon: int,
-    dt: float | None = None,
-    integrator: str | None = None,
-    bounds: tuple[Any, Any] | None = None,
-    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
+    problem: Problem,
     u_init: ArrayLike | None = None,
     method: str = "ilqr",
     max_iter: int | None = None,
@@ -279,33 +277,11 @@ def solve(
     callback: Callable[[dict[str, Any]], Any] | None = None,
     verbose: bool = False,
     options: dict[str, float] | None = None,
-    initial_control: ArrayLike | None = None,
 ) -> dict[str, Any]: ...
-def rollout(
-    u: ArrayLike,
-    dynamics: Any,
-    objective: Any,
-    x0: ArrayLike,
-    horizon: int,
-    dt: float | None = None,
-    integrator: str | None = None,
-    bounds: tuple[Any, Any] | None = None,
-    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
-) -> tuple[_F, float]: ...
-def total_cost(
-    x: ArrayLike,
-    u: ArrayLike,
-    dynamics: Any,
-    objective: Any,
-    x0: ArrayLike,
-    horizon: int,
-    dt: float | None = None,
-    integrator: str | None = None,
-    bounds: tuple[Any, Any] | None = None,
-    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
-) -> float: ...
+def rollout(problem: Problem, u: ArrayLike) -> tuple[_F, float]: ...
+def total_cost(problem: Problem, x: ArrayLike, u: ArrayLike) -> float: ...
 def solve_many(
-    problems: list[tuple[Any, ...]],
+    problems: list[Problem],
     jobs: list[tuple[int, ArrayLike | None]],
     method: str = "ilqr",
     max_iter: int | None = None,
@@ -314,30 +290,16 @@ def solve_many(
     threads: int | None = None,
 ) -> list[dict[str, Any]]: ...
 def random_initial_controls(
-    dynamics: Any,
-    objective: Any,
-    x0: ArrayLike,
-    horizon: int,
-    dt: float | None = None,
-    integrator: str | None = None,
-    bounds: tuple[Any, Any] | None = None,
-    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
-    count: int | None = None,
+    problem: Problem,
+    count: int,
     seed: int | None = None,
     range: tuple[float, float] | None = None,
 ) -> _F: ...
 def simulate(
+    problem: Problem,
     x: ArrayLike,
     u: ArrayLike,
     K: ArrayLike,
-    dynamics: Any,
-    objective: Any,
-    x0: ArrayLike,
-    horizon: int,
-    dt: float | None = None,
-    integrator: str | None = None,
-    bounds: tuple[Any, Any] | None = None,
-    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
     trials: int | None = None,
     seed: int | None = None,
     open_loop: bool = False,
@@ -363,17 +325,9 @@ def chain_reach(
 class MPC:
     def __new__(
         cls,
-        dynamics: Any,
-        objective: Any,
-        x0: ArrayLike,
-        horizon: int,
-        dt: float | None = None,
-        integrator: str | None = None,
-        bounds: tuple[Any, Any] | None = None,
-        noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
+        problem: Problem,
         *,
         u_init: ArrayLike | None = None,
-        initial_control: ArrayLike | None = None,
         method: str = "ilqr",
         max_iter: int | None = None,
         initial_max_iter: int | None = None,
@@ -397,14 +351,7 @@ class MPC:
 
 def simulate_mpc(
     mpc: MPC,
-    dynamics: Any,
-    objective: Any,
-    x0: ArrayLike,
-    horizon: int,
-    dt: float | None = None,
-    integrator: str | None = None,
-    bounds: tuple[Any, Any] | None = None,
-    noise: AdditiveNoise | SignalDependentNoise | Noise | None = None,
+    problem: Problem,
     trials: int | None = None,
     seed: int | None = None,
     perturbation: ArrayLike | None = None,

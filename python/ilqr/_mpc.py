@@ -103,9 +103,8 @@ class MPC:
             },
         )
         self._inner = _ilqr.MPC(
-            *problem._args(),
+            problem,
             u_init=u_init,
-            initial_control=problem.initial_control,
             method=method,
             max_iter=max_iter,
             initial_max_iter=initial_max_iter,

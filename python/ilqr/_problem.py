@@ -1,5 +1,7 @@
-"""The problem object: a plain container of settings, checked and turned into
-the Rust problem by every call that uses it."""
+"""The problem object: a plain container of settings. Every call that uses a
+problem hands the object itself to the compiled module, which reads its
+attributes as they are then, checks them and builds the Rust problem (in one
+place, ``crates/ilqr-py/src/problem.rs``)."""
 
 from __future__ import annotations
 
@@ -94,21 +96,6 @@ class Problem:
         # a problem pickled before it had a noise attribute has none
         self.__dict__.update({"noise": None, **state})
 
-    def _args(self) -> tuple[Any, Any, Any, Any, Any, Any, Any, Any]:
-        # dynamics, objective, x0, horizon, dt, integrator, bounds, noise: the
-        # leading positional arguments of _ilqr.solve, rollout, total_cost,
-        # random_initial_controls and (after the trajectory) simulate
-        return (
-            self.dynamics,
-            self.objective,
-            self.x0,
-            self.horizon,
-            self.dt,
-            self.integrator,
-            self.bounds,
-            self.noise,
-        )
-
     @property
     def state_dim(self) -> int:
         """State dimension n."""
@@ -122,12 +109,12 @@ class Problem:
     def rollout(self, u: Any) -> Rollout:
         """Simulate the controls ``u`` (N, m) open loop from ``x0``: states and
         total cost. Bounds are not applied."""
-        x, cost = _ilqr.rollout(u, *self._args())
+        x, cost = _ilqr.rollout(self, u)
         return Rollout(x, cost)
 
     def cost(self, x: Any, u: Any) -> float:
         """Total cost of states ``x`` (N + 1, n) and controls ``u`` (N, m)."""
-        return _ilqr.total_cost(x, u, *self._args())
+        return _ilqr.total_cost(self, x, u)
 
     def _quadratic(self) -> _ilqr.QuadraticCost:
         if not isinstance(self.objective, _ilqr.QuadraticCost):

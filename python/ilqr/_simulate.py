@@ -107,8 +107,8 @@ def simulate(
             raise TypeError("open_loop and threads: do not apply to an MPC controller")
         raw = _ilqr.simulate_mpc(
             result._inner,
-            *problem._args(),
-            trials=1 if trials is None else trials,
+            problem,
+            trials=trials,
             seed=seed,
             perturbation=perturbation,
         )
@@ -121,11 +121,11 @@ def simulate(
             f"got {type(result).__name__}"
         ) from e
     raw = _ilqr.simulate(
+        problem,
         x,
         u,
         gains,
-        *problem._args(),
-        trials=100 if trials is None else trials,
+        trials=trials,
         seed=seed,
         open_loop=bool(open_loop),
         perturbation=perturbation,

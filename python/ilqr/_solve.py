@@ -70,9 +70,8 @@ def solve(
     if not isinstance(method, str):
         raise TypeError(f"method: expected a string, got {type(method).__name__}")
     raw = _ilqr.solve(
-        *problem._args(),
+        problem,
         u_init=u_init,
-        initial_control=problem.initial_control,
         method=method,
         max_iter=max_iter,
         tol=tol,

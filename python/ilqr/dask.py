@@ -101,7 +101,7 @@ def solve_many(
     plist, jobs = _batch._jobs(problems, u_inits)
     # the options and every problem checked here, on an empty batch
     _ilqr.solve_many(
-        [_batch._batch_args(p) for p in plist],
+        plist,
         [],
         method=method,
         max_iter=max_iter,

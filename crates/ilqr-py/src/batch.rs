@@ -6,60 +6,22 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use ilqr_core::{random_initial_controls as core_random, solve_batch, Batch, Job, ObserverAction};
+use ilqr_core::{
+    random_initial_controls as core_random, solve_batch, Batch, Job, ObserverAction, Options,
+};
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::PyDict;
 
-use crate::convert::{optional_real, real, CoreResultExt};
-use crate::options::options;
-use crate::problem::{build_problem, CoreProblem, Start};
+use crate::convert::{real, CoreResultExt};
+use crate::options::{seed as seed_arg, solver_options, Threads};
+use crate::problem::{convert, CoreProblem, Start};
 use crate::result::solution_dict;
 use crate::type_name;
 
 /// How often the waiting thread checks for Ctrl-C.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
-
-/// A problem's arguments as `Problem._batch_args()` gives them: the eight
-/// of `solve` (dynamics, objective, x0, horizon, dt, integrator, bounds,
-/// noise) and the constant initial control.
-fn problem_from_tuple<'py>(
-    py: Python<'py>,
-    t: &Bound<'py, PyAny>,
-    index: usize,
-) -> PyResult<(CoreProblem, Option<Bound<'py, PyAny>>)> {
-    let t = t.cast::<PyTuple>().map_err(|_| {
-        PyTypeError::new_err(format!(
-            "problems[{index}]: expected a tuple of a problem's arguments, got {}",
-            type_name(t)
-        ))
-    })?;
-    if t.len() != 9 {
-        return Err(PyTypeError::new_err(format!(
-            "problems[{index}]: expected 9 arguments, got {}",
-            t.len()
-        )));
-    }
-    let dt = t.get_item(4)?;
-    let dt = optional_real(Some(&dt), "dt")?;
-    let integrator = t.get_item(5)?;
-    let integrator: Option<String> = integrator.extract()?;
-    let bounds = t.get_item(6)?;
-    let noise = t.get_item(7)?;
-    let problem = build_problem(
-        py,
-        &t.get_item(0)?,
-        &t.get_item(1)?,
-        &t.get_item(2)?,
-        &t.get_item(3)?,
-        dt,
-        integrator.as_deref(),
-        Some(&bounds),
-        Some(&noise),
-    )?;
-    Ok((problem, Some(t.get_item(8)?)))
-}
 
 /// `e` with its message prefixed by `what`: a TypeError stays one, any
 /// other error is a ValueError.
@@ -73,7 +35,7 @@ fn prefixed(py: Python<'_>, e: PyErr, what: &str) -> PyErr {
 }
 
 /// Solves every job `(problem index, u_init or None)` of `jobs` over
-/// `problems` (tuples of `Problem._batch_args()`) in parallel on `threads`
+/// `problems` (`ilqr.Problem`s) in parallel on `threads`
 /// threads (None: rayon's global pool, one per core); returns the solution
 /// dicts in the order of the jobs. Ctrl-C stops every running solve within
 /// an iteration and raises KeyboardInterrupt.
@@ -91,28 +53,23 @@ pub fn solve_many<'py>(
     options: Option<&Bound<'py, PyDict>>,
     threads: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let opts = self::options(method, max_iter, tol, options)?;
-    let threads = crate::simulate::threads_arg(threads)?;
-    let built = problems
-        .iter()
-        .enumerate()
-        .map(|(i, t)| problem_from_tuple(py, t, i))
-        .collect::<PyResult<Vec<_>>>()?;
+    let opts = solver_options(Options::default(), method, max_iter, tol, options)?;
+    let threads = Threads::parse(threads)?;
+    let built = problems.iter().map(convert).collect::<PyResult<Vec<_>>>()?;
     let starts = jobs
         .iter()
         .enumerate()
         .map(|(i, (p, u))| {
-            let (problem, constant) = built.get(*p).ok_or_else(|| {
+            let problem = built.get(*p).ok_or_else(|| {
                 PyValueError::new_err(format!(
                     "jobs[{i}]: problem index {p} out of range ({} problems)",
                     built.len()
                 ))
             })?;
-            Start::parse(problem, u.as_ref(), constant.as_ref())
-                .map_err(|e| prefixed(py, e, &format!("u_inits[{i}]")))
+            Start::parse(problem, u.as_ref()).map_err(|e| prefixed(py, e, &format!("u_inits[{i}]")))
         })
         .collect::<PyResult<Vec<_>>>()?;
-    let problems: Vec<CoreProblem> = built.into_iter().map(|(p, _)| p).collect();
+    let problems: Vec<CoreProblem> = built.into_iter().map(|p| p.core).collect();
     let indices: Vec<usize> = jobs.iter().map(|(p, _)| *p).collect();
 
     let stop = AtomicBool::new(false);
@@ -147,17 +104,7 @@ pub fn solve_many<'py>(
                     }
                 }
             };
-            match threads {
-                None => solve_batch(&jobs, &opts, observe),
-                Some(k) => rayon::ThreadPoolBuilder::new()
-                    .num_threads(k)
-                    .build()
-                    .map_err(|e| ilqr_core::Error::Invalid {
-                        what: "threads",
-                        reason: format!("could not start {k} threads: {e}"),
-                    })?
-                    .install(|| solve_batch(&jobs, &opts, observe)),
-            }
+            threads.install(|| solve_batch(&jobs, &opts, observe))
         };
         std::thread::scope(|s| {
             let (done, finished) = mpsc::channel();
@@ -191,42 +138,21 @@ pub fn solve_many<'py>(
         .collect()
 }
 
-/// `count` seeded random initial control sequences (count, N, m) for the
-/// problem of the eight leading arguments: uniform within its bounds, or
-/// within `range = (lo, hi)`; sequence i from seed + i.
+/// `count` seeded random initial control sequences (count, N, m) for
+/// `problem` (an `ilqr.Problem`): uniform within its bounds, or within
+/// `range = (lo, hi)`; sequence i from seed + i.
 #[pyfunction]
-#[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
-                    noise=None, count=None, seed=None, range=None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (problem, count, seed=None, range=None))]
 pub fn random_initial_controls<'py>(
     py: Python<'py>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
-    dt: Option<&Bound<'py, PyAny>>,
-    integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
-    count: Option<&Bound<'py, PyAny>>,
+    problem: &Bound<'py, PyAny>,
+    count: &Bound<'py, PyAny>,
     seed: Option<&Bound<'py, PyAny>>,
     range: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-    let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(
-        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-    )?;
-    let count = match count {
-        Some(c) => crate::convert::count(c, "count")?,
-        None => return Err(PyTypeError::new_err("count: missing (how many sequences)")),
-    };
-    let seed = match seed.filter(|s| !s.is_none()) {
-        None => 0,
-        Some(s) => {
-            let s = crate::convert::count(s, "seed")?;
-            u64::try_from(s).map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?
-        }
-    };
+    let problem = convert(problem)?.core;
+    let count = crate::convert::count(count, "count")?;
+    let seed = seed_arg(seed, 0)?;
     let range = match range.filter(|r| !r.is_none()) {
         None => None,
         Some(r) => {

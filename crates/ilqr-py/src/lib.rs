@@ -20,6 +20,9 @@
 //!   check for signals (Ctrl-C), to print the verbose line and to call the
 //!   user's callback; a pending `KeyboardInterrupt` stops the solve and is
 //!   raised.
+//! - **Problems.** Every function of a problem takes the `ilqr.Problem`
+//!   itself and converts it in one place, `problem::convert`, reading its
+//!   attributes as they are at the call.
 //! - **Classes** are frozen: a problem's parts are immutable values shared
 //!   by `Arc`, so several threads may solve with them at once.
 

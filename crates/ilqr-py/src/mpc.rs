@@ -6,22 +6,21 @@ use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use std::time::Instant;
 
 use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
-use ilqr_core::{simulate_policy, ModelError, Policy};
+use ilqr_core::{simulate_policy, ModelError, Options, Policy};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 
 use crate::convert::{count, optional_real, vector, vector_or_scalar, CoreResultExt};
-use crate::options::options;
-use crate::problem::{build_problem, CoreProblem, Start};
+use crate::options::solver_options;
+use crate::problem::{convert, Start};
 use crate::simulate::{noise_free, simulation_dict, simulation_options};
 
 type CoreMpc =
     Mpc<Box<dyn ilqr_core::Dynamics + Send + Sync>, Box<dyn ilqr_core::Cost + Send + Sync>>;
 
-/// A receding-horizon controller for the problem of the eight leading
-/// arguments (see `ilqr.MPC`).
+/// A receding-horizon controller for an `ilqr.Problem` (see `ilqr.MPC`).
 #[pyclass(frozen, name = "MPC", module = "ilqr._ilqr")]
 pub struct PyMpc {
     inner: Mutex<CoreMpc>,
@@ -88,23 +87,13 @@ fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Fill> {
 #[pymethods]
 impl PyMpc {
     #[new]
-    #[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
-                        noise=None, *, u_init=None, initial_control=None, method="ilqr",
-                        max_iter=None, initial_max_iter=None, max_time=None, window="shrinking",
-                        resolve_every=None, fill=None, keep_gains=true, options=None))]
+    #[pyo3(signature = (problem, *, u_init=None, method="ilqr", max_iter=None, initial_max_iter=None,
+                        max_time=None, window="shrinking", resolve_every=None, fill=None,
+                        keep_gains=true, options=None))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
-        py: Python<'py>,
-        dynamics: &Bound<'py, PyAny>,
-        objective: &Bound<'py, PyAny>,
-        x0: &Bound<'py, PyAny>,
-        horizon: &Bound<'py, PyAny>,
-        dt: Option<&Bound<'py, PyAny>>,
-        integrator: Option<&str>,
-        bounds: Option<&Bound<'py, PyAny>>,
-        noise: Option<&Bound<'py, PyAny>>,
+        problem: &Bound<'py, PyAny>,
         u_init: Option<&Bound<'py, PyAny>>,
-        initial_control: Option<&Bound<'py, PyAny>>,
         method: &str,
         max_iter: Option<&Bound<'py, PyAny>>,
         initial_max_iter: Option<&Bound<'py, PyAny>>,
@@ -115,15 +104,12 @@ impl PyMpc {
         keep_gains: bool,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Self> {
-        let dt = optional_real(dt, "dt")?;
-        let problem = build_problem(
-            py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-        )?;
+        let problem = convert(problem)?;
+        let initial_controls = Start::parse(&problem, u_init)?.controls(problem.core.horizon);
+        let problem = problem.core;
         let (n, m) = (problem.state_dim(), problem.control_dim());
-        let initial_controls =
-            Start::parse(&problem, u_init, initial_control)?.controls(problem.horizon);
         let max_iter = max_iter.filter(|v| !v.is_none());
-        let mut per_step = self::options(method, max_iter, None, options)?;
+        let mut per_step = solver_options(Options::default(), method, max_iter, None, options)?;
         let defaults = MpcOptions::default().solver;
         if max_iter.is_none() {
             per_step.max_iter = defaults.max_iter;
@@ -132,7 +118,8 @@ impl PyMpc {
         if !given("second_order_below") {
             per_step.second_order_below = defaults.second_order_below;
         }
-        let initial = self::options(
+        let initial = solver_options(
+            Options::default(),
             method,
             initial_max_iter.filter(|v| !v.is_none()),
             None,
@@ -325,33 +312,22 @@ impl Policy for Recording<'_> {
     }
 }
 
-/// Runs `trials` trials of the plant of the eight trailing arguments under
-/// the controller `mpc` (reset before each), with the plant's noise and an
-/// optional perturbation (N, n); returns `simulate`'s dict plus
-/// `step_time` and `step_iterations` (trials, N) of the noisy trials.
+/// Runs `trials` trials (default 1) of the plant `problem` (an
+/// `ilqr.Problem`) under the controller `mpc` (reset before each), with the
+/// plant's noise and an optional perturbation (N, n); returns `simulate`'s
+/// dict plus `step_time` and `step_iterations` (trials, N) of the noisy
+/// trials.
 #[pyfunction]
-#[pyo3(signature = (mpc, dynamics, objective, x0, horizon, dt=None, integrator=None,
-                    bounds=None, noise=None, trials=None, seed=None, perturbation=None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (mpc, problem, trials=None, seed=None, perturbation=None))]
 pub fn simulate_mpc<'py>(
     py: Python<'py>,
     mpc: &Bound<'py, PyMpc>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
-    dt: Option<&Bound<'py, PyAny>>,
-    integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
+    problem: &Bound<'py, PyAny>,
     trials: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
     perturbation: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let dt = optional_real(dt, "dt")?;
-    let plant: CoreProblem = build_problem(
-        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-    )?;
+    let plant = convert(problem)?.core;
     let (big_n, n, m) = (plant.horizon, plant.state_dim(), plant.control_dim());
     let controller = mpc.get();
     if (controller.n, controller.m) != (n, m) {

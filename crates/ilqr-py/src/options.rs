@@ -1,5 +1,6 @@
-//! The solver [`Options`] from Python's keywords (`method`, `max_iter`,
-//! `tol` and the keyword options).
+//! Keyword arguments shared by several functions: the solver [`Options`]
+//! (`method`, `max_iter`, `tol` and the keyword options), `seed` and
+//! `threads`.
 
 use std::str::FromStr;
 
@@ -10,10 +11,13 @@ use pyo3::types::PyDict;
 
 use crate::convert::{count, real, CoreResultExt};
 
-/// The solver options: `method`, then `max_iter`, `tol` (that is
-/// `cost_tol`) and the keyword options, each set by name through
-/// [`Options::set`] in this order.
-pub(crate) fn options(
+/// The solver options: `base` with `method`, then `max_iter`, `tol` (that
+/// is `cost_tol`) and the keyword options `extra`, each set by name through
+/// [`Options::set`] in this order. `base` is the core's default for the
+/// solve at hand ([`Options::default`], or an MPC's
+/// `MpcOptions::default().solver`).
+pub(crate) fn solver_options(
+    base: Options,
     method: &str,
     max_iter: Option<&Bound<'_, PyAny>>,
     tol: Option<&Bound<'_, PyAny>>,
@@ -21,9 +25,9 @@ pub(crate) fn options(
 ) -> PyResult<Options> {
     let mut o = Options {
         method: Method::from_str(method).py()?,
-        ..Options::default()
+        ..base
     };
-    if let Some(mi) = max_iter {
+    if let Some(mi) = max_iter.filter(|v| !v.is_none()) {
         // an integer, as before; its range is checked by the core
         let n = count(mi, "max_iter")?;
         // the options are floats: beyond 2^53 a count would be rounded (and
@@ -59,4 +63,50 @@ pub(crate) fn options(
         o.set(&key, real(&value, &key)?).py()?;
     }
     Ok(o)
+}
+
+/// `seed`: None for `default`, or an integer below 2^64.
+pub(crate) fn seed(seed: Option<&Bound<'_, PyAny>>, default: u64) -> PyResult<u64> {
+    match seed.filter(|s| !s.is_none()) {
+        None => Ok(default),
+        Some(s) => u64::try_from(count(s, "seed")?)
+            .map_err(|_| PyValueError::new_err("seed: must be below 2**64")),
+    }
+}
+
+/// `threads`: rayon's global pool (None, one thread per core) or a pool of
+/// a given number of threads (at least 1).
+#[derive(Clone, Copy)]
+pub(crate) struct Threads(Option<usize>);
+
+impl Threads {
+    pub(crate) fn parse(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        match threads.filter(|t| !t.is_none()) {
+            None => Ok(Self(None)),
+            Some(t) => match count(t, "threads")? {
+                0 => Err(PyValueError::new_err(
+                    "threads: must be at least 1 (or None for one per core), got 0",
+                )),
+                k => Ok(Self(Some(k))),
+            },
+        }
+    }
+
+    /// Runs `f` on the pool.
+    pub(crate) fn install<T: Send>(
+        self,
+        f: impl FnOnce() -> Result<T, ilqr_core::Error> + Send,
+    ) -> Result<T, ilqr_core::Error> {
+        match self.0 {
+            None => f(),
+            Some(k) => rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .map_err(|e| ilqr_core::Error::Invalid {
+                    what: "threads",
+                    reason: format!("could not start {k} threads: {e}"),
+                })?
+                .install(f),
+        }
+    }
 }

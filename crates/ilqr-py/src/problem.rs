@@ -1,10 +1,14 @@
-//! The conversion of a Python problem's parts into the core problem
-//! ([`build_problem`]), and the controls a solve starts from ([`Start`]).
+//! The one conversion of an `ilqr.Problem` into the core problem
+//! ([`convert`]), and the controls a solve starts from ([`Start`]).
+//!
+//! `ilqr.Problem` is a plain Python class whose attributes users change
+//! between solves; every function that takes a problem reads its attributes
+//! here, when it is called, and checks each one, naming it.
 
 use std::str::FromStr;
 
 use ilqr_core::{Bounds, Cost, Dynamics, Integrator, Problem};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyString};
 
@@ -12,7 +16,9 @@ use crate::classes::{
     PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     SharedContinuous, SharedDynamics,
 };
-use crate::convert::{count, dense, fmt_shape, vector, vector_or_scalar, CoreResultExt};
+use crate::convert::{
+    count, dense, fmt_shape, optional_real, vector, vector_or_scalar, CoreResultExt,
+};
 use crate::noise::shared_noise;
 use crate::reach::PyHandCost;
 use crate::type_name;
@@ -20,8 +26,71 @@ use crate::type_name;
 /// The core problem every Python problem becomes.
 pub(crate) type CoreProblem = Problem<Box<dyn Dynamics + Send + Sync>, Box<dyn Cost + Send + Sync>>;
 
+/// An `ilqr.Problem` converted: the core problem, and the problem's
+/// `initial_control` as given, read (by [`Start::parse`]) only by the calls
+/// that start a solve from it.
+pub(crate) struct Converted<'py> {
+    pub core: CoreProblem,
+    pub initial_control: Bound<'py, PyAny>,
+}
+
+/// The attribute `name` of the problem `obj`; an object without it is not
+/// a problem (a `TypeError` naming `problem`).
+fn attribute<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    obj.getattr(name).map_err(|e| {
+        if e.is_instance_of::<PyAttributeError>(obj.py()) {
+            PyTypeError::new_err(format!(
+                "problem: expected ilqr.Problem, got {} (it has no attribute {name:?})",
+                type_name(obj)
+            ))
+        } else {
+            e
+        }
+    })
+}
+
+/// Converts an `ilqr.Problem` (its attributes `dynamics`, `objective`,
+/// `x0`, `horizon`, `dt`, `integrator`, `bounds`, `noise` and
+/// `initial_control` as they are now) into the core problem. Every error
+/// names the attribute.
+pub(crate) fn convert<'py>(problem: &Bound<'py, PyAny>) -> PyResult<Converted<'py>> {
+    let get = |name| attribute(problem, name);
+    let integrator = integrator_name(&get("integrator")?)?;
+    let dt = optional_real(Some(&get("dt")?), "dt")?;
+    let core = build(
+        &get("dynamics")?,
+        &get("objective")?,
+        &get("x0")?,
+        &get("horizon")?,
+        dt,
+        integrator.as_deref(),
+        &get("bounds")?,
+        &get("noise")?,
+    )?;
+    Ok(Converted {
+        core,
+        initial_control: get("initial_control")?,
+    })
+}
+
+/// An integrator's name, or `None` for None; another type is a `TypeError`
+/// naming `integrator`. (The name itself is checked by the core's
+/// [`Integrator::from_str`].)
+pub(crate) fn integrator_name(obj: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    let name = obj.cast::<PyString>().map_err(|_| {
+        PyTypeError::new_err(format!(
+            "integrator: expected a name (one of ilqr._ilqr.INTEGRATORS), got {}",
+            type_name(obj)
+        ))
+    })?;
+    Ok(Some(name.extract()?))
+}
+
 /// A problem's dynamics before discretisation.
-pub(crate) enum Kind {
+enum Kind {
     Discrete(SharedDynamics),
     /// A continuous system and its number of positions (for semi-implicit Euler).
     Continuous(SharedContinuous, Option<usize>),
@@ -77,26 +146,91 @@ fn discretize(
     Ok(Box::new(integrator.discretize(sys, dt, nq).py()?))
 }
 
-fn bound_side(obj: &Bound<'_, PyAny>, what: &str, m: usize, inf: f64) -> PyResult<Vec<f64>> {
-    if obj.is_none() {
-        Ok(vec![inf; m])
-    } else {
-        vector_or_scalar(obj, what, m)
+/// The objective as a core cost for dynamics of `n` states and `m`
+/// controls, with the number of steps of its tracking reference if it has
+/// one.
+fn objective(
+    obj: &Bound<'_, PyAny>,
+    (n, m): (usize, usize),
+    dt: Option<f64>,
+) -> PyResult<(Box<dyn Cost + Send + Sync>, Option<usize>)> {
+    if let Ok(q) = obj.cast::<PyQuadraticCost>() {
+        let q = q.get();
+        if (q.n, q.m) != (n, m) {
+            return Err(PyValueError::new_err(format!(
+                "objective: the QuadraticCost is for n = {}, m = {}, but the dynamics have n = {n}, m = {m}",
+                q.n, q.m
+            )));
+        }
+        let cost = q.build(q.dt.or(dt).unwrap_or(1.0))?;
+        let steps = cost.reference_steps();
+        return Ok((Box::new(cost), steps));
     }
+    if let Ok(h) = obj.cast::<PyHandCost>() {
+        let h = h.get();
+        if h.state_dim() != n {
+            return Err(PyValueError::new_err(format!(
+                "objective: the HandCost is for n = {}, but the dynamics have n = {n}",
+                h.state_dim()
+            )));
+        }
+        return Ok((Box::new(h.build(h.dt.or(dt).unwrap_or(1.0))?), None));
+    }
+    if let Ok(c) = obj.cast::<PyCost>() {
+        return Ok((Box::new(c.get().inner.clone_ref(obj.py())), None));
+    }
+    Err(PyTypeError::new_err(format!(
+        "objective: expected QuadraticCost, HandCost or Cost, got {}",
+        type_name(obj)
+    )))
 }
 
-/// Builds the core problem from its Python parts.
+/// The control bounds `(lower, upper)` for `m` controls, or `None` for None.
+fn bounds(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Option<Bounds>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    // any indexable of length 2 (tuple, list, array), not a string or a
+    // mapping
+    let pair = || {
+        if obj.is_instance_of::<PyString>()
+            || obj.is_instance_of::<PyBytes>()
+            || obj.is_instance_of::<PyDict>()
+            || obj.len().ok()? != 2
+        {
+            return None;
+        }
+        Some((obj.get_item(0).ok()?, obj.get_item(1).ok()?))
+    };
+    let (lo, hi) = pair().ok_or_else(|| {
+        PyTypeError::new_err(format!(
+            "bounds: expected a pair (lower, upper) (a sequence of length 2), got {}",
+            type_name(obj)
+        ))
+    })?;
+    let side = |obj: &Bound<'_, PyAny>, what: &str, inf: f64| {
+        if obj.is_none() {
+            Ok(vec![inf; m])
+        } else {
+            vector_or_scalar(obj, what, m)
+        }
+    };
+    let lower = side(&lo, "bounds.lower", f64::NEG_INFINITY)?;
+    let upper = side(&hi, "bounds.upper", f64::INFINITY)?;
+    Ok(Some(Bounds::new(lower, upper).py()?))
+}
+
+/// Builds the core problem from the problem's attributes.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn build_problem<'py>(
-    py: Python<'py>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
+fn build(
+    dynamics: &Bound<'_, PyAny>,
+    objective: &Bound<'_, PyAny>,
+    x0: &Bound<'_, PyAny>,
+    horizon: &Bound<'_, PyAny>,
     dt: Option<f64>,
     integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
+    bounds: &Bound<'_, PyAny>,
+    noise: &Bound<'_, PyAny>,
 ) -> PyResult<CoreProblem> {
     // the number of steps of time-varying linear dynamics
     let steps = dynamics
@@ -115,36 +249,7 @@ pub(crate) fn build_problem<'py>(
         Kind::Continuous(c, nq) => discretize(c, nq, dt, integrator)?,
     };
     let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
-    // the number of steps of a tracking reference
-    let mut reference_steps = None;
-    let cost: Box<dyn Cost + Send + Sync> = if let Ok(q) = objective.cast::<PyQuadraticCost>() {
-        let q = q.get();
-        if (q.n, q.m) != (n, m) {
-            return Err(PyValueError::new_err(format!(
-                "objective: the QuadraticCost is for n = {}, m = {}, but the dynamics have n = {n}, m = {m}",
-                q.n, q.m
-            )));
-        }
-        let cost = q.build(q.dt.or(dt).unwrap_or(1.0))?;
-        reference_steps = cost.reference_steps();
-        Box::new(cost)
-    } else if let Ok(h) = objective.cast::<PyHandCost>() {
-        let h = h.get();
-        if h.state_dim() != n {
-            return Err(PyValueError::new_err(format!(
-                "objective: the HandCost is for n = {}, but the dynamics have n = {n}",
-                h.state_dim()
-            )));
-        }
-        Box::new(h.build(h.dt.or(dt).unwrap_or(1.0))?)
-    } else if let Ok(c) = objective.cast::<PyCost>() {
-        Box::new(c.get().inner.clone_ref(py))
-    } else {
-        return Err(PyTypeError::new_err(format!(
-            "objective: expected QuadraticCost, HandCost or Cost, got {}",
-            type_name(objective)
-        )));
-    };
+    let (cost, reference_steps) = self::objective(objective, (n, m), dt)?;
     let x0 = vector(x0, "x0", Some(n))?;
     let horizon = count(horizon, "horizon")?;
     if let Some(steps) = steps {
@@ -166,36 +271,14 @@ pub(crate) fn build_problem<'py>(
         }
     }
     let problem = Problem::new(dynamics, cost, x0, horizon).py()?;
-    let problem = match noise.filter(|w| !w.is_none()) {
-        None => problem,
-        Some(w) => problem.with_shared_noise(shared_noise(w)?).py()?,
+    let problem = if noise.is_none() {
+        problem
+    } else {
+        problem.with_shared_noise(shared_noise(noise)?).py()?
     };
-    match bounds {
+    match self::bounds(bounds, m)? {
         None => Ok(problem),
-        Some(b) if b.is_none() => Ok(problem),
-        Some(b) => {
-            let pair = |b: &Bound<'py, PyAny>| -> Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-                // any indexable of length 2 (tuple, list, array), not a string
-                // or a mapping
-                if b.is_instance_of::<PyString>()
-                    || b.is_instance_of::<PyBytes>()
-                    || b.is_instance_of::<PyDict>()
-                    || b.len().ok()? != 2
-                {
-                    return None;
-                }
-                Some((b.get_item(0).ok()?, b.get_item(1).ok()?))
-            };
-            let (lo, hi) = pair(b).ok_or_else(|| {
-                PyTypeError::new_err(format!(
-                    "bounds: expected a pair (lower, upper) (a sequence of length 2), got {}",
-                    type_name(b)
-                ))
-            })?;
-            let lower = bound_side(&lo, "bounds.lower", m, f64::NEG_INFINITY)?;
-            let upper = bound_side(&hi, "bounds.upper", m, f64::INFINITY)?;
-            problem.with_bounds(Bounds::new(lower, upper).py()?).py()
-        }
+        Some(b) => problem.with_bounds(b).py(),
     }
 }
 
@@ -227,26 +310,29 @@ pub(crate) enum Start {
 
 impl Start {
     pub(crate) fn parse(
-        problem: &CoreProblem,
+        problem: &Converted<'_>,
         u_init: Option<&Bound<'_, PyAny>>,
-        initial_control: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let m = problem.control_dim();
+        let m = problem.core.control_dim();
         if let Some(u) = u_init.filter(|u| !u.is_none()) {
-            return Ok(Start::Controls(controls(u, "u_init", problem.horizon, m)?));
+            return Ok(Start::Controls(controls(
+                u,
+                "u_init",
+                problem.core.horizon,
+                m,
+            )?));
         }
-        match initial_control {
-            Some(c) if !c.is_none() => {
-                let c = vector_or_scalar(c, "initial_control", m)?;
-                if let Some(v) = c.iter().find(|v| !v.is_finite()) {
-                    return Err(PyValueError::new_err(format!(
-                        "initial_control: must be finite, got {v}"
-                    )));
-                }
-                Ok(Start::Constant(c))
-            }
-            _ => Ok(Start::Default),
+        let c = &problem.initial_control;
+        if c.is_none() {
+            return Ok(Start::Default);
         }
+        let c = vector_or_scalar(c, "initial_control", m)?;
+        if let Some(v) = c.iter().find(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "initial_control: must be finite, got {v}"
+            )));
+        }
+        Ok(Start::Constant(c))
     }
 
     /// The controls; a constant is repeated over the horizon, which only a

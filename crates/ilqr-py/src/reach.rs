@@ -12,11 +12,12 @@ use ilqr_core::{ContinuousDynamics, Integrator};
 use numpy::PyArray1;
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString, PyTuple};
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::classes::PyQuadraticCost;
 use crate::convert::{count, optional_real, real, vector, CoreResultExt};
 use crate::models::{bio_err, set_bounds, PyChainModel};
+use crate::problem::integrator_name;
 use crate::type_name;
 
 /// The hand-position cost of a reach (the Rust `biomech_models::reach::HandCost`):
@@ -249,14 +250,7 @@ pub fn chain_reach<'py>(
         "terminal_velocity_weight",
         setup.terminal_velocity_weight,
     )?;
-    if let Some(i) = given(integrator) {
-        let name = i.cast::<PyString>().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "integrator: expected a name (one of ilqr._ilqr.INTEGRATORS), got {}",
-                type_name(i)
-            ))
-        })?;
-        let name: String = name.extract()?;
+    if let Some(name) = integrator.map(integrator_name).transpose()?.flatten() {
         setup.integrator = Integrator::from_str(&name).py()?;
     }
     if let Some(c) = given(initial_control) {

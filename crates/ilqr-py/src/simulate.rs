@@ -5,48 +5,17 @@ use ilqr_core::{
     simulate as core_simulate, Cost, Dynamics, Problem, Simulation, SimulationOptions,
 };
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{count, optional_real, shaped, CoreResultExt};
-use crate::problem::{build_problem, controls, CoreProblem};
-
-/// `threads`: None, or a count of at least 1.
-pub(crate) fn threads_arg(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
-    match threads.filter(|t| !t.is_none()) {
-        None => Ok(None),
-        Some(t) => match count(t, "threads")? {
-            0 => Err(PyValueError::new_err(
-                "threads: must be at least 1 (or None for one per core), got 0",
-            )),
-            k => Ok(Some(k)),
-        },
-    }
-}
-
-/// Runs `f` on rayon's global pool (`threads` None) or on a pool of
-/// `threads` threads.
-fn in_pool<T: Send>(
-    threads: Option<usize>,
-    f: impl FnOnce() -> Result<T, ilqr_core::Error> + Send,
-) -> Result<T, ilqr_core::Error> {
-    match threads {
-        None => f(),
-        Some(k) => rayon::ThreadPoolBuilder::new()
-            .num_threads(k)
-            .build()
-            .map_err(|e| ilqr_core::Error::Invalid {
-                what: "threads",
-                reason: format!("could not start {k} threads: {e}"),
-            })?
-            .install(f),
-    }
-}
+use crate::convert::{count, shaped, CoreResultExt};
+use crate::options::{seed as seed_arg, Threads};
+use crate::problem::{controls, convert, CoreProblem};
 
 /// The options of a simulation of `horizon` steps of `n` states from the
-/// Python arguments: `trials` (`default_trials` if None), `seed` (0 if
-/// None) and `perturbation` (None or (horizon, n)); closed loop.
+/// Python arguments: `trials` (`default_trials` if None), `seed` (the
+/// core's default if None) and `perturbation` (None or (horizon, n));
+/// closed loop.
 pub(crate) fn simulation_options(
     trials: Option<&Bound<'_, PyAny>>,
     seed: Option<&Bound<'_, PyAny>>,
@@ -63,63 +32,50 @@ pub(crate) fn simulation_options(
         None => default_trials,
         Some(t) => count(t, "trials")?,
     };
-    let seed = match seed.filter(|s| !s.is_none()) {
-        None => 0,
-        Some(s) => u64::try_from(count(s, "seed")?)
-            .map_err(|_| PyValueError::new_err("seed: must be below 2**64"))?,
-    };
+    let defaults = SimulationOptions::default();
     Ok(SimulationOptions {
         trials,
-        seed,
+        seed: seed_arg(seed, defaults.seed)?,
         open_loop: false,
         perturbation,
     })
 }
 
-/// Simulates `trials` noisy trials of the problem of the eight trailing
-/// arguments under `u = u[k] + K[k] (x - x[k])` around the nominal `x`
-/// (N + 1, n), `u` (N, m) with gains `K` (N, m, n); returns a dict of the
-/// trials (`x`, `u`, `cost`, `mean_cost`, `cost_sem`) and the noise-free
-/// run (`nominal_x`, `nominal_u`, `nominal_cost`: the same law and
-/// perturbation without noise).
+/// Simulates `trials` noisy trials of `problem` (an `ilqr.Problem`) under
+/// `u = u[k] + K[k] (x - x[k])` around the nominal `x` (N + 1, n), `u`
+/// (N, m) with gains `K` (N, m, n); returns a dict of the trials (`x`,
+/// `u`, `cost`, `mean_cost`, `cost_sem`) and the noise-free run
+/// (`nominal_x`, `nominal_u`, `nominal_cost`: the same law and
+/// perturbation without noise). `trials` None is the core's default
+/// (`SimulationOptions::default()`, 100).
 #[pyfunction]
-#[pyo3(signature = (x, u, K, dynamics, objective, x0, horizon, dt=None, integrator=None,
-                    bounds=None, noise=None, trials=None, seed=None, open_loop=false,
-                    perturbation=None, threads=None))]
+#[pyo3(signature = (problem, x, u, K, trials=None, seed=None, open_loop=false, perturbation=None,
+                    threads=None))]
 #[allow(clippy::too_many_arguments, non_snake_case)]
 pub fn simulate<'py>(
     py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
     x: &Bound<'py, PyAny>,
     u: &Bound<'py, PyAny>,
     K: &Bound<'py, PyAny>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
-    dt: Option<&Bound<'py, PyAny>>,
-    integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
     trials: Option<&Bound<'py, PyAny>>,
     seed: Option<&Bound<'py, PyAny>>,
     open_loop: bool,
     perturbation: Option<&Bound<'py, PyAny>>,
     threads: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(
-        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-    )?;
+    let problem = convert(problem)?.core;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let xs = shaped(x, "x", &[big_n + 1, n])?;
     let us = controls(u, "u", big_n, m)?;
     let gains = shaped(K, "K", &[big_n, m, n])?;
-    let mut options = simulation_options(trials, seed, perturbation, big_n, n, 100)?;
+    let default_trials = SimulationOptions::default().trials;
+    let mut options = simulation_options(trials, seed, perturbation, big_n, n, default_trials)?;
     options.open_loop = open_loop;
-    let threads = threads_arg(threads)?;
+    let threads = Threads::parse(threads)?;
     let (sim, nominal) = py
         .detach(|| {
-            in_pool(threads, || {
+            threads.install(|| {
                 let sim = core_simulate(&problem, &xs, &us, &gains, &options)?;
                 let (quiet, once) = noise_free(&problem, &options);
                 let nominal = core_simulate(&quiet, &xs, &us, &gains, &once)?;

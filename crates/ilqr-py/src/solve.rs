@@ -1,16 +1,16 @@
-//! `solve`, `rollout` and `total_cost`: build a core problem from its
-//! Python parts ([`crate::problem`]), run the core without the GIL, convert
-//! the result ([`crate::result`]).
+//! `solve`, `rollout` and `total_cost` of an `ilqr.Problem`: convert the
+//! problem ([`crate::problem`]), run the core without the GIL, convert the
+//! result ([`crate::result`]).
 
-use ilqr_core::{IterationRecord, Observer, ObserverAction, PrintObserver, Solver};
+use ilqr_core::{IterationRecord, Observer, ObserverAction, Options, PrintObserver, Solver};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{optional_real, shaped, CoreResultExt};
-use crate::options::options;
-use crate::problem::{build_problem, controls, Start};
+use crate::convert::{shaped, CoreResultExt};
+use crate::options::solver_options;
+use crate::problem::{controls, convert, Start};
 use crate::result::{record_dict, solution_dict};
 use crate::type_name;
 
@@ -54,23 +54,15 @@ impl Observer for PyObserver {
     }
 }
 
-/// Solves a problem; returns the result as a dict (wrapped by
-/// `ilqr.OptimizeResult` on the Python side).
+/// Solves `problem` (an `ilqr.Problem`); returns the result as a dict
+/// (wrapped by `ilqr.OptimizeResult` on the Python side).
 #[pyfunction]
-#[pyo3(signature = (dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
-                    noise=None, u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
-                    verbose=false, options=None, initial_control=None))]
+#[pyo3(signature = (problem, u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
+                    verbose=false, options=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve<'py>(
     py: Python<'py>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
-    dt: Option<&Bound<'py, PyAny>>,
-    integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
+    problem: &Bound<'py, PyAny>,
     u_init: Option<&Bound<'py, PyAny>>,
     method: &str,
     max_iter: Option<&Bound<'py, PyAny>>,
@@ -78,14 +70,10 @@ pub fn solve<'py>(
     callback: Option<&Bound<'py, PyAny>>,
     verbose: bool,
     options: Option<&Bound<'py, PyDict>>,
-    initial_control: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(
-        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-    )?;
-    let start = Start::parse(&problem, u_init, initial_control)?;
-    let opts = self::options(method, max_iter, tol, options)?;
+    let problem = convert(problem)?;
+    let start = Start::parse(&problem, u_init)?;
+    let opts = solver_options(Options::default(), method, max_iter, tol, options)?;
     let callback = match callback {
         Some(cb) if !cb.is_none() => {
             if !cb.is_callable() {
@@ -103,6 +91,7 @@ pub fn solve<'py>(
         verbose,
         error: None,
     };
+    let problem = problem.core;
     let result = py.detach(|| {
         let mut solver = Solver::new(&problem)?;
         let u0 = start.controls(problem.horizon);
@@ -114,28 +103,15 @@ pub fn solve<'py>(
     solution_dict(py, &result.py()?)
 }
 
-/// Simulates the controls `u` open loop; returns the states (N + 1, n) and
-/// the total cost.
+/// Simulates the controls `u` open loop from the problem's `x0`; returns
+/// the states (N + 1, n) and the total cost.
 #[pyfunction]
-#[pyo3(signature = (u, dynamics, objective, x0, horizon, dt=None, integrator=None, bounds=None,
-                    noise=None))]
-#[allow(clippy::too_many_arguments)]
 pub fn rollout<'py>(
     py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
     u: &Bound<'py, PyAny>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
-    dt: Option<&Bound<'py, PyAny>>,
-    integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyArray2<f64>>, f64)> {
-    let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(
-        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-    )?;
+    let problem = convert(problem)?.core;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let us = controls(u, "u", big_n, m)?;
     let r = py.detach(|| problem.rollout(&us)).py()?;
@@ -145,28 +121,15 @@ pub fn rollout<'py>(
     ))
 }
 
-/// The total cost of states `x` (N + 1, n) and controls `u` (N, m).
+/// The problem's total cost of states `x` (N + 1, n) and controls `u` (N, m).
 #[pyfunction]
-#[pyo3(signature = (x, u, dynamics, objective, x0, horizon, dt=None, integrator=None,
-                    bounds=None, noise=None))]
-#[allow(clippy::too_many_arguments)]
 pub fn total_cost<'py>(
     py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
     x: &Bound<'py, PyAny>,
     u: &Bound<'py, PyAny>,
-    dynamics: &Bound<'py, PyAny>,
-    objective: &Bound<'py, PyAny>,
-    x0: &Bound<'py, PyAny>,
-    horizon: &Bound<'py, PyAny>,
-    dt: Option<&Bound<'py, PyAny>>,
-    integrator: Option<&str>,
-    bounds: Option<&Bound<'py, PyAny>>,
-    noise: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<f64> {
-    let dt = optional_real(dt, "dt")?;
-    let problem = build_problem(
-        py, dynamics, objective, x0, horizon, dt, integrator, bounds, noise,
-    )?;
+    let problem = convert(problem)?.core;
     let (big_n, n, m) = (problem.horizon, problem.state_dim(), problem.control_dim());
     let xs = shaped(x, "x", &[big_n + 1, n])?;
     let us = controls(u, "u", big_n, m)?;
