@@ -43,6 +43,7 @@ __all__ = [
     "OPTION_DEFAULTS",
     "INTEGRATORS",
     "RECORD_FIELDS",
+    "MPC_DEFAULTS",
 ]
 
 __version__: str
@@ -61,6 +62,9 @@ OPTION_DEFAULTS: dict[str, float]
 INTEGRATORS: tuple[str, ...]
 #: ``IterationRecord::FIELD_NAMES``: the keys of a callback record and of the trace.
 RECORD_FIELDS: tuple[str, ...]
+#: ``MpcOptions::default()`` under the names of ``MPC``'s arguments (and the keyword
+#: options whose MPC default differs from ``solve``'s).
+MPC_DEFAULTS: dict[str, Any]
 
 # Every function of a problem takes the ``ilqr.Problem`` itself (its attributes are
 # read, checked and converted at the call).
@@ -332,10 +336,10 @@ class MPC:
         max_iter: int | None = None,
         initial_max_iter: int | None = None,
         max_time: float | None = None,
-        window: str = "shrinking",
+        window: str | None = None,
         resolve_every: int | None = None,
         fill: Any = None,
-        keep_gains: bool = True,
+        keep_gains: bool | None = None,
         options: dict[str, float] | None = None,
     ) -> Self: ...
     def step(self, x: ArrayLike, t: int) -> _F: ...

@@ -20,31 +20,37 @@ class MPC:
     over the window from ``x`` — warm-started from the closed-loop rollout
     ``u = u_plan + K (x - x_plan)`` of the shifted plan, keeping its gains
     (``keep_gains``) and regularisation — with at most ``max_iter`` iterations
-    (default 1) and at most ``max_time`` seconds, and returns the plan's first
-    control. The first step (and the first after :meth:`reset`) solves from
-    scratch from ``u_init`` (default: the problem's ``initial_control``, or
-    zeros) with up to ``initial_max_iter`` iterations (default 200: to
-    convergence).
+    and at most ``max_time`` seconds, and returns the plan's first control.
+    The first step (and the first after :meth:`reset`) solves from scratch
+    from ``u_init`` (default: the problem's ``initial_control``, or zeros) with
+    up to ``initial_max_iter`` iterations (by default to convergence).
 
-    ``window="shrinking"`` (default) plans over the rest of the problem's
-    horizon, steps ``t .. N`` (a movement that must end at N, like the
-    paper's reaches; ``t >= N`` raises ValueError); with no disturbance the
-    closed loop is then the open-loop optimum. ``window="receding"`` plans N
-    steps ahead at every step (regulation, tracking). The models are called
-    at the plant's step ``t + k`` for the window's step ``k``: a
-    ``QuadraticCost`` reference (``x_ref``, ``u_ref``) is followed in time and
-    held at its end.
+    ``window="shrinking"`` plans over the rest of the problem's horizon, steps
+    ``t .. N`` (a movement that must end at N, like the paper's reaches;
+    ``t >= N`` raises ValueError); with no disturbance the closed loop is then
+    the open-loop optimum. ``window="receding"`` plans N steps ahead at every
+    step (regulation, tracking). The models are called at the plant's step
+    ``t + k`` for the window's step ``k``: a ``QuadraticCost`` reference
+    (``x_ref``, ``u_ref``) is followed in time and held at its end.
 
     With ``resolve_every=r > 1`` the controller re-solves every r steps and
     applies the plan's feedback law ``u_plan[s] + K[s] (x - x_plan[s])`` in
-    between. The warm steps are Gauss–Newton (``second_order_below=0`` unless
-    given: ILQR's switch to second-order terms near convergence made a step
-    several times slower for the same closed loop). ``fill`` is ``"repeat"``
-    (the plan's last control), ``"zero"``, a constant control (scalar or
-    (m,)) or a callable ``fill(x, t) -> u`` (the control in the plan's last
-    state ``x`` at the step ``t`` of the first vacated knot; its exception
-    propagates unchanged). ``method`` and the keyword ``options`` are
-    :func:`ilqr.solve`'s (for every solve).
+    between. The warm steps are Gauss–Newton (``second_order_below`` is 0
+    unless given: ILQR's switch to second-order terms near convergence made a
+    step several times slower for the same closed loop). ``fill`` is
+    ``"repeat"`` (the plan's last control), ``"zero"``, a constant control
+    (scalar or (m,)) or a callable ``fill(x, t) -> u`` (the control in the
+    plan's last state ``x`` at the step ``t`` of the first vacated knot; its
+    exception propagates unchanged). ``method`` and the keyword ``options``
+    are :func:`ilqr.solve`'s (for every solve).
+
+    An argument that is None takes the Rust core's default
+    (``ilqr_core::mpc::MpcOptions::default()``, listed in
+    ``ilqr._ilqr.MPC_DEFAULTS``): ``max_iter=1``, ``initial_max_iter=200``,
+    ``max_time=None``, ``window="shrinking"``, ``resolve_every=1``,
+    ``fill="repeat"``, ``keep_gains=True``, and for the warm steps the option
+    ``second_order_below=0.0`` unless given (the first solve has
+    :func:`ilqr.solve`'s defaults).
 
     Every step after the first allocates nothing in the solver; the GIL is
     released while it runs. The controller is built from the problem as it is
@@ -69,14 +75,14 @@ class MPC:
         self,
         problem: Problem,
         method: str = "ilqr",
-        max_iter: int = 1,
+        max_iter: int | None = None,
         *,
         initial_max_iter: int | None = None,
         max_time: float | None = None,
-        window: str = "shrinking",
-        resolve_every: int = 1,
-        fill: Any = "repeat",
-        keep_gains: bool = True,
+        window: str | None = None,
+        resolve_every: int | None = None,
+        fill: Any = None,
+        keep_gains: bool | None = None,
         u_init: Any = None,
         **options: float,
     ) -> None:
@@ -84,7 +90,7 @@ class MPC:
             raise TypeError(f"problem: expected ilqr.Problem, got {type(problem).__name__}")
         if not isinstance(method, str):
             raise TypeError(f"method: expected a string, got {type(method).__name__}")
-        if not isinstance(window, str):
+        if window is not None and not isinstance(window, str):
             raise TypeError(f"window: expected a string, got {type(window).__name__}")
         # what a pickled copy is rebuilt from: the problem as it is now
         self._settings: tuple[Problem, dict[str, Any]] = (
@@ -112,7 +118,7 @@ class MPC:
             window=window,
             resolve_every=resolve_every,
             fill=fill,
-            keep_gains=bool(keep_gains),
+            keep_gains=None if keep_gains is None else bool(keep_gains),
             options=options,
         )
 

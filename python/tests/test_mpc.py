@@ -3,7 +3,11 @@ under ilqr.simulate."""
 
 from __future__ import annotations
 
+import ast
 import doctest
+import inspect
+import pathlib
+import re
 import subprocess
 import sys
 import textwrap
@@ -13,6 +17,7 @@ import pytest
 
 import ilqr
 import ilqr._mpc
+from ilqr import _ilqr
 
 
 def kick(problem: ilqr.Problem, size: float = 1.0, at: int = 20) -> np.ndarray:
@@ -147,6 +152,44 @@ def test_bad_steps_raise_named_errors_and_leave_the_controller_usable() -> None:
         u = mpc.step(x, t)
         np.testing.assert_array_equal(u, clean.step(x, t))
         x = step_from(p, x, u) + 0.01
+
+
+def test_the_defaults_are_the_cores_and_stated_once() -> None:
+    """``MPC_DEFAULTS`` is the core's ``MpcOptions::default()``; what the
+    docstring and README.md state are those values, the signatures hold no
+    second copy, and a controller given every default explicitly is the
+    default controller."""
+    defaults = _ilqr.MPC_DEFAULTS
+    arguments = inspect.signature(ilqr.MPC.__init__).parameters
+    for name, value in defaults.items():
+        if name in arguments:
+            assert arguments[name].default is None, name
+            assert inspect.signature(_ilqr.MPC).parameters[name].default is None, name
+        else:  # a keyword option with a default of its own under MPC
+            assert name in _ilqr.OPTIONS and value != _ilqr.OPTION_DEFAULTS[name], name
+    assert ilqr.MPC.__doc__ is not None
+    doc = ilqr.MPC.__doc__.split("``ilqr._ilqr.MPC_DEFAULTS``):", 1)[1].split("\n\n", 1)[0]
+    stated = {k: ast.literal_eval(v) for k, v in re.findall(r"``(\w+)=([^`]+)``", doc)}
+    assert stated == defaults
+    readme = (pathlib.Path(__file__).resolve().parents[2] / "README.md").read_text()
+    call = re.search(r"`(ilqr\.MPC\(problem,[^`]*\))`", readme)
+    assert call is not None
+    node = ast.parse(call.group(1).replace("\n", " "), mode="eval").body
+    assert isinstance(node, ast.Call) and node.keywords
+    for k in node.keywords:
+        assert k.arg is not None and ast.literal_eval(k.value) == defaults[k.arg], k.arg
+
+    # (a keyword option given applies to every solve, also the first)
+    given = {k: v for k, v in defaults.items() if k in arguments}
+    p = ilqr.problems.torque_arm_reach()
+    default, explicit = ilqr.MPC(p), ilqr.MPC(p, **given)
+    assert repr(default) == repr(explicit)
+    a = ilqr.simulate(p, default, perturbation=kick(p))
+    b = ilqr.simulate(p, explicit, perturbation=kick(p))
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.step_iterations, b.step_iterations)
+    assert a.step_iterations is not None and a.step_iterations[0, 0] > defaults["max_iter"]
+    assert (a.step_iterations[0, 1:] <= defaults["max_iter"]).all()
 
 
 def test_options_are_checked() -> None:

@@ -23,6 +23,10 @@
 //! - **Problems.** Every function of a problem takes the `ilqr.Problem`
 //!   itself and converts it in one place, `problem::convert`, reading its
 //!   attributes as they are at the call.
+//! - **Defaults** are the core's: an argument that is None (or missing)
+//!   takes the core's default (`Options::default()`,
+//!   `MpcOptions::default()`, `SimulationOptions::default()`), and the
+//!   tables below show them to Python.
 //! - **Classes** are frozen: a problem's parts are immutable values shared
 //!   by `Arc`, so several threads may solve with them at once.
 
@@ -87,9 +91,10 @@ mod _ilqr {
 /// the core accepts and returns: `METHODS` (`Method::ALL`), `STATUSES`
 /// (`Status::ALL`), `OPTIONS` (`Options::names`: `max_iter` and the
 /// keyword options of `solve`; their defaults, as floats, in the dict
-/// `OPTION_DEFAULTS`), `INTEGRATORS` (`Integrator::ALL`) and `RECORD_FIELDS`
+/// `OPTION_DEFAULTS`), `INTEGRATORS` (`Integrator::ALL`), `RECORD_FIELDS`
 /// (`IterationRecord::FIELD_NAMES`, the keys of a callback record and of
-/// the trace).
+/// the trace) and `MPC_DEFAULTS` (`MpcOptions::default()` under the names
+/// of `ilqr.MPC`'s arguments).
 fn add_tables(m: &Bound<'_, PyModule>) -> PyResult<()> {
     use ilqr_core::{Integrator, IterationRecord, Method, Options, Status};
     use pyo3::types::{PyDict, PyTuple};
@@ -117,6 +122,7 @@ fn add_tables(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "RECORD_FIELDS",
         PyTuple::new(py, IterationRecord::FIELD_NAMES)?,
     )?;
+    m.add("MPC_DEFAULTS", crate::mpc::defaults_dict(py)?)?;
     Ok(())
 }
 

@@ -43,29 +43,71 @@ impl PyMpc {
     }
 }
 
-fn horizon_arg(horizon: &str) -> PyResult<Horizon> {
-    match horizon {
-        "shrinking" => Ok(Horizon::Shrinking),
-        "receding" => Ok(Horizon::Receding),
-        other => Err(PyValueError::new_err(format!(
-            "horizon: expected \"shrinking\" or \"receding\", got {other:?}"
-        ))),
-    }
+/// The names of the windows (the core's [`Horizon`]s).
+const WINDOWS: [(&str, Horizon); 2] = [
+    ("shrinking", Horizon::Shrinking),
+    ("receding", Horizon::Receding),
+];
+
+/// The names of the fills a string may give (the core's [`Fill`]s that
+/// are not a control or a callable).
+const NAMED_FILLS: [(&str, Fill); 2] = [("repeat", Fill::RepeatLast), ("zero", Fill::Zero)];
+
+fn window_name(horizon: Horizon) -> &'static str {
+    WINDOWS
+        .iter()
+        .find(|(_, h)| *h == horizon)
+        .map_or("?", |(name, _)| name)
 }
 
-fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Fill> {
+fn fill_name(fill: &Fill) -> Option<&'static str> {
+    NAMED_FILLS
+        .iter()
+        .find(|(_, f)| std::mem::discriminant(f) == std::mem::discriminant(fill))
+        .map(|(name, _)| *name)
+}
+
+/// Quoted names, for error messages: `"a", "b"`.
+fn quoted<'a>(names: impl Iterator<Item = &'a str>) -> String {
+    names
+        .map(|n| format!("{n:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn window_arg(window: Option<&str>, default: Horizon) -> PyResult<Horizon> {
+    let Some(window) = window else {
+        return Ok(default);
+    };
+    WINDOWS
+        .iter()
+        .find(|(name, _)| *name == window)
+        .map(|(_, h)| *h)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "window: expected {}, got {window:?}",
+                quoted(WINDOWS.iter().map(|(name, _)| *name))
+            ))
+        })
+}
+
+fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize, default: Fill) -> PyResult<Fill> {
     let Some(fill) = fill.filter(|f| !f.is_none()) else {
-        return Ok(Fill::RepeatLast);
+        return Ok(default);
     };
     if fill.is_instance_of::<PyString>() {
-        return match fill.extract::<String>()?.as_str() {
-            "repeat" => Ok(Fill::RepeatLast),
-            "zero" => Ok(Fill::Zero),
-            other => Err(PyValueError::new_err(format!(
-                "fill: expected \"repeat\", \"zero\", a control (scalar or (m,)) or a callable \
-                 fill(x, t) -> u, got {other:?}"
-            ))),
-        };
+        let name = fill.extract::<String>()?;
+        return NAMED_FILLS
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, f)| f.clone())
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "fill: expected {}, a control (scalar or (m,)) or a callable \
+                     fill(x, t) -> u, got {name:?}",
+                    quoted(NAMED_FILLS.iter().map(|(n, _)| *n))
+                ))
+            });
     }
     if fill.is_callable() {
         // fill(x, t) -> u: the control in the plan's last state x at step t
@@ -84,12 +126,38 @@ fn fill_arg(fill: Option<&Bound<'_, PyAny>>, m: usize) -> PyResult<Fill> {
     Ok(Fill::Constant(vector_or_scalar(fill, "fill", m)?))
 }
 
+/// The core's MPC defaults (`MpcOptions::default()`) under the names of
+/// `ilqr.MPC`'s arguments: `max_iter` (per re-solve), `initial_max_iter`,
+/// `max_time`, `window`, `resolve_every`, `fill`, `keep_gains`, and every
+/// keyword option whose MPC default differs from `solve`'s
+/// (`second_order_below`): the table `ilqr._ilqr.MPC_DEFAULTS`.
+pub(crate) fn defaults_dict(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = MpcOptions::default();
+    let t = PyDict::new(py);
+    t.set_item("max_iter", d.solver.max_iter)?;
+    t.set_item("initial_max_iter", d.initial.max_iter)?;
+    t.set_item("max_time", d.max_time)?;
+    t.set_item("window", window_name(d.horizon))?;
+    t.set_item("resolve_every", d.resolve_every)?;
+    t.set_item("fill", fill_name(&d.fill))?;
+    t.set_item("keep_gains", d.warm.gains)?;
+    let solve = Options::default();
+    for name in Options::names().filter(|n| *n != "max_iter") {
+        if let (Some(v), Some(s)) = (d.solver.get(name), solve.get(name)) {
+            if v != s {
+                t.set_item(name, v)?;
+            }
+        }
+    }
+    Ok(t)
+}
+
 #[pymethods]
 impl PyMpc {
     #[new]
     #[pyo3(signature = (problem, *, u_init=None, method="ilqr", max_iter=None, initial_max_iter=None,
-                        max_time=None, window="shrinking", resolve_every=None, fill=None,
-                        keep_gains=true, options=None))]
+                        max_time=None, window=None, resolve_every=None, fill=None, keep_gains=None,
+                        options=None))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         problem: &Bound<'py, PyAny>,
@@ -98,49 +166,36 @@ impl PyMpc {
         max_iter: Option<&Bound<'py, PyAny>>,
         initial_max_iter: Option<&Bound<'py, PyAny>>,
         max_time: Option<&Bound<'py, PyAny>>,
-        window: &str,
+        window: Option<&str>,
         resolve_every: Option<&Bound<'py, PyAny>>,
         fill: Option<&Bound<'py, PyAny>>,
-        keep_gains: bool,
+        keep_gains: Option<bool>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Self> {
         let problem = convert(problem)?;
         let initial_controls = Start::parse(&problem, u_init)?.controls(problem.core.horizon);
         let problem = problem.core;
         let (n, m) = (problem.state_dim(), problem.control_dim());
-        let max_iter = max_iter.filter(|v| !v.is_none());
-        let mut per_step = solver_options(Options::default(), method, max_iter, None, options)?;
-        let defaults = MpcOptions::default().solver;
-        if max_iter.is_none() {
-            per_step.max_iter = defaults.max_iter;
-        }
-        let given = |name: &str| options.is_some_and(|o| o.contains(name).unwrap_or(false));
-        if !given("second_order_below") {
-            per_step.second_order_below = defaults.second_order_below;
-        }
-        let initial = solver_options(
-            Options::default(),
-            method,
-            initial_max_iter.filter(|v| !v.is_none()),
-            None,
-            options,
-        )?;
+        // every setting not given is the core's default
+        let d = MpcOptions::default();
+        let solver = solver_options(d.solver, method, max_iter, None, options)?;
+        let initial = solver_options(d.initial, method, initial_max_iter, None, options)?;
         let resolve_every = match resolve_every.filter(|v| !v.is_none()) {
-            None => 1,
+            None => d.resolve_every,
             Some(r) => count(r, "resolve_every")?,
         };
         let mpc_options = MpcOptions {
-            solver: per_step,
+            solver,
             initial,
             initial_controls,
-            max_time: optional_real(max_time, "max_time")?,
-            horizon: horizon_arg(window)?,
+            max_time: optional_real(max_time, "max_time")?.or(d.max_time),
+            horizon: window_arg(window, d.horizon)?,
             resolve_every,
             warm: ilqr_core::WarmStart {
-                gains: keep_gains,
-                regularization: true,
+                gains: keep_gains.unwrap_or(d.warm.gains),
+                ..d.warm
             },
-            fill: fill_arg(fill, m)?,
+            fill: fill_arg(fill, m, d.fill)?,
         };
         Ok(Self {
             inner: Mutex::new(Mpc::new(problem, mpc_options).py()?),
@@ -234,10 +289,7 @@ impl PyMpc {
             self.m,
             o.solver.method.name(),
             o.solver.max_iter,
-            match o.horizon {
-                Horizon::Shrinking => "shrinking",
-                Horizon::Receding => "receding",
-            },
+            window_name(o.horizon),
             o.resolve_every
         ))
     }
