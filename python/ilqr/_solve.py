@@ -8,8 +8,8 @@ from . import _ilqr
 from ._problem import Problem
 from ._result import OptimizeResult
 
-#: The names of the methods ``solve`` accepts, from the Rust core (``Method::ALL``):
-#: ``("ode", "cgd", "ddp", "ilqr", "ilqr-paper", "ilqg")``.
+#: The names of the methods ``solve`` accepts: the Rust core's ``Method::ALL`` (the
+#: list that :func:`solve`'s docstring and README.md name, as the tests check).
 METHODS: tuple[str, ...] = _ilqr.METHODS
 
 

@@ -4,6 +4,9 @@ returns."""
 
 from __future__ import annotations
 
+import pathlib
+import re
+
 import numpy as np
 import pytest
 from conftest import A2, B2, double_integrator
@@ -62,6 +65,46 @@ def test_an_unlisted_method_is_rejected_naming_it_and_the_listed_ones(method):
     assert "method" in msg and f'"{method}"' in msg, msg
     for name in ilqr.METHODS:
         assert f'"{name}"' in msg, (name, msg)
+
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def _section(text: str, start: str, end: str) -> str:
+    """The text from ``start`` (which must occur once) to the next ``end``."""
+    assert text.count(start) == 1, start
+    rest = text[text.index(start) + len(start) :]
+    assert end in rest, end
+    return rest[: rest.index(end)]
+
+
+def _camel_to_name(variant: str) -> str:
+    """``IlqrPaper`` -> ``ilqr-paper``: a ``Method`` variant as its name."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "-", variant).lower()
+
+
+def test_one_list_of_methods():
+    """``ilqr.METHODS`` (the core's ``Method::ALL``), the methods
+    ``ilqr.solve``'s docstring describes, those README.md lists (Python and
+    Rust sections) and docs/architecture.md's method files agree."""
+    methods = set(ilqr.METHODS)
+    assert ilqr.solve.__doc__ is not None
+    doc = _section(ilqr.solve.__doc__, "``method`` is one of :data:`METHODS`:", "Another name")
+    assert set(re.findall(r'``"([^"`]+)"``', doc)) == methods, doc
+
+    readme = (ROOT / "README.md").read_text()
+    python = _section(readme, "\n## Python\n", "\n## ")
+    listed = _section(python, "`method` is one of `ilqr.METHODS`", ";")
+    assert set(re.findall(r'`"([^"`]+)"`', listed)) == methods, listed
+    rust = _section(readme, "with any of `Method::ALL` (", " — ")
+    assert {_camel_to_name(v) for v in re.findall(r"`(\w+)`", rust)} == methods, rust
+
+    architecture = (ROOT / "docs" / "architecture.md").read_text()
+    files = _section(architecture, " methods/ ", " stages/ ")
+    stems = {f.replace("_", "-") for f in re.findall(r"(\w+)\.rs", files)}
+    assert stems <= methods, files
+    words = {w.lower().replace("_", "-") for w in re.findall(r"[\w-]+", files)}
+    assert methods <= words, (methods - words, files)
 
 
 # --- statuses ----------------------------------------------------------------
