@@ -234,20 +234,25 @@ impl VectorizedJacobian {
     }
 }
 
+/// The dimensions of a [`PyCallable`] (`dims!()`) or of a [`WithJacobian`]
+/// (`dims!(base)`: its base's), in an impl of a core trait.
+macro_rules! dims {
+    ($($base:ident)?) => {
+        fn state_dim(&self) -> usize {
+            self$(.$base)?.n
+        }
+        fn control_dim(&self) -> usize {
+            self$(.$base)?.m
+        }
+    };
+}
+
 /// What every [`WithJacobian`] of a core trait (`Dynamics` or
 /// `ContinuousDynamics`) shares: its base's dimensions and `f`, its
 /// callable's Jacobians.
 macro_rules! with_jacobian {
-    (@dims) => {
-        fn state_dim(&self) -> usize {
-            self.base.n
-        }
-        fn control_dim(&self) -> usize {
-            self.base.m
-        }
-    };
     (Dynamics) => {
-        with_jacobian!(@dims);
+        dims!(base);
         fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
             self.base.eval(x, u, x_next)
         }
@@ -263,23 +268,24 @@ macro_rules! with_jacobian {
         }
     };
     (ContinuousDynamics) => {
-        with_jacobian!(@dims);
+        dims!(base);
         fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
             self.base.eval(x, u, xdot)
         }
-        fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        fn jacobians(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            fx: &mut [f64],
+            fu: &mut [f64],
+        ) -> ModelResult<()> {
             self.jac.at(x, u, fx, fu)
         }
     };
 }
 
 impl Dynamics for PyCallable<Discrete> {
-    fn state_dim(&self) -> usize {
-        self.n
-    }
-    fn control_dim(&self) -> usize {
-        self.m
-    }
+    dims!();
     fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
         self.eval(x, u, x_next)
     }
@@ -314,12 +320,7 @@ impl Dynamics for WithJacobian<Discrete, VectorizedJacobian> {
 }
 
 impl ContinuousDynamics for PyCallable<Continuous> {
-    fn state_dim(&self) -> usize {
-        self.n
-    }
-    fn control_dim(&self) -> usize {
-        self.m
-    }
+    dims!();
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
         self.eval(x, u, xdot)
     }
