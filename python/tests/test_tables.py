@@ -101,7 +101,7 @@ def test_one_list_of_methods():
 
     architecture = (ROOT / "docs" / "architecture.md").read_text()
     files = _section(architecture, " methods/ ", " stages/ ")
-    stems = {f.replace("_", "-") for f in re.findall(r"(\w+)\.rs", files)}
+    stems = {f.replace("_", "-") for f in re.findall(r"(\w+)\.rs", files)} - {"mod"}
     assert stems <= methods, files
     words = {w.lower().replace("_", "-") for w in re.findall(r"[\w-]+", files)}
     assert methods <= words, (methods - words, files)
