@@ -77,6 +77,7 @@ pub struct ControlBox<'a> {
 
 impl<'a> ControlBox<'a> {
     /// The bounds `(lower, upper)` of knot `k`'s controls (m values each).
+    #[inline]
     pub(crate) fn at(&self, k: usize, m: usize) -> (&'a [f64], &'a [f64]) {
         let side = |v: &'a [f64]| {
             if v.len() == m {

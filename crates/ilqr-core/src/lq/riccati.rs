@@ -210,6 +210,7 @@ pub(crate) fn backward_pass_with<T: KnotTerms>(
 }
 
 /// `V_N = Q_N`, `v_N = q_N`, `w_N = 0`.
+#[inline(always)]
 fn terminal(lq: &Lq<'_>, value: &mut ValueFunction) {
     let (n, big_n) = (lq.state_dim, lq.horizon);
     value.hessians[big_n * n * n..].copy_from_slice(&lq.lxx[big_n * n * n..]);
@@ -244,6 +245,7 @@ impl<'a> From<NextValue<'a>> for Next<'a> {
     }
 }
 
+#[inline(always)]
 fn split(value: &mut ValueFunction, k: usize) -> (Current<'_>, NextValue<'_>) {
     let n = value.n;
     let (h0, h1) = value.hessians.split_at_mut((k + 1) * n * n);
@@ -266,6 +268,7 @@ fn split(value: &mut ValueFunction, k: usize) -> (Current<'_>, NextValue<'_>) {
 /// The Q-function of knot `k` from the LQ data and the value function of
 /// step k + 1 (module docs: expand); returns the constant `vᵀc + ½ cᵀVc`
 /// of the affine term (0 without one).
+#[inline(always)]
 fn expand(lq: &Lq<'_>, k: usize, next: NextValue<'_>, ws: &mut Workspace) -> f64 {
     let (n, m) = (lq.state_dim, lq.control_dim);
     let a = &lq.a[k * n * n..(k + 1) * n * n];
@@ -312,6 +315,7 @@ fn expand(lq: &Lq<'_>, k: usize, next: NextValue<'_>, ws: &mut Workspace) -> f64
 /// `[k K] = −(Q_uu + μI)⁻¹ [Q_u Q_ux]` in one Cholesky solve, or with
 /// bounds `k` from the box QP (warm-started from the policy's current `k`)
 /// and `K` on its free rows.
+#[inline(always)]
 fn compute_policy(
     lq: &Lq<'_>,
     k: usize,
@@ -395,6 +399,7 @@ fn compute_policy(
 /// The value function of knot `k` under its policy (module docs: value),
 /// and the knot's share of the predicted reduction; `w` is
 /// `w_{k+1} + vᵀc + ½ cᵀVc`.
+#[inline(always)]
 fn update_value(
     k: usize,
     ws: &mut Workspace,

@@ -41,22 +41,26 @@ impl Policy {
     }
 
     /// `K_k` (m × n, row-major).
+    #[inline]
     pub fn gain(&self, k: usize) -> &[f64] {
         let mn = self.m * self.n;
         &self.gains[k * mn..(k + 1) * mn]
     }
 
     /// `k_k` (m).
+    #[inline]
     pub fn feedforward(&self, k: usize) -> &[f64] {
         &self.feedforward[k * self.m..(k + 1) * self.m]
     }
 
     /// Every gain, knot after knot (N · m · n).
+    #[inline]
     pub fn gains(&self) -> &[f64] {
         &self.gains
     }
 
     /// Every feedforward, knot after knot (N · m).
+    #[inline]
     pub fn feedforwards(&self) -> &[f64] {
         &self.feedforward
     }
@@ -116,17 +120,20 @@ impl ValueFunction {
     }
 
     /// `V_k` (n × n).
+    #[inline]
     pub fn hessian(&self, k: usize) -> &[f64] {
         let nn = self.n * self.n;
         &self.hessians[k * nn..(k + 1) * nn]
     }
 
     /// `v_k` (n).
+    #[inline]
     pub fn gradient(&self, k: usize) -> &[f64] {
         &self.gradients[k * self.n..(k + 1) * self.n]
     }
 
     /// `w_k`: the cost-to-go from `δx_k = 0`.
+    #[inline]
     pub fn constant(&self, k: usize) -> f64 {
         self.constants[k]
     }
@@ -177,6 +184,7 @@ pub struct ExpectedReduction {
 
 impl ExpectedReduction {
     /// The predicted cost *reduction* for step α (positive for descent).
+    #[inline]
     pub fn reduction(self, alpha: f64) -> f64 {
         -(alpha * self.dv1 + alpha * alpha * self.dv2)
     }
