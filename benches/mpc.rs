@@ -2,7 +2,7 @@
 //! torque arm and muscle arm (N = 50, dt = 0.01), against a cold solve of
 //! the same 50-step problem.
 //!
-//! The closed loop is that of `tests/mpc_models.rs`: the plant is the
+//! The closed loop is that of `tests/integration/mpc_models.rs`: the plant is the
 //! planning model with +1 rad/s of elbow velocity after step 20. Outside
 //! the timing (`iter_batched`, one fresh controller per measured step) a
 //! controller solves from the default initial controls at step 0 and runs

@@ -1,6 +1,6 @@
 //! 100 seeded random starts on the muscle arm (default ILQR): solved one by
 //! one, and by `solve_many` on rayon pools of 1 and 2 threads. The three
-//! give bit-identical solutions (tests/batch.rs in ilqr-core); this measures
+//! give bit-identical solutions (tests/integration/batch.rs in ilqr-core); this measures
 //! what the threads buy and what the batch costs over a plain loop.
 //!
 //! `cargo bench --bench multistart -- --warm-up-time 1 --measurement-time 20`

@@ -3,7 +3,7 @@
 //! re-solving to convergence at every step.
 //!
 //! The plant is the planning model itself (no noise) with the kick of
-//! `tests/mpc_models.rs`: +1 rad/s of elbow velocity after step 20. For
+//! `tests/integration/mpc_models.rs`: +1 rad/s of elbow velocity after step 20. For
 //! each arm, window (`receding`: 50 steps ahead at every step;
 //! `shrinking`: the rest of the 50-step movement) and cap on iterations
 //! per step (1, 3, and 200 = converged), the closed loop runs `R` times

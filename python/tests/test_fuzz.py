@@ -12,8 +12,10 @@ vectorized, the per-knot solve bit for bit. Bad inputs raise only
 TypeError, ValueError or OverflowError naming the argument.
 
 ``ILQR_FUZZ_EXAMPLES`` sets the number of LQ examples (the other tests scale
-from it); the counts per method and status are printed at the end of the
-session (``FUZZ_COUNTS``, see conftest.py).
+from it; default 300, what ``scripts/test`` runs; CI runs 1 750 through
+``scripts/fuzz``, whose own default is 14 000); the counts per method and
+status are printed at the end of the session (``FUZZ_COUNTS``, see
+conftest.py).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from hypothesis import strategies as st
 import ilqr
 from ilqr import _ilqr
 
-EXAMPLES = int(os.environ.get("ILQR_FUZZ_EXAMPLES", "1750"))
+EXAMPLES = int(os.environ.get("ILQR_FUZZ_EXAMPLES", "300"))
 #: the nonlinear and bad-input tests run a tenth and a half as many examples
 NONLINEAR_EXAMPLES = max(EXAMPLES // 10, 10)
 BAD_EXAMPLES = max(EXAMPLES // 2, 10)

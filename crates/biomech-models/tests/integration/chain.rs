@@ -9,7 +9,7 @@ use biomech_models::{ArmParams, TorqueArm};
 use ilqr_core::ContinuousDynamics;
 use num_dual::{Dual64, DualNum};
 
-mod common;
+use crate::common;
 
 use common::{check_jacobians, Rng};
 

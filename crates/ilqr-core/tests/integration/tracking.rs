@@ -6,7 +6,7 @@
 //! reaches the same optimum as a cold solve; a reference of the wrong
 //! length is refused with a message naming what is wrong.
 
-mod common;
+use crate::common;
 
 use common::{random_psd, rel_err, Pendulum, Rng};
 use ilqr_core::{

@@ -5,7 +5,7 @@
 //! between re-solves do what they say; bad steps are named errors that
 //! leave the controller usable.
 
-mod common;
+use crate::common;
 
 use common::{random_lq, row_major, to_problem, Lq, Pendulum, Rng};
 use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};

@@ -2,7 +2,7 @@
 //! Every bad input returns its typed error, user errors pass through
 //! unchanged, and non-finite rollouts end with a status, never a panic.
 
-mod common;
+use crate::common;
 
 use common::Pendulum;
 use ilqr_core::{

@@ -3,7 +3,7 @@
 //! reproducible and stay in their range; the summary agrees with the
 //! solutions; bad starts are named and failures and stops reach the caller.
 
-mod common;
+use crate::common;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -2,7 +2,7 @@
 //! control derivatives match the finite-difference default, bad models are
 //! named, and a problem checks its noise's dimensions.
 
-mod common;
+use crate::common;
 
 use common::{random_psd, Rng};
 use ilqr_core::{

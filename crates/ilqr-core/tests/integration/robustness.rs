@@ -2,7 +2,7 @@
 //! Regression tests for the defects fuzzing found: no false "converged",
 //! no hang, no abort, and clear errors — each case for every method.
 
-mod common;
+use crate::common;
 
 use std::sync::mpsc;
 use std::time::Duration;

@@ -3,7 +3,7 @@
 //! and expected cost equal the closed-form recursion, and a Monte-Carlo
 //! run of its closed loop costs what it expects.
 
-mod common;
+use crate::common;
 
 use common::{multiplicative_noise_reference, random_lq, rel_err, to_problem, Lq, Pendulum, Rng};
 use ilqr_core::{

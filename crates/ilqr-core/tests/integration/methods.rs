@@ -6,7 +6,7 @@
 //! (Allocation counts are in `allocations.rs`, which needs its own global
 //! allocator.)
 
-mod common;
+use crate::common;
 
 use std::cell::Cell;
 

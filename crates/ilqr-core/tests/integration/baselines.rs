@@ -3,7 +3,7 @@
 //! gradient equals finite differences, and every method reaches the same
 //! optimum, with bounds holding exactly.
 
-mod common;
+use crate::common;
 
 use common::{rel_err, Pendulum, Rng, Wobbly};
 use ilqr_core::{

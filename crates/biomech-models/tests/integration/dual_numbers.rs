@@ -1,8 +1,9 @@
 //! An independent forward-mode dual-number implementation of the muscle arm
 //! (written from docs/models.md, generic over `num_dual::DualNum`): its Jacobian
 //! must equal the library's hand-derived one to rounding, and the two are
-//! timed against each other (`cargo test --release -- --ignored --nocapture`).
-mod common;
+//! timed against each other (`cargo test --release -p biomech-models --test integration --
+//! dual_numbers:: --ignored --nocapture`).
+use crate::common;
 
 use biomech_models::{ArmParams, MuscleArm, MuscleParams};
 use common::Rng;

@@ -4,7 +4,7 @@
 //! cold one and reaches the same optimum, and bad warm-start inputs are
 //! named.
 
-mod common;
+use crate::common;
 
 use common::Pendulum;
 use ilqr_core::{Error, Euler, Method, Options, Problem, QuadraticCost, Solver, WarmStart};

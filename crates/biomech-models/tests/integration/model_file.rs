@@ -4,7 +4,7 @@
 //! Jacobians and reach a target; every malformed file is an error naming
 //! the field.
 
-mod common;
+use crate::common;
 
 use biomech_models::model_file::{Model, ModelFile};
 use biomech_models::muscle_chain::MuscleChainParams;

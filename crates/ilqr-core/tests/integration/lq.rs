@@ -3,7 +3,7 @@
 //! one iteration; DDP equals ILQR; box bounds hold exactly and match an
 //! independent projected-gradient reference.
 
-mod common;
+use crate::common;
 
 use common::{
     bounded_double_integrator, box_qp_reference, dense_reference, random_lq, rel_err, to_problem,

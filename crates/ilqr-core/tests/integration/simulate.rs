@@ -2,7 +2,7 @@
 //! reproduce trials in any thread count, the Monte-Carlo cost of a linear
 //! system matches the exact expected cost, bounds hold, inputs are checked.
 
-mod common;
+use crate::common;
 
 use common::Pendulum;
 use ilqr_core::{

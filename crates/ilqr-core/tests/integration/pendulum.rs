@@ -4,7 +4,7 @@
 //! local optimum (projected gradient, computed independently by finite
 //! differences of the total cost, below 1e-6 of its initial value).
 
-mod common;
+use crate::common;
 
 use common::Pendulum;
 use ilqr_core::{

@@ -12,7 +12,7 @@ use ilqr_core::lq::{self, ControlBox, Lq, Policy, ValueFunction, Workspace};
 use ilqr_core::Error;
 use nalgebra::{DMatrix, DVector};
 
-mod common;
+use crate::common;
 
 use common::{row_major, Rng};
 

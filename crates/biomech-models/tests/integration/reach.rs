@@ -5,7 +5,7 @@
 //! central differences, Hessian included); the 3-segment arm brings its
 //! hand to a point.
 
-mod common;
+use crate::common;
 
 use biomech_models::reach::{ChainReach, ReachCost, Target};
 use biomech_models::{load, MuscleArmReach};

@@ -3,7 +3,7 @@
 //! discretizer's chain-rule Jacobians against finite differences of its
 //! discrete map.
 
-mod common;
+use crate::common;
 
 use common::{rel_err, Rng, Wobbly, WobblyFd};
 use ilqr_core::{

@@ -16,9 +16,10 @@
 //! every step is its window's optimum (and claims convergence only there).
 //!
 //! `FUZZ_CASES` sets the cases per property, each solved by every method
-//! (default 2 000, what CI runs; `scripts/fuzz` runs 20 000).
+//! (default 150, what `scripts/test` runs in about 15 s; CI runs 2 000 through
+//! `scripts/fuzz`, whose own default is 5 000).
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::sync::Mutex;
@@ -40,7 +41,7 @@ fn cases() -> u32 {
     std::env::var("FUZZ_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(2000)
+        .unwrap_or(150)
 }
 
 /// Counts of outcomes per method and status, printed at the end.

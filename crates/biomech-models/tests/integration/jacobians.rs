@@ -1,5 +1,5 @@
 //! Exact Jacobians against fourth-order central finite differences.
-mod common;
+use crate::common;
 
 use biomech_models::{ArmParams, Pendulum, PendulumParams, TorqueArm};
 use common::{check_jacobians, Rng};

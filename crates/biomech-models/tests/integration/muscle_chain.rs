@@ -5,7 +5,7 @@
 //! (fourth-order finite differences), with cosine and polynomial moment
 //! arms; bad muscles are named.
 
-mod common;
+use crate::common;
 
 use biomech_models::muscle_chain::{
     Arm, Curves, MuscleChain, MuscleChainParams, TendonGeometry, MAX_POLYNOMIAL,
@@ -331,7 +331,7 @@ fn second(sys: &dyn ContinuousDynamics, x: &[f64], u: &[f64], w: &[f64]) -> [Vec
 
 /// The muscle chains' second derivatives (the skeleton's by differences
 /// along the states, the activations' exact: the hand-written arm's scheme,
-/// whose exactness `tests/dual_numbers.rs` checks against dual numbers)
+/// whose exactness `tests/integration/dual_numbers.rs` checks against dual numbers)
 /// agree with the core's default differences along every direction, for
 /// random chains (the state block to rounding, the control blocks to the
 /// default's truncation error); the paper's arm as data gives the

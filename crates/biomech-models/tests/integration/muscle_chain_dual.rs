@@ -21,13 +21,13 @@
 //! arms are evaluated. Adding a length mapping: a variant of [`LengthMap`],
 //! built in [`length_map`] and evaluated in [`muscle_length`].
 //!
-//! `cargo test --release -p biomech-models --test muscle_chain_dual --
-//! --nocapture` prints the measured largest errors and the time.
+//! `cargo test --release -p biomech-models --test integration --
+//! muscle_chain_dual:: --nocapture` prints the measured largest errors and the time.
 
 // Index loops mirror the sums over segments, joints and muscles.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use biomech_models::chain::{ChainParams, Segment};
 use biomech_models::model_file::{Model, ModelFile};

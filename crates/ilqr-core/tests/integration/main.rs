@@ -1,0 +1,26 @@
+//! The integration tests of ilqr-core, in one test binary: one link and one
+//! instantiation of the solver's generic code instead of one per file
+//! (the allocation-counting tests keep their own binary: they install a
+//! global allocator). Run one file's tests with a filter, e.g.
+//! `cargo test --release -p ilqr-core --test integration architecture::`.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod architecture;
+mod baselines;
+mod batch;
+mod derivatives;
+mod errors;
+mod fuzz;
+mod ilqg;
+mod lq;
+mod lq_solver;
+mod methods;
+mod mpc;
+mod noise;
+mod pendulum;
+mod robustness;
+mod simulate;
+mod tracking;
+mod warm_start;
