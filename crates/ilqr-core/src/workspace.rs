@@ -248,7 +248,12 @@ impl Workspace {
                 control_scale: f64::NAN,
             },
             policy: Policy::new(n, m, knots),
-            value: ValueFunction::new(n, knots),
+            // every knot's only where iLQG's merit reads S_{k+1} = V_{k+1}
+            value: if p > 0 {
+                ValueFunction::new(n, knots)
+            } else {
+                ValueFunction::latest(n, knots)
+            },
             adjoint: Adjoint {
                 grad: z(knots * m),
                 costate: z(n),

@@ -25,9 +25,10 @@ pub(super) fn backward_pass_fixed<const NX: usize, const NU: usize>(
     let (nn, nm, mm) = (NX * NX, NX * NU, NU * NU);
     let mut vx = SVector::<f64, NX>::from_column_slice(&lx[knots * NX..(knots + 1) * NX]);
     let mut vxx = SMatrix::<f64, NX, NX>::from_row_slice(&lq.lxx[knots * nn..(knots + 1) * nn]);
-    value.hessians[knots * nn..].copy_from_slice(&lq.lxx[knots * nn..(knots + 1) * nn]);
-    value.gradients[knots * NX..].copy_from_slice(vx.as_slice());
-    value.constants[knots] = 0.0;
+    let s = value.slot(knots);
+    value.hessians[s * nn..(s + 1) * nn].copy_from_slice(&lq.lxx[knots * nn..(knots + 1) * nn]);
+    value.gradients[s * NX..(s + 1) * NX].copy_from_slice(vx.as_slice());
+    value.constants[s] = 0.0;
     let mut expected = ExpectedReduction::default();
     for k in (0..knots).rev() {
         let a = SMatrix::<f64, NX, NX>::from_row_slice(&lq.a[k * nn..(k + 1) * nn]);
@@ -62,14 +63,15 @@ pub(super) fn backward_pass_fixed<const NX: usize, const NU: usize>(
         let dv2 = 0.5 * kf.dot(&(quu * kf));
         expected.dv1 += dv1;
         expected.dv2 += dv2;
-        value.constants[k] = value.constants[k + 1] + dv1 + dv2;
+        let (s, next) = (value.slot(k), value.slot(k + 1));
+        value.constants[s] = value.constants[next] + dv1 + dv2;
         // value function (eq. 16–17)
         vx = qx + gain.transpose() * (quu * kf + qu) + qux.transpose() * kf;
         let v = qxx + gain.transpose() * (quu * gain + qux) + qux.transpose() * gain;
         vxx = (v + v.transpose()) * 0.5;
         // symmetric: its column-major slice is its row-major one
-        value.hessians[k * nn..(k + 1) * nn].copy_from_slice(vxx.as_slice());
-        value.gradients[k * NX..(k + 1) * NX].copy_from_slice(vx.as_slice());
+        value.hessians[s * nn..(s + 1) * nn].copy_from_slice(vxx.as_slice());
+        value.gradients[s * NX..(s + 1) * NX].copy_from_slice(vx.as_slice());
         policy.feedforward[k * NU..(k + 1) * NU].copy_from_slice(kf.as_slice());
         let out = &mut policy.gains[k * nm..(k + 1) * nm];
         for i in 0..NU {

@@ -51,18 +51,22 @@ pub(crate) trait KnotTerms {
 }
 
 impl KnotTerms for () {
+    #[inline(always)]
     fn active(&self) -> bool {
         false
     }
+    #[inline(always)]
     fn add(&mut self, _: usize, _: Next<'_>, _: &mut QFunction) -> ModelResult<()> {
         Ok(())
     }
 }
 
 impl<T: KnotTerms> KnotTerms for Option<T> {
+    #[inline(always)]
     fn active(&self) -> bool {
         self.as_ref().is_some_and(T::active)
     }
+    #[inline(always)]
     fn add(&mut self, k: usize, next: Next<'_>, q: &mut QFunction) -> ModelResult<()> {
         match self {
             Some(t) => t.add(k, next, q),
@@ -72,9 +76,11 @@ impl<T: KnotTerms> KnotTerms for Option<T> {
 }
 
 impl<A: KnotTerms, B: KnotTerms> KnotTerms for (A, B) {
+    #[inline(always)]
     fn active(&self) -> bool {
         self.0.active() || self.1.active()
     }
+    #[inline(always)]
     fn add(&mut self, k: usize, next: Next<'_>, q: &mut QFunction) -> ModelResult<()> {
         self.0.add(k, next, q)?;
         self.1.add(k, next, q)
@@ -155,8 +161,11 @@ pub(crate) fn check_buffers(
     if policy.gains.len() != big_n * m * n || policy.feedforward.len() != big_n * m {
         return Err(bad("policy", format!("N = {}", policy.horizon())));
     }
-    if value.gradients.len() != (big_n + 1) * n {
-        return Err(bad("value", format!("N = {}", value.horizon())));
+    if value.n != n || value.horizon() != big_n {
+        return Err(bad(
+            "value",
+            format!("n = {}, N = {}", value.n, value.horizon()),
+        ));
     }
     Ok(())
 }
@@ -213,12 +222,14 @@ pub(crate) fn backward_pass_with<T: KnotTerms>(
 #[inline(always)]
 fn terminal(lq: &Lq<'_>, value: &mut ValueFunction) {
     let (n, big_n) = (lq.state_dim, lq.horizon);
-    value.hessians[big_n * n * n..].copy_from_slice(&lq.lxx[big_n * n * n..]);
+    let s = value.slot(big_n);
+    value.hessians[s * n * n..(s + 1) * n * n].copy_from_slice(&lq.lxx[big_n * n * n..]);
+    let vx = &mut value.gradients[s * n..(s + 1) * n];
     match lq.lx {
-        Some(lx) => value.gradients[big_n * n..].copy_from_slice(&lx[big_n * n..]),
-        None => value.gradients[big_n * n..].fill(0.0),
+        Some(lx) => vx.copy_from_slice(&lx[big_n * n..]),
+        None => vx.fill(0.0),
     }
-    value.constants[big_n] = 0.0;
+    value.constants[s] = 0.0;
 }
 
 /// The value function at knot k (to write) and at k + 1 (to read).
@@ -247,22 +258,34 @@ impl<'a> From<NextValue<'a>> for Next<'a> {
 
 #[inline(always)]
 fn split(value: &mut ValueFunction, k: usize) -> (Current<'_>, NextValue<'_>) {
-    let n = value.n;
-    let (h0, h1) = value.hessians.split_at_mut((k + 1) * n * n);
-    let (g0, g1) = value.gradients.split_at_mut((k + 1) * n);
-    let (c0, c1) = value.constants.split_at_mut(k + 1);
+    let (n, cur, next) = (value.n, value.slot(k), value.slot(k + 1));
+    let (vxx, vxx_next) = two_slots(&mut value.hessians, n * n, cur, next);
+    let (vx, vx_next) = two_slots(&mut value.gradients, n, cur, next);
+    let (w, w_next) = two_slots(&mut value.constants, 1, cur, next);
     (
         Current {
-            vx: &mut g0[k * n..],
-            vxx: &mut h0[k * n * n..],
-            constant: &mut c0[k],
+            vx,
+            vxx,
+            constant: &mut w[0],
         },
         NextValue {
-            vx: &g1[..n],
-            vxx: &h1[..n * n],
-            constant: c1[0],
+            vx: vx_next,
+            vxx: vxx_next,
+            constant: w_next[0],
         },
     )
+}
+
+/// Slot `cur` (to write) and slot `next` (to read) of `len` values each.
+#[inline(always)]
+fn two_slots(v: &mut [f64], len: usize, cur: usize, next: usize) -> (&mut [f64], &[f64]) {
+    if cur < next {
+        let (a, b) = v.split_at_mut(next * len);
+        (&mut a[cur * len..(cur + 1) * len], &b[..len])
+    } else {
+        let (a, b) = v.split_at_mut(cur * len);
+        (&mut b[..len], &a[next * len..(next + 1) * len])
+    }
 }
 
 /// The Q-function of knot `k` from the LQ data and the value function of
@@ -436,4 +459,86 @@ fn update_value(
     linalg::add_matmul_tn(cur.vxx, gain, &ws.tmp_mn, m, n, n);
     linalg::add_matmul_tn(cur.vxx, &q.qux, gain, m, n, n);
     linalg::symmetrize(cur.vxx, n);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lq::ControlBox;
+
+    /// Deterministic values in (−1, 1).
+    fn values(seed: u64, len: usize) -> Vec<f64> {
+        let mut z = seed;
+        (0..len)
+            .map(|_| {
+                z = z
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((z >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// `n` × `n` weights `M Mᵀ + I` for each of `knots` knots.
+    fn weights(seed: u64, n: usize, knots: usize) -> Vec<f64> {
+        let m = values(seed, knots * n * n);
+        let mut w = vec![0.0; knots * n * n];
+        for k in 0..knots {
+            let mk = &m[k * n * n..(k + 1) * n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    let d: f64 = (0..n).map(|l| mk[i * n + l] * mk[j * n + l]).sum();
+                    w[k * n * n + i * n + j] = d + if i == j { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        w
+    }
+
+    /// The two-slot value function gives the policy, the predicted
+    /// reduction and `V_0`, `V_1` of the every-knot one, bit for bit: on
+    /// the fixed-size paths (2, 1) and (4, 2) and the dynamic one, with an
+    /// affine term and bounds.
+    #[test]
+    fn two_slots_give_the_every_knot_pass() {
+        for &(n, m, big_n, extras) in &[(2, 1, 7, false), (4, 2, 5, false), (3, 2, 6, true)] {
+            let a = values(1, big_n * n * n);
+            let b = values(2, big_n * n * m);
+            let c = values(3, big_n * n);
+            let (lxx, luu) = (weights(4, n, big_n + 1), weights(5, m, big_n));
+            let (lux, lx, lu) = (
+                values(6, big_n * m * n),
+                values(7, (big_n + 1) * n),
+                values(8, big_n * m),
+            );
+            let (lo, hi) = (vec![-0.05; m], vec![0.05; m]);
+            let mut lq = Lq::new(n, m, big_n, &a, &b, &lxx, &luu)
+                .with_cross(&lux)
+                .with_linear(Some(&lx), Some(&lu));
+            if extras {
+                lq = lq.with_affine(&c).with_bounds(ControlBox {
+                    lower: &lo,
+                    upper: &hi,
+                    offset: None,
+                });
+            }
+            let pass = |mut value: ValueFunction| {
+                let (mut ws, mut policy) = (Workspace::new(n, m), Policy::new(n, m, big_n));
+                let e = backward_pass_with(&lq, 0.0, &mut ws, &mut policy, &mut value, &mut ())
+                    .map_err(|_| "backward pass failed")
+                    .unwrap();
+                (e, policy, value)
+            };
+            let (e_all, p_all, v_all) = pass(ValueFunction::new(n, big_n));
+            let (e_two, p_two, v_two) = pass(ValueFunction::latest(n, big_n));
+            assert_eq!((e_all.dv1, e_all.dv2), (e_two.dv1, e_two.dv2));
+            assert_eq!(p_all, p_two);
+            for k in 0..2 {
+                assert_eq!(v_all.hessian(k), v_two.hessian(k));
+                assert_eq!(v_all.gradient(k), v_two.gradient(k));
+                assert_eq!(v_all.constant(k), v_two.constant(k));
+            }
+            assert_eq!(v_two.hessians.len(), 2 * n * n);
+        }
+    }
 }

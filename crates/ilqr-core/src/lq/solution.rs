@@ -102,6 +102,9 @@ impl Policy {
 pub struct ValueFunction {
     pub(crate) n: usize,
     horizon: usize,
+    /// Every knot's value function, or (`false`, [`ValueFunction::latest`])
+    /// only the two newest of the backward pass.
+    every_knot: bool,
     pub(crate) hessians: Vec<f64>,
     pub(crate) gradients: Vec<f64>,
     pub(crate) constants: Vec<f64>,
@@ -110,32 +113,59 @@ pub struct ValueFunction {
 impl ValueFunction {
     /// A zero value function for `horizon` steps of `n` states.
     pub fn new(n: usize, horizon: usize) -> Self {
-        Self {
+        Self::with_slots(n, horizon, true)
+    }
+
+    /// A value function that keeps only the two newest knots of a backward
+    /// pass (after one, `V_0` and `V_1`): for the methods that read no
+    /// other, whose sweep then writes the same two cache-resident slots
+    /// at every knot instead of `(N + 1) n²` values (measured 4 % of the
+    /// backward pass at (n, m, N) = (50, 20, 100), BENCHMARKS.md).
+    pub(crate) fn latest(n: usize, horizon: usize) -> Self {
+        Self::with_slots(n, horizon, false)
+    }
+
+    fn with_slots(n: usize, horizon: usize, every_knot: bool) -> Self {
+        let mut v = Self {
             n,
-            horizon,
-            hessians: vec![0.0; (horizon + 1) * n * n],
-            gradients: vec![0.0; (horizon + 1) * n],
-            constants: vec![0.0; horizon + 1],
+            horizon: 0,
+            every_knot,
+            hessians: Vec::new(),
+            gradients: Vec::new(),
+            constants: Vec::new(),
+        };
+        v.set_horizon(horizon);
+        v
+    }
+
+    /// Where knot `k`'s values are stored.
+    #[inline(always)]
+    pub(crate) fn slot(&self, k: usize) -> usize {
+        if self.every_knot {
+            k
+        } else {
+            k & 1
         }
     }
 
     /// `V_k` (n × n).
     #[inline]
     pub fn hessian(&self, k: usize) -> &[f64] {
-        let nn = self.n * self.n;
-        &self.hessians[k * nn..(k + 1) * nn]
+        let (nn, s) = (self.n * self.n, self.slot(k));
+        &self.hessians[s * nn..(s + 1) * nn]
     }
 
     /// `v_k` (n).
     #[inline]
     pub fn gradient(&self, k: usize) -> &[f64] {
-        &self.gradients[k * self.n..(k + 1) * self.n]
+        let s = self.slot(k);
+        &self.gradients[s * self.n..(s + 1) * self.n]
     }
 
     /// `w_k`: the cost-to-go from `δx_k = 0`.
     #[inline]
     pub fn constant(&self, k: usize) -> f64 {
-        self.constants[k]
+        self.constants[self.slot(k)]
     }
 
     /// `V_k(δx)`: the cost from knot `k` in the state deviation `dx` (n)
@@ -158,9 +188,10 @@ impl ValueFunction {
     /// Resizes for `horizon` steps (contents not kept).
     pub(crate) fn set_horizon(&mut self, horizon: usize) {
         let n = self.n;
-        self.hessians.resize((horizon + 1) * n * n, 0.0);
-        self.gradients.resize((horizon + 1) * n, 0.0);
-        self.constants.resize(horizon + 1, 0.0);
+        let slots = if self.every_knot { horizon + 1 } else { 2 };
+        self.hessians.resize(slots * n * n, 0.0);
+        self.gradients.resize(slots * n, 0.0);
+        self.constants.resize(slots, 0.0);
         self.horizon = horizon;
     }
 }

@@ -53,10 +53,12 @@ pub(crate) struct SecondOrderTerms<'a, 'p, D, C> {
 }
 
 impl<D: Dynamics, C: Cost> KnotTerms for SecondOrderTerms<'_, '_, D, C> {
+    #[inline(always)]
     fn active(&self) -> bool {
         true
     }
 
+    #[inline(always)]
     fn add(&mut self, k: usize, next: Next<'_>, q: &mut QFunction) -> ModelResult<()> {
         let Dims { n, m, .. } = self.dims;
         let out = &mut *self.out;

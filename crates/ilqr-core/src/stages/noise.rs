@@ -75,10 +75,12 @@ impl<'a> NoiseTerms<'a> {
 }
 
 impl KnotTerms for NoiseTerms<'_> {
+    #[inline(always)]
     fn active(&self) -> bool {
         true
     }
 
+    #[inline(always)]
     fn add(&mut self, k: usize, next: Next<'_>, q: &mut QFunction) -> ModelResult<()> {
         let Dims { n, m, .. } = self.dims;
         let nb = &mut *self.nb;
