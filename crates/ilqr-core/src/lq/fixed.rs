@@ -30,6 +30,10 @@ pub(super) fn backward_pass_fixed<const NX: usize, const NU: usize>(
     value.gradients[s * NX..(s + 1) * NX].copy_from_slice(vx.as_slice());
     value.constants[s] = 0.0;
     let mut expected = ExpectedReduction::default();
+    // w_k; V_k, v_k, w_k are stored where the value function keeps them
+    // (every knot, or the two newest: then only the last two are written)
+    let mut w = 0.0;
+    let every_knot = value.keeps_every_knot();
     for k in (0..knots).rev() {
         let a = SMatrix::<f64, NX, NX>::from_row_slice(&lq.a[k * nn..(k + 1) * nn]);
         let b = SMatrix::<f64, NX, NU>::from_row_slice(&lq.b[k * nm..(k + 1) * nm]);
@@ -63,15 +67,18 @@ pub(super) fn backward_pass_fixed<const NX: usize, const NU: usize>(
         let dv2 = 0.5 * kf.dot(&(quu * kf));
         expected.dv1 += dv1;
         expected.dv2 += dv2;
-        let (s, next) = (value.slot(k), value.slot(k + 1));
-        value.constants[s] = value.constants[next] + dv1 + dv2;
+        w = w + dv1 + dv2;
         // value function (eq. 16–17)
         vx = qx + gain.transpose() * (quu * kf + qu) + qux.transpose() * kf;
         let v = qxx + gain.transpose() * (quu * gain + qux) + qux.transpose() * gain;
         vxx = (v + v.transpose()) * 0.5;
         // symmetric: its column-major slice is its row-major one
-        value.hessians[s * nn..(s + 1) * nn].copy_from_slice(vxx.as_slice());
-        value.gradients[s * NX..(s + 1) * NX].copy_from_slice(vx.as_slice());
+        if every_knot || k < 2 {
+            let s = value.slot(k);
+            value.hessians[s * nn..(s + 1) * nn].copy_from_slice(vxx.as_slice());
+            value.gradients[s * NX..(s + 1) * NX].copy_from_slice(vx.as_slice());
+            value.constants[s] = w;
+        }
         policy.feedforward[k * NU..(k + 1) * NU].copy_from_slice(kf.as_slice());
         let out = &mut policy.gains[k * nm..(k + 1) * nm];
         for i in 0..NU {

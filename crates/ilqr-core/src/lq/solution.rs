@@ -138,14 +138,17 @@ impl ValueFunction {
         v
     }
 
-    /// Where knot `k`'s values are stored.
+    /// Whether every knot's values are kept (else the two newest).
+    #[inline(always)]
+    pub(crate) fn keeps_every_knot(&self) -> bool {
+        self.every_knot
+    }
+
+    /// Where knot `k`'s values are stored: `k`, or with two slots `k mod 2`
+    /// (branch-free: a mask of all ones or of one bit).
     #[inline(always)]
     pub(crate) fn slot(&self, k: usize) -> usize {
-        if self.every_knot {
-            k
-        } else {
-            k & 1
-        }
+        k & if self.every_knot { usize::MAX } else { 1 }
     }
 
     /// `V_k` (n × n).
