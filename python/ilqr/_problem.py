@@ -48,8 +48,15 @@ class Problem:
         ``ilqr._ilqr.INTEGRATORS``; ``_`` may stand for ``-``); must be None
         for discrete dynamics.
     bounds
-        ``(lower, upper)`` control bounds (any sequence of length 2), each a
-        scalar, an array (m,) or None (unbounded on that side).
+        Control bounds, in one of three forms: ``(lower, upper)`` (any
+        sequence of length 2), each a scalar, an array (m,) or None (unbounded
+        on that side); scipy's one ``(min, max)`` pair per control (a sequence
+        of m pairs, None for an open side), for m != 2; or a
+        ``scipy.optimize.Bounds`` (any object with ``lb`` and ``ub``). For two
+        controls a 2 x 2 input is ``(lower, upper)``; where that reading would
+        pin a control that the pair-per-control reading leaves a range (scipy's
+        ``[(-1, 1), (-1, 1)]``), ValueError says so. A control pinned by
+        ``lower == upper`` is warned about (``UserWarning``).
     initial_control
         The constant control (scalar or (m,), finite) that ``solve`` starts from
         when given no ``u_init``; None means zeros.
@@ -78,7 +85,7 @@ class Problem:
         *,
         dt: float | None = None,
         integrator: str | None = None,
-        bounds: tuple[Any, Any] | None = None,
+        bounds: Any = None,
         initial_control: Any = None,
         noise: Any = None,
     ) -> None:

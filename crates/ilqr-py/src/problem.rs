@@ -185,29 +185,19 @@ fn objective(
     )))
 }
 
-/// The control bounds `(lower, upper)` for `m` controls, or `None` for None.
+/// The control bounds for `m` controls, or `None` for None, in one of three
+/// forms: scipy's `Bounds` (any object with `lb` and `ub`); scipy's
+/// sequence of m `(min, max)` pairs, one per control (None for an open
+/// side), taken only for m ≠ 2, where it cannot be mistaken for the next
+/// form; or the pair `(lower, upper)`, each side a scalar, an array (m,) or
+/// None. For two controls a 2 × 2 input is `(lower, upper)`; where that
+/// reading pins a control that the pair-per-control reading would leave a
+/// range, it is an error saying so. A control pinned by `lower = upper` in
+/// any form is warned about (a `UserWarning`).
 fn bounds(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Option<Bounds>> {
     if obj.is_none() {
         return Ok(None);
     }
-    // any indexable of length 2 (tuple, list, array), not a string or a
-    // mapping
-    let pair = || {
-        if obj.is_instance_of::<PyString>()
-            || obj.is_instance_of::<PyBytes>()
-            || obj.is_instance_of::<PyDict>()
-            || obj.len().ok()? != 2
-        {
-            return None;
-        }
-        Some((obj.get_item(0).ok()?, obj.get_item(1).ok()?))
-    };
-    let (lo, hi) = pair().ok_or_else(|| {
-        PyTypeError::new_err(format!(
-            "bounds: expected a pair (lower, upper) (a sequence of length 2), got {}",
-            type_name(obj)
-        ))
-    })?;
     let side = |obj: &Bound<'_, PyAny>, what: &str, inf: f64| {
         if obj.is_none() {
             Ok(vec![inf; m])
@@ -215,9 +205,105 @@ fn bounds(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Option<Bounds>> {
             vector_or_scalar(obj, what, m)
         }
     };
-    let lower = side(&lo, "bounds.lower", f64::NEG_INFINITY)?;
-    let upper = side(&hi, "bounds.upper", f64::INFINITY)?;
+    let (lower, upper) = if obj.hasattr("lb")? && obj.hasattr("ub")? {
+        let lower = side(&obj.getattr("lb")?, "bounds.lb", f64::NEG_INFINITY)?;
+        (
+            lower,
+            side(&obj.getattr("ub")?, "bounds.ub", f64::INFINITY)?,
+        )
+    } else if let Some(per_control) = min_max_pairs(obj, m)? {
+        per_control
+    } else {
+        let (lo, hi) = pair(obj).ok_or_else(|| {
+            PyTypeError::new_err(format!(
+                "bounds: expected (lower, upper), one (min, max) pair per control or \
+                 scipy.optimize.Bounds, got {}",
+                type_name(obj)
+            ))
+        })?;
+        let lower = side(&lo, "bounds.lower", f64::NEG_INFINITY)?;
+        let upper = side(&hi, "bounds.upper", f64::INFINITY)?;
+        if m == 2 && pair(&lo).is_some() && pair(&hi).is_some() {
+            check_two_by_two(&lower, &upper)?;
+        }
+        (lower, upper)
+    };
+    let pinned: Vec<usize> = (0..m)
+        .filter(|&i| lower[i] == upper[i] && lower[i].is_finite())
+        .collect();
+    if !pinned.is_empty() {
+        let msg = format!(
+            "bounds: lower = upper pins control(s) {pinned:?} to {:?}; the solve will not \
+             move them",
+            pinned.iter().map(|&i| lower[i]).collect::<Vec<_>>()
+        );
+        let py = obj.py();
+        PyErr::warn(
+            py,
+            &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+            &std::ffi::CString::new(msg).unwrap_or_default(),
+            1,
+        )?;
+    }
     Ok(Some(Bounds::new(lower, upper).py()?))
+}
+
+/// `obj` as an indexable of length 2 (tuple, list, array), not a string or
+/// a mapping.
+fn pair<'py>(obj: &Bound<'py, PyAny>) -> Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+    if obj.is_instance_of::<PyString>()
+        || obj.is_instance_of::<PyBytes>()
+        || obj.is_instance_of::<PyDict>()
+        || obj.len().ok()? != 2
+    {
+        return None;
+    }
+    Some((obj.get_item(0).ok()?, obj.get_item(1).ok()?))
+}
+
+/// scipy's bounds form, one `(min, max)` pair per control (None for an open
+/// side), if `obj` has it and m ≠ 2.
+fn min_max_pairs(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Option<(Vec<f64>, Vec<f64>)>> {
+    if m == 2
+        || obj.is_instance_of::<PyString>()
+        || obj.is_instance_of::<PyDict>()
+        || obj.len().ok() != Some(m)
+    {
+        return Ok(None);
+    }
+    let mut pairs = Vec::with_capacity(m);
+    for i in 0..m {
+        match pair(&obj.get_item(i)?) {
+            Some(p) => pairs.push(p),
+            None => return Ok(None),
+        }
+    }
+    let (mut lower, mut upper) = (Vec::with_capacity(m), Vec::with_capacity(m));
+    for (i, (lo, hi)) in pairs.iter().enumerate() {
+        let what = format!("bounds[{i}]");
+        lower.push(optional_real(Some(lo), &what)?.unwrap_or(f64::NEG_INFINITY));
+        upper.push(optional_real(Some(hi), &what)?.unwrap_or(f64::INFINITY));
+    }
+    Ok(Some((lower, upper)))
+}
+
+/// For two controls a 2 × 2 bounds reads as `(lower, upper)`: an error where
+/// that pins a control (or inverts one) and scipy's reading, one
+/// `(min, max)` pair per control, would give every control a range.
+fn check_two_by_two(lower: &[f64], upper: &[f64]) -> PyResult<()> {
+    let open = |lo: &[f64], hi: &[f64]| (0..2).all(|i| lo[i] < hi[i]);
+    let (per_lo, per_hi) = ([lower[0], upper[0]], [lower[1], upper[1]]);
+    if !open(lower, upper) && open(&per_lo, &per_hi) {
+        return Err(PyValueError::new_err(format!(
+            "bounds: for 2 controls a 2 × 2 bounds is read as (lower, upper), here lower = \
+             {lower:?} and upper = {upper:?}, which pins or inverts a control; for one \
+             (min, max) pair per control (scipy's form: control 0 in [{}, {}], control 1 in \
+             [{}, {}]) pass scipy.optimize.Bounds(lb, ub) or (lower, upper) = ({per_lo:?}, \
+             {per_hi:?})",
+            per_lo[0], per_hi[0], per_lo[1], per_hi[1]
+        )));
+    }
+    Ok(())
 }
 
 /// Builds the core problem from the problem's attributes.
