@@ -30,6 +30,7 @@ __all__ = [
     "simulate_mpc",
     "simulate",
     "random_initial_controls",
+    "check_problem",
     "rollout",
     "solve",
     "solve_many",
@@ -282,6 +283,7 @@ def solve(
     verbose: bool = False,
     options: dict[str, float] | None = None,
 ) -> dict[str, Any]: ...
+def check_problem(problem: Problem) -> None: ...
 def rollout(problem: Problem, u: ArrayLike) -> tuple[_F, float]: ...
 def total_cost(problem: Problem, x: ArrayLike, u: ArrayLike) -> float: ...
 def solve_many(

@@ -19,6 +19,30 @@ class Rollout(NamedTuple):
     cost: float
 
 
+#: The settings of a problem: checked together at construction and after
+#: each assignment (``Problem.update`` changes several at once).
+_SETTINGS = frozenset(
+    {
+        "dynamics",
+        "objective",
+        "x0",
+        "horizon",
+        "dt",
+        "integrator",
+        "bounds",
+        "initial_control",
+        "noise",
+    }
+)
+
+
+def _setting_named(error: Exception) -> str:
+    """The setting an error of ``check_problem`` names: its message starts
+    with it (``x0: …``, ``bounds.lower: …``, ``bounds[1]: …``)."""
+    head = str(error).split(":", 1)[0]
+    return head.split(".", 1)[0].split("[", 1)[0].strip()
+
+
 class Problem:
     """Minimise ``objective`` over ``horizon`` steps of ``dynamics`` from ``x0``.
 
@@ -69,12 +93,34 @@ class Problem:
     Arrays are real: integer data is converted, complex and boolean data raise
     TypeError. ``horizon`` is an integer (not a bool).
 
-    Every setting is a plain attribute and may be changed between solves; for a
-    ``QuadraticCost`` objective, ``target``, ``Q``, ``R`` and ``Qf`` replace the
-    corresponding part of it (keeping its tracking reference). A
+    The settings are checked together at construction, as a solve would check
+    them: a wrong shape, a non-finite value, bounds of the wrong size, an
+    unknown integrator raise TypeError or ValueError naming the argument then,
+    not at the first solve.
+
+    Every setting is a plain attribute and may be changed between solves; each
+    assignment is checked the same way and raises (and is undone) if the new
+    value is wrong for the others (``x0`` of the wrong length, an unknown
+    integrator, bounds not of the controls' size). An inconsistency it leaves
+    in another setting (new dynamics of another size before the new ``x0``)
+    is reported by that setting's assignment or by the next solve; settings
+    that must change together can also change at once, checked together,
+    with :meth:`update`. For a ``QuadraticCost`` objective, ``target``,
+    ``Q``, ``R`` and ``Qf`` replace the corresponding part of it (keeping its
+    tracking reference). A
     ``QuadraticCost`` with a tracking reference ``x_ref`` (L + 1, n), ``u_ref``
     (L, m) needs ``horizon == L``.
     """
+
+    dynamics: Any
+    objective: Any
+    x0: Any
+    horizon: int
+    dt: float | None
+    integrator: str | None
+    bounds: Any
+    initial_control: Any
+    noise: Any
 
     def __init__(
         self,
@@ -89,15 +135,55 @@ class Problem:
         initial_control: Any = None,
         noise: Any = None,
     ) -> None:
-        self.dynamics = dynamics
-        self.objective = objective
-        self.x0 = x0
-        self.horizon = horizon
-        self.dt = dt
-        self.integrator = integrator
-        self.bounds = bounds
-        self.initial_control = initial_control
-        self.noise = noise
+        settings = dict(
+            dynamics=dynamics,
+            objective=objective,
+            x0=x0,
+            horizon=horizon,
+            dt=dt,
+            integrator=integrator,
+            bounds=bounds,
+            initial_control=initial_control,
+            noise=noise,
+        )
+        self.__dict__.update(settings)
+        _ilqr.check_problem(self)
+
+    def update(self, **settings: Any) -> None:
+        """Changes several settings at once (keyword arguments named as the
+        constructor's), checked together; on an error none is changed."""
+        unknown = sorted(set(settings) - _SETTINGS)
+        if unknown:
+            raise TypeError(
+                f"update: unknown setting(s) {', '.join(unknown)}; "
+                f"the settings are {', '.join(sorted(_SETTINGS))}"
+            )
+        old = {name: self.__dict__[name] for name in settings}
+        self.__dict__.update(settings)
+        try:
+            _ilqr.check_problem(self)
+        except BaseException:
+            self.__dict__.update(old)
+            raise
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name not in _SETTINGS:
+            object.__setattr__(self, name, value)
+            return
+        old = self.__dict__[name]
+        self.__dict__[name] = value
+        try:
+            _ilqr.check_problem(self)
+        except (TypeError, ValueError) as e:
+            # an error about this setting undoes the assignment; one about
+            # another (x0 after new dynamics of another size) waits for that
+            # setting's own assignment, or for the solve
+            if _setting_named(e) == name:
+                self.__dict__[name] = old
+                raise
+        except BaseException:
+            self.__dict__[name] = old
+            raise
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         # a problem pickled before it had a noise attribute has none

@@ -188,9 +188,10 @@ def test_initial_control_is_still_used_when_u_init_is_none():
     ref = ilqr.solve(problem(), u_init=np.full((10, 1), 0.3), max_iter=0)
     r = ilqr.solve(p, max_iter=0)
     assert r.cost == ref.cost
-    # u_init wins over initial_control, also a bad one
-    p.initial_control = np.nan
-    ilqr.solve(p, u_init=np.zeros((10, 1)))
+    # a bad initial_control is refused at its assignment, which is undone
+    with pytest.raises(ValueError, match="initial_control: must be finite"):
+        p.initial_control = np.nan
+    assert p.initial_control == 0.3
 
 
 # --- other messages --------------------------------------------------------------
@@ -248,12 +249,19 @@ def _time_varying(steps):
 
 @pytest.mark.parametrize("steps", [1, 5, 11])
 def test_time_varying_dynamics_must_have_horizon_steps(steps):
-    p = problem(dynamics=_time_varying(steps), horizon=10)
-    for call in (lambda: ilqr.solve(p), lambda: p.rollout(np.zeros((10, 1)))):
+    def check(call):
         with pytest.raises(ValueError, match="steps") as info:
             call()
         msg = str(info.value)
         assert "horizon" in msg and f"{steps} steps" in msg and "10" in msg, msg
+
+    check(lambda: problem(dynamics=_time_varying(steps), horizon=10))
+    # a horizon changed later: the error names the dynamics, so it waits for
+    # the solve or the rollout
+    p = problem(dynamics=_time_varying(steps), horizon=steps)
+    p.horizon = 10
+    for call in (lambda: ilqr.solve(p), lambda: p.rollout(np.zeros((10, 1)))):
+        check(call)
 
 
 def test_time_varying_dynamics_with_horizon_steps_solve_like_time_invariant():

@@ -178,9 +178,9 @@ def test_bad_simulation_arguments_are_named():
     problem, r = arm()
     with pytest.raises(ValueError, match="^noise:"):
         ilqr.solve(ilqr.problems.torque_arm_reach(noise=ilqr.noise.additive([1.0], 2)))
-    problem.noise = "loud"
     with pytest.raises(TypeError, match="^noise:"):
-        ilqr.simulate(problem, r)
+        problem.noise = "loud"  # checked at the assignment, which is undone
+    assert problem.noise is None
     problem.noise = ARM_NOISE
     for kw, error, name in [
         ({"trials": 0}, ValueError, "trials"),

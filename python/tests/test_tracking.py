@@ -109,7 +109,12 @@ def test_bad_references_are_named():
         ilqr.QuadraticCost(**WEIGHTS, x_ref=good_x.astype(complex), u_ref=good_u)
     # a reference of L steps needs a horizon of L
     cost = ilqr.QuadraticCost(**WEIGHTS, x_ref=good_x, u_ref=good_u)
-    problem = ilqr.Problem(ilqr.LinearDynamics(A2, B2), cost, [0.0, 0.0], 5)
+    with pytest.raises(ValueError, match=r"objective: .*x_ref has L = 3 steps .*horizon = 5"):
+        ilqr.Problem(ilqr.LinearDynamics(A2, B2), cost, [0.0, 0.0], 5)
+    # a horizon set later: the error names the objective, so the assignment
+    # stands (the objective may be replaced next) and the solve reports it
+    problem = ilqr.Problem(ilqr.LinearDynamics(A2, B2), cost, [0.0, 0.0], 3)
+    problem.horizon = 5
     with pytest.raises(ValueError, match=r"objective: .*x_ref has L = 3 steps .*horizon = 5"):
         ilqr.solve(problem)
     with pytest.raises(ValueError, match="objective"):

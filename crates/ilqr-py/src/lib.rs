@@ -69,7 +69,7 @@ mod _ilqr {
     #[pymodule_export]
     use crate::simulate::simulate;
     #[pymodule_export]
-    use crate::solve::{rollout, solve, total_cost};
+    use crate::solve::{check_problem, rollout, solve, total_cost};
 
     /// Helpers for the package's tests (not part of the API): `reference_solve`.
     #[pymodule]

@@ -200,10 +200,19 @@ fn bounds(obj: &Bound<'_, PyAny>, m: usize) -> PyResult<Option<Bounds>> {
     }
     let side = |obj: &Bound<'_, PyAny>, what: &str, inf: f64| {
         if obj.is_none() {
-            Ok(vec![inf; m])
-        } else {
-            vector_or_scalar(obj, what, m)
+            return Ok(vec![inf; m]);
         }
+        vector_or_scalar(obj, what, m).map_err(|e| {
+            let py = obj.py();
+            if e.is_instance_of::<PyValueError>(py) {
+                PyValueError::new_err(format!(
+                    "{} (bounds apply to the {m} control(s), not to the states)",
+                    e.value(py)
+                ))
+            } else {
+                e
+            }
+        })
     };
     let (lower, upper) = if obj.hasattr("lb")? && obj.hasattr("ub")? {
         let lower = side(&obj.getattr("lb")?, "bounds.lb", f64::NEG_INFINITY)?;

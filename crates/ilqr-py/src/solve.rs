@@ -121,6 +121,16 @@ pub fn rollout<'py>(
     ))
 }
 
+/// Checks every setting of the problem as a solve would (the conversion and
+/// its `initial_control`); raises the solve's error naming the setting.
+/// `ilqr.Problem` calls it at construction and on each assignment.
+#[pyfunction]
+pub fn check_problem(problem: &Bound<'_, PyAny>) -> PyResult<()> {
+    let converted = convert(problem)?;
+    Start::parse(&converted, None)?;
+    Ok(())
+}
+
 /// The problem's total cost of states `x` (N + 1, n) and controls `u` (N, m).
 #[pyfunction]
 pub fn total_cost<'py>(
