@@ -30,6 +30,21 @@ of ``biomech-models`` (``PendulumParams::FIELDS``, ``ArmParams::FIELDS``,
 
 They are continuous-time: a problem's ``dt`` and ``integrator`` discretise
 them. Solves with them run entirely in Rust without the GIL.
+
+Each can be evaluated at one point, for a phase portrait or a check:
+``model.derivative(x, u)`` is ``x_dot = f(x, u)`` (n,) as the solver
+integrates it, ``model.jacobians(x, u)`` its exact Jacobians
+``(df/dx (n, n), df/du (n, m))``, and for the arms and the file models
+``model.hand_position(q)`` the hand's (x, y) at the joint angles ``q``
+(shoulder at the origin)::
+
+    >>> import ilqr
+    >>> arm = ilqr.models.TorqueArm()
+    >>> arm.hand_position([0.0, 0.0]).tolist()  # the links' lengths, outstretched
+    [0.63, 0.0]
+    >>> A, B = arm.jacobians([0.5, 1.0, 0.0, 0.0], [0.0, 0.0])
+    >>> A.shape, B.shape
+    ((4, 4), (4, 2))
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ use biomech_models::{
     PendulumParams, PendulumSwingUp, TensionParams, TorqueArm, TorqueArmReach, MUSCLES,
 };
 use ilqr_core::{ContinuousDynamics, Discretized, Dynamics, Problem, QuadraticCost};
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::pyclass_init::PyClassInitializer;
@@ -22,7 +22,7 @@ use pyo3::types::{PyDict, PyTuple};
 use pyo3::PyClass;
 
 use crate::classes::SharedContinuous;
-use crate::convert::{core_err, real, shaped};
+use crate::convert::{core_err, real, shaped, vector, CoreResultExt};
 
 pub(crate) fn bio_err(e: BiomechError) -> PyErr {
     match e {
@@ -168,11 +168,80 @@ impl ParamModel for MuscleArm {
     }
 }
 
+/// `ẋ = f(x, u)` of `model` at one point, for Python (`x` (n,), `u` (m,)).
+fn derivative_at<'py, D: ContinuousDynamics + ?Sized>(
+    py: Python<'py>,
+    model: &D,
+    x: &Bound<'py, PyAny>,
+    u: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let (n, m) = (model.state_dim(), model.control_dim());
+    let (x, u) = (vector(x, "x", Some(n))?, vector(u, "u", Some(m))?);
+    let mut xdot = vec![0.0; n];
+    model
+        .derivative(&x, &u, &mut xdot)
+        .map_err(ilqr_core::Error::from)
+        .py()?;
+    Ok(PyArray1::from_vec(py, xdot))
+}
+
+/// The Jacobians `∂f/∂x` (n, n) and `∂f/∂u` (n, m) of `model` at one point
+/// (the model's exact ones), for Python.
+#[allow(clippy::type_complexity)]
+fn jacobians_at<'py, D: ContinuousDynamics + ?Sized>(
+    py: Python<'py>,
+    model: &D,
+    x: &Bound<'py, PyAny>,
+    u: &Bound<'py, PyAny>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    let (n, m) = (model.state_dim(), model.control_dim());
+    let (x, u) = (vector(x, "x", Some(n))?, vector(u, "u", Some(m))?);
+    let (mut fx, mut fu) = (vec![0.0; n * n], vec![0.0; n * m]);
+    model
+        .jacobians(&x, &u, &mut fx, &mut fu)
+        .map_err(ilqr_core::Error::from)
+        .py()?;
+    Ok((
+        PyArray1::from_vec(py, fx).reshape([n, n])?,
+        PyArray1::from_vec(py, fu).reshape([n, m])?,
+    ))
+}
+
+/// The hand position (x, y) of a planar chain at joint angles `q` (one per
+/// segment), from its forward kinematics: the end of the last segment.
+fn hand_at<'py>(
+    py: Python<'py>,
+    chain: &biomech_models::chain::ChainParams,
+    q: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let q = vector(q, "q", Some(chain.segment_count()))?;
+    let points = chain.forward_kinematics(&q);
+    let hand = points.last().copied().unwrap_or([0.0, 0.0]);
+    Ok(PyArray1::from_vec(py, hand.to_vec()))
+}
+
+/// The 2-link arms' link geometry.
+trait ArmModel {
+    fn arm(&self) -> &ArmParams;
+}
+
+impl ArmModel for TorqueArm {
+    fn arm(&self) -> &ArmParams {
+        self.params()
+    }
+}
+
+impl ArmModel for MuscleArm {
+    fn arm(&self) -> &ArmParams {
+        self.arm_params()
+    }
+}
+
 /// The Python class of a [`ParamModel`]: built from keywords, showing and
 /// pickling its parameters. (pyo3 classes cannot be generic: one macro
 /// writes the three.)
 macro_rules! model_class {
-    ($(#[$doc:meta])* $class:ident = $name:literal, $model:ty) => {
+    ($(#[$doc:meta])* $class:ident = $name:literal, $model:ty $(, $arm:ident)?) => {
         $(#[$doc])*
         #[pyclass(frozen, name = $name, module = "ilqr._ilqr")]
         pub struct $class {
@@ -229,6 +298,39 @@ macro_rules! model_class {
             fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
                 repr_of($name, &self.params(py)?)
             }
+            /// `ẋ = f(x, u)` at one state `x` (n,) and control `u` (m,).
+            fn derivative<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                u: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                derivative_at(py, &*self.model, x, u)
+            }
+            /// The exact Jacobians `(∂f/∂x (n, n), ∂f/∂u (n, m))` at `x`, `u`.
+            #[allow(clippy::type_complexity)]
+            fn jacobians<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                u: &Bound<'py, PyAny>,
+            ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+                jacobians_at(py, &*self.model, x, u)
+            }
+            $(
+            /// The hand position (x, y) at the joint angles `q` (2,):
+            /// shoulder at the origin, angles as in the state.
+            fn hand_position<'py>(
+                &self,
+                py: Python<'py>,
+                q: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                let chain = biomech_models::chain::ChainParams::from_arm(
+                    <$model as $arm>::arm(&self.model),
+                );
+                hand_at(py, &chain, q)
+            }
+            )?
         }
     };
 }
@@ -244,7 +346,7 @@ model_class! {
     /// The torque-controlled 2-link arm of eq. (20–27); keywords `mass`,
     /// `length`, `com`, `inertia` (pairs) and `friction` (2 × 2); 4 states,
     /// 2 controls.
-    PyTorqueArm = "TorqueArm", TorqueArm
+    PyTorqueArm = "TorqueArm", TorqueArm, ArmModel
 }
 
 model_class! {
@@ -252,7 +354,7 @@ model_class! {
     /// plus the muscle parameters and the tension-curve constants (see
     /// `ilqr.models`; names and values: `MuscleArm().params`); 10 states,
     /// 6 controls.
-    PyMuscleArm = "MuscleArm", MuscleArm
+    PyMuscleArm = "MuscleArm", MuscleArm, ArmModel
 }
 
 /// The model classes as continuous dynamics with their number of positions.
@@ -305,6 +407,38 @@ impl PyChainModel {
     #[getter]
     fn name(&self) -> Option<String> {
         self.name.clone()
+    }
+    /// `ẋ = f(x, u)` at one state `x` (n,) and control `u` (m,).
+    fn derivative<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        derivative_at(py, &*self.model, x, u)
+    }
+    /// The exact Jacobians `(∂f/∂x (n, n), ∂f/∂u (n, m))` at `x`, `u`.
+    #[allow(clippy::type_complexity)]
+    fn jacobians<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        u: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+        jacobians_at(py, &*self.model, x, u)
+    }
+    /// The hand position (x, y), the end of the last segment, at the joint
+    /// angles `q` (one per joint): shoulder at the origin.
+    fn hand_position<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let chain = match &*self.model {
+            biomech_models::Model::Torques(c) => c.params().clone(),
+            biomech_models::Model::Muscles(m) => m.params().chain.clone(),
+        };
+        hand_at(py, &chain, q)
     }
     /// Pickling: rebuilt from its JSON text.
     fn __reduce__<'py>(
