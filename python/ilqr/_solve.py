@@ -47,7 +47,9 @@ def solve(
     (ILQR takes the first step only if it achieves this fraction of its
     predicted reduction, else repeats it regularised; default 0.9),
     ``alpha_factor``,
-    ``alpha_min``, ``accept_ratio`` (all names and defaults:
+    ``alpha_min``, ``accept_ratio``, ``max_time`` (a wall-clock limit in
+    seconds, default none: the solve stops after the first iteration that
+    ends past it, status ``"time_limit"``, with the best iterate) (all names and defaults:
     ``ilqr._ilqr.OPTIONS``, ``ilqr._ilqr.OPTION_DEFAULTS``); another keyword
     raises TypeError.
 

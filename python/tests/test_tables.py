@@ -156,6 +156,7 @@ STATUS_CASES = {
     "diverged": lambda: ilqr.solve(CONCAVE, method="ilqr-paper"),
     "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1.0),
     "unbounded": lambda: ilqr.solve(CONCAVE, method="ilqr", max_iter=1000),
+    "time_limit": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_time=1e-9),
 }
 
 

@@ -241,7 +241,9 @@ pub(crate) struct End {
 /// where the problem started.
 ///
 /// After a step, a cost at or below −1e150 ([`Status::Unbounded`]), the
-/// method's failure and then the observer's stop end the loop ([`run`]).
+/// method's failure and then the observer's stop end the loop ([`run`]); an
+/// iteration that ends past `max_time` seconds after the start, if the rule
+/// does not stop there, ends it with [`Status::TimeLimit`].
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct StoppingRule {
     cost_tol: f64,
@@ -380,6 +382,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         cx.ws.lin.control_scale = f64::NAN;
     }
     cx.gradient_reference = rule.reference();
+    let started = Instant::now();
     let mut cost = method.start(cx, cost, warm.regularization)?;
     let mut iterations = 0;
     let mut last_change = None;
@@ -401,6 +404,12 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         cx.gradient_reference = rule.reference();
         if let Some(status) = stop {
             break status;
+        }
+        // after the stopping rule, so that the iteration that crossed the
+        // limit may still converge
+        let max_time = cx.opts.max_time;
+        if iterations > 0 && max_time.is_finite() && started.elapsed().as_secs_f64() >= max_time {
+            break Status::TimeLimit;
         }
         iterations += 1;
         let (step, t_step) = cx.timed(|cx| method.step(cx, cost));

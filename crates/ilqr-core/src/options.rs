@@ -253,6 +253,13 @@ pub struct Options {
     /// least `accept_ratio` times the reduction the backward pass predicts
     /// (default 1e-4; in `[0, 1)`).
     pub accept_ratio: f64,
+    /// Wall-clock limit of a solve in seconds (default ∞, none): the solve
+    /// stops after the first iteration that ends past it, with
+    /// [`Status::TimeLimit`] and the best iterate so far (positive; ∞ for
+    /// no limit).
+    ///
+    /// [`Status::TimeLimit`]: crate::Status::TimeLimit
+    pub max_time: f64,
 }
 
 impl Default for Options {
@@ -272,6 +279,7 @@ impl Default for Options {
             alpha_factor: 0.5,
             alpha_min: 1e-4,
             accept_ratio: 1e-4,
+            max_time: f64::INFINITY,
         }
     }
 }
@@ -339,6 +347,15 @@ impl Options {
                 format!("must be in [0, 1), got {}", self.first_step_ratio),
             );
         }
+        if self.max_time.is_nan() || self.max_time <= 0.0 {
+            return bad(
+                "max_time",
+                format!(
+                    "must be positive (seconds; inf for no limit), got {}",
+                    self.max_time
+                ),
+            );
+        }
         if !(self.alpha_min > 0.0 && self.alpha_min <= 1.0) {
             return bad(
                 "alpha_min",
@@ -353,7 +370,7 @@ impl Options {
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 13] = [
+const FIELDS: [Field; 14] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -391,6 +408,7 @@ const FIELDS: [Field; 13] = [
         |o| o.accept_ratio,
         |o, v| o.accept_ratio = v,
     ),
+    ("max_time", |o| o.max_time, |o, v| o.max_time = v),
 ];
 
 impl Options {

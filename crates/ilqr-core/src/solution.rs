@@ -33,11 +33,13 @@ pub enum Status {
     /// The cost decreases without bound (a trial reached −∞, or the cost
     /// fell below −1e150): the problem has no minimum.
     Unbounded,
+    /// The wall-clock limit `max_time` was reached.
+    TimeLimit,
 }
 
 impl Status {
     /// Every status.
-    pub const ALL: [Status; 9] = [
+    pub const ALL: [Status; 10] = [
         Status::ConvergedCost,
         Status::ConvergedGradient,
         Status::MaxIterations,
@@ -47,11 +49,13 @@ impl Status {
         Status::Stopped,
         Status::Stalled,
         Status::Unbounded,
+        Status::TimeLimit,
     ];
 
     /// A short name: `"converged_cost"`, `"converged_gradient"`,
     /// `"max_iterations"`, `"no_descent"`, `"diverged"`, `"non_finite"`,
-    /// `"stopped"`, `"stalled"`, `"unbounded"` (the Python `status` field).
+    /// `"stopped"`, `"stalled"`, `"unbounded"`, `"time_limit"` (the Python
+    /// `status` field).
     ///
     /// ```
     /// use ilqr_core::Status;
@@ -70,6 +74,7 @@ impl Status {
             Status::Stopped => "stopped",
             Status::Stalled => "stalled",
             Status::Unbounded => "unbounded",
+            Status::TimeLimit => "time_limit",
         }
     }
 
@@ -93,6 +98,7 @@ impl Status {
                 "stalled: the cost stopped changing but the projected gradient is not small"
             }
             Status::Unbounded => "diverged: the cost decreases without bound",
+            Status::TimeLimit => "stopped: time limit max_time reached",
         }
     }
 }

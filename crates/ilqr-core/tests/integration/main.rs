@@ -22,5 +22,6 @@ mod noise;
 mod pendulum;
 mod robustness;
 mod simulate;
+mod time_limit;
 mod tracking;
 mod warm_start;
