@@ -291,7 +291,7 @@ def solve(
     max_iter: int | None = None,
     tol: float | None = None,
     callback: Callable[[dict[str, Any]], Any] | None = None,
-    verbose: bool = False,
+    verbose: bool | int | None = None,
     options: dict[str, float] | None = None,
 ) -> dict[str, Any]: ...
 def check_problem(problem: Problem) -> None: ...

@@ -20,7 +20,7 @@ def solve(
     max_iter: int | None = None,
     tol: float | None = None,
     callback: Callable[[dict[str, Any]], Any] | None = None,
-    verbose: bool = False,
+    verbose: bool | int = False,
     **options: float,
 ) -> OptimizeResult:
     """Solve ``problem`` from the initial controls ``u_init`` (N, m) (if None, the
@@ -61,7 +61,11 @@ def solve(
     ``actual_reduction``, ``regularization``, ``step``, ``accepted``,
     ``gradient_norm``, ``time_derivatives``, ``time_backward``, ``time_forward``:
     the keys of ``result.trace``); returning True stops the solve (status
-    ``"stopped"``). ``verbose=True`` prints one line per iteration.
+    ``"stopped"``). ``verbose=True`` prints a log, flushed as it goes: a header,
+    iterations 1-10, then every 10th to 100, every 100th to 1000 and so on
+    (about ten lines per decade), and a closing summary (status, iterations,
+    cost, projected gradient, time, evaluation counts); ``verbose=k`` prints
+    the first and every k-th iteration (``1``: every one) and the summary.
 
     The GIL is released while the solver runs; Ctrl-C stops it within one
     iteration and raises KeyboardInterrupt. An exception raised by a callable
@@ -78,7 +82,7 @@ def solve(
         max_iter=max_iter,
         tol=tol,
         callback=callback,
-        verbose=bool(verbose),
+        verbose=verbose,
         options=options,
     )
     return OptimizeResult(raw)

@@ -147,11 +147,33 @@ def test_bounds_are_respected():
     assert r2.u.min() >= -0.5 - 1e-12
 
 
-def test_verbose_prints_one_line_per_iteration(capsys):
+def test_verbose_prints_a_header_every_early_iteration_and_a_summary(capsys):
     r = ilqr.solve(double_integrator(horizon=10, bounds=(-0.1, 0.1)), verbose=True)
     out = capsys.readouterr().out.strip().splitlines()
     assert out[0].split()[:2] == ["iter", "cost"] and "mu" in out[0] and "|grad|" in out[0]
-    assert len(out) == r.nit + 1
+    assert r.nit <= 10 and len(out) == r.nit + 2
+    assert out[-1].startswith(f"ilqr: {r.status} after {r.nit} iterations")
+    assert "evaluations: dynamics" in out[-1]
+    assert float(out[-1].split(", cost ")[1].split(",")[0]) == pytest.approx(r.cost, rel=1e-10)
+
+
+def test_a_long_solves_log_thins_out_and_verbose_k_prints_every_kth(capsys):
+    p = ilqr.problems.pendulum_swing_up()
+    r = ilqr.solve(p, method="cgd", verbose=True)
+    assert r.nit > 100
+    lines = capsys.readouterr().out.strip().splitlines()
+    shown = [int(line.split()[0]) for line in lines[1:-1]]
+    decades = [
+        i for i in range(1, r.nit + 1) if i <= 10 or (i <= 100 and i % 10 == 0) or i % 100 == 0
+    ]
+    assert shown == decades
+    ilqr.solve(p, method="cgd", verbose=50)
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [int(line.split()[0]) for line in lines[1:-1]] == [1] + list(range(50, r.nit + 1, 50))
+    ilqr.solve(p, method="cgd", verbose=0)
+    assert capsys.readouterr().out == ""
+    with pytest.raises(TypeError, match="verbose"):
+        ilqr.solve(p, verbose=-2)
 
 
 def test_callback_sees_every_iteration_and_can_stop():

@@ -355,6 +355,66 @@ impl PrintObserver {
     }
 }
 
+impl PrintObserver {
+    /// Whether a log showing every `every`-th iteration shows iteration `i`
+    /// (counted from 1); with `every = None`, the default for long solves,
+    /// it shows iterations 1–10, then every 10th to 100, every 100th to
+    /// 1 000, and so on: about ten lines per decade.
+    ///
+    /// ```
+    /// use ilqr_core::PrintObserver;
+    /// let shown: Vec<usize> = (1..=1000).filter(|&i| PrintObserver::shows(i, None)).collect();
+    /// assert_eq!(shown.len(), 28);
+    /// assert_eq!(&shown[8..12], &[9, 10, 20, 30]);
+    /// assert!(PrintObserver::shows(1, Some(5)) && PrintObserver::shows(10, Some(5)));
+    /// assert!(!PrintObserver::shows(7, Some(5)));
+    /// ```
+    pub fn shows(i: usize, every: Option<usize>) -> bool {
+        match every {
+            Some(k) => i == 1 || i.is_multiple_of(k.max(1)),
+            None => {
+                let mut step = 1;
+                while i > 10 * step {
+                    step *= 10;
+                }
+                i.is_multiple_of(step)
+            }
+        }
+    }
+
+    /// The closing line of a solve's log: method, status, iterations, cost,
+    /// projected gradient, time and the model evaluation counts.
+    ///
+    /// ```
+    /// use ilqr_core::{solve, LinearDynamics, Options, PrintObserver, Problem, QuadraticCost};
+    /// let dynamics = LinearDynamics::new(vec![1.0], vec![1.0], 1, 1)?;
+    /// let cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 1.0)?;
+    /// let sol = solve(&Problem::new(dynamics, cost, vec![1.0], 10)?, None, &Options::default())?;
+    /// assert!(PrintObserver::summary(&sol).starts_with("ilqr: converged_"));
+    /// # Ok::<(), ilqr_core::Error>(())
+    /// ```
+    pub fn summary(sol: &Solution) -> String {
+        let e = &sol.evaluations;
+        format!(
+            "{}: {} after {} iterations ({}), cost {:.10e}, |grad| {:.3e}, {:.3} s; \
+             evaluations: dynamics {}, jacobians {}, second derivatives {}, cost {}, \
+             cost derivatives {}",
+            sol.method,
+            sol.status.name(),
+            sol.iterations,
+            sol.status.message(),
+            sol.cost,
+            sol.gradient_norm,
+            sol.time,
+            e.dynamics,
+            e.jacobians,
+            e.second_derivatives,
+            e.cost,
+            e.cost_derivatives
+        )
+    }
+}
+
 impl Observer for PrintObserver {
     fn observe(&mut self, record: &IterationRecord) -> ObserverAction {
         if record.iteration == 1 {

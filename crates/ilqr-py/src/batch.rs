@@ -53,7 +53,14 @@ pub fn solve_many<'py>(
     options: Option<&Bound<'py, PyDict>>,
     threads: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let opts = solver_options(Options::default(), method, max_iter, tol, options)?;
+    let opts = solver_options(
+        "solve_many",
+        Options::default(),
+        method,
+        max_iter,
+        tol,
+        options,
+    )?;
     let threads = Threads::parse(threads)?;
     let built = problems.iter().map(convert).collect::<PyResult<Vec<_>>>()?;
     let starts = jobs

@@ -178,8 +178,8 @@ impl PyMpc {
         let (n, m) = (problem.state_dim(), problem.control_dim());
         // every setting not given is the core's default
         let d = MpcOptions::default();
-        let solver = solver_options(d.solver, method, max_iter, None, options)?;
-        let initial = solver_options(d.initial, method, initial_max_iter, None, options)?;
+        let solver = solver_options("MPC", d.solver, method, max_iter, None, options)?;
+        let initial = solver_options("MPC", d.initial, method, initial_max_iter, None, options)?;
         let resolve_every = match resolve_every.filter(|v| !v.is_none()) {
             None => d.resolve_every,
             Some(r) => count(r, "resolve_every")?,

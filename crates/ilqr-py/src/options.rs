@@ -15,8 +15,10 @@ use crate::convert::{count, real, CoreResultExt};
 /// is `cost_tol`) and the keyword options `extra`, each set by name through
 /// [`Options::set`] in this order. `base` is the core's default for the
 /// solve at hand ([`Options::default`], or an MPC's
-/// `MpcOptions::default().solver`).
+/// `MpcOptions::default().solver`). `caller` names the Python function in
+/// the message about an unknown keyword.
 pub(crate) fn solver_options(
+    caller: &str,
     base: Options,
     method: &str,
     max_iter: Option<&Bound<'_, PyAny>>,
@@ -56,7 +58,7 @@ pub(crate) fn solver_options(
         let key: String = key.extract()?;
         if !Options::names().any(|n| n == key) {
             return Err(PyTypeError::new_err(format!(
-                "solve() got an unexpected keyword argument {key:?}; the solver options are {}",
+                "{caller}() got an unexpected keyword argument {key:?}; the solver options are {}",
                 Options::names().collect::<Vec<_>>().join(", ")
             )));
         }

@@ -19,19 +19,61 @@ use crate::type_name;
 /// solve and is kept to be raised afterwards.
 struct PyObserver {
     callback: Option<Py<PyAny>>,
-    verbose: bool,
+    verbose: Verbose,
     error: Option<PyErr>,
+}
+
+/// What the log prints: nothing, the default schedule of
+/// [`PrintObserver::shows`], or every k-th iteration.
+#[derive(Debug, Clone, Copy)]
+enum Verbose {
+    Off,
+    Every(Option<usize>),
+}
+
+impl Verbose {
+    /// `verbose`: False or 0 (off), True (the default schedule) or a
+    /// whole number k ≥ 1 (every k-th iteration).
+    fn parse(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if let Ok(b) = obj.cast::<pyo3::types::PyBool>() {
+            return Ok(if b.is_true() {
+                Verbose::Every(None)
+            } else {
+                Verbose::Off
+            });
+        }
+        match obj.extract::<i64>() {
+            Ok(0) => Ok(Verbose::Off),
+            Ok(k) if k > 0 => Ok(Verbose::Every(Some(k as usize))),
+            _ => Err(PyTypeError::new_err(format!(
+                "verbose: expected True, False or a whole number k >= 1 (every k-th \
+                 iteration), got {}",
+                obj.repr()?
+            ))),
+        }
+    }
+}
+
+/// Python's `print(line, flush=True)`.
+fn print_flushed(py: Python<'_>, line: String) -> PyResult<()> {
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("flush", true)?;
+    py.import("builtins")?
+        .getattr("print")?
+        .call((line,), Some(&kwargs))?;
+    Ok(())
 }
 
 impl PyObserver {
     fn observe_py(&self, py: Python<'_>, r: &IterationRecord) -> PyResult<ObserverAction> {
         py.check_signals()?;
-        if self.verbose {
-            let print = py.import("builtins")?.getattr("print")?;
+        if let Verbose::Every(every) = self.verbose {
             if r.iteration == 1 {
-                print.call1((PrintObserver::header(),))?;
+                print_flushed(py, PrintObserver::header())?;
             }
-            print.call1((PrintObserver::line(r),))?;
+            if PrintObserver::shows(r.iteration, every) {
+                print_flushed(py, PrintObserver::line(r))?;
+            }
         }
         if let Some(cb) = &self.callback {
             if cb.bind(py).call1((record_dict(py, r)?,))?.is_truthy()? {
@@ -58,7 +100,7 @@ impl Observer for PyObserver {
 /// (wrapped by `ilqr.OptimizeResult` on the Python side).
 #[pyfunction]
 #[pyo3(signature = (problem, u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
-                    verbose=false, options=None))]
+                    verbose=None, options=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve<'py>(
     py: Python<'py>,
@@ -68,12 +110,13 @@ pub fn solve<'py>(
     max_iter: Option<&Bound<'py, PyAny>>,
     tol: Option<&Bound<'py, PyAny>>,
     callback: Option<&Bound<'py, PyAny>>,
-    verbose: bool,
+    verbose: Option<&Bound<'py, PyAny>>,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let verbose = verbose.map_or(Ok(Verbose::Off), Verbose::parse)?;
     let problem = convert(problem)?;
     let start = Start::parse(&problem, u_init)?;
-    let opts = solver_options(Options::default(), method, max_iter, tol, options)?;
+    let opts = solver_options("solve", Options::default(), method, max_iter, tol, options)?;
     let callback = match callback {
         Some(cb) if !cb.is_none() => {
             if !cb.is_callable() {
@@ -100,7 +143,11 @@ pub fn solve<'py>(
     if let Some(e) = observer.error.take() {
         return Err(e);
     }
-    solution_dict(py, &result.py()?)
+    let result = result.py()?;
+    if let Verbose::Every(_) = verbose {
+        print_flushed(py, PrintObserver::summary(&result))?;
+    }
+    solution_dict(py, &result)
 }
 
 /// Simulates the controls `u` open loop from the problem's `x0`; returns
