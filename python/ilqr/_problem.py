@@ -19,20 +19,19 @@ class Rollout(NamedTuple):
     cost: float
 
 
-#: The settings of a problem: checked together at construction and after
-#: each assignment (``Problem.update`` changes several at once).
-_SETTINGS = frozenset(
-    {
-        "dynamics",
-        "objective",
-        "x0",
-        "horizon",
-        "dt",
-        "integrator",
-        "bounds",
-        "initial_control",
-        "noise",
-    }
+#: The settings of a problem, in the constructor's order: checked together at
+#: construction and after each assignment (``Problem.update`` changes several
+#: at once).
+SETTINGS = (
+    "dynamics",
+    "objective",
+    "x0",
+    "horizon",
+    "dt",
+    "integrator",
+    "bounds",
+    "initial_control",
+    "noise",
 )
 
 
@@ -152,11 +151,11 @@ class Problem:
     def update(self, **settings: Any) -> None:
         """Changes several settings at once (keyword arguments named as the
         constructor's), checked together; on an error none is changed."""
-        unknown = sorted(set(settings) - _SETTINGS)
+        unknown = sorted(set(settings) - set(SETTINGS))
         if unknown:
             raise TypeError(
                 f"update: unknown setting(s) {', '.join(unknown)}; "
-                f"the settings are {', '.join(sorted(_SETTINGS))}"
+                f"the settings are {', '.join(SETTINGS)}"
             )
         old = {name: self.__dict__[name] for name in settings}
         self.__dict__.update(settings)
@@ -167,7 +166,7 @@ class Problem:
             raise
 
     def __setattr__(self, name: str, value: Any) -> None:
-        if name not in _SETTINGS:
+        if name not in SETTINGS:
             object.__setattr__(self, name, value)
             return
         old = self.__dict__[name]

@@ -16,7 +16,7 @@ from typing import Any
 from numpy.typing import ArrayLike
 
 from . import _ilqr
-from ._problem import Problem
+from ._problem import SETTINGS, Problem
 
 __all__ = ["chain_reach", "muscle_arm_reach", "pendulum_swing_up", "torque_arm_reach"]
 
@@ -44,20 +44,9 @@ def _make(name: str, changes: dict[str, Any]) -> Problem:
     return p
 
 
-_SETTINGS = (
-    "dynamics",
-    "x0",
-    "horizon",
-    "dt",
-    "integrator",
-    "bounds",
-    "initial_control",
-    "noise",
-    "target",
-    "Q",
-    "R",
-    "Qf",
-)
+#: What a builder's keywords may change: the problem's settings but its
+#: objective, and the parts of its quadratic objective.
+_SETTINGS = tuple(s for s in SETTINGS if s != "objective") + ("target", "Q", "R", "Qf")
 
 
 def pendulum_swing_up(**changes: Any) -> Problem:
