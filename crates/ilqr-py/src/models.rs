@@ -325,10 +325,11 @@ macro_rules! model_class {
                 py: Python<'py>,
                 q: &Bound<'py, PyAny>,
             ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                let chain = biomech_models::chain::ChainParams::from_arm(
-                    <$model as $arm>::arm(&self.model),
-                );
-                hand_at(py, &chain, q)
+                let q = vector(q, "q", Some(2))?;
+                let hand = <$model as $arm>::arm(&self.model)
+                    .forward_kinematics([q[0], q[1]])
+                    .hand;
+                Ok(PyArray1::from_vec(py, hand.to_vec()))
             }
             )?
         }
@@ -435,10 +436,10 @@ impl PyChainModel {
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let chain = match &*self.model {
-            biomech_models::Model::Torques(c) => c.params().clone(),
-            biomech_models::Model::Muscles(m) => m.params().chain.clone(),
+            biomech_models::Model::Torques(c) => c.params(),
+            biomech_models::Model::Muscles(m) => &m.params().chain,
         };
-        hand_at(py, &chain, q)
+        hand_at(py, chain, q)
     }
     /// Pickling: rebuilt from its JSON text.
     fn __reduce__<'py>(
