@@ -78,6 +78,7 @@ pub use simulate::{
     simulate, simulate_policy, simulate_solution, Policy, Simulation, SimulationOptions,
 };
 pub use solution::{
-    Evaluations, Field, IterationRecord, Observer, ObserverAction, PrintObserver, Solution, Status,
+    Evaluations, Field, IterationRecord, NonFiniteAt, NonFiniteSource, Observer, ObserverAction,
+    PrintObserver, Solution, Status,
 };
 pub use solver::{solve, Solver, WarmStart};

@@ -126,6 +126,61 @@ impl std::fmt::Display for Status {
     }
 }
 
+/// The function of the problem whose value was not finite (NaN, +∞, or a
+/// point outside its domain) where a solve ended [`Status::NonFinite`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum NonFiniteSource {
+    /// The dynamics' next state `f(x[k], u[k])`.
+    Dynamics,
+    /// The running cost `ℓ(x[k], u[k], k)`.
+    RunningCost,
+    /// The terminal cost `h(x[N])`.
+    TerminalCost,
+    /// The dynamics' Jacobians `A[k]`, `B[k]`.
+    Jacobian,
+    /// The running cost's derivatives (gradient or Hessian) at knot k.
+    RunningCostDerivatives,
+    /// The terminal cost's derivatives (gradient or Hessian).
+    TerminalCostDerivatives,
+}
+
+/// Where a solve that ended [`Status::NonFinite`] met its first non-finite
+/// value: which function and at which knot, found at the returned iterate
+/// (its rollout, then its derivatives) or else at the rejected trial that
+/// ended the solve.
+///
+/// ```
+/// use ilqr_core::{NonFiniteAt, NonFiniteSource};
+/// let at = NonFiniteAt { source: NonFiniteSource::Jacobian, knot: 12 };
+/// assert_eq!(at.to_string(), "the dynamics' Jacobian at knot 12");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NonFiniteAt {
+    /// The function.
+    pub source: NonFiniteSource,
+    /// The knot k (N for the terminal cost).
+    pub knot: usize,
+}
+
+impl std::fmt::Display for NonFiniteAt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let k = self.knot;
+        match self.source {
+            NonFiniteSource::Dynamics => write!(f, "the dynamics at knot {k}"),
+            NonFiniteSource::RunningCost => write!(f, "the running cost at knot {k}"),
+            NonFiniteSource::TerminalCost => write!(f, "the terminal cost (knot {k})"),
+            NonFiniteSource::Jacobian => write!(f, "the dynamics' Jacobian at knot {k}"),
+            NonFiniteSource::RunningCostDerivatives => {
+                write!(f, "the running cost's derivatives at knot {k}")
+            }
+            NonFiniteSource::TerminalCostDerivatives => {
+                write!(f, "the terminal cost's derivatives (knot {k})")
+            }
+        }
+    }
+}
+
 /// One row of the per-iteration trace.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationRecord {
@@ -269,6 +324,9 @@ pub struct Solution {
     pub iterations: usize,
     /// Why the solve ended.
     pub status: Status,
+    /// For [`Status::NonFinite`], where the first non-finite value was met
+    /// (`None` for every other status, or if it could not be found again).
+    pub non_finite: Option<NonFiniteAt>,
     /// Infinity norm of the projected gradient at the returned controls.
     pub gradient_norm: f64,
     /// Per-iteration trace.
@@ -280,6 +338,15 @@ pub struct Solution {
 }
 
 impl Solution {
+    /// The status's [`message`](Status::message), with where a
+    /// [`Status::NonFinite`] came from when that is known.
+    pub fn message(&self) -> String {
+        match self.non_finite {
+            Some(at) => format!("{}: {at}", self.status.message()),
+            None => self.status.message().to_string(),
+        }
+    }
+
     /// State `x[k]`.
     pub fn x(&self, k: usize) -> &[f64] {
         &self.states[k * self.n..(k + 1) * self.n]
@@ -402,7 +469,7 @@ impl PrintObserver {
             sol.method,
             sol.status.name(),
             sol.iterations,
-            sol.status.message(),
+            sol.message(),
             sol.cost,
             sol.gradient_norm,
             sol.time,

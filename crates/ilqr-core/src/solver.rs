@@ -11,8 +11,8 @@ use crate::methods::build;
 use crate::options::{Method, Options};
 use crate::problem::bounds::clamp_controls;
 use crate::problem::{Cost, Dynamics, Problem};
-use crate::solution::{IterationRecord, Observer, ObserverAction, Solution, Status};
-use crate::stages::forward_pass::{forward_pass, rollout};
+use crate::solution::{IterationRecord, NonFiniteAt, Observer, ObserverAction, Solution, Status};
+use crate::stages::forward_pass::{first_non_finite, forward_pass, rollout};
 use crate::workspace::{Dims, Workspace};
 
 /// Solves `problem` from the initial controls `u_init` (`N · m`, flat; zeros
@@ -120,6 +120,8 @@ pub struct Solver<D, C> {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Outcome {
     pub end: End,
+    /// Where a [`Status::NonFinite`] came from, if found again.
+    pub non_finite: Option<NonFiniteAt>,
     pub iterations: usize,
     pub evaluations: crate::solution::Evaluations,
 }
@@ -345,6 +347,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             cost_history: log.history,
             iterations: outcome.iterations,
             status: outcome.end.status,
+            non_finite: outcome.non_finite,
             gradient_norm: outcome.end.gradient_norm,
             trace: log.trace,
             evaluations: outcome.evaluations,
@@ -434,10 +437,38 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             run(method, &mut cx, cost, warm, log, observer)?
         };
         self.gradient_reference = reference;
+        let non_finite = if end.status == Status::NonFinite {
+            locate_non_finite(&p, ws, cost.is_finite())?
+        } else {
+            None
+        };
         Ok(Outcome {
             end,
+            non_finite,
             iterations,
             evaluations: p.evaluations(),
         })
     }
+}
+
+/// Where a solve that ended [`Status::NonFinite`] met its non-finite value:
+/// in the rollout of the returned iterate, else (if the loop `ran`) in its
+/// derivatives, else in the rollout of the last trial. Evaluates the model
+/// again along the returned iterate (counted), only on this path.
+fn locate_non_finite<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    ws: &mut Workspace,
+    ran: bool,
+) -> Result<Option<NonFiniteAt>, Error> {
+    let traj = &mut ws.traj;
+    if let Some(at) = first_non_finite(p, &mut traj.us, &mut traj.xs_new)? {
+        return Ok(Some(at));
+    }
+    if !ran {
+        return Ok(None);
+    }
+    if let Some(at) = ws.lin.first_non_finite(ws.dims) {
+        return Ok(Some(at));
+    }
+    Ok(first_non_finite(p, &mut traj.us_new, &mut traj.xs_new)?)
 }

@@ -11,6 +11,7 @@
 
 use crate::lq::{self, ControlBox, Lq, Policy, ValueFunction};
 use crate::problem::Bounds;
+use crate::solution::{NonFiniteAt, NonFiniteSource};
 
 /// The sizes of a problem: n states, m controls, N steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,6 +65,36 @@ impl Linearization {
         ]
         .iter()
         .all(|v| crate::linalg::all_finite(v))
+    }
+
+    /// The first knot (in time) with a non-finite derivative, and whose:
+    /// the dynamics' Jacobians before the cost's derivatives at a knot.
+    pub(crate) fn first_non_finite(&self, dims: Dims) -> Option<NonFiniteAt> {
+        let Dims { n, m, horizon } = dims;
+        let bad = |v: &[f64], per: usize, k: usize| {
+            !crate::linalg::all_finite(&v[k * per..(k + 1) * per])
+        };
+        (0..=horizon).find_map(|k| {
+            let source = if k == horizon {
+                let terminal = bad(&self.lx, n, k) || bad(&self.lxx, n * n, k);
+                terminal.then_some(NonFiniteSource::TerminalCostDerivatives)?
+            } else if bad(&self.a, n * n, k) || bad(&self.b, n * m, k) {
+                NonFiniteSource::Jacobian
+            } else if [
+                bad(&self.lx, n, k),
+                bad(&self.lu, m, k),
+                bad(&self.lxx, n * n, k),
+                bad(&self.luu, m * m, k),
+                bad(&self.lux, m * n, k),
+            ]
+            .contains(&true)
+            {
+                NonFiniteSource::RunningCostDerivatives
+            } else {
+                return None;
+            };
+            Some(NonFiniteAt { source, knot: k })
+        })
     }
 
     /// The LQ subproblem of this linearisation, with `bounds` on the

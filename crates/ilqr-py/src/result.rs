@@ -123,7 +123,7 @@ pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Boun
     d.set_item("nit", s.iterations)?;
     d.set_item("success", s.status.is_converged())?;
     d.set_item("status", s.status.name())?;
-    d.set_item("message", s.status.message())?;
+    d.set_item("message", s.message())?;
     d.set_item("method", s.method.name())?;
     d.set_item("gradient_norm", s.gradient_norm)?;
     d.set_item("time", s.time)?;

@@ -3,7 +3,7 @@
 //! and [`Cost`](crate::Cost). Scratch comes from a per-thread pool, so these
 //! allocate nothing after their first call.
 
-use crate::error::ModelResult;
+use crate::error::{outside_domain, ModelResult};
 use crate::linalg;
 use crate::problem::dynamics::Hessians;
 use crate::scratch::with_scratch;
@@ -12,6 +12,10 @@ use crate::scratch::with_scratch;
 const STEP_FIRST: f64 = 6.055_454_452_393_343e-6;
 /// Relative step for second derivatives from function values: ε^(1/4).
 const STEP_SECOND: f64 = 1.220_703_125e-4;
+
+/// The corners of the four-point formula, `(±, ±)` in the order `++`,
+/// `+−`, `−+`, `−−`.
+const CORNERS: [(f64, f64); 4] = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
 
 /// Step for component value `v`: `rel · max(1, |v|)`, rounded so that
 /// `v + h` and `v - h` are exactly `2h` apart.
@@ -32,35 +36,93 @@ pub(crate) fn jacobians(
 ) -> ModelResult<()> {
     let (n, m) = (x.len(), u.len());
     with_scratch(n + m + 2 * n_out, |s| {
-        let (xp, s) = s.split_at_mut(n);
-        let (up, s) = s.split_at_mut(m);
+        let (z, s) = s.split_at_mut(n + m);
         let (fp, fm) = s.split_at_mut(n_out);
-        xp.copy_from_slice(x);
-        up.copy_from_slice(u);
-        for j in 0..n {
-            let h = step_for(x[j], STEP_FIRST);
-            xp[j] = x[j] + h;
-            g(xp, up, fp)?;
-            xp[j] = x[j] - h;
-            g(xp, up, fm)?;
-            xp[j] = x[j];
+        z[..n].copy_from_slice(x);
+        z[n..].copy_from_slice(u);
+        for j in 0..n + m {
+            let v = z[j];
+            let mut h = 0.0;
+            shrinking(|scale| {
+                h = step_for(v, STEP_FIRST * scale);
+                z[j] = v + h;
+                let plus = probe(&mut g, z, n, fp)?;
+                z[j] = v - h;
+                let minus = probe(&mut g, z, n, fm)?;
+                z[j] = v;
+                Ok(plus && minus)
+            })?;
             for i in 0..n_out {
-                jx[i * n + j] = (fp[i] - fm[i]) / (2.0 * h);
-            }
-        }
-        for j in 0..m {
-            let h = step_for(u[j], STEP_FIRST);
-            up[j] = u[j] + h;
-            g(xp, up, fp)?;
-            up[j] = u[j] - h;
-            g(xp, up, fm)?;
-            up[j] = u[j];
-            for i in 0..n_out {
-                ju[i * m + j] = (fp[i] - fm[i]) / (2.0 * h);
+                let d = (fp[i] - fm[i]) / (2.0 * h);
+                if j < n {
+                    jx[i * n + j] = d;
+                } else {
+                    ju[i * m + j - n] = d;
+                }
             }
         }
         Ok(())
     })
+}
+
+/// How many times [`shrinking`] makes the steps ten times smaller before
+/// it gives up.
+const MAX_SHRINK: usize = 6;
+
+/// Runs `attempt(scale)` — finite-difference probes with every step scaled
+/// by `scale` — with the scales 1, 0.1, 0.01, … while it reports that a
+/// probe left the model's domain or gave a non-finite value, at most
+/// [`MAX_SHRINK`] times more; so a point within a step of its domain's
+/// edge (a log barrier, a muscle length near 0) still gets finite
+/// differences, and every other point the same ones as without it. Once a
+/// smaller scale works, a tenth of it is tried too (a step just inside the
+/// domain differences a function that changes fast there; ten times
+/// smaller, the central difference's error falls a hundredfold) and kept
+/// if it works. Returns the scale of the last attempt, whose values are
+/// then in the caller's buffers (non-finite if it gave up).
+fn shrinking(mut attempt: impl FnMut(f64) -> ModelResult<bool>) -> ModelResult<f64> {
+    if attempt(1.0)? {
+        return Ok(1.0);
+    }
+    let mut scale = 1.0;
+    for _ in 0..MAX_SHRINK {
+        scale *= 0.1;
+        if attempt(scale)? {
+            if attempt(0.1 * scale)? {
+                return Ok(0.1 * scale);
+            }
+            attempt(scale)?;
+            return Ok(scale);
+        }
+    }
+    Ok(scale)
+}
+
+/// `g` at the point `z = (x, u)` (`x` its first `n` entries) into `out`:
+/// whether it is in the domain and finite (outside the domain, `out` is NaN).
+fn probe(
+    g: &mut impl FnMut(&[f64], &[f64], &mut [f64]) -> ModelResult<()>,
+    z: &[f64],
+    n: usize,
+    out: &mut [f64],
+) -> ModelResult<bool> {
+    match outside_domain(g(&z[..n], &z[n..], out))? {
+        Some(()) => Ok(linalg::all_finite(out)),
+        None => {
+            out.fill(f64::NAN);
+            Ok(false)
+        }
+    }
+}
+
+/// The scalar `c` at `z = (x, u)` (`x` its first `n` entries): NaN outside
+/// the domain.
+fn probe_scalar(
+    c: &mut impl FnMut(&[f64], &[f64]) -> ModelResult<f64>,
+    z: &[f64],
+    n: usize,
+) -> ModelResult<f64> {
+    Ok(outside_domain(c(&z[..n], &z[n..]))?.unwrap_or(f64::NAN))
 }
 
 /// Second derivatives of `w · g(x, u)` by central differences of the
@@ -233,16 +295,19 @@ pub(crate) fn gradient_hessian(
         let (z, hess) = s.split_at_mut(d);
         z[..n].copy_from_slice(x);
         z[n..].copy_from_slice(u);
-        let mut eval = |z: &[f64]| c(&z[..n], &z[n..]);
         // gradient by central differences
         for j in 0..d {
             let v = z[j];
-            let h = step_for(v, STEP_FIRST);
-            z[j] = v + h;
-            let fp = eval(z)?;
-            z[j] = v - h;
-            let fm = eval(z)?;
-            z[j] = v;
+            let (mut fp, mut fm, mut h) = (f64::NAN, f64::NAN, 0.0);
+            shrinking(|scale| {
+                h = step_for(v, STEP_FIRST * scale);
+                z[j] = v + h;
+                fp = probe_scalar(&mut c, z, n)?;
+                z[j] = v - h;
+                fm = probe_scalar(&mut c, z, n)?;
+                z[j] = v;
+                Ok(fp.is_finite() && fm.is_finite())
+            })?;
             let g = (fp - fm) / (2.0 * h);
             if j < n {
                 gx[j] = g;
@@ -250,25 +315,25 @@ pub(crate) fn gradient_hessian(
                 gu[j - n] = g;
             }
         }
-        // Hessian by the four-point formula
+        // Hessian by the four-point formula (both steps shrunk together)
         for i in 0..d {
             let vi = z[i];
-            let hi = step_for(vi, STEP_SECOND);
             for j in i..d {
                 let vj = z[j];
-                let hj = step_for(vj, STEP_SECOND);
-                let mut corner = |si: f64, sj: f64| {
-                    z[i] += si * hi;
-                    z[j] += sj * hj;
-                    let f = eval(z);
-                    z[i] = vi;
-                    z[j] = vj;
-                    f
-                };
-                let fpp = corner(1.0, 1.0)?;
-                let fpm = corner(1.0, -1.0)?;
-                let fmp = corner(-1.0, 1.0)?;
-                let fmm = corner(-1.0, -1.0)?;
+                let (mut corners, mut hi, mut hj) = ([f64::NAN; 4], 0.0, 0.0);
+                shrinking(|scale| {
+                    hi = step_for(vi, STEP_SECOND * scale);
+                    hj = step_for(vj, STEP_SECOND * scale);
+                    for (f, (si, sj)) in corners.iter_mut().zip(CORNERS) {
+                        z[i] += si * hi;
+                        z[j] += sj * hj;
+                        *f = probe_scalar(&mut c, z, n)?;
+                        z[i] = vi;
+                        z[j] = vj;
+                    }
+                    Ok(corners.iter().all(|f| f.is_finite()))
+                })?;
+                let [fpp, fpm, fmp, fmm] = corners;
                 let h = (fpp - fpm - fmp + fmm) / (4.0 * hi * hj);
                 hess[i * d + j] = h;
                 hess[j * d + i] = h;

@@ -9,6 +9,7 @@ use crate::lq::{ExpectedReduction, Policy};
 use crate::options::Options;
 use crate::problem::bounds::clamp_controls_onto;
 use crate::problem::{Cost, Dynamics};
+use crate::solution::{NonFiniteAt, NonFiniteSource};
 use crate::workspace::{ControlBounds, Trajectory};
 
 /// Simulates the system from `x0` under a control law into `xs`
@@ -20,9 +21,23 @@ pub(crate) fn simulate<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     xs: &mut [f64],
     us: &mut [f64],
-    mut law: impl FnMut(usize, &[f64], &mut [f64]),
+    law: impl FnMut(usize, &[f64], &mut [f64]),
 ) -> ModelResult<f64> {
+    Ok(simulate_at(p, xs, us, law)?.unwrap_or(f64::INFINITY))
+}
+
+/// [`simulate`], with where it stopped: `Err` names the function and the
+/// knot of the first value that was NaN, +∞ or outside the model's domain
+/// (`Ok(+∞)` if only the sum overflowed).
+fn simulate_at<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    xs: &mut [f64],
+    us: &mut [f64],
+    mut law: impl FnMut(usize, &[f64], &mut [f64]),
+) -> ModelResult<Result<f64, NonFiniteAt>> {
     let (n, m) = (p.state_dim(), p.control_dim());
+    let at = |source, knot| Ok(Err(NonFiniteAt { source, knot }));
+    let bad = |v: f64| v.is_nan() || v == f64::INFINITY;
     xs[..n].copy_from_slice(p.x0);
     let mut cost = 0.0;
     for k in 0..p.horizon {
@@ -30,25 +45,35 @@ pub(crate) fn simulate<D: Dynamics, C: Cost>(
         let x = &head[k * n..];
         let u = &mut us[k * m..(k + 1) * m];
         law(k, x, u);
-        let Some(l) = outside_domain(p.running(x, u, k))? else {
-            return Ok(f64::INFINITY);
-        };
-        cost += l;
+        match outside_domain(p.running(x, u, k))? {
+            Some(l) if !bad(l) => cost += l,
+            _ => return at(NonFiniteSource::RunningCost, k),
+        }
         if outside_domain(p.step(x, u, k, &mut tail[..n]))?.is_none()
             || tail[..n].iter().any(|v| !v.is_finite())
         {
-            return Ok(f64::INFINITY);
+            return at(NonFiniteSource::Dynamics, k);
         }
     }
-    let Some(phi) = outside_domain(p.terminal(&xs[p.horizon * n..]))? else {
-        return Ok(f64::INFINITY);
-    };
-    cost += phi;
-    Ok(if cost.is_finite() || cost == f64::NEG_INFINITY {
+    match outside_domain(p.terminal(&xs[p.horizon * n..]))? {
+        Some(phi) if !bad(phi) => cost += phi,
+        _ => return at(NonFiniteSource::TerminalCost, p.horizon),
+    }
+    Ok(Ok(if cost.is_finite() || cost == f64::NEG_INFINITY {
         cost
     } else {
         f64::INFINITY
-    })
+    }))
+}
+
+/// Where the open-loop rollout of `us` (into `xs`) meets its first
+/// non-finite value, if it does.
+pub(crate) fn first_non_finite<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    us: &mut [f64],
+    xs: &mut [f64],
+) -> ModelResult<Option<NonFiniteAt>> {
+    Ok(simulate_at(p, xs, us, |_, _, _| {})?.err())
 }
 
 /// The open-loop rollout of the controls `us` into `xs` ([`simulate`] with

@@ -31,8 +31,8 @@ use common::{
 };
 use ilqr_core::{
     random_initial_controls, solve_many, Batch, Bounds, ContinuousDynamics, Cost, Dynamics, Euler,
-    Method, ModelResult, Options, Problem, QuadraticCost, SignalDependentNoise, Solution, Solver,
-    Status,
+    Method, ModelResult, NonFiniteAt, NonFiniteSource, Options, Problem, QuadraticCost,
+    SignalDependentNoise, Solution, Solver, Status,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
@@ -693,6 +693,17 @@ fn nan_in_the_derivatives_ends_non_finite() {
                 count("nan", method, sol.status);
                 check(sol.status == Status::NonFinite, || {
                     format!("{method}: {:?}", sol.status)
+                })?;
+                // the message names the Jacobian and its knot
+                let at = NonFiniteAt {
+                    source: NonFiniteSource::Jacobian,
+                    knot: problem.dynamics.knot.unwrap_or(0),
+                };
+                check(sol.non_finite == Some(at), || {
+                    format!("{method}: {:?}, not {at:?}", sol.non_finite)
+                })?;
+                check(sol.message().ends_with(&at.to_string()), || {
+                    format!("{method}: message {:?}", sol.message())
                 })?;
                 properties(&problem, &u0, method, &sol, None)?;
             }

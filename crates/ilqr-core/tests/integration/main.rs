@@ -11,6 +11,7 @@ mod architecture;
 mod baselines;
 mod batch;
 mod derivatives;
+mod domain;
 mod errors;
 mod fuzz;
 mod ilqg;
