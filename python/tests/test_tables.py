@@ -157,6 +157,15 @@ STATUS_CASES = {
     "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1.0),
     "unbounded": lambda: ilqr.solve(CONCAVE, method="ilqr", max_iter=1000),
     "time_limit": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_time=1e-9),
+    # -u^2 + u^4 from u = 0: zero gradient at a maximum
+    "stationary_point": lambda: ilqr.solve(
+        ilqr.Problem(
+            ilqr.LinearDynamics([[1.0]], [[1.0]]),
+            ilqr.Cost(lambda x, u: u[0] ** 4 - u[0] ** 2, lambda x: 0.0),
+            x0=[0.0],
+            horizon=3,
+        )
+    ),
 }
 
 

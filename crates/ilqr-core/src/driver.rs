@@ -24,6 +24,7 @@ use crate::error::{Error, ModelResult};
 use crate::options::Options;
 use crate::problem::{Cost, Dynamics};
 use crate::solution::{IterationRecord, Observer, ObserverAction, Status};
+use crate::stages::backward_pass::second_order_condition;
 use crate::stages::linearize::{adjoint, linearize, projected_norm};
 use crate::workspace::Workspace;
 
@@ -239,6 +240,12 @@ pub(crate) struct End {
 /// continues. So a solve never reports convergence unless its projected
 /// gradient has fallen by `grad_tol` (`cost_grad_tol` when the cost stops changing) from
 /// where the problem started.
+///
+/// A converged status at a projected gradient of exactly zero (a start at a
+/// point of symmetry: a pendulum hanging at rest, `−u² + u⁴` at `u = 0`)
+/// must also pass the second-order condition at the returned iterate
+/// ([`second_order_condition`]: the true Hessian in the free controls
+/// positive semi-definite), else it becomes [`Status::StationaryPoint`] ([`run`]).
 ///
 /// After a step, a cost at or below −1e150 ([`Status::Unbounded`]), the
 /// method's failure and then the observer's stop end the loop ([`run`]); an
@@ -457,6 +464,12 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     } else if !rule.holds(end.status, end.gradient_norm) {
         // the returned iterate is not the converged one
         end.status = Status::Stalled;
+    } else if end.status.is_converged()
+        && end.gradient_norm == 0.0
+        && !second_order_condition(cx.p, cx.ws)?
+    {
+        // a zero gradient is a minimum only if the cost curves up
+        end.status = Status::StationaryPoint;
     }
     cx.ws.policy.clear_non_finite();
     Ok((end, iterations, rule.reference()))

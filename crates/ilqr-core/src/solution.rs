@@ -35,11 +35,16 @@ pub enum Status {
     Unbounded,
     /// The wall-clock limit `max_time` was reached.
     TimeLimit,
+    /// The projected gradient is exactly zero, but the cost's true Hessian
+    /// in the free controls (DDP's second-order expansion) is not positive
+    /// semi-definite: a saddle or a maximum (a pendulum at rest hanging
+    /// down, a symmetric start), not a minimum.
+    StationaryPoint,
 }
 
 impl Status {
     /// Every status.
-    pub const ALL: [Status; 10] = [
+    pub const ALL: [Status; 11] = [
         Status::ConvergedCost,
         Status::ConvergedGradient,
         Status::MaxIterations,
@@ -50,11 +55,13 @@ impl Status {
         Status::Stalled,
         Status::Unbounded,
         Status::TimeLimit,
+        Status::StationaryPoint,
     ];
 
     /// A short name: `"converged_cost"`, `"converged_gradient"`,
     /// `"max_iterations"`, `"no_descent"`, `"diverged"`, `"non_finite"`,
-    /// `"stopped"`, `"stalled"`, `"unbounded"`, `"time_limit"` (the Python
+    /// `"stopped"`, `"stalled"`, `"unbounded"`, `"time_limit"`,
+    /// `"stationary_point"` (the Python
     /// `status` field).
     ///
     /// ```
@@ -75,6 +82,7 @@ impl Status {
             Status::Stalled => "stalled",
             Status::Unbounded => "unbounded",
             Status::TimeLimit => "time_limit",
+            Status::StationaryPoint => "stationary_point",
         }
     }
 
@@ -99,6 +107,11 @@ impl Status {
             }
             Status::Unbounded => "diverged: the cost decreases without bound",
             Status::TimeLimit => "stopped: time limit max_time reached",
+            Status::StationaryPoint => {
+                "stopped at a stationary point that is not a minimum: the gradient is zero but the \
+                 cost curves down along some controls (a saddle or a maximum); start from other \
+                 controls"
+            }
         }
     }
 }

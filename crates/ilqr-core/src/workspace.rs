@@ -223,6 +223,10 @@ pub(crate) struct Workspace {
     pub noise: NoiseBuffers,
     /// A state deviation `δx` of the closed-loop forward pass (n).
     pub dx: Vec<f64>,
+    /// The policy's gains and feedforward kept while a check of the
+    /// second-order condition borrows the backward pass (empty until the
+    /// first such check: it runs only at a zero gradient).
+    pub kept_policy: Vec<f64>,
 }
 
 impl Workspace {
@@ -303,6 +307,7 @@ impl Workspace {
             },
             noise: NoiseBuffers::new(n, m, knots, p),
             dx: z(n),
+            kept_policy: Vec::new(),
         }
     }
 

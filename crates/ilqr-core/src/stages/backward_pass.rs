@@ -185,3 +185,44 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
     }
     Ok(())
 }
+
+/// The regularisation of [`second_order_condition`], relative to the
+/// control-cost scale: a Hessian whose free block has no eigenvalue below
+/// `−1e-9` of that scale passes (positive semi-definite up to roundoff).
+const SECOND_ORDER_TOL: f64 = 1e-9;
+
+/// The second-order condition at a stationary point (the linearisation in
+/// `ws` taken there): whether the Hessian of the total cost in the free
+/// controls — the controls not held at a bound by the gradient — is
+/// positive semi-definite. DDP's backward pass with the dynamics'
+/// exact second-order terms eliminates the states knot by knot, so that
+/// Hessian is positive definite exactly when every `Q_uu` of that pass is
+/// (restricted to the free set by the box QP); it runs with μ = 1e-9 of the
+/// control-cost scale and no noise terms. The policy in `ws` is kept (in
+/// `ws.kept_policy`, sized at the first call) and restored; the value
+/// function is overwritten.
+pub(crate) fn second_order_condition<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    ws: &mut Workspace,
+) -> Result<bool, Error> {
+    let kept = &mut ws.kept_policy;
+    kept.clear();
+    kept.extend_from_slice(&ws.policy.gains);
+    kept.extend_from_slice(&ws.policy.feedforward);
+    let scale = ws.lin.control_scale;
+    let cfg = BackwardConfig {
+        mu: SECOND_ORDER_TOL * if scale.is_finite() { scale } else { 1.0 },
+        expansion: Expansion::SecondOrder,
+        use_bounds: true,
+        noise: false,
+    };
+    let holds = match backward_pass(p, ws, cfg) {
+        Ok(_) => Ok(true),
+        Err(BackwardFailure::NotPositiveDefinite { .. } | BackwardFailure::NonFinite) => Ok(false),
+        Err(BackwardFailure::Model(e)) => Err(e.into()),
+    };
+    let g = ws.policy.gains.len();
+    ws.policy.gains.copy_from_slice(&ws.kept_policy[..g]);
+    ws.policy.feedforward.copy_from_slice(&ws.kept_policy[g..]);
+    holds
+}

@@ -23,6 +23,7 @@ mod noise;
 mod pendulum;
 mod robustness;
 mod simulate;
+mod stationary;
 mod time_limit;
 mod tracking;
 mod warm_start;
