@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -85,6 +85,8 @@ def solve_many(
     max_iter: int | None = None,
     tol: float | None = None,
     threads: int | None = None,
+    callback: Callable[[dict[str, Any]], Any] | None = None,
+    verbose: bool | int = False,
     **options: float,
 ) -> MultiStartResult:
     """Solve many problems, or one problem from many starts, in parallel.
@@ -101,6 +103,19 @@ def solve_many(
     threads (None: one per core). Each solve runs on one thread with a solver
     of its own, so the results are exactly those of :func:`ilqr.solve` on each
     start, whatever the number of threads (only the ``time`` fields differ).
+    ``max_time`` (a keyword option, seconds) limits each solve, as in
+    :func:`ilqr.solve`.
+
+    ``callback(record)`` is called after every iteration of every solve, with
+    the record of :func:`ilqr.solve`'s callback and its ``job``: the index of
+    the solve in the batch's order (calls from different jobs may
+    interleave; each holds the GIL). A truthy return stops that solve
+    (status ``"stopped"``); an exception stops every solve and is raised
+    unchanged. ``verbose=True`` prints one summary line per solve as it ends
+    (``job i: ...``, the line :func:`ilqr.solve` ends its log with) and a
+    closing line for the batch (how many converged, the best cost and its
+    job, the wall time); ``verbose=k`` also prints every k-th iteration of
+    each solve, prefixed by its job. Lines are flushed as they are printed.
 
     Returns a :class:`MultiStartResult`: every result in the order given, the
     best, the sorted final costs, the fraction near the best.
@@ -130,5 +145,7 @@ def solve_many(
         tol=tol,
         options=options,
         threads=threads,
+        callback=callback,
+        verbose=verbose,
     )
     return MultiStartResult([OptimizeResult(r) for r in raw], time=time.perf_counter() - wall)

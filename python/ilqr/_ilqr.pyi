@@ -305,6 +305,8 @@ def solve_many(
     tol: float | None = None,
     options: dict[str, float] | None = None,
     threads: int | None = None,
+    callback: Callable[[dict[str, Any]], Any] | None = None,
+    verbose: bool | int | None = None,
 ) -> list[dict[str, Any]]: ...
 def random_initial_controls(
     problem: Problem,

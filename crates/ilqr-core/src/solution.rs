@@ -400,6 +400,12 @@ pub enum ObserverAction {
 pub trait Observer {
     /// Sees one iteration.
     fn observe(&mut self, record: &IterationRecord) -> ObserverAction;
+
+    /// Sees the solve's result once it has ended (after its last
+    /// iteration's [`observe`](Observer::observe)); by default nothing. A
+    /// log prints its summary here ([`PrintObserver::summary`]), a batch
+    /// its job's line as each job ends.
+    fn finished(&mut self, _solution: &Solution) {}
 }
 
 impl<F: FnMut(&IterationRecord) -> ObserverAction> Observer for F {
@@ -408,7 +414,8 @@ impl<F: FnMut(&IterationRecord) -> ObserverAction> Observer for F {
     }
 }
 
-/// An observer that prints one line per iteration (the `verbose` log).
+/// An observer that prints one line per iteration and a summary of the
+/// result at the end (the `verbose` log).
 #[derive(Debug, Default, Clone, Copy)]
 pub struct PrintObserver;
 
@@ -502,5 +509,9 @@ impl Observer for PrintObserver {
         }
         println!("{}", Self::line(record));
         ObserverAction::Continue
+    }
+
+    fn finished(&mut self, solution: &Solution) {
+        println!("{}", Self::summary(solution));
     }
 }

@@ -333,7 +333,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let mut log = Log::new(options, f64::NAN);
         let outcome = self.iterate(init, options, observer, &mut log)?;
         let ws = &self.ws;
-        Ok(Solution {
+        let solution = Solution {
             method: options.method,
             n: ws.dims.n,
             m: ws.dims.m,
@@ -352,7 +352,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             trace: log.trace,
             evaluations: outcome.evaluations,
             time: start.elapsed().as_secs_f64(),
-        })
+        };
+        observer.finished(&solution);
+        Ok(solution)
     }
 
     /// A solve from `init` that leaves its iterate in the workspace and its

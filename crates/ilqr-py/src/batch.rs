@@ -3,12 +3,10 @@
 //! rayon's threads while the calling thread waits, checking for Ctrl-C.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
-use std::time::Duration;
+use std::sync::{mpsc, Mutex};
+use std::time::{Duration, Instant};
 
-use ilqr_core::{
-    random_initial_controls as core_random, solve_batch, Batch, Job, ObserverAction, Options,
-};
+use ilqr_core::{random_initial_controls as core_random, solve_batch, Batch, Job, Options};
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -18,6 +16,7 @@ use crate::convert::{real, CoreResultExt};
 use crate::options::{seed as seed_arg, solver_options, Threads};
 use crate::problem::{convert, CoreProblem, Start};
 use crate::result::solution_dict;
+use crate::solve::{callback_arg, kept_error, print_flushed, PyObserver, Verbose};
 use crate::type_name;
 
 /// How often the waiting thread checks for Ctrl-C.
@@ -41,7 +40,7 @@ fn prefixed(py: Python<'_>, e: PyErr, what: &str) -> PyErr {
 /// an iteration and raises KeyboardInterrupt.
 #[pyfunction]
 #[pyo3(signature = (problems, jobs, method="ilqr", max_iter=None, tol=None, options=None,
-                    threads=None))]
+                    threads=None, callback=None, verbose=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_many<'py>(
     py: Python<'py>,
@@ -52,7 +51,11 @@ pub fn solve_many<'py>(
     tol: Option<&Bound<'py, PyAny>>,
     options: Option<&Bound<'py, PyDict>>,
     threads: Option<&Bound<'py, PyAny>>,
+    callback: Option<&Bound<'py, PyAny>>,
+    verbose: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let verbose = verbose.map_or(Ok(Verbose::Off), Verbose::parse)?;
+    let callback = callback_arg(callback)?;
     let opts = solver_options(
         "solve_many",
         Options::default(),
@@ -80,7 +83,9 @@ pub fn solve_many<'py>(
     let indices: Vec<usize> = jobs.iter().map(|(p, _)| *p).collect();
 
     let stop = AtomicBool::new(false);
+    let error = Mutex::new(None);
     let mut interrupt: Option<PyErr> = None;
+    let started = Instant::now();
     let outcome = py.detach(|| {
         let run = || -> Result<Batch, ilqr_core::Error> {
             // each problem's horizon accepted (its memory check) before a
@@ -101,15 +106,12 @@ pub fn solve_many<'py>(
                     u_init: u.as_deref(),
                 })
                 .collect();
-            let stop = &stop;
-            let observe = |_| {
-                move |_: &_| {
-                    if stop.load(Ordering::Relaxed) {
-                        ObserverAction::Stop
-                    } else {
-                        ObserverAction::Continue
-                    }
-                }
+            let (stop, error, callback) = (&stop, &error, callback.as_ref());
+            let observe = |i| PyObserver {
+                callback,
+                verbose,
+                job: Some((i, stop)),
+                error,
             };
             threads.install(|| solve_batch(&jobs, &opts, observe))
         };
@@ -135,14 +137,38 @@ pub fn solve_many<'py>(
     if let Some(e) = interrupt {
         return Err(e);
     }
+    if let Some(e) = kept_error(error) {
+        return Err(e);
+    }
     let batch = outcome
         .map_err(|_| PyRuntimeError::new_err("solve_many: a solve panicked"))?
         .py()?;
+    if let Verbose::Every(_) = verbose {
+        print_flushed(py, summary(&batch, started.elapsed().as_secs_f64()))?;
+    }
     batch
         .solutions
         .iter()
         .map(|s| solution_dict(py, s))
         .collect()
+}
+
+/// The closing line of a batch's log: how many solves converged, the best
+/// cost and its job, the wall time.
+fn summary(batch: &Batch, seconds: f64) -> String {
+    let converged = batch
+        .solutions
+        .iter()
+        .filter(|s| s.status.is_converged())
+        .count();
+    let best = match batch.best() {
+        Some(i) => format!("best cost {:.10e} (job {i})", batch.solutions[i].cost),
+        None => "no finite cost".to_string(),
+    };
+    format!(
+        "solve_many: {} solves, {converged} converged, {best}, {seconds:.3} s",
+        batch.solutions.len()
+    )
 }
 
 /// `count` seeded random initial control sequences (count, N, m) for

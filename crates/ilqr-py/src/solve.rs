@@ -2,7 +2,12 @@
 //! problem ([`crate::problem`]), run the core without the GIL, convert the
 //! result ([`crate::result`]).
 
-use ilqr_core::{IterationRecord, Observer, ObserverAction, Options, PrintObserver, Solver};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use ilqr_core::{
+    IterationRecord, Observer, ObserverAction, Options, PrintObserver, Solution, Solver,
+};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -14,19 +19,24 @@ use crate::problem::{controls, convert, Start};
 use crate::result::{record_dict, solution_dict};
 use crate::type_name;
 
-/// Checks for Ctrl-C, prints the verbose log and calls the user's callback,
-/// each time attaching to the interpreter briefly. A Python error stops the
-/// solve and is kept to be raised afterwards.
-struct PyObserver {
-    callback: Option<Py<PyAny>>,
-    verbose: Verbose,
-    error: Option<PyErr>,
+/// Prints the verbose log and calls the user's callback, each time
+/// attaching to the interpreter briefly, and for a solve on the main
+/// thread checks for Ctrl-C. A Python error stops the solve (for a batch's
+/// job, every job: it sets the batch's `stop` flag) and is kept in `error`
+/// to be raised afterwards (a batch keeps its first job's).
+pub(crate) struct PyObserver<'a> {
+    pub callback: Option<&'a Py<PyAny>>,
+    pub verbose: Verbose,
+    /// A batch's job: its index, which prefixes the log's lines and is the
+    /// `job` entry of the callback's records, and the batch's stop flag.
+    pub job: Option<(usize, &'a AtomicBool)>,
+    pub error: &'a Mutex<Option<(usize, PyErr)>>,
 }
 
 /// What the log prints: nothing, the default schedule of
 /// [`PrintObserver::shows`], or every k-th iteration.
 #[derive(Debug, Clone, Copy)]
-enum Verbose {
+pub(crate) enum Verbose {
     Off,
     Every(Option<usize>),
 }
@@ -34,7 +44,7 @@ enum Verbose {
 impl Verbose {
     /// `verbose`: False or 0 (off), True (the default schedule) or a
     /// whole number k ≥ 1 (every k-th iteration).
-    fn parse(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+    pub(crate) fn parse(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
         if let Ok(b) = obj.cast::<pyo3::types::PyBool>() {
             return Ok(if b.is_true() {
                 Verbose::Every(None)
@@ -55,7 +65,7 @@ impl Verbose {
 }
 
 /// Python's `print(line, flush=True)`.
-fn print_flushed(py: Python<'_>, line: String) -> PyResult<()> {
+pub(crate) fn print_flushed(py: Python<'_>, line: String) -> PyResult<()> {
     let kwargs = PyDict::new(py);
     kwargs.set_item("flush", true)?;
     py.import("builtins")?
@@ -64,36 +74,105 @@ fn print_flushed(py: Python<'_>, line: String) -> PyResult<()> {
     Ok(())
 }
 
-impl PyObserver {
+impl PyObserver<'_> {
+    /// `line`, prefixed by the job of a batch.
+    fn print(&self, py: Python<'_>, line: String) -> PyResult<()> {
+        match self.job {
+            Some((i, _)) => print_flushed(py, format!("job {i}: {line}")),
+            None => print_flushed(py, line),
+        }
+    }
+
     fn observe_py(&self, py: Python<'_>, r: &IterationRecord) -> PyResult<ObserverAction> {
-        py.check_signals()?;
+        if self.job.is_none() {
+            py.check_signals()?;
+        }
         if let Verbose::Every(every) = self.verbose {
-            if r.iteration == 1 {
-                print_flushed(py, PrintObserver::header())?;
-            }
-            if PrintObserver::shows(r.iteration, every) {
-                print_flushed(py, PrintObserver::line(r))?;
+            // a batch's log shows each job's summary, and its iterations
+            // only when asked for every k-th
+            if self.job.is_none() || every.is_some() {
+                if r.iteration == 1 {
+                    self.print(py, PrintObserver::header())?;
+                }
+                if PrintObserver::shows(r.iteration, every) {
+                    self.print(py, PrintObserver::line(r))?;
+                }
             }
         }
-        if let Some(cb) = &self.callback {
-            if cb.bind(py).call1((record_dict(py, r)?,))?.is_truthy()? {
+        if let Some(cb) = self.callback {
+            let record = record_dict(py, r)?;
+            if let Some((i, _)) = self.job {
+                record.set_item("job", i)?;
+            }
+            if cb.bind(py).call1((record,))?.is_truthy()? {
                 return Ok(ObserverAction::Stop);
             }
         }
         Ok(ObserverAction::Continue)
     }
+
+    /// Keeps `e` if it is the first error (by job order), and stops the
+    /// batch.
+    fn keep(&self, e: PyErr) {
+        let i = self.job.map_or(0, |(i, stop)| {
+            stop.store(true, Ordering::Relaxed);
+            i
+        });
+        if let Ok(mut kept) = self.error.lock() {
+            if kept.as_ref().is_none_or(|(j, _)| i < *j) {
+                *kept = Some((i, e));
+            }
+        }
+    }
 }
 
-impl Observer for PyObserver {
+impl Observer for PyObserver<'_> {
     fn observe(&mut self, r: &IterationRecord) -> ObserverAction {
+        if let Some((_, stop)) = self.job {
+            if stop.load(Ordering::Relaxed) {
+                return ObserverAction::Stop;
+            }
+            if self.callback.is_none() && matches!(self.verbose, Verbose::Off) {
+                return ObserverAction::Continue;
+            }
+        }
         match Python::attach(|py| self.observe_py(py, r)) {
             Ok(action) => action,
             Err(e) => {
-                self.error = Some(e);
+                self.keep(e);
                 ObserverAction::Stop
             }
         }
     }
+
+    fn finished(&mut self, solution: &Solution) {
+        if let Verbose::Every(_) = self.verbose {
+            if let Err(e) = Python::attach(|py| self.print(py, PrintObserver::summary(solution))) {
+                self.keep(e);
+            }
+        }
+    }
+}
+
+/// `callback`: None, or a callable (else TypeError).
+pub(crate) fn callback_arg(callback: Option<&Bound<'_, PyAny>>) -> PyResult<Option<Py<PyAny>>> {
+    match callback {
+        Some(cb) if !cb.is_none() => {
+            if !cb.is_callable() {
+                return Err(PyTypeError::new_err(format!(
+                    "callback: expected a callable, got {}",
+                    type_name(cb)
+                )));
+            }
+            Ok(Some(cb.clone().unbind()))
+        }
+        _ => Ok(None),
+    }
+}
+
+/// The error a solve's observer kept, if any.
+pub(crate) fn kept_error(error: Mutex<Option<(usize, PyErr)>>) -> Option<PyErr> {
+    error.into_inner().ok().flatten().map(|(_, e)| e)
 }
 
 /// Solves `problem` (an `ilqr.Problem`); returns the result as a dict
@@ -117,22 +196,13 @@ pub fn solve<'py>(
     let problem = convert(problem)?;
     let start = Start::parse(&problem, u_init)?;
     let opts = solver_options("solve", Options::default(), method, max_iter, tol, options)?;
-    let callback = match callback {
-        Some(cb) if !cb.is_none() => {
-            if !cb.is_callable() {
-                return Err(PyTypeError::new_err(format!(
-                    "callback: expected a callable, got {}",
-                    type_name(cb)
-                )));
-            }
-            Some(cb.clone().unbind())
-        }
-        _ => None,
-    };
+    let callback = callback_arg(callback)?;
+    let error = Mutex::new(None);
     let mut observer = PyObserver {
-        callback,
+        callback: callback.as_ref(),
         verbose,
-        error: None,
+        job: None,
+        error: &error,
     };
     let problem = problem.core;
     let result = py.detach(|| {
@@ -140,13 +210,10 @@ pub fn solve<'py>(
         let u0 = start.controls(problem.horizon);
         solver.solve_with_observer(u0.as_deref(), &opts, &mut observer)
     });
-    if let Some(e) = observer.error.take() {
+    if let Some(e) = kept_error(error) {
         return Err(e);
     }
     let result = result.py()?;
-    if let Verbose::Every(_) = verbose {
-        print_flushed(py, PrintObserver::summary(&result))?;
-    }
     solution_dict(py, &result)
 }
 
