@@ -153,9 +153,23 @@ class QuadraticCost:
 
 @final
 class Cost:
+    # running(x, u) or running(x, u, k); gradient(x, u[, k]) -> (l_x, l_u);
+    # hessian(x, u[, k]) -> (l_xx, l_uu, l_ux); vectorized: (xs, us[, ks]) and stacked parts
     def __new__(
-        cls, running: Callable[[_F, _F], float], terminal: Callable[[_F], float]
+        cls,
+        running: Callable[..., float],
+        terminal: Callable[[_F], float],
+        gradient: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
+        hessian: Callable[..., tuple[ArrayLike | None, ArrayLike | None, ArrayLike | None]]
+        | None = None,
+        terminal_gradient: Callable[[_F], ArrayLike] | None = None,
+        terminal_hessian: Callable[[_F], ArrayLike] | None = None,
+        vectorized: bool = False,
     ) -> Self: ...
+    @property
+    def vectorized(self) -> bool: ...
+    @property
+    def time_indexed(self) -> bool: ...
 
 @final
 class HandCost:

@@ -44,6 +44,27 @@ def terminal(x):
     return float((x - [1.0, 0.0]) @ (x - [1.0, 0.0]))
 
 
+def running_k(x, u, k):
+    return float(0.01 * (1.0 + k / 12) * u @ u + 0.1 * (1.0 - np.cos(x[0])))
+
+
+def gradient_k(x, u, k):
+    return np.array([0.1 * np.sin(x[0]), 0.0]), 0.02 * (1.0 + k / 12) * u
+
+
+def hessian_k(x, u, k):
+    return np.diag([0.1 * np.cos(x[0]), 0.0]), 0.02 * (1.0 + k / 12) * np.eye(1), None
+
+
+def gradient_along(xs, us, ks):
+    gx = np.stack([0.1 * np.sin(xs[:, 0]), np.zeros(len(xs))], axis=1)
+    return gx, 0.02 * (1.0 + ks[:, None] / 12) * us
+
+
+def terminal_gradient(x):
+    return 2.0 * (x - [1.0, 0.0])
+
+
 COST = ilqr.QuadraticCost(Q=[0.5, 0.1], R=[1e-2], Qf=[[2.0, 0.3], [0.3, 1.0]], x_target=[1, 0])
 
 
@@ -73,6 +94,14 @@ PROBLEMS = {
         ),
     ),
     "Cost": lambda: _problem(ilqr.LinearDynamics(A2, B2), ilqr.Cost(running, terminal)),
+    "Cost with derivatives": lambda: _problem(
+        ilqr.LinearDynamics(A2, B2),
+        ilqr.Cost(running_k, terminal, gradient_k, hessian_k, terminal_gradient=terminal_gradient),
+    ),
+    "Cost vectorized": lambda: _problem(
+        ilqr.LinearDynamics(A2, B2),
+        ilqr.Cost(running_k, terminal, gradient=gradient_along, vectorized=True),
+    ),
     "DiscreteDynamics": lambda: _problem(ilqr.DiscreteDynamics(step, 2, 1)),
     "DiscreteDynamics jacobian": lambda: _problem(
         ilqr.DiscreteDynamics(step, 2, 1, jacobian=step_jacobian)

@@ -26,3 +26,20 @@ def test_readme_mpc_example_runs():
     sim = namespace["sim"]
     assert sim.cost[0] < 2e-3  # the open loop costs 4.4e-3 after this push
     assert namespace["u"].shape == (6,)
+
+
+def test_readme_cost_example_runs():
+    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
+    costs = [b for b in blocks if "ilqr.Cost(" in b]
+    assert costs, "README has no example of ilqr.Cost"
+    namespace: dict = {}
+    exec(compile(costs[0], "README.md", "exec"), namespace)  # noqa: S102
+    res, ilqr = namespace["res"], namespace["ilqr"]
+    assert res.success and namespace["cost"].vectorized and namespace["cost"].time_indexed
+    # the same problem with finite differences of the values reaches the same optimum
+    swing = namespace["swing"]
+    swing.objective = ilqr.Cost(namespace["running"], namespace["terminal"])
+    fd = ilqr.solve(swing)
+    assert fd.success and abs(fd.cost - res.cost) < 1e-9 * res.cost
+    assert abs(fd.u - res.u).max() < 1e-6

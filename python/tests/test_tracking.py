@@ -89,9 +89,8 @@ def test_the_getters_are_copies():
 
 def test_bad_references_are_named():
     good_x, good_u = np.zeros((4, 2)), np.zeros((3, 1))
-    with pytest.raises(TypeError, match="u_ref: .*both x_ref and u_ref"):
-        ilqr.QuadraticCost(**WEIGHTS, x_ref=good_x)
-    with pytest.raises(TypeError, match="x_ref: .*both x_ref and u_ref"):
+    # x_ref alone tracks u_ref = 0 (test_cost_callables.py); u_ref alone has no states
+    with pytest.raises(TypeError, match="x_ref: .*needs x_ref, got u_ref without x_ref"):
         ilqr.QuadraticCost(**WEIGHTS, u_ref=good_u)
     for x_ref in [np.zeros((4, 3)), np.zeros(8), np.zeros((1, 2)), np.zeros((4, 2, 1))]:
         with pytest.raises(ValueError, match=r"x_ref: expected shape \(L \+ 1, n\)"):

@@ -142,6 +142,23 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         self.cost
             .running_derivatives(x, u, self.time + k, lx, lu, hess)
     }
+    /// [`Cost::running_derivatives_along`] from the stages' knot 0 over the
+    /// knots of `xs` (`xs.len() / n` of them), counted as that many cost
+    /// derivative evaluations.
+    pub(crate) fn running_derivatives_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let knots = xs.len().checked_div(self.state_dim()).unwrap_or(0);
+        self.cost_derivative_calls
+            .set(self.cost_derivative_calls.get() + knots);
+        self.cost
+            .running_derivatives_along(self.time, xs, us, lx, lu, hess)
+    }
     /// [`Cost::terminal_derivatives`].
     pub(crate) fn terminal_derivatives(
         &self,

@@ -70,9 +70,10 @@ pub use error::{Error, ModelError, ModelResult};
 pub use mpc::{Mpc, MpcOptions};
 pub use options::{Method, Options};
 pub use problem::{
-    state_second_derivatives, AdditiveNoise, BatchedDifferences, Bounds, ContinuousDynamics, Cost,
-    Discretized, Dynamics, Euler, Hessians, Integrator, LinearDynamics, Noise, Parallel, Problem,
-    QuadraticCost, Rk4, Rollout, SemiImplicitEuler, SignalDependentNoise,
+    hessians_from_gradient, hessians_from_gradient_along, state_second_derivatives, AdditiveNoise,
+    BatchedDifferences, Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians,
+    Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost, Rk4, Rollout,
+    SemiImplicitEuler, SignalDependentNoise,
 };
 pub use simulate::{
     simulate, simulate_policy, simulate_solution, Policy, Simulation, SimulationOptions,

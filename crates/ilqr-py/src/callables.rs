@@ -1,14 +1,15 @@
 //! Adapters that make Python callables a core `Dynamics`, `ContinuousDynamics`
 //! or `Cost`; a vectorized Jacobian callable (`vectorized=True`) becomes the
-//! core's `jacobians_along`, one call per linearisation. Each call attaches to the interpreter for its duration; a
+//! core's `jacobians_along`, a vectorized cost gradient (and Hessian) the
+//! core's `running_derivatives_along`, one call per linearisation. Each call attaches to the interpreter for its duration; a
 //! Python exception travels through the core inside `ModelError` and is
 //! re-raised unchanged by [`crate::convert::core_err`].
 
 use std::marker::PhantomData;
 
 use ilqr_core::{
-    BatchedDifferences, ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult,
-    Noise,
+    hessians_from_gradient, hessians_from_gradient_along, BatchedDifferences, ContinuousDynamics,
+    Cost, Dynamics, Hessians, ModelError, ModelResult, Noise,
 };
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
@@ -352,26 +353,208 @@ impl ContinuousDynamics for WithJacobian<Continuous, VectorizedJacobian> {
     }
 }
 
-/// `running(x, u) -> float` and `terminal(x) -> float`; derivatives by
-/// finite differences.
-pub(crate) struct PyCallableCost {
-    pub running: Py<PyAny>,
-    pub terminal: Py<PyAny>,
+/// A Python callable of the running cost, with how it is called: with the
+/// step index as a third argument or not ([`takes_index`]), and its name in
+/// that form for error messages (`cost gradient(x, u, k)`).
+pub(crate) struct Callback {
+    f: Py<PyAny>,
+    takes_k: bool,
+    name: String,
 }
 
-impl PyCallableCost {
-    /// A second handle on the same callables.
+impl Callback {
+    /// `f`, named `what` (`running`, `gradient`, `hessian`), called with
+    /// `(x, u)` or, `vectorized`, `(xs, us)`, plus the index if it takes one.
+    pub fn new(f: &Bound<'_, PyAny>, what: &str, vectorized: bool) -> Self {
+        let takes_k = takes_index(f);
+        let args = match (vectorized, takes_k) {
+            (false, false) => "x, u",
+            (false, true) => "x, u, k",
+            (true, false) => "xs, us",
+            (true, true) => "xs, us, ks",
+        };
+        Self {
+            f: f.clone().unbind(),
+            takes_k,
+            name: format!("{what}({args})"),
+        }
+    }
+
     pub fn clone_ref(&self, py: Python<'_>) -> Self {
         Self {
-            running: self.running.clone_ref(py),
-            terminal: self.terminal.clone_ref(py),
+            f: self.f.clone_ref(py),
+            takes_k: self.takes_k,
+            name: self.name.clone(),
+        }
+    }
+
+    /// The callable as given.
+    pub fn callable(&self) -> &Py<PyAny> {
+        &self.f
+    }
+
+    /// How it is called: `running(x, u, k)`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Whether it is called with the step index.
+    pub fn takes_k(&self) -> bool {
+        self.takes_k
+    }
+
+    /// `f(x, u)` or `f(x, u, k)` at one knot.
+    fn at<'py>(
+        &self,
+        py: Python<'py>,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (xa, ua) = (PyArray1::from_slice(py, x), PyArray1::from_slice(py, u));
+        if self.takes_k {
+            self.f.bind(py).call1((xa, ua, k))
+        } else {
+            self.f.bind(py).call1((xa, ua))
+        }
+    }
+
+    /// `f(xs, us)` or `f(xs, us, ks)` at the rows of `xs` ((rows, n)) and
+    /// `us` ((rows, m)), row `r` at the knot `first + r / per`.
+    #[allow(clippy::too_many_arguments)]
+    fn along<'py>(
+        &self,
+        py: Python<'py>,
+        (n, m): (usize, usize),
+        first: usize,
+        per: usize,
+        xs: &[f64],
+        us: &[f64],
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let rows = us.len().checked_div(m).unwrap_or(0);
+        let xa = PyArray1::from_slice(py, xs).reshape([rows, n])?;
+        let ua = PyArray1::from_slice(py, us).reshape([rows, m])?;
+        if self.takes_k {
+            let ks: Vec<i64> = (0..rows)
+                .map(|r| i64::try_from(first + r / per.max(1)).unwrap_or(i64::MAX))
+                .collect();
+            self.f.bind(py).call1((xa, ua, PyArray1::from_vec(py, ks)))
+        } else {
+            self.f.bind(py).call1((xa, ua))
         }
     }
 }
 
-fn call_scalar(f: &Py<PyAny>, what: &str, x: &[f64], u: Option<&[f64]>) -> ModelResult<f64> {
+/// Whether the callable `f` takes the step index: whether its signature
+/// (`inspect.signature`) requires at least three positional arguments
+/// (positional parameters without a default). A signature that cannot be
+/// read, a third parameter with a default (`lambda x, u, w=w: …`) or
+/// `*args` alone past two say no.
+pub(crate) fn takes_index(f: &Bound<'_, PyAny>) -> bool {
+    let required = || -> PyResult<usize> {
+        let py = f.py();
+        let inspect = py.import("inspect")?;
+        let empty = inspect.getattr("Parameter")?.getattr("empty")?;
+        let signature = inspect.getattr("signature")?.call1((f,))?;
+        let mut count = 0;
+        for p in signature
+            .getattr("parameters")?
+            .call_method0("values")?
+            .try_iter()?
+        {
+            let p = p?;
+            let kind: String = p.getattr("kind")?.getattr("name")?.extract()?;
+            let positional = kind == "POSITIONAL_ONLY" || kind == "POSITIONAL_OR_KEYWORD";
+            if positional && p.getattr("default")?.is(&empty) {
+                count += 1;
+            }
+        }
+        Ok(count)
+    };
+    required().is_ok_and(|count| count >= 3)
+}
+
+/// A callable's result as a tuple (or list) of the parts `names`.
+fn parts<'py>(
+    r: &Bound<'py, PyAny>,
+    what: &str,
+    names: &[&str],
+) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    let fail = || {
+        PyTypeError::new_err(format!(
+            "{what} must return a tuple ({}) of arrays, got {}",
+            names.join(", "),
+            type_name(r)
+        ))
+    };
+    let parts: Vec<Bound<'py, PyAny>> = if let Ok(t) = r.cast::<pyo3::types::PyTuple>() {
+        t.iter().collect()
+    } else if let Ok(l) = r.cast::<pyo3::types::PyList>() {
+        l.iter().collect()
+    } else {
+        return Err(fail());
+    };
+    if parts.len() != names.len() {
+        return Err(fail());
+    }
+    Ok(parts)
+}
+
+/// Writes `part` (of `shape`) into `out`; `None` writes zeros if
+/// `none_is_zero`.
+fn read_part(
+    part: &Bound<'_, PyAny>,
+    what: &str,
+    shape: &[usize],
+    none_is_zero: bool,
+    out: &mut [f64],
+) -> PyResult<()> {
+    if none_is_zero && part.is_none() {
+        out.fill(0.0);
+        return Ok(());
+    }
+    out.copy_from_slice(&shaped(part, what, shape)?);
+    Ok(())
+}
+
+/// A cost given by Python callables: `running(x, u[, k]) -> float` and
+/// `terminal(x) -> float`, with optional derivative callables — the
+/// running cost's `gradient` (and `hessian`), per knot or, `vectorized`,
+/// for all knots at once, and the terminal cost's `terminal_gradient` (and
+/// `terminal_hessian`). Without a gradient the derivatives are the core's
+/// finite differences of the values, without a Hessian differences of the
+/// gradient ([`hessians_from_gradient`]).
+pub(crate) struct PyCallableCost {
+    pub n: usize,
+    pub m: usize,
+    pub running: Callback,
+    pub terminal: Py<PyAny>,
+    pub gradient: Option<Callback>,
+    pub hessian: Option<Callback>,
+    pub terminal_gradient: Option<Py<PyAny>>,
+    pub terminal_hessian: Option<Py<PyAny>>,
+    pub vectorized: bool,
+}
+
+/// The values of a [`PyCallableCost`] alone: the core's finite-difference
+/// derivatives of them (the trait's defaults).
+struct Values<'a>(&'a PyCallableCost);
+
+impl Cost for Values<'_> {
+    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+        self.0.running(x, u, k)
+    }
+    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+        self.0.terminal(x)
+    }
+}
+
+fn call_scalar(
+    what: &str,
+    f: impl FnOnce(Python<'_>) -> PyResult<Bound<'_, PyAny>>,
+) -> ModelResult<f64> {
     Python::attach(|py| {
-        let r = call(py, f, x, u)?;
+        let r = f(py)?;
         real(&r, what).map_err(|e| {
             PyTypeError::new_err(format!(
                 "{what} must return a real number, got {}: {e}",
@@ -382,12 +565,225 @@ fn call_scalar(f: &Py<PyAny>, what: &str, x: &[f64], u: Option<&[f64]>) -> Model
     .map_err(ModelError::new)
 }
 
+impl PyCallableCost {
+    /// `gradient` at the rows `xs`, `us` (row `r` at knot `first + r /
+    /// per`; one knot if not vectorized) into `gx`, `gu`.
+    #[allow(clippy::too_many_arguments)]
+    fn gradient_rows(
+        &self,
+        gradient: &Callback,
+        first: usize,
+        per: usize,
+        xs: &[f64],
+        us: &[f64],
+        gx: &mut [f64],
+        gu: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m) = (self.n, self.m);
+        let rows = us.len().checked_div(m).unwrap_or(0);
+        let what = format!("cost {}", gradient.name());
+        Python::attach(|py| {
+            let (r, shape_x, shape_u) = if self.vectorized {
+                let r = gradient.along(py, (n, m), first, per, xs, us)?;
+                (r, vec![rows, n], vec![rows, m])
+            } else {
+                (gradient.at(py, xs, us, first)?, vec![n], vec![m])
+            };
+            let p = parts(&r, &what, &["l_x", "l_u"])?;
+            read_part(&p[0], &format!("{what}[0] (l_x)"), &shape_x, false, gx)?;
+            read_part(&p[1], &format!("{what}[1] (l_u)"), &shape_u, false, gu)?;
+            Ok::<(), PyErr>(())
+        })
+        .map_err(ModelError::new)
+    }
+
+    /// `hessian` at the knots `xs`, `us` from `first` (one if not
+    /// vectorized) into `hess`.
+    fn hessian_rows(
+        &self,
+        hessian: &Callback,
+        first: usize,
+        xs: &[f64],
+        us: &[f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let (n, m) = (self.n, self.m);
+        let knots = us.len().checked_div(m).unwrap_or(0);
+        let what = format!("cost {}", hessian.name());
+        Python::attach(|py| {
+            let (r, lead) = if self.vectorized {
+                (hessian.along(py, (n, m), first, 1, xs, us)?, vec![knots])
+            } else {
+                (hessian.at(py, xs, us, first)?, vec![])
+            };
+            let shape = |dims: [usize; 2]| [&lead[..], &dims[..]].concat();
+            let p = parts(&r, &what, &["l_xx", "l_uu", "l_ux"])?;
+            read_part(
+                &p[0],
+                &format!("{what}[0] (l_xx)"),
+                &shape([n, n]),
+                true,
+                hess.xx,
+            )?;
+            read_part(
+                &p[1],
+                &format!("{what}[1] (l_uu)"),
+                &shape([m, m]),
+                true,
+                hess.uu,
+            )?;
+            read_part(
+                &p[2],
+                &format!("{what}[2] (l_ux)"),
+                &shape([m, n]),
+                true,
+                hess.ux,
+            )?;
+            Ok::<(), PyErr>(())
+        })
+        .map_err(ModelError::new)
+    }
+
+    /// `terminal_gradient(x)` into `vx`.
+    fn terminal_gradient_at(&self, f: &Py<PyAny>, x: &[f64], vx: &mut [f64]) -> ModelResult<()> {
+        let what = "cost terminal_gradient(x)";
+        Python::attach(|py| {
+            let r = call(py, f, x, None)?;
+            read_part(&r, what, &[self.n], false, vx)
+        })
+        .map_err(ModelError::new)
+    }
+}
+
 impl Cost for PyCallableCost {
-    fn running(&self, x: &[f64], u: &[f64], _k: usize) -> ModelResult<f64> {
-        call_scalar(&self.running, "cost running(x, u)", x, Some(u))
+    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+        let what = format!("cost {}", self.running.name());
+        call_scalar(&what, |py| self.running.at(py, x, u, k))
     }
     fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        call_scalar(&self.terminal, "cost terminal(x)", x, None)
+        call_scalar("cost terminal(x)", |py| call(py, &self.terminal, x, None))
+    }
+    fn running_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let Some(gradient) = &self.gradient else {
+            return Values(self).running_derivatives(x, u, k, lx, lu, hess);
+        };
+        if self.vectorized {
+            // the vectorized callables with one row
+            return self.running_derivatives_along(k, x, u, lx, lu, hess);
+        }
+        match &self.hessian {
+            Some(hessian) => {
+                self.gradient_rows(gradient, k, 1, x, u, lx, lu)?;
+                self.hessian_rows(hessian, k, x, u, hess)
+            }
+            None => {
+                let g = |x: &[f64], u: &[f64], gx: &mut [f64], gu: &mut [f64]| {
+                    self.gradient_rows(gradient, k, 1, x, u, gx, gu)
+                };
+                hessians_from_gradient(x, u, g, lx, lu, hess)
+            }
+        }
+    }
+    fn running_derivatives_along(
+        &self,
+        first: usize,
+        xs: &[f64],
+        us: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let (n, m) = (self.n, self.m);
+        let knots = us.len().checked_div(m).unwrap_or(0);
+        if [
+            (xs.len(), n),
+            (us.len(), m),
+            (lx.len(), n),
+            (lu.len(), m),
+            (hess.xx.len(), n * n),
+            (hess.ux.len(), m * n),
+            (hess.uu.len(), m * m),
+        ]
+        .iter()
+        .any(|&(len, per)| knots.checked_mul(per) != Some(len))
+        {
+            return Err(ModelError::msg(format!(
+                "cost running_derivatives_along: slices of inconsistent lengths for n = {n}, m = {m}"
+            )));
+        }
+        let gradient = match &self.gradient {
+            Some(g) if self.vectorized => g,
+            // knot by knot, as the core's default
+            _ => {
+                for k in 0..knots {
+                    self.running_derivatives(
+                        &xs[k * n..(k + 1) * n],
+                        &us[k * m..(k + 1) * m],
+                        first + k,
+                        &mut lx[k * n..(k + 1) * n],
+                        &mut lu[k * m..(k + 1) * m],
+                        Hessians {
+                            xx: &mut hess.xx[k * n * n..(k + 1) * n * n],
+                            ux: &mut hess.ux[k * m * n..(k + 1) * m * n],
+                            uu: &mut hess.uu[k * m * m..(k + 1) * m * m],
+                        },
+                    )?;
+                }
+                return Ok(());
+            }
+        };
+        match &self.hessian {
+            Some(hessian) => {
+                self.gradient_rows(gradient, first, 1, xs, us, lx, lu)?;
+                self.hessian_rows(hessian, first, xs, us, hess)
+            }
+            None => {
+                let rows = |f: usize,
+                            per: usize,
+                            xs: &[f64],
+                            us: &[f64],
+                            gx: &mut [f64],
+                            gu: &mut [f64]| {
+                    self.gradient_rows(gradient, f, per, xs, us, gx, gu)
+                };
+                hessians_from_gradient_along(first, xs, us, rows, lx, lu, hess)
+            }
+        }
+    }
+    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
+        let Some(gradient) = &self.terminal_gradient else {
+            return Values(self).terminal_derivatives(x, vx, vxx);
+        };
+        match &self.terminal_hessian {
+            Some(hessian) => {
+                self.terminal_gradient_at(gradient, x, vx)?;
+                let what = "cost terminal_hessian(x)";
+                Python::attach(|py| {
+                    let r = call(py, hessian, x, None)?;
+                    read_part(&r, what, &[self.n, self.n], false, vxx)
+                })
+                .map_err(ModelError::new)
+            }
+            None => {
+                let g = |x: &[f64], _: &[f64], gx: &mut [f64], _: &mut [f64]| {
+                    self.terminal_gradient_at(gradient, x, gx)
+                };
+                let hess = Hessians {
+                    xx: vxx,
+                    ux: &mut [],
+                    uu: &mut [],
+                };
+                hessians_from_gradient(x, &[], g, vx, &mut [], hess)
+            }
+        }
     }
 }
 

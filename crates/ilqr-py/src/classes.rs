@@ -10,7 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::callables::{
-    Continuous, Discrete, PerKnot, PyCallable, PyCallableCost, VectorizedJacobian, WithJacobian,
+    Callback, Continuous, Discrete, PerKnot, PyCallable, PyCallableCost, VectorizedJacobian,
+    WithJacobian,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::type_name;
@@ -365,7 +366,8 @@ impl PyContinuousDynamics {
 /// or, with a tracking reference `x_ref` (L + 1, n) and `u_ref` (L, m),
 /// `½ (x[N] − x_ref[L])ᵀ Qf (…) + Σ_k dt · ½ [(x[k] − x_ref[j])ᵀ Q (…) + (u[k] − u_ref[i])ᵀ R (…)]`
 /// with `j = min(k, L)`, `i = min(k, L − 1)` (the core's
-/// `QuadraticCost::with_reference`; `x_target` is then not used).
+/// `QuadraticCost::with_reference`; `x_target` is then not used). `x_ref`
+/// without `u_ref` tracks the states with `u_ref = 0` (L, m).
 ///
 /// Each weight is a matrix or a 1-D diagonal. `dt=None` takes the problem's
 /// time step (1 for a discrete problem without one).
@@ -427,10 +429,11 @@ fn weight(
     Ok((side, full))
 }
 
-/// `x_ref` (L + 1, n) and `u_ref` (L, m), L ≥ 1, as flat rows.
+/// `x_ref` (L + 1, n) and `u_ref` (L, m), L ≥ 1, as flat rows; no `u_ref`
+/// is L rows of zeros.
 fn reference(
     x_ref: &Bound<'_, PyAny>,
-    u_ref: &Bound<'_, PyAny>,
+    u_ref: Option<&Bound<'_, PyAny>>,
     n: usize,
     m: usize,
 ) -> PyResult<(Vec<f64>, Vec<f64>)> {
@@ -443,6 +446,9 @@ fn reference(
                 fmt_shape(s)
             )))
         }
+    };
+    let Some(u_ref) = u_ref else {
+        return Ok((x.data, vec![0.0; (rows - 1) * m]));
     };
     let u = dense(u_ref, "u_ref")?;
     if u.shape != [rows - 1, m] {
@@ -526,16 +532,15 @@ impl PyQuadraticCost {
             u_ref.filter(|u| !u.is_none()),
         ) {
             (None, None) => cost,
-            (Some(x), Some(u)) => {
+            (Some(x), u) => {
                 let (x, u) = reference(x, u, n, m)?;
                 cost.with_reference(x, u).py()?
             }
-            (Some(_), None) => return Err(PyTypeError::new_err(
-                "u_ref: a tracking reference needs both x_ref and u_ref, got x_ref without u_ref",
-            )),
-            (None, Some(_)) => return Err(PyTypeError::new_err(
-                "x_ref: a tracking reference needs both x_ref and u_ref, got u_ref without x_ref",
-            )),
+            (None, Some(_)) => {
+                return Err(PyTypeError::new_err(
+                    "x_ref: a tracking reference needs x_ref, got u_ref without x_ref",
+                ))
+            }
         };
         Ok(Self {
             n,
@@ -656,37 +661,174 @@ impl PyQuadraticCost {
     }
 }
 
-/// A cost given by Python callables `running(x, u) -> float` (the whole
-/// running term of one step, including any dt weight) and
-/// `terminal(x) -> float`; derivatives by finite differences.
+/// A cost given by Python callables: `running(x, u) -> float` or
+/// `running(x, u, k) -> float` (the whole running term of step `k`,
+/// including any dt weight) and `terminal(x) -> float`, with optional
+/// derivatives.
+///
+/// `running`, `gradient` and `hessian` are called with the step index `k`
+/// (an int; the absolute step in `ilqr.MPC`) as a third argument when their
+/// signature requires a third positional argument (`def running(x, u, k)`,
+/// read by `inspect.signature`), and with `(x, u)` otherwise: also when the
+/// third parameter has a default (`lambda x, u, w=w: …`), when the callable
+/// takes only `*args`, or when its signature cannot be read.
+///
+/// - `gradient(x, u[, k]) -> (l_x (n,), l_u (m,))`: the running cost's
+///   gradient. Without it the derivatives are central finite differences of
+///   `running` (about 2 (n + m)² + 2 (n + m) calls per knot).
+/// - `hessian(x, u[, k]) -> (l_xx (n, n), l_uu (m, m), l_ux (m, n))`, any
+///   part None for zeros; needs `gradient`. Without it the Hessians are
+///   central differences of `gradient`: 2 (n + m) more calls per knot.
+/// - `terminal_gradient(x) -> (n,)` and `terminal_hessian(x) -> (n, n)`
+///   (needs `terminal_gradient`) likewise for the terminal cost.
+/// - `vectorized=True` (needs `gradient`): `gradient` and `hessian` take
+///   every knot at once — `xs` (K, n), `us` (K, m) and, if they take it,
+///   `ks` (K,) the step of each row — and return the stacked parts
+///   (`l_x` (K, n), `l_u` (K, m); `l_xx` (K, n, n), `l_uu` (K, m, m),
+///   `l_ux` (K, m, n)): one call of each per linearisation instead of one
+///   per knot. Without `hessian`, the one `gradient` call also has the
+///   2 (n + m) perturbed points of every knot as rows (1 + 2 (n + m) rows
+///   per knot, the knot first), whose differences are the Hessians.
+///
+/// `running` is called once per step of a rollout, in either form.
 #[pyclass(frozen, name = "Cost", module = "ilqr._ilqr")]
 pub struct PyCost {
-    pub(crate) inner: PyCallableCost,
+    running: Callback,
+    terminal: Py<PyAny>,
+    gradient: Option<Callback>,
+    hessian: Option<Callback>,
+    terminal_gradient: Option<Py<PyAny>>,
+    terminal_hessian: Option<Py<PyAny>>,
+    vectorized: bool,
+}
+
+/// `obj` as an optional callable named `what`: None is None.
+fn optional_callable<'py>(
+    obj: Option<&Bound<'py, PyAny>>,
+    what: &str,
+) -> PyResult<Option<Bound<'py, PyAny>>> {
+    match obj.filter(|o| !o.is_none()) {
+        Some(f) => {
+            check_callable(f, what)?;
+            Ok(Some(f.clone()))
+        }
+        None => Ok(None),
+    }
+}
+
+impl PyCost {
+    /// The core cost for dynamics of `n` states and `m` controls.
+    pub(crate) fn build(&self, py: Python<'_>, n: usize, m: usize) -> PyCallableCost {
+        PyCallableCost {
+            n,
+            m,
+            running: self.running.clone_ref(py),
+            terminal: self.terminal.clone_ref(py),
+            gradient: self.gradient.as_ref().map(|g| g.clone_ref(py)),
+            hessian: self.hessian.as_ref().map(|h| h.clone_ref(py)),
+            terminal_gradient: self.terminal_gradient.as_ref().map(|g| g.clone_ref(py)),
+            terminal_hessian: self.terminal_hessian.as_ref().map(|h| h.clone_ref(py)),
+            vectorized: self.vectorized,
+        }
+    }
 }
 
 #[pymethods]
 impl PyCost {
     #[new]
-    fn new(running: &Bound<'_, PyAny>, terminal: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (running, terminal, gradient=None, hessian=None, terminal_gradient=None,
+                        terminal_hessian=None, vectorized=false))]
+    fn new(
+        running: &Bound<'_, PyAny>,
+        terminal: &Bound<'_, PyAny>,
+        gradient: Option<&Bound<'_, PyAny>>,
+        hessian: Option<&Bound<'_, PyAny>>,
+        terminal_gradient: Option<&Bound<'_, PyAny>>,
+        terminal_hessian: Option<&Bound<'_, PyAny>>,
+        vectorized: bool,
+    ) -> PyResult<Self> {
         check_callable(running, "running")?;
         check_callable(terminal, "terminal")?;
+        let gradient = optional_callable(gradient, "gradient")?;
+        let hessian = optional_callable(hessian, "hessian")?;
+        let terminal_gradient = optional_callable(terminal_gradient, "terminal_gradient")?;
+        let terminal_hessian = optional_callable(terminal_hessian, "terminal_hessian")?;
+        if hessian.is_some() && gradient.is_none() {
+            return Err(PyValueError::new_err(
+                "hessian: needs a gradient callable too; without gradient the running cost's \
+                 derivatives are finite differences of running",
+            ));
+        }
+        if terminal_hessian.is_some() && terminal_gradient.is_none() {
+            return Err(PyValueError::new_err(
+                "terminal_hessian: needs a terminal_gradient callable too; without \
+                 terminal_gradient the terminal cost's derivatives are finite differences of \
+                 terminal",
+            ));
+        }
+        if vectorized && gradient.is_none() {
+            return Err(PyValueError::new_err(
+                "vectorized: True needs a gradient callable (gradient(xs, us) or \
+                 gradient(xs, us, ks) for all knots); without one the derivatives are finite \
+                 differences of running",
+            ));
+        }
         Ok(Self {
-            inner: PyCallableCost {
-                running: running.clone().unbind(),
-                terminal: terminal.clone().unbind(),
-            },
+            running: Callback::new(running, "running", false),
+            terminal: terminal.clone().unbind(),
+            gradient: gradient.map(|g| Callback::new(&g, "gradient", vectorized)),
+            hessian: hessian.map(|h| Callback::new(&h, "hessian", vectorized)),
+            terminal_gradient: terminal_gradient.map(Bound::unbind),
+            terminal_hessian: terminal_hessian.map(Bound::unbind),
+            vectorized,
         })
     }
-    /// Pickling: the class and `(running, terminal)`; it pickles if the
+    /// Pickling: the class and its arguments as given; it pickles if the
     /// callables do (module-level functions, not lambdas).
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
-        let (py, c) = (slf.py(), &slf.get().inner);
-        let args = (c.running.clone_ref(py), c.terminal.clone_ref(py));
+        let (py, c) = (slf.py(), slf.get());
+        let args = (
+            c.running.callable().clone_ref(py),
+            c.terminal.clone_ref(py),
+            c.gradient.as_ref().map(|g| g.callable().clone_ref(py)),
+            c.hessian.as_ref().map(|h| h.callable().clone_ref(py)),
+            c.terminal_gradient.as_ref().map(|g| g.clone_ref(py)),
+            c.terminal_hessian.as_ref().map(|h| h.clone_ref(py)),
+            c.vectorized,
+        );
         Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }
+    /// Whether `gradient` and `hessian` take every knot at once.
+    #[getter]
+    fn vectorized(&self) -> bool {
+        self.vectorized
+    }
+    /// Whether `running` is called with the step index, `running(x, u, k)`.
+    #[getter]
+    fn time_indexed(&self) -> bool {
+        self.running.takes_k()
+    }
+    /// How each callable is called, e.g. `Cost(running(x, u, k), terminal(x),
+    /// gradient(xs, us, ks), vectorized=True)`.
     fn __repr__(&self) -> String {
-        "Cost(running=..., terminal=...)".into()
+        let mut parts = vec![self.running.name().to_string(), "terminal(x)".into()];
+        parts.extend(self.gradient.as_ref().map(|g| g.name().to_string()));
+        parts.extend(self.hessian.as_ref().map(|h| h.name().to_string()));
+        parts.extend(
+            self.terminal_gradient
+                .as_ref()
+                .map(|_| "terminal_gradient(x)".to_string()),
+        );
+        parts.extend(
+            self.terminal_hessian
+                .as_ref()
+                .map(|_| "terminal_hessian(x)".to_string()),
+        );
+        if self.vectorized {
+            parts.push("vectorized=True".into());
+        }
+        format!("Cost({})", parts.join(", "))
     }
 }

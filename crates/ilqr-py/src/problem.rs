@@ -177,7 +177,7 @@ fn objective(
         return Ok((Box::new(h.build(h.dt.or(dt).unwrap_or(1.0))?), None));
     }
     if let Ok(c) = obj.cast::<PyCost>() {
-        return Ok((Box::new(c.get().inner.clone_ref(obj.py())), None));
+        return Ok((Box::new(c.get().build(obj.py(), n, m)), None));
     }
     Err(PyTypeError::new_err(format!(
         "objective: expected QuadraticCost, HandCost or Cost, got {}",

@@ -1,7 +1,7 @@
 //! The cost
 //! `J = φ(x[N]) + Σ_k l(x[k], u[k], k)` (eq. 2 in its general form).
 
-use crate::error::{check_finite, Error, ModelResult};
+use crate::error::{check_finite, Error, ModelError, ModelResult};
 use crate::linalg;
 use crate::problem::dynamics::Hessians;
 use crate::problem::finite_diff;
@@ -48,6 +48,72 @@ pub trait Cost {
         hess: Hessians<'_>,
     ) -> ModelResult<()> {
         finite_diff::gradient_hessian(x, u, |x, u| self.running(x, u, k), lx, lu, hess)
+    }
+
+    /// The derivatives of [`running_derivatives`](Cost::running_derivatives)
+    /// at K consecutive knots `first`, `first + 1`, …: the states `xs`
+    /// (K · n values, flat) and controls `us` (K · m) into `lx` (K · n),
+    /// `lu` (K · m) and the stacked blocks `hess.xx` (K · n · n), `hess.ux`
+    /// (K · m · n) and `hess.uu` (K · m · m), knot after knot, each as
+    /// `running_derivatives` writes it (n and m follow from the lengths:
+    /// `hess.xx.len() / xs.len()` and `hess.uu.len() / us.len()`).
+    ///
+    /// The linearisation calls this once per iteration for all N knots.
+    /// Override it when one call for all knots is cheaper than N calls (a
+    /// cost behind an interpreter, a vectorized library;
+    /// [`hessians_from_gradient_along`] gives the Hessians of such a cost
+    /// from its gradient at every knot in one call); it must give what
+    /// `running_derivatives` gives knot by knot. Each call counts as K cost
+    /// derivative evaluations in [`Evaluations`](crate::Evaluations).
+    /// Default: that loop, stopping at the first error. Slices of
+    /// inconsistent lengths are an error.
+    ///
+    /// ```
+    /// use ilqr_core::{Cost, Hessians, ModelResult};
+    /// /// l(x, u, k) = k x² u
+    /// struct Ramp;
+    /// impl Cost for Ramp {
+    ///     fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+    ///         Ok(k as f64 * x[0] * x[0] * u[0])
+    ///     }
+    ///     fn terminal(&self, _x: &[f64]) -> ModelResult<f64> {
+    ///         Ok(0.0)
+    ///     }
+    /// }
+    /// let (mut lx, mut lu) = ([0.0; 2], [0.0; 2]);
+    /// let (mut xx, mut ux, mut uu) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+    /// let hess = Hessians { xx: &mut xx, ux: &mut ux, uu: &mut uu };
+    /// // knots 3 and 4 at x = 1, 2 and u = 1, 0.5
+    /// Ramp.running_derivatives_along(3, &[1.0, 2.0], &[1.0, 0.5], &mut lx, &mut lu, hess)?;
+    /// assert!((lu[0] - 3.0).abs() < 1e-8 && (lu[1] - 16.0).abs() < 1e-8);
+    /// assert!((ux[1] - 16.0).abs() < 1e-5);
+    /// # Ok::<(), ilqr_core::ModelError>(())
+    /// ```
+    fn running_derivatives_along(
+        &self,
+        first: usize,
+        xs: &[f64],
+        us: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        let (n, m, knots) = check_cost_along(xs, us, lx, lu, &hess)?;
+        for k in 0..knots {
+            self.running_derivatives(
+                &xs[k * n..(k + 1) * n],
+                &us[k * m..(k + 1) * m],
+                first + k,
+                &mut lx[k * n..(k + 1) * n],
+                &mut lu[k * m..(k + 1) * m],
+                Hessians {
+                    xx: &mut hess.xx[k * n * n..(k + 1) * n * n],
+                    ux: &mut hess.ux[k * m * n..(k + 1) * m * n],
+                    uu: &mut hess.uu[k * m * m..(k + 1) * m * m],
+                },
+            )?;
+        }
+        Ok(())
     }
 
     /// Gradient `vx` (n) and Hessian `vxx` (n × n) of the terminal cost.
@@ -98,6 +164,17 @@ macro_rules! forward_cost {
             ) -> ModelResult<()> {
                 (**self).running_derivatives(x, u, k, lx, lu, hess)
             }
+            fn running_derivatives_along(
+                &self,
+                first: usize,
+                xs: &[f64],
+                us: &[f64],
+                lx: &mut [f64],
+                lu: &mut [f64],
+                hess: Hessians<'_>,
+            ) -> ModelResult<()> {
+                (**self).running_derivatives_along(first, xs, us, lx, lu, hess)
+            }
             fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
                 (**self).terminal_derivatives(x, vx, vxx)
             }
@@ -108,6 +185,146 @@ macro_rules! forward_cost {
     )*};
 }
 forward_cost!(&T, Box<T>, std::sync::Arc<T>);
+
+/// The state and control dimensions n, m and the number of knots K of the
+/// slices of [`Cost::running_derivatives_along`], checking that `xs`
+/// (K · n), `us` (K · m), `lx` (K · n), `lu` (K · m) and the blocks of
+/// `hess` (K · n · n, K · m · n, K · m · m) agree; n and m follow from
+/// `hess.xx.len() / xs.len()` and `hess.uu.len() / us.len()` (0 knots:
+/// every slice empty).
+pub(crate) fn check_cost_along(
+    xs: &[f64],
+    us: &[f64],
+    lx: &[f64],
+    lu: &[f64],
+    hess: &Hessians<'_>,
+) -> ModelResult<(usize, usize, usize)> {
+    let lens = [xs.len(), us.len(), lx.len(), lu.len()];
+    let blocks = [hess.xx.len(), hess.ux.len(), hess.uu.len()];
+    if lens.iter().chain(&blocks).all(|&l| l == 0) {
+        return Ok((0, 0, 0));
+    }
+    let n = hess.xx.len().checked_div(xs.len()).unwrap_or(0);
+    let m = hess.uu.len().checked_div(us.len()).unwrap_or(0);
+    let knots = xs.len().checked_div(n).unwrap_or(0);
+    let fits = |len: usize, per: Option<usize>| per.and_then(|p| knots.checked_mul(p)) == Some(len);
+    let consistent = n > 0
+        && m > 0
+        && fits(xs.len(), Some(n))
+        && fits(us.len(), Some(m))
+        && fits(lx.len(), Some(n))
+        && fits(lu.len(), Some(m))
+        && fits(hess.xx.len(), n.checked_mul(n))
+        && fits(hess.ux.len(), m.checked_mul(n))
+        && fits(hess.uu.len(), m.checked_mul(m));
+    if consistent {
+        Ok((n, m, knots))
+    } else {
+        Err(ModelError::msg(format!(
+            "running_derivatives_along: slices of inconsistent lengths: xs {}, us {}, lx {}, \
+             lu {}, hess.xx {}, hess.ux {}, hess.uu {}",
+            lens[0], lens[1], lens[2], lens[3], blocks[0], blocks[1], blocks[2]
+        )))
+    }
+}
+
+/// The gradient `lx` (n), `lu` (m) and the Hessian blocks of a running cost
+/// (or, with `u` empty, of a terminal cost: `lu`, `hess.ux` and `hess.uu`
+/// empty too) from its exact gradient alone: `gradient(x, u, gx, gu)`
+/// writes `∂l/∂x` into `gx` (n) and `∂l/∂u` into `gu` (m). It is called
+/// once at `(x, u)`, and at the 2 (n + m) points `(x, u) ± h_j e_j`, whose
+/// central differences, symmetrized, are the Hessian (steps
+/// `ε^(1/3) · max(1, |z_j|)`, shrunk tenfold while a probe leaves the
+/// cost's domain or is not finite, as the other finite differences do).
+/// Allocates nothing after its first call on a thread.
+///
+/// ```
+/// use ilqr_core::{hessians_from_gradient, Hessians, ModelResult};
+/// // l(x, u) = x₀² u₀ + cos x₁
+/// let gradient = |x: &[f64], u: &[f64], gx: &mut [f64], gu: &mut [f64]| -> ModelResult<()> {
+///     gx[0] = 2.0 * x[0] * u[0];
+///     gx[1] = -x[1].sin();
+///     gu[0] = x[0] * x[0];
+///     Ok(())
+/// };
+/// let (mut lx, mut lu) = ([0.0; 2], [0.0]);
+/// let (mut xx, mut ux, mut uu) = ([0.0; 4], [0.0; 2], [0.0]);
+/// let hess = Hessians { xx: &mut xx, ux: &mut ux, uu: &mut uu };
+/// hessians_from_gradient(&[1.5, 0.3], &[2.0], gradient, &mut lx, &mut lu, hess)?;
+/// assert_eq!(lu, [2.25]);
+/// assert!((xx[0] - 4.0).abs() < 1e-9 && (xx[3] + 0.3f64.cos()).abs() < 1e-9);
+/// assert!((ux[0] - 3.0).abs() < 1e-9 && ux[1].abs() < 1e-9 && uu[0].abs() < 1e-9);
+/// # Ok::<(), ilqr_core::ModelError>(())
+/// ```
+pub fn hessians_from_gradient(
+    x: &[f64],
+    u: &[f64],
+    gradient: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
+    lx: &mut [f64],
+    lu: &mut [f64],
+    hess: Hessians<'_>,
+) -> ModelResult<()> {
+    finite_diff::hessians_from_gradient(x, u, gradient, lx, lu, hess)
+}
+
+/// [`hessians_from_gradient`] at K consecutive knots `first`, `first + 1`,
+/// … at once, the layout of [`Cost::running_derivatives_along`] (states
+/// `xs` K · n, controls `us` K · m), with the gradients at every knot and
+/// at its 2 (n + m) perturbed points from one call `gradient_along(
+/// first_knot, rows_per_knot, xs, us, gx, gu)`: the gradient at each row
+/// of `xs` (rows × n) and `us` (rows × m) into `gx` (rows × n) and `gu`
+/// (rows × m), row `r` being a point of knot `first_knot + r /
+/// rows_per_knot`. Each knot's `rows_per_knot = 1 + 2 (n + m)` rows are the
+/// knot itself, then `z ± h_j e_j` for each coordinate `j` of `z = (x, u)`,
+/// `+` before `−`. So a cost behind an interpreter is called once per
+/// linearisation (in chunks of at most 2²⁰ floats of rows).
+///
+/// The numbers are those of [`hessians_from_gradient`] knot by knot: a
+/// knot whose rows are not all finite (or a call that reports leaving the
+/// domain, [`ModelError::domain`](crate::ModelError::domain)) is done
+/// again knot by knot, by calls of one row (`rows_per_knot = 1`) with
+/// steps shrunk near the domain's edge. Allocates nothing after its first
+/// call on a thread for the same sizes.
+///
+/// ```
+/// use ilqr_core::{hessians_from_gradient_along, Hessians, ModelResult};
+/// // l(x, u, k) = k x² u, its gradient at every row in one call
+/// let mut calls = 0;
+/// let gradient_along = |first: usize, per: usize, xs: &[f64], us: &[f64],
+///                       gx: &mut [f64], gu: &mut [f64]| -> ModelResult<()> {
+///     calls += 1;
+///     for r in 0..xs.len() {
+///         let k = (first + r / per) as f64;
+///         gx[r] = 2.0 * k * xs[r] * us[r];
+///         gu[r] = k * xs[r] * xs[r];
+///     }
+///     Ok(())
+/// };
+/// let (mut lx, mut lu) = ([0.0; 2], [0.0; 2]);
+/// let (mut xx, mut ux, mut uu) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+/// let hess = Hessians { xx: &mut xx, ux: &mut ux, uu: &mut uu };
+/// let (xs, us) = ([1.0, 2.0], [1.0, 0.5]);
+/// hessians_from_gradient_along(3, &xs, &us, gradient_along, &mut lx, &mut lu, hess)?;
+/// assert_eq!((lx, lu), ([6.0, 8.0], [3.0, 16.0]));
+/// assert!((xx[0] - 6.0).abs() < 1e-9 && (ux[1] - 16.0).abs() < 1e-9);
+/// assert_eq!(calls, 1);
+/// # Ok::<(), ilqr_core::ModelError>(())
+/// ```
+pub fn hessians_from_gradient_along(
+    first: usize,
+    xs: &[f64],
+    us: &[f64],
+    gradient_along: impl FnMut(usize, usize, &[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
+    lx: &mut [f64],
+    lu: &mut [f64],
+    hess: Hessians<'_>,
+) -> ModelResult<()> {
+    let (n, m, _) = check_cost_along(xs, us, lx, lu, &hess)?;
+    if xs.is_empty() {
+        return Ok(());
+    }
+    finite_diff::hessians_from_gradient_along(first, (n, m), xs, us, gradient_along, lx, lu, hess)
+}
 
 /// The quadratic cost of eq. (2)/(29)/(32)/(35), with the running part
 /// weighted by `dt` (the integral becomes a dt-weighted sum):

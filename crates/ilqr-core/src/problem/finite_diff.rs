@@ -350,3 +350,176 @@ pub(crate) fn gradient_hessian(
         Ok(())
     })
 }
+
+/// The Hessian blocks of a scalar function of `(x, u)` (`x` of length n,
+/// `u` of m) from the Jacobian of its gradient `g = (g_x, g_u)`: `jx`
+/// ((n + m) × n) and `ju` ((n + m) × m), row `i` the derivatives of `g_i`;
+/// each block the symmetric part (`½ (H_ij + H_ji)`).
+fn hessians_of_gradient(n: usize, m: usize, jx: &[f64], ju: &[f64], out: Hessians<'_>) {
+    // H_ij = ∂g_i/∂z_j
+    let h = |i: usize, j: usize| {
+        if j < n {
+            jx[i * n + j]
+        } else {
+            ju[i * m + j - n]
+        }
+    };
+    for i in 0..n {
+        for j in 0..n {
+            out.xx[i * n + j] = 0.5 * (h(i, j) + h(j, i));
+        }
+    }
+    for i in 0..m {
+        for j in 0..n {
+            out.ux[i * n + j] = 0.5 * (h(n + i, j) + h(j, n + i));
+        }
+        for j in 0..m {
+            out.uu[i * m + j] = 0.5 * (h(n + i, n + j) + h(n + j, n + i));
+        }
+    }
+}
+
+/// The gradient of a scalar function from `gradient(x, u, gx, gu)` at
+/// `(x, u)` into `gx`, `gu`, and its Hessian blocks by central differences
+/// of the gradient (the [`jacobians`] of `g = (g_x, g_u)`, with their
+/// shrinking steps), symmetrized. `u` may be empty (a terminal cost).
+pub(crate) fn hessians_from_gradient(
+    x: &[f64],
+    u: &[f64],
+    mut gradient: impl FnMut(&[f64], &[f64], &mut [f64], &mut [f64]) -> ModelResult<()>,
+    gx: &mut [f64],
+    gu: &mut [f64],
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    let (n, m) = (x.len(), u.len());
+    let d = n + m;
+    gradient(x, u, gx, gu)?;
+    with_scratch(d * d, |s| {
+        let (jx, ju) = s.split_at_mut(d * n);
+        let g = |x: &[f64], u: &[f64], out: &mut [f64]| {
+            let (ox, ou) = out.split_at_mut(n);
+            gradient(x, u, ox, ou)
+        };
+        jacobians(d, x, u, g, jx, ju)?;
+        hessians_of_gradient(n, m, jx, ju, out);
+        Ok(())
+    })
+}
+
+/// At most this many floats of points and gradients are held at once by
+/// [`hessians_from_gradient_along`] (8 MB); more knots are done in chunks.
+const MAX_ALONG_FLOATS: usize = 1 << 20;
+
+/// [`hessians_from_gradient`] at the K knots `xs` (K × n), `us` (K × m)
+/// (knots `first..first + K`), with the gradients at every knot and its
+/// 2 (n + m) perturbed points from one call `gradient_along(first_knot,
+/// rows_per_knot, xs, us, gx, gu)` per chunk of knots; a knot with a
+/// non-finite row (or a chunk whose call leaves the domain) is done again
+/// by [`hessians_from_gradient`] with calls of one row. The slices'
+/// lengths are the caller's to check.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn hessians_from_gradient_along(
+    first: usize,
+    (n, m): (usize, usize),
+    xs: &[f64],
+    us: &[f64],
+    mut gradient_along: impl FnMut(
+        usize,
+        usize,
+        &[f64],
+        &[f64],
+        &mut [f64],
+        &mut [f64],
+    ) -> ModelResult<()>,
+    lx: &mut [f64],
+    lu: &mut [f64],
+    out: Hessians<'_>,
+) -> ModelResult<()> {
+    let d = n + m;
+    let knots = xs.len().checked_div(n).unwrap_or(0);
+    let per = 1 + 2 * d;
+    // points and gradients of one knot's rows, and its Jacobian of the gradient
+    let per_knot = 2 * per * d + d * d;
+    let chunk = (MAX_ALONG_FLOATS / per_knot).clamp(1, knots.max(1));
+    with_scratch(chunk * 2 * per * d + d * d, |s| {
+        let (rows, jac) = s.split_at_mut(chunk * 2 * per * d);
+        for start in (0..knots).step_by(chunk) {
+            let count = chunk.min(knots - start);
+            let r = count * per;
+            let (pxs, rest) = rows.split_at_mut(r * n);
+            let (pus, rest) = rest.split_at_mut(r * m);
+            let (gxs, rest) = rest.split_at_mut(r * n);
+            let gus = &mut rest[..r * m];
+            for k in 0..count {
+                let (x, u) = (
+                    &xs[(start + k) * n..(start + k + 1) * n],
+                    &us[(start + k) * m..(start + k + 1) * m],
+                );
+                for row in k * per..(k + 1) * per {
+                    pxs[row * n..(row + 1) * n].copy_from_slice(x);
+                    pus[row * m..(row + 1) * m].copy_from_slice(u);
+                }
+                for j in 0..d {
+                    let v = if j < n { x[j] } else { u[j - n] };
+                    let h = step_for(v, STEP_FIRST);
+                    for (row, sign) in [(k * per + 1 + 2 * j, 1.0), (k * per + 2 + 2 * j, -1.0)] {
+                        if j < n {
+                            pxs[row * n + j] = v + sign * h;
+                        } else {
+                            pus[row * m + j - n] = v + sign * h;
+                        }
+                    }
+                }
+            }
+            let inside =
+                outside_domain(gradient_along(first + start, per, pxs, pus, gxs, gus))?.is_some();
+            for k in 0..count {
+                let knot = start + k;
+                let (x, u) = (&xs[knot * n..(knot + 1) * n], &us[knot * m..(knot + 1) * m]);
+                let (kx, ku) = (
+                    &mut lx[knot * n..(knot + 1) * n],
+                    &mut lu[knot * m..(knot + 1) * m],
+                );
+                let hess = Hessians {
+                    xx: &mut out.xx[knot * n * n..(knot + 1) * n * n],
+                    ux: &mut out.ux[knot * m * n..(knot + 1) * m * n],
+                    uu: &mut out.uu[knot * m * m..(knot + 1) * m * m],
+                };
+                let (bx, bu) = (
+                    &gxs[k * per * n..(k + 1) * per * n],
+                    &gus[k * per * m..(k + 1) * per * m],
+                );
+                if !(inside && linalg::all_finite(bx) && linalg::all_finite(bu)) {
+                    let one_row = |x: &[f64], u: &[f64], gx: &mut [f64], gu: &mut [f64]| {
+                        gradient_along(first + knot, 1, x, u, gx, gu)
+                    };
+                    hessians_from_gradient(x, u, one_row, kx, ku, hess)?;
+                    continue;
+                }
+                kx.copy_from_slice(&bx[..n]);
+                ku.copy_from_slice(&bu[..m]);
+                let (jx, ju) = jac.split_at_mut(d * n);
+                for j in 0..d {
+                    let v = if j < n { x[j] } else { u[j - n] };
+                    let h = step_for(v, STEP_FIRST);
+                    let (p, q) = (1 + 2 * j, 2 + 2 * j);
+                    for i in 0..d {
+                        let (gp, gm) = if i < n {
+                            (bx[p * n + i], bx[q * n + i])
+                        } else {
+                            (bu[p * m + i - n], bu[q * m + i - n])
+                        };
+                        let g = (gp - gm) / (2.0 * h);
+                        if j < n {
+                            jx[i * n + j] = g;
+                        } else {
+                            ju[i * m + j - n] = g;
+                        }
+                    }
+                }
+                hessians_of_gradient(n, m, jx, ju, hess);
+            }
+        }
+        Ok(())
+    })
+}

@@ -15,7 +15,7 @@ pub mod parallel;
 
 pub use batched::BatchedDifferences;
 pub use bounds::Bounds;
-pub use cost::{Cost, QuadraticCost};
+pub use cost::{hessians_from_gradient, hessians_from_gradient_along, Cost, QuadraticCost};
 pub use dynamics::{state_second_derivatives, ContinuousDynamics, Dynamics, Hessians};
 pub use integrators::{Discretized, Euler, Integrator, Rk4, SemiImplicitEuler};
 pub use linear::LinearDynamics;

@@ -10,7 +10,8 @@ use crate::workspace::{Adjoint, ControlBounds, Dims, Linearization, Trajectory};
 
 /// Fills `A[k]`, `B[k]` (eq. 3) — in one [`Dynamics::jacobians_along`]
 /// call for all knots — and the cost derivatives at every knot of the
-/// nominal trajectory `traj.xs`, `traj.us` into `lin`; the first
+/// nominal trajectory (the running cost's in one
+/// [`Cost::running_derivatives_along`] call) `traj.xs`, `traj.us` into `lin`; the first
 /// linearisation of a solve also fixes its control scale
 /// ([`control_cost_scale`]).
 pub(crate) fn linearize<D: Dynamics, C: Cost>(
@@ -32,20 +33,18 @@ pub(crate) fn linearize<D: Dynamics, C: Cost>(
         &mut lin.a[..knots * n * n],
         &mut lin.b[..knots * n * m],
     )?;
-    for k in 0..knots {
-        p.running_derivatives(
-            &xs[k * n..(k + 1) * n],
-            &us[k * m..(k + 1) * m],
-            k,
-            &mut lin.lx[k * n..(k + 1) * n],
-            &mut lin.lu[k * m..(k + 1) * m],
-            Hessians {
-                xx: &mut lin.lxx[k * n * n..(k + 1) * n * n],
-                ux: &mut lin.lux[k * m * n..(k + 1) * m * n],
-                uu: &mut lin.luu[k * m * m..(k + 1) * m * m],
-            },
-        )?;
-    }
+    // likewise the running cost's derivatives
+    p.running_derivatives_along(
+        &xs[..knots * n],
+        &us[..knots * m],
+        &mut lin.lx[..knots * n],
+        &mut lin.lu[..knots * m],
+        Hessians {
+            xx: &mut lin.lxx[..knots * n * n],
+            ux: &mut lin.lux[..knots * m * n],
+            uu: &mut lin.luu[..knots * m * m],
+        },
+    )?;
     p.terminal_derivatives(
         &xs[knots * n..],
         &mut lin.lx[knots * n..],
