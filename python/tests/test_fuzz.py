@@ -192,7 +192,31 @@ def check_common(problem, r, grad, lo, hi, test):
         pg = projected_gradient(u, grad, lo, hi)
         # rounding margin: the core's and numpy's gradients differ by rounding
         margin = 1e-9 * (1 + np.max(np.abs(grad), initial=0.0))
-        assert pg <= tol * g0 * (1 + 1e-6) + margin, (r.status, pg, tol * g0)
+        if pg > tol * g0 * (1 + 1e-6) + margin:
+            # only the Newton-decrement test (ILQR, DDP) converges at a
+            # larger gradient: it claims nothing is left to gain, so no
+            # projected steepest-descent step may gain more than 1e-8
+            assert r.status == "converged_cost", (r.status, pg, tol * g0)
+            best = steepest_descent_probe(problem, u, grad, lo, hi, r.u.shape)
+            assert best >= r.cost - 1e-8 * abs(r.cost), (r.method, r.cost, best, pg, g0)
+
+
+def steepest_descent_probe(problem, u, grad, lo, hi, shape):
+    """The lowest cost of the projected steepest-descent steps
+    ``clip(u - alpha grad)`` of length ``alpha |grad|`` from 1e-3 (1 + |u|)
+    down to 1e-12 of that: near a local minimum, no lower cost (longer steps
+    may reach another minimum of a nonconvex problem)."""
+    scale = np.max(np.abs(grad), initial=0.0)
+    if scale == 0.0:
+        return math.inf
+    reach = 1e-3 * (1 + np.max(np.abs(u), initial=0.0))
+    best = math.inf
+    for e in range(25):
+        trial = np.clip(u - reach * 10 ** (-e / 2) / scale * grad, lo, hi)
+        cost = problem.rollout(trial.reshape(shape)).cost
+        if np.isfinite(cost):
+            best = min(best, cost)
+    return best
 
 
 @settings(max_examples=EXAMPLES, **SETTINGS)

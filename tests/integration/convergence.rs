@@ -207,3 +207,43 @@ fn the_first_step_test_gives_way_at_the_largest_regularisation() {
     assert!(sol.iterations > 1 && sol.status != Status::NoDescent);
     assert!(sol.cost < 0.5 * sol.cost_history[0], "{:e}", sol.cost);
 }
+
+/// Re-solving from the optimum (issue 27): on main the gradient tests,
+/// relative to the start's own gradient (2.5e-15 on the muscle arm), could
+/// not pass there, and the solve stepped once and said `stalled`. The
+/// unregularised model's predicted reduction — its Newton decrement — is
+/// negligible at an optimum: converged after 0 iterations, for ILQR and
+/// DDP on all three paper problems, at the same cost and controls; a start
+/// a little off the optimum is not stopped by it.
+#[test]
+fn a_solve_from_the_optimum_converges_at_once() {
+    use ilqr::core::Method;
+    fn check<D: Dynamics, C: Cost>(name: &str, p: &Problem<D, C>, u0: &[f64]) {
+        for method in [Method::Ilqr, Method::Ddp] {
+            let opts = Options {
+                method,
+                ..Options::default()
+            };
+            let first = solve(p, Some(u0), &opts).unwrap();
+            assert!(first.status.is_converged(), "{name}, {method}");
+            let again = solve(p, Some(&first.controls), &opts).unwrap();
+            assert_eq!(again.status, Status::ConvergedCost, "{name}, {method}");
+            assert!(
+                again.iterations <= 1,
+                "{name}, {method}: {}",
+                again.iterations
+            );
+            assert_eq!(again.cost, first.cost, "{name}, {method}");
+            // off the optimum by 1 %: the decrement is not negligible
+            let off: Vec<f64> = first.controls.iter().map(|u| 0.99 * u).collect();
+            let near = solve(p, Some(&off), &opts).unwrap();
+            assert!(near.iterations > 1, "{name}, {method}: {}", near.iterations);
+        }
+    }
+    let m = MuscleArmReach::default();
+    check("muscle arm", &m.problem().unwrap(), &m.initial_controls());
+    let t = TorqueArmReach::default();
+    check("torque arm", &t.problem().unwrap(), &t.initial_controls());
+    let s = PendulumSwingUp::default();
+    check("pendulum", &s.problem().unwrap(), &s.initial_controls());
+}

@@ -233,7 +233,14 @@ pub(crate) struct End {
 /// 6. **prediction**: the direction predicts a reduction of at most
 ///    `cost_tol · |J|` and the projected gradient is at most
 ///    `cost_grad_tol · g_ref` → [`Status::ConvergedCost`] (a small prediction
-///    with a large gradient — a heavily regularised step — does not stop).
+///    with a large gradient — a heavily regularised step — does not stop);
+/// 7. **Newton decrement**: the direction predicts a reduction of at most
+///    `cost_tol · |J|` with no regularisation (μ = 0): the model's own
+///    estimate of what is left to gain, `½ gᵀ Q_uu⁻¹ g` summed over the
+///    knots (DDP's exact, ILQR's Gauss–Newton), is negligible →
+///    [`Status::ConvergedCost`], at any gradient — so a solve started at an
+///    optimum stops there after 0 iterations, where the gradient tests,
+///    relative to that start's own gradient, cannot pass.
 ///
 /// `g_ref`, the gradient's reference, is its first value in the solve, or
 /// for a warm start the larger of that and the reference of the solve it
@@ -259,6 +266,9 @@ pub(crate) struct StoppingRule {
     max_iter: usize,
     /// The reference of the gradient tests.
     g_ref: Option<f64>,
+    /// The projected gradient norm of the iterate where the Newton
+    /// decrement test (test 7) stopped the loop, if it did.
+    decrement_at: Option<f64>,
 }
 
 /// What the stopping rule looks at.
@@ -284,6 +294,7 @@ impl StoppingRule {
             cost_grad_tol: opts.cost_grad_tol,
             max_iter: opts.max_iter,
             g_ref: reference.filter(|g| g.is_finite()),
+            decrement_at: None,
         }
     }
 
@@ -299,6 +310,7 @@ impl StoppingRule {
     pub(crate) fn holds(&self, status: Status, gnorm: f64) -> bool {
         let tol = match status {
             Status::ConvergedGradient => self.grad_tol,
+            Status::ConvergedCost if self.decrement_at == Some(gnorm) => return true,
             Status::ConvergedCost => self.cost_grad_tol,
             _ => return true,
         };
@@ -342,6 +354,14 @@ impl StoppingRule {
         }
         match dir.predicted {
             Some(p) if small_change(p, at.cost) && stationary(loose) => Some(Status::ConvergedCost),
+            // an unregularised model's predicted reduction is its Newton
+            // decrement: a bound on what is left to gain, whatever the
+            // gradient's size relative to the start's (a start at the
+            // optimum, where that reference is the optimum's gradient)
+            Some(p) if small_change(p, at.cost) && dir.regularization == 0.0 => {
+                self.decrement_at = Some(gnorm);
+                Some(Status::ConvergedCost)
+            }
             _ => None,
         }
     }

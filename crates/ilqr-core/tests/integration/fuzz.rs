@@ -121,6 +121,37 @@ fn criticality(g: &[f64], u: &[f64], bounds: Option<&Bounds>) -> f64 {
     norm
 }
 
+/// The lowest cost of the projected steepest-descent steps
+/// `clamp(u − α g)` from `u` (gradient `g`) of length `α |g|∞` from
+/// 1e-3 · (1 + |u|∞) down to 1e-12 of that: an independent bound below
+/// which a local minimum's cost must not be reachable near it (longer
+/// steps may reach another, lower minimum of a nonconvex problem).
+fn steepest_descent_probe<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    u: &[f64],
+    g: &[f64],
+) -> f64 {
+    let scale = g.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if scale == 0.0 {
+        return f64::INFINITY;
+    }
+    let reach = 1e-3 * (1.0 + u.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    let mut best = f64::INFINITY;
+    for e in 0..=24 {
+        let alpha = reach * 10f64.powf(-e as f64 / 2.0) / scale;
+        let mut trial: Vec<f64> = u.iter().zip(g).map(|(u, g)| u - alpha * g).collect();
+        if let Some(b) = &problem.bounds {
+            b.clamp(&mut trial);
+        }
+        if let Ok(r) = problem.rollout(&trial) {
+            if r.cost.is_finite() {
+                best = best.min(r.cost);
+            }
+        }
+    }
+    best
+}
+
 /// The properties every solve must have; `optimum` is the reference cost of
 /// an LQ problem.
 fn properties<D: Dynamics, C: Cost>(
@@ -186,22 +217,33 @@ fn properties<D: Dynamics, C: Cost>(
             .first()
             .map(|r| r.gradient_norm)
             .unwrap_or(sol.gradient_norm);
-        let g = criticality(
-            &problem.gradient(&sol.controls).unwrap(),
-            &sol.controls,
-            problem.bounds.as_ref(),
-        );
+        let gradient = problem.gradient(&sol.controls).unwrap();
+        let g = criticality(&gradient, &sol.controls, problem.bounds.as_ref());
         let tol = match sol.status {
             Status::ConvergedGradient => 1e-9,
             _ => Options::default().cost_grad_tol,
         };
         // 1e-12 · (1 + g0) covers the rounding of the two gradient evaluations
-        check(g <= tol * g0 * (1.0 + 1e-6) + 1e-12 * (1.0 + g0), || {
-            format!(
-                "{}: claims convergence at a projected gradient of {g:e}, start {g0:e}",
-                name()
-            )
-        })?;
+        if g > tol * g0 * (1.0 + 1e-6) + 1e-12 * (1.0 + g0) {
+            // only the Newton-decrement test (of ILQR and DDP) converges at
+            // a larger gradient: it claims nothing is left to gain, so no
+            // projected steepest-descent step may gain more than 1e-8
+            check(sol.status == Status::ConvergedCost, || {
+                format!(
+                    "{}: claims convergence at a projected gradient of {g:e}, start {g0:e}",
+                    name()
+                )
+            })?;
+            let best = steepest_descent_probe(problem, &sol.controls, &gradient);
+            check(best >= sol.cost - 1e-8 * sol.cost.abs(), || {
+                format!(
+                    "{}: claims convergence at cost {} (gradient {g:e}, start {g0:e}) but a \
+                     steepest-descent step reaches {best}",
+                    name(),
+                    sol.cost
+                )
+            })?;
+        }
         if let Some(opt) = optimum {
             check(sol.cost <= opt + 1e-6 * opt.abs().max(1e-12), || {
                 format!(

@@ -1,0 +1,300 @@
+//! The convergence suite (issue 27): how many iterations ILQR and DDP need
+//! from starts off the paper's defaults — a re-solve from the optimum,
+//! restarts near the muscle arm's optimum (scaled, or with seeded noise),
+//! the 3-segment arm's hand reaches, and random smooth systems
+//! `x[k+1] = A x + B tanh(C x + D u)`, some open-loop unstable — with the
+//! paper's default starts as the reference. Default options (but
+//! `max_iter` 3000) unless `--set name=value` changes one.
+//!
+//! `cargo run --release --example convergence [-- --set name=value ...]`
+use biomech_models::reach::{ChainReach, Target};
+use biomech_models::{load, Model, MuscleArmReach, PendulumSwingUp, TorqueArmReach};
+use ilqr::core::{
+    Cost, Dynamics, Method, ModelResult, Options, Problem, QuadraticCost, Solution, Solver,
+};
+use std::time::Instant;
+
+/// One row: iterations, status, cost and time of one solve.
+fn row<D: Dynamics, C: Cost>(
+    case: &str,
+    p: &Problem<D, C>,
+    u0: &[f64],
+    method: Method,
+    opts: &Options,
+) -> Solution {
+    let opts = Options { method, ..*opts };
+    let t = Instant::now();
+    let sol = Solver::new(p)
+        .expect("problem")
+        .solve(Some(u0), &opts)
+        .expect("solve");
+    println!(
+        "| {case} | {method} | {} | {} | {:.10e} | {:.3} |",
+        sol.iterations,
+        sol.status.name(),
+        sol.cost,
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    sol
+}
+
+/// A seeded generator (splitmix64).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+    fn normal(&mut self) -> f64 {
+        let (u1, u2) = (self.next().max(1e-300), self.next());
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+    fn vec(&mut self, len: usize, lo: f64, hi: f64) -> Vec<f64> {
+        (0..len).map(|_| self.uniform(lo, hi)).collect()
+    }
+}
+
+/// `x[k+1] = A x + B tanh(C x + D u)`.
+struct Smooth {
+    n: usize,
+    m: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl Dynamics for Smooth {
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn step(&self, x: &[f64], u: &[f64], _k: usize, out: &mut [f64]) -> ModelResult<()> {
+        let (n, m) = (self.n, self.m);
+        for i in 0..n {
+            out[i] = (0..n).map(|j| self.a[i * n + j] * x[j]).sum();
+        }
+        for r in 0..m {
+            let s: f64 = (0..n).map(|j| self.c[r * n + j] * x[j]).sum::<f64>()
+                + (0..m).map(|j| self.d[r * m + j] * u[j]).sum::<f64>();
+            let t = s.tanh();
+            for i in 0..n {
+                out[i] += self.b[i * m + r] * t;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Random smooth system `seed`: n = 2–4, m = 1–2, N = 10–40, A of spectral
+/// radius about 0.8–1.25 (some unstable), quadratic cost to a random
+/// target.
+fn smooth_case(seed: u64) -> (Problem<Smooth, QuadraticCost>, Vec<f64>) {
+    let mut rng = Rng(seed);
+    let n = 2 + (rng.next() * 3.0) as usize;
+    let m = 1 + (rng.next() * 2.0) as usize;
+    let horizon = 10 + (rng.next() * 31.0) as usize;
+    let radius = rng.uniform(0.8, 1.25);
+    // A: a scaled random orthogonal-ish matrix (rotation by Gram-Schmidt)
+    let mut a = vec![0.0; n * n];
+    for v in a.iter_mut() {
+        *v = rng.normal();
+    }
+    for i in 0..n {
+        for j in 0..i {
+            let dot: f64 = (0..n).map(|k| a[i * n + k] * a[j * n + k]).sum();
+            for k in 0..n {
+                a[i * n + k] -= dot * a[j * n + k];
+            }
+        }
+        let norm: f64 = (0..n).map(|k| a[i * n + k].powi(2)).sum::<f64>().sqrt();
+        for k in 0..n {
+            a[i * n + k] *= radius / norm;
+        }
+    }
+    let sys = Smooth {
+        n,
+        m,
+        a,
+        b: rng.vec(n * m, -1.0, 1.0),
+        c: rng.vec(m * n, -1.0, 1.0),
+        d: rng.vec(m * m, 0.5, 1.5),
+    };
+    let cost = QuadraticCost::diagonal(
+        &rng.vec(n, 0.0, 1.0),
+        &rng.vec(m, 0.01, 0.1),
+        &rng.vec(n, 1.0, 10.0),
+        &rng.vec(n, -1.0, 1.0),
+        1.0,
+    )
+    .expect("cost");
+    let x0 = rng.vec(n, -1.0, 1.0);
+    (
+        Problem::new(sys, cost, x0, horizon).expect("problem"),
+        vec![0.0; horizon * m],
+    )
+}
+
+fn main() {
+    let mut opts = Options {
+        max_iter: 3000,
+        ..Options::default()
+    };
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == "--set" {
+            let kv = it.next().expect("--set name=value");
+            let (k, v) = kv.split_once('=').expect("name=value");
+            opts.set(k, v.parse().expect("a number")).expect("option");
+        }
+    }
+    let methods = [Method::Ilqr, Method::Ddp];
+    println!("| case | method | iterations | status | cost | ms |");
+    println!("|---|---|---|---|---|---|");
+
+    // the paper's problems from their defaults, and re-solved from the optimum
+    let pend = PendulumSwingUp::default();
+    let torque = TorqueArmReach::default();
+    let muscle = MuscleArmReach::default();
+    let (pp, tp, mp) = (
+        pend.problem().unwrap(),
+        torque.problem().unwrap(),
+        muscle.problem().unwrap(),
+    );
+    for method in methods {
+        let s = row(
+            "pendulum, default start",
+            &pp,
+            &pend.initial_controls(),
+            method,
+            &opts,
+        );
+        row(
+            "pendulum, from its optimum",
+            &pp,
+            &s.controls,
+            method,
+            &opts,
+        );
+        let s = row(
+            "torque arm, default start",
+            &tp,
+            &torque.initial_controls(),
+            method,
+            &opts,
+        );
+        row(
+            "torque arm, from its optimum",
+            &tp,
+            &s.controls,
+            method,
+            &opts,
+        );
+        let s = row(
+            "muscle arm, default start",
+            &mp,
+            &muscle.initial_controls(),
+            method,
+            &opts,
+        );
+        row(
+            "muscle arm, from its optimum",
+            &mp,
+            &s.controls,
+            method,
+            &opts,
+        );
+    }
+
+    // restarts near the muscle arm's optimum (the best one, of DDP)
+    let best = Solver::new(&mp)
+        .unwrap()
+        .solve(
+            Some(&muscle.initial_controls()),
+            &Options {
+                method: Method::Ddp,
+                ..opts
+            },
+        )
+        .unwrap();
+    let clamp = |v: f64| v.clamp(0.0, 1.0);
+    for method in methods {
+        for scale in [0.97, 0.99, 0.999, 1.001, 1.01, 1.03] {
+            let u: Vec<f64> = best.controls.iter().map(|&v| clamp(v * scale)).collect();
+            row(
+                &format!("muscle arm, optimum × {scale}"),
+                &mp,
+                &u,
+                method,
+                &opts,
+            );
+        }
+        for (seed, sigma) in [(1, 0.003), (2, 0.01), (3, 0.03)] {
+            let mut rng = Rng(seed);
+            let u: Vec<f64> = best
+                .controls
+                .iter()
+                .map(|&v| clamp(v + sigma * rng.normal()))
+                .collect();
+            row(
+                &format!("muscle arm, optimum + N(0, {sigma}²)"),
+                &mp,
+                &u,
+                method,
+                &opts,
+            );
+        }
+    }
+
+    // the 3-segment arm's hand reaches from (0.2, 0.5, 0)
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/three_segment_arm.json");
+    for hand in [[-0.2, 0.4], [0.1, 0.5], [0.3, 0.4], [0.0, 0.6]] {
+        let model = load(&file).expect("model file");
+        assert!(matches!(model, Model::Muscles(_)));
+        let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(hand));
+        let p = setup.problem().expect("problem");
+        for method in methods {
+            row(
+                &format!("3-segment arm, hand to {hand:?}"),
+                &p,
+                &setup.initial_controls(),
+                method,
+                &opts,
+            );
+        }
+    }
+
+    // random smooth systems
+    for method in methods {
+        let (mut converged, mut iterations, mut worst, mut failures) = (0, 0, 0, Vec::new());
+        let t = Instant::now();
+        for seed in 0..60u64 {
+            let (p, u0) = smooth_case(seed);
+            let o = Options { method, ..opts };
+            let sol = Solver::new(&p).unwrap().solve(Some(&u0), &o).unwrap();
+            if sol.status.is_converged() {
+                converged += 1;
+                iterations += sol.iterations;
+                worst = worst.max(sol.iterations);
+            } else {
+                failures.push(format!("{seed}: {}", sol.status.name()));
+            }
+        }
+        println!(
+            "| 60 random smooth systems | {method} | mean {:.1}, max {worst} | {converged} of 60 converged | {} | {:.1} |",
+            iterations as f64 / converged.max(1) as f64,
+            failures.join(", "),
+            t.elapsed().as_secs_f64() * 1e3
+        );
+    }
+}
