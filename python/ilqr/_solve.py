@@ -21,10 +21,18 @@ def solve(
     tol: float | None = None,
     callback: Callable[[dict[str, Any]], Any] | None = None,
     verbose: bool | int = False,
+    x_init: Any = None,
     **options: float,
 ) -> OptimizeResult:
     """Solve ``problem`` from the initial controls ``u_init`` (N, m) (if None, the
     problem's ``initial_control`` at every step, or zeros; clamped into the bounds).
+
+    ``x_init`` (N + 1, n) is a guess of the movement's states (a recorded
+    movement, a previous solution's): the first nominal is then the guess
+    tracked from ``x0`` by the feedback gains of its own linearisation,
+    ``u = u_init + K (x - x_init)`` (clamped), rather than the open-loop
+    rollout of ``u_init`` — a start near the guess even for an unstable
+    system; ``x_init[0]`` need not equal ``x0``.
 
     ``method`` is one of :data:`METHODS`: ``"ilqr"`` (default; iterative LQR with
     regularisation, line search and bounds), ``"ilqr-paper"`` (ILQR as in
@@ -84,5 +92,6 @@ def solve(
         callback=callback,
         verbose=verbose,
         options=options,
+        x_init=x_init,
     )
     return OptimizeResult(raw)

@@ -12,6 +12,7 @@ use crate::options::{Method, Options};
 use crate::problem::bounds::clamp_controls;
 use crate::problem::{Cost, Dynamics, Problem};
 use crate::solution::{IterationRecord, NonFiniteAt, Observer, ObserverAction, Solution, Status};
+use crate::stages::backward_pass::feedback_gains;
 use crate::stages::forward_pass::{first_non_finite, forward_pass, rollout};
 use crate::workspace::{Dims, Workspace};
 
@@ -154,6 +155,9 @@ pub(crate) enum Init<'a> {
     /// The trajectory (and gains) already in the workspace, for example
     /// the last solution shifted by [`Solver::shift`].
     InPlace(WarmStart),
+    /// A guess of the states (and the controls, zeros if `None`), tracked
+    /// from `x0` by the feedback of the guess's own linearisation.
+    Guess(&'a [f64], Option<&'a [f64]>),
 }
 
 impl<D: Dynamics, C: Cost> Solver<D, C> {
@@ -323,6 +327,41 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.run(Init::Warm(xs, us, warm), options, &mut NoObserver)
     }
 
+    /// Solves from a guess of the movement: states `x_init`
+    /// (`(N + 1) · n`, for example a recorded movement) and controls
+    /// `u_init` (`N · m`, zeros if `None`). The first nominal is the guess
+    /// tracked from the problem's `x0` by the feedback gains `K` of its own
+    /// linearisation (one Gauss–Newton backward pass along the guess,
+    /// regularised as the options say): `u = u_init + K (x − x_init)`,
+    /// clamped into the bounds — a feasible trajectory near the guess even
+    /// where the open-loop rollout of `u_init` runs away (an unstable
+    /// system). If that rollout is not finite, the open-loop one is used.
+    /// `x_init[0]` need not equal `x0`. The solve is then a fresh one from
+    /// that nominal, watched by `observer`.
+    ///
+    /// ```
+    /// use ilqr_core::{LinearDynamics, ObserverAction, Options, Problem, QuadraticCost, Solver};
+    /// // an unstable system (x' = 1.5 x + u), driven to 0 from 1
+    /// let sys = LinearDynamics::new(vec![1.5], vec![1.0], 1, 1).unwrap();
+    /// let cost = QuadraticCost::diagonal(&[1.0], &[0.1], &[1.0], &[0.0], 1.0).unwrap();
+    /// let mut solver = Solver::new(Problem::new(sys, cost, vec![1.0], 40).unwrap()).unwrap();
+    /// // the guess: decay to 0; zero controls would run away to 1.5^40
+    /// let guess: Vec<f64> = (0..=40).map(|k| 0.5f64.powi(k)).collect();
+    /// let mut watch = |_: &_| ObserverAction::Continue;
+    /// let sol = solver.solve_from_guess(&guess, None, &Options::default(), &mut watch).unwrap();
+    /// assert!(sol.status.is_converged());
+    /// assert!(sol.cost_history[0] < 10.0); // the tracked start, not 1.5^80
+    /// ```
+    pub fn solve_from_guess(
+        &mut self,
+        x_init: &[f64],
+        u_init: Option<&[f64]>,
+        options: &Options,
+        observer: &mut dyn Observer,
+    ) -> Result<Solution, Error> {
+        self.run(Init::Guess(x_init, u_init), options, observer)
+    }
+
     fn run(
         &mut self,
         init: Init<'_>,
@@ -397,6 +436,32 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 clamp_controls(&ws.bounds.lower, &ws.bounds.upper, &mut traj.us);
                 ws.policy.clear();
                 (rollout(&p, &mut traj.us, &mut traj.xs)?, Warm::default())
+            }
+            Init::Guess(xs, u_init) => {
+                check_len("x_init", xs, ws.traj.xs.len())?;
+                check_finite("x_init", xs)?;
+                let traj = &mut ws.traj;
+                match u_init {
+                    Some(u) => {
+                        self.problem.check_controls(u)?;
+                        traj.us.copy_from_slice(u);
+                    }
+                    None => traj.us.fill(0.0),
+                }
+                clamp_controls(&ws.bounds.lower, &ws.bounds.upper, &mut traj.us);
+                traj.xs.copy_from_slice(xs);
+                // the guess's own scale for its regularisation
+                ws.lin.control_scale = f64::NAN;
+                feedback_gains(&p, ws, options)?;
+                let mut cost =
+                    forward_pass(&p, &mut ws.traj, &ws.policy, &ws.bounds, &mut ws.dx, 0.0)?;
+                if cost.is_finite() || cost == f64::NEG_INFINITY {
+                    ws.traj.accept();
+                } else {
+                    cost = rollout(&p, &mut ws.traj.us, &mut ws.traj.xs)?;
+                }
+                ws.policy.clear();
+                (cost, Warm::default())
             }
             Init::InPlace(warm) | Init::Warm(_, _, warm) => {
                 if !warm.gains {

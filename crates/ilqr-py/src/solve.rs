@@ -179,7 +179,7 @@ pub(crate) fn kept_error(error: Mutex<Option<(usize, PyErr)>>) -> Option<PyErr> 
 /// (wrapped by `ilqr.OptimizeResult` on the Python side).
 #[pyfunction]
 #[pyo3(signature = (problem, u_init=None, method="ilqr", max_iter=None, tol=None, callback=None,
-                    verbose=None, options=None))]
+                    verbose=None, options=None, x_init=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve<'py>(
     py: Python<'py>,
@@ -191,10 +191,18 @@ pub fn solve<'py>(
     callback: Option<&Bound<'py, PyAny>>,
     verbose: Option<&Bound<'py, PyAny>>,
     options: Option<&Bound<'py, PyDict>>,
+    x_init: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let verbose = verbose.map_or(Ok(Verbose::Off), Verbose::parse)?;
     let problem = convert(problem)?;
     let start = Start::parse(&problem, u_init)?;
+    let guess = match x_init.filter(|x| !x.is_none()) {
+        Some(x) => {
+            let core = &problem.core;
+            Some(shaped(x, "x_init", &[core.horizon + 1, core.state_dim()])?)
+        }
+        None => None,
+    };
     let opts = solver_options("solve", Options::default(), method, max_iter, tol, options)?;
     let callback = callback_arg(callback)?;
     let error = Mutex::new(None);
@@ -208,7 +216,10 @@ pub fn solve<'py>(
     let result = py.detach(|| {
         let mut solver = Solver::new(&problem)?;
         let u0 = start.controls(problem.horizon);
-        solver.solve_with_observer(u0.as_deref(), &opts, &mut observer)
+        match &guess {
+            Some(xs) => solver.solve_from_guess(xs, u0.as_deref(), &opts, &mut observer),
+            None => solver.solve_with_observer(u0.as_deref(), &opts, &mut observer),
+        }
     });
     if let Some(e) = kept_error(error) {
         return Err(e);

@@ -116,3 +116,66 @@ fn warm_start_inputs_are_checked() {
         .status
         .is_converged());
 }
+
+/// A guess of the movement (issue 27, `x_init`): the optimum's own states
+/// and controls are kept exactly (converged at once); its states alone,
+/// with zero controls, are tracked into a start far closer than the
+/// zero-control rollout, which the solve then needs fewer iterations from,
+/// to the same optimum; bad guesses are named.
+#[test]
+fn a_guess_of_the_states_is_tracked_into_the_first_nominal() {
+    let problem = swing_up();
+    let mut watch = |_: &_| ilqr_core::ObserverAction::Continue;
+    for method in [Method::Ilqr, Method::Ddp] {
+        let options = Options {
+            method,
+            ..Options::default()
+        };
+        let mut solver = Solver::new(problem.clone()).unwrap();
+        let cold = solver.solve(None, &options).unwrap();
+        assert!(cold.status.is_converged());
+        let kept = solver
+            .solve_from_guess(&cold.states, Some(&cold.controls), &options, &mut watch)
+            .unwrap();
+        assert!(
+            kept.iterations <= 1 && kept.status.is_converged(),
+            "{method}"
+        );
+        assert_eq!(kept.cost_history[0], cold.cost, "{method}");
+        let guided = solver
+            .solve_from_guess(&cold.states, None, &options, &mut watch)
+            .unwrap();
+        assert!(guided.status.is_converged(), "{method}");
+        assert!(
+            guided.cost_history[0] < 0.01 * cold.cost_history[0],
+            "{method}"
+        );
+        assert!(
+            guided.iterations < cold.iterations,
+            "{method}: {} vs {}",
+            guided.iterations,
+            cold.iterations
+        );
+        assert!(
+            (guided.cost - cold.cost).abs() <= 1e-8 * cold.cost,
+            "{method}"
+        );
+    }
+    let mut solver = Solver::new(problem).unwrap();
+    let e = solver
+        .solve_from_guess(&[0.0; 5], None, &Options::default(), &mut watch)
+        .unwrap_err();
+    assert!(
+        matches!(e, Error::Dimension { what: "x_init", .. }),
+        "{e:?}"
+    );
+    let mut nan = vec![0.0; 151 * 2];
+    nan[7] = f64::NAN;
+    let e = solver
+        .solve_from_guess(&nan, None, &Options::default(), &mut watch)
+        .unwrap_err();
+    assert!(
+        matches!(e, Error::NonFinite { what: "x_init", .. }),
+        "{e:?}"
+    );
+}
