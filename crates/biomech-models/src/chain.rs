@@ -31,7 +31,7 @@
 use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::arm::{ArmCore, ArmParams};
-use crate::error::{finite, non_negative, positive, BiomechError};
+use crate::error::{approx, finite, non_negative, num, positive, BiomechError};
 
 /// The most segments a chain has.
 pub const MAX_SEGMENTS: usize = 3;
@@ -141,8 +141,8 @@ impl ChainParams {
                     reason: format!(
                         "segment {i}: the inertia about the proximal joint, {}, must exceed \
                          mass · com² = {} (the inertia about the centre of mass must be positive)",
-                        s.inertia,
-                        s.mass * s.com * s.com
+                        num(s.inertia),
+                        approx(s.mass * s.com * s.com)
                     ),
                 });
             }
@@ -166,7 +166,11 @@ impl ChainParams {
             if lo.is_nan() || hi.is_nan() || lo >= hi {
                 return Err(BiomechError::InvalidParameter {
                     what: "joint_range",
-                    reason: format!("joint {j}: lower {lo} must be below upper {hi}"),
+                    reason: format!(
+                        "joint {j}: lower {} must be below upper {}",
+                        num(lo),
+                        num(hi)
+                    ),
                 });
             }
         }

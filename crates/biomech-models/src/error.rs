@@ -1,5 +1,7 @@
 //! Typed errors of the models.
 
+use std::borrow::Cow;
+
 use ilqr_core::ModelError;
 
 /// Every error this crate returns.
@@ -79,6 +81,40 @@ impl From<BiomechError> for ModelError {
     }
 }
 
+/// The most characters of a value, key or name that an error message quotes.
+pub(crate) const QUOTE_CHARS: usize = 40;
+
+/// `s`, cut to [`QUOTE_CHARS`] characters (`…` marks a cut).
+pub(crate) fn cut(s: &str) -> Cow<'_, str> {
+    match s.char_indices().nth(QUOTE_CHARS) {
+        Some((end, _)) => Cow::Owned(format!("{}…", &s[..end])),
+        None => Cow::Borrowed(s),
+    }
+}
+
+/// `s` cut to [`QUOTE_CHARS`] characters, quoted and escaped: `"flexor"`.
+pub(crate) fn quoted(s: &str) -> String {
+    match s.char_indices().nth(QUOTE_CHARS) {
+        Some((end, _)) => format!("{:?}…", &s[..end]),
+        None => format!("{s:?}"),
+    }
+}
+
+/// A number as an error message shows it: short (`1e308`, `-95.4`, `NaN`),
+/// never the 309 digits that `Display` gives `1e308`.
+pub(crate) fn num(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// A computed number as an error message shows it: to 6 significant
+/// digits (`-1.64e19`, `0.123457`).
+pub(crate) fn approx(v: f64) -> String {
+    match format!("{v:.5e}").parse::<f64>() {
+        Ok(r) if v.is_finite() => num(r),
+        _ => num(v),
+    }
+}
+
 /// Checks that `v` is finite and positive.
 pub(crate) fn positive(what: &'static str, v: f64) -> Result<(), BiomechError> {
     if v.is_finite() && v > 0.0 {
@@ -86,7 +122,7 @@ pub(crate) fn positive(what: &'static str, v: f64) -> Result<(), BiomechError> {
     } else {
         Err(BiomechError::InvalidParameter {
             what,
-            reason: format!("must be positive and finite, got {v}"),
+            reason: format!("must be positive and finite, got {}", num(v)),
         })
     }
 }
@@ -98,7 +134,7 @@ pub(crate) fn negative(what: &'static str, v: f64) -> Result<(), BiomechError> {
     } else {
         Err(BiomechError::InvalidParameter {
             what,
-            reason: format!("must be negative and finite, got {v}"),
+            reason: format!("must be negative and finite, got {}", num(v)),
         })
     }
 }
@@ -110,7 +146,7 @@ pub(crate) fn non_negative(what: &'static str, v: f64) -> Result<(), BiomechErro
     } else {
         Err(BiomechError::InvalidParameter {
             what,
-            reason: format!("must be non-negative and finite, got {v}"),
+            reason: format!("must be non-negative and finite, got {}", num(v)),
         })
     }
 }
@@ -120,7 +156,7 @@ pub(crate) fn finite(what: &'static str, v: &[f64]) -> Result<(), BiomechError> 
     match v.iter().find(|x| !x.is_finite()) {
         Some(x) => Err(BiomechError::InvalidParameter {
             what,
-            reason: format!("must be finite, got {x}"),
+            reason: format!("must be finite, got {}", num(*x)),
         }),
         None => Ok(()),
     }

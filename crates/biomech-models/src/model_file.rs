@@ -38,7 +38,13 @@
 //! ```
 //!
 //! Unknown fields are errors (a misspelt field is not silently ignored);
-//! every error names the field (and the muscle or segment).
+//! every error names the field the file gives as its path in the file
+//! (`segments[0].mass`, `muscles[1].moment_arms[0].joint`, with the muscle's
+//! name), quotes at most a few dozen characters of any value and prints
+//! numbers short; NaN and infinities (which JSON does not have, but Python's
+//! `json` writes) are errors naming their field, and a syntax error or text
+//! that is not UTF-8 gives its line and column. A UTF-8 byte-order mark is
+//! skipped.
 //!
 //! ```
 //! use biomech_models::model_file::{Model, ModelFile};
@@ -62,56 +68,46 @@
 use std::path::Path;
 
 use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
-use serde::Deserialize;
 
-use crate::chain::{ChainParams, PlanarChain, Segment};
+use crate::chain::{ChainParams, PlanarChain, Segment, MAX_SEGMENTS};
 use crate::degroote::DeGrooteCurves;
-use crate::error::BiomechError;
+use crate::error::{approx, num, quoted, BiomechError};
 use crate::muscle::{MomentArm, TensionParams};
 use crate::muscle_chain::{
-    Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, TendonGeometry,
+    Arm, Curves, MuscleChain, MuscleChainParams, MuscleSpec, TendonGeometry, MAX_POLYNOMIAL,
 };
 
+mod json;
+
 /// A model file as read (see the [module docs](self) for the schema).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ModelFile {
     /// The model's name.
-    #[serde(default)]
     pub name: Option<String>,
     /// The segments, proximal first.
     pub segments: Vec<SegmentFile>,
     /// Joint viscosity, k × k (default zero).
-    #[serde(default)]
     pub viscosity: Option<Vec<Vec<f64>>>,
     /// Joint ranges `[lower, upper]` (rad), one per joint.
     pub joint_range: Vec<[f64; 2]>,
     /// The muscles (none: a torque-driven chain).
-    #[serde(default)]
     pub muscles: Vec<MuscleFile>,
     /// Force per unit PCSA (N/cm²) for muscles given by `pcsa`.
-    #[serde(default)]
     pub specific_tension: Option<f64>,
     /// The tension curves: `"paper"` (default) or `"degroote"`.
-    #[serde(default)]
     pub curves: Option<CurvesName>,
     /// The paper's tension-curve constants (each default the paper's).
-    #[serde(default)]
     pub tension: Option<TensionFile>,
     /// De Groote curves: the maximal shortening velocity (L0/s), default 10.
-    #[serde(default)]
     pub max_velocity: Option<f64>,
     /// Activation time constant (s), default 0.050.
-    #[serde(default)]
     pub t_act: Option<f64>,
     /// Deactivation time constant (s), default 0.066.
-    #[serde(default)]
     pub t_deact: Option<f64>,
 }
 
 /// The tension curves a model file names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CurvesName {
     /// The paper's (Virtual Muscle) curves.
     Paper,
@@ -120,8 +116,7 @@ pub enum CurvesName {
 }
 
 /// One segment of a model file.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SegmentFile {
     /// kg.
     pub mass: f64,
@@ -134,55 +129,42 @@ pub struct SegmentFile {
 }
 
 /// One muscle of a model file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MuscleFile {
     /// Its name.
     pub name: String,
     /// Its moment arms, one per joint spanned.
     pub moment_arms: Vec<MomentArmFile>,
     /// Maximal isometric force (N); or give `pcsa`.
-    #[serde(default)]
     pub max_force: Option<f64>,
     /// Physiological cross-sectional area (cm²), times the model's
     /// `specific_tension`.
-    #[serde(default)]
     pub pcsa: Option<f64>,
     /// Normalised length at the lower ends of the joint ranges (L0).
-    #[serde(default)]
     pub length_at_min: Option<f64>,
     /// Normalised length at the upper ends of the joint ranges (L0).
-    #[serde(default)]
     pub length_at_max: Option<f64>,
     /// Or the geometry ([`TendonGeometry`]): optimal fibre length (m).
-    #[serde(default)]
     pub optimal_fiber_length: Option<f64>,
     /// Tendon slack length (m).
-    #[serde(default)]
     pub tendon_slack_length: Option<f64>,
     /// Muscle–tendon length with every joint at 0 rad (m).
-    #[serde(default)]
     pub length_at_zero: Option<f64>,
 }
 
 /// A moment arm of a model file: `a + b cos(c θ_joint)` (m), or the
 /// coefficients of a polynomial in θ_joint.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MomentArmFile {
     /// The joint (0-based).
     pub joint: usize,
     /// m.
-    #[serde(default)]
     pub a: Option<f64>,
     /// m (default 0: a constant arm).
-    #[serde(default)]
     pub b: Option<f64>,
     /// 1/rad (default 0).
-    #[serde(default)]
     pub c: Option<f64>,
     /// `[p_0, p_1, …]` of `Σ_q p_q θ^q` (m/rad^q), instead of `a`, `b`, `c`.
-    #[serde(default)]
     pub polynomial: Option<Vec<f64>>,
 }
 
@@ -212,8 +194,7 @@ impl MomentArmFile {
 
 /// The tension constants of a model file, each optional (the paper's by
 /// default); see [`TensionParams`].
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[allow(missing_docs)]
 pub struct TensionFile {
     pub af: Option<f64>,
@@ -235,6 +216,39 @@ pub struct TensionFile {
 }
 
 impl TensionFile {
+    /// The constants [`TensionParams::validate`] checks, each given checked
+    /// as `tension.NAME` (its other constants need only be finite).
+    fn check(&self) -> Result<(), BiomechError> {
+        let fields = [
+            ("af", self.af),
+            ("nf0", self.nf0),
+            ("nf1", self.nf1),
+            ("fl_beta", self.fl_beta),
+            ("fl_omega", self.fl_omega),
+            ("fl_rho", self.fl_rho),
+            ("vmax", self.vmax),
+            ("cv0", self.cv0),
+            ("cv1", self.cv1),
+            ("bv", self.bv),
+            ("av0", self.av0),
+            ("av1", self.av1),
+            ("av2", self.av2),
+            ("fp_scale", self.fp_scale),
+            ("fp_offset", self.fp_offset),
+            ("fp_slope", self.fp_slope),
+        ];
+        for (name, v) in fields {
+            let Some(v) = v else { continue };
+            let path = format!("tension.{name}");
+            match name {
+                "af" | "fl_omega" | "bv" | "fl_rho" => positive(&path, None, v)?,
+                "vmax" => require(&path, None, v, v.is_finite() && v < 0.0, "negative")?,
+                _ => finite(&path, None, v)?,
+            }
+        }
+        Ok(())
+    }
+
     fn params(&self) -> TensionParams {
         let d = TensionParams::default();
         let or = |v: Option<f64>, default: f64| v.unwrap_or(default);
@@ -333,52 +347,180 @@ impl ContinuousDynamics for Model {
     }
 }
 
-fn file_error(reason: String) -> BiomechError {
+/// The `what` of every error of a model file that is not one of the
+/// [`ModelFile`]'s values: not UTF-8, not JSON, not readable.
+const FILE: &str = "model file";
+
+/// An error at `path` in the file (`muscles[1].pcsa`; empty for the whole
+/// file), in the muscle named `muscle` if any.
+fn at(path: &str, muscle: Option<&str>, reason: impl std::fmt::Display) -> BiomechError {
+    let place = match (path.is_empty(), muscle) {
+        (true, _) => String::new(),
+        (false, None) => format!("{path}: "),
+        (false, Some(m)) => format!("{path} (muscle {}): ", quoted(m)),
+    };
     BiomechError::InvalidParameter {
-        what: "model file",
-        reason,
+        what: FILE,
+        reason: format!("{place}{reason}"),
     }
 }
 
+/// `Ok` if `ok`, else the error at `path` that `v` must be `must`.
+fn require(
+    path: &str,
+    muscle: Option<&str>,
+    v: f64,
+    ok: bool,
+    must: &str,
+) -> Result<(), BiomechError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(at(path, muscle, format!("must be {must}, got {}", num(v))))
+    }
+}
+
+fn positive(path: &str, muscle: Option<&str>, v: f64) -> Result<(), BiomechError> {
+    require(path, muscle, v, v.is_finite() && v > 0.0, "positive")
+}
+
+fn non_negative(path: &str, muscle: Option<&str>, v: f64) -> Result<(), BiomechError> {
+    require(path, muscle, v, v.is_finite() && v >= 0.0, "non-negative")
+}
+
+fn finite(path: &str, muscle: Option<&str>, v: f64) -> Result<(), BiomechError> {
+    require(path, muscle, v, v.is_finite(), "finite")
+}
+
 impl ModelFile {
-    /// Parses a model file's JSON text; errors name the field and line.
+    /// Parses a model file's JSON text (a leading byte-order mark is
+    /// skipped). Every error names the field as its path in the file
+    /// (`segments[0].mass`, `muscles[1].moment_arms[0].joint`, with the
+    /// muscle's name) and quotes at most a few dozen characters of a value;
+    /// a syntax error gives its line and column. NaN and infinities (which
+    /// JSON does not have, but Python's `json` writes) are errors naming
+    /// their field.
+    ///
+    /// ```
+    /// use biomech_models::ModelFile;
+    /// let e = ModelFile::from_json(r#"{"segments": [{"mass": NaN}]}"#).unwrap_err();
+    /// assert_eq!(
+    ///     e.to_string(),
+    ///     "model file: segments[0].mass: must be a finite number, got NaN (JSON has no NaN or infinity)"
+    /// );
+    /// ```
     pub fn from_json(text: &str) -> Result<Self, BiomechError> {
-        serde_json::from_str(text).map_err(|e| file_error(e.to_string()))
+        json::parse(text)
     }
 
-    /// Reads and parses the file at `path`.
+    /// Parses a model file's bytes: UTF-8 (an error gives the line and
+    /// column of the first byte that is not), then as [`ModelFile::from_json`].
+    pub fn from_slice(bytes: &[u8]) -> Result<Self, BiomechError> {
+        Self::from_json(json::decode(bytes)?)
+    }
+
+    /// The text of a model file's bytes, as [`ModelFile::from_slice`] reads
+    /// it: UTF-8, a leading byte-order mark skipped.
+    pub fn decode(bytes: &[u8]) -> Result<&str, BiomechError> {
+        json::decode(bytes)
+    }
+
+    /// Reads and parses the file at `path`; every error names the file.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, BiomechError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| file_error(format!("cannot read {}: {e}", path.display())))?;
-        Self::from_json(&text).map_err(|e| match e {
-            BiomechError::InvalidParameter { what, reason } => BiomechError::InvalidParameter {
-                what,
-                reason: format!("{}: {reason}", path.display()),
-            },
+        let in_file = |reason: String| BiomechError::InvalidParameter {
+            what: FILE,
+            reason: format!("{}: {reason}", path.display()),
+        };
+        let bytes =
+            std::fs::read(path).map_err(|e| in_file(format!("cannot read the file: {e}")))?;
+        Self::from_slice(&bytes).map_err(|e| match e {
+            BiomechError::InvalidParameter { reason, .. } => in_file(reason),
             other => other,
         })
     }
 
-    /// The chain's parameters (segments, viscosity, joint ranges).
+    /// The chain's parameters (segments, viscosity, joint ranges); errors
+    /// name the field as [`ModelFile::from_json`]'s do.
     pub fn chain(&self) -> Result<ChainParams, BiomechError> {
         let k = self.segments.len();
+        if k == 0 || k > MAX_SEGMENTS {
+            return Err(at(
+                "segments",
+                None,
+                format!("a chain has 1 to {MAX_SEGMENTS} segments, got {k}"),
+            ));
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            let field = |f: &str| format!("segments[{i}].{f}");
+            positive(&field("mass"), None, s.mass)?;
+            positive(&field("length"), None, s.length)?;
+            non_negative(&field("com"), None, s.com)?;
+            positive(&field("inertia"), None, s.inertia)?;
+            let at_com = s.mass * s.com * s.com;
+            if s.inertia <= at_com {
+                return Err(at(
+                    &field("inertia"),
+                    None,
+                    format!(
+                        "{} (about the proximal joint) must exceed mass · com² = {}: the \
+                         inertia about the centre of mass must be positive",
+                        num(s.inertia),
+                        approx(at_com)
+                    ),
+                ));
+            }
+        }
         let viscosity = match &self.viscosity {
             None => vec![0.0; k * k],
             Some(rows) => {
                 if rows.len() != k || rows.iter().any(|r| r.len() != k) {
-                    return Err(BiomechError::InvalidParameter {
-                        what: "viscosity",
-                        reason: format!(
-                            "must be {k} rows of {k} values for {k} segments, got rows of \
-                             lengths {:?}",
-                            rows.iter().map(Vec::len).collect::<Vec<_>>()
+                    let lengths: Vec<usize> = rows.iter().take(4).map(Vec::len).collect();
+                    return Err(at(
+                        "viscosity",
+                        None,
+                        format!(
+                            "must be {k} rows of {k} values for {k} segments, got {} rows \
+                             (of lengths {lengths:?}{})",
+                            rows.len(),
+                            if rows.len() > 4 { ", …" } else { "" }
                         ),
-                    });
+                    ));
+                }
+                for (r, row) in rows.iter().enumerate() {
+                    for (c, v) in row.iter().enumerate() {
+                        finite(&format!("viscosity[{r}][{c}]"), None, *v)?;
+                    }
                 }
                 rows.concat()
             }
         };
+        if self.joint_range.len() != k {
+            return Err(at(
+                "joint_range",
+                None,
+                format!(
+                    "must be {k} pairs [lower, upper], one per segment, got {}",
+                    self.joint_range.len()
+                ),
+            ));
+        }
+        for (j, &[lo, hi]) in self.joint_range.iter().enumerate() {
+            let path = format!("joint_range[{j}]");
+            finite(&format!("{path}[0]"), None, lo)?;
+            finite(&format!("{path}[1]"), None, hi)?;
+            if lo >= hi {
+                return Err(at(
+                    &path,
+                    None,
+                    format!(
+                        "the lower end {} must be below the upper end {}",
+                        num(lo),
+                        num(hi)
+                    ),
+                ));
+            }
+        }
         let params = ChainParams {
             segments: self
                 .segments
@@ -397,113 +539,317 @@ impl ModelFile {
         Ok(params)
     }
 
-    /// The muscle-driven model's parameters (an error without muscles).
+    /// Muscle `i`'s moment arms, checked.
+    fn moment_arms(&self, i: usize, k: usize) -> Result<Vec<(usize, Arm)>, BiomechError> {
+        let m = &self.muscles[i];
+        let name = Some(m.name.as_str());
+        if m.moment_arms.is_empty() {
+            return Err(at(
+                &format!("muscles[{i}].moment_arms"),
+                name,
+                "spans no joint: list at least one {\"joint\": j, ...}",
+            ));
+        }
+        let mut arms = Vec::with_capacity(m.moment_arms.len());
+        for (n, r) in m.moment_arms.iter().enumerate() {
+            let path = format!("muscles[{i}].moment_arms[{n}]");
+            let j = r.joint;
+            if j >= k {
+                return Err(at(
+                    &format!("{path}.joint"),
+                    name,
+                    format!("joint {j} does not exist: the chain has joints 0..{k}"),
+                ));
+            }
+            if m.moment_arms[..n].iter().any(|other| other.joint == j) {
+                return Err(at(
+                    &format!("{path}.joint"),
+                    name,
+                    format!("joint {j} is listed twice"),
+                ));
+            }
+            let arm = r.arm().map_err(|e| at(&path, name, e))?;
+            match &arm {
+                Arm::Polynomial(p) if p.is_empty() || p.len() > MAX_POLYNOMIAL => {
+                    return Err(at(
+                        &format!("{path}.polynomial"),
+                        name,
+                        format!(
+                            "a polynomial needs 1 to {MAX_POLYNOMIAL} coefficients, got {}",
+                            p.len()
+                        ),
+                    ))
+                }
+                Arm::Polynomial(p) => {
+                    for (q, v) in p.iter().enumerate() {
+                        finite(&format!("{path}.polynomial[{q}]"), name, *v)?;
+                    }
+                }
+                Arm::Cosine(c) => {
+                    for (f, v) in [("a", c.a), ("b", c.b), ("c", c.c)] {
+                        finite(&format!("{path}.{f}"), name, v)?;
+                    }
+                }
+            }
+            arms.push((j, arm));
+        }
+        Ok(arms)
+    }
+
+    /// Muscle `i`'s maximal force: `max_force`, or `pcsa` times the
+    /// specific tension.
+    fn max_force(&self, i: usize) -> Result<f64, BiomechError> {
+        let m = &self.muscles[i];
+        let name = Some(m.name.as_str());
+        let field = |f: &str| format!("muscles[{i}].{f}");
+        match (m.max_force, m.pcsa) {
+            (Some(f), None) => {
+                non_negative(&field("max_force"), name, f)?;
+                Ok(f)
+            }
+            (None, Some(pcsa)) => {
+                non_negative(&field("pcsa"), name, pcsa)?;
+                let tension = self.specific_tension.unwrap_or(31.8);
+                let force = pcsa * tension;
+                if !force.is_finite() {
+                    return Err(at(
+                        &field("pcsa"),
+                        name,
+                        format!(
+                            "{} cm² times the specific tension {} N/cm² is not a finite force",
+                            num(pcsa),
+                            num(tension)
+                        ),
+                    ));
+                }
+                Ok(force)
+            }
+            (f, _) => Err(at(
+                &format!("muscles[{i}]"),
+                name,
+                format!(
+                    "give exactly one of max_force and pcsa, got {}",
+                    if f.is_some() { "both" } else { "neither" }
+                ),
+            )),
+        }
+    }
+
+    /// Muscle `i`'s normalised lengths at the joint ranges' ends: as given,
+    /// or from its tendon geometry.
+    fn lengths(
+        &self,
+        i: usize,
+        arms: &[(usize, Arm)],
+        joint_range: &[(f64, f64)],
+    ) -> Result<(f64, f64), BiomechError> {
+        let m = &self.muscles[i];
+        let name = Some(m.name.as_str());
+        let field = |f: &str| format!("muscles[{i}].{f}");
+        let geometry = (
+            m.optimal_fiber_length,
+            m.tendon_slack_length,
+            m.length_at_zero,
+        );
+        match (m.length_at_min, m.length_at_max, geometry) {
+            (Some(lo), Some(hi), (None, None, None)) => {
+                positive(&field("length_at_min"), name, lo)?;
+                positive(&field("length_at_max"), name, hi)?;
+                Ok((lo, hi))
+            }
+            (None, None, (Some(l0), Some(slack), Some(at_zero))) => {
+                positive(&field("optimal_fiber_length"), name, l0)?;
+                non_negative(&field("tendon_slack_length"), name, slack)?;
+                positive(&field("length_at_zero"), name, at_zero)?;
+                let g = TendonGeometry {
+                    optimal_fiber_length: l0,
+                    tendon_slack_length: slack,
+                    length_at_zero: at_zero,
+                };
+                let (lo, hi) = g.range(arms, joint_range);
+                for (l, end) in [(lo, "lower"), (hi, "upper")] {
+                    if !l.is_finite() {
+                        return Err(at(
+                            &field("optimal_fiber_length"),
+                            name,
+                            format!(
+                                "{} m gives a fibre length of {} L0 with the joints at the \
+                                 {end} ends of their ranges",
+                                num(l0),
+                                approx(l)
+                            ),
+                        ));
+                    }
+                    if l <= 0.0 {
+                        // the muscle–tendon length there
+                        let mt = slack + l * l0;
+                        return Err(if mt > 0.0 {
+                            at(
+                                &field("tendon_slack_length"),
+                                name,
+                                format!(
+                                    "{} m leaves no fibre with the joints at the {end} ends of \
+                                     their ranges, where the muscle–tendon length is {} m",
+                                    num(slack),
+                                    approx(mt)
+                                ),
+                            )
+                        } else {
+                            at(
+                                &field("length_at_zero"),
+                                name,
+                                format!(
+                                    "{} m is too short: with the joints at the {end} ends of \
+                                     their ranges the moment arms shorten the muscle–tendon \
+                                     length to {} m",
+                                    num(at_zero),
+                                    approx(mt)
+                                ),
+                            )
+                        });
+                    }
+                }
+                Ok((lo, hi))
+            }
+            _ => Err(at(
+                &format!("muscles[{i}]"),
+                name,
+                "give either length_at_min and length_at_max (L0), or optimal_fiber_length, \
+                 tendon_slack_length and length_at_zero (m)",
+            )),
+        }
+    }
+
+    /// The muscle-driven model's parameters (an error without muscles);
+    /// errors name the field as [`ModelFile::from_json`]'s do.
     pub fn muscle_chain(&self) -> Result<MuscleChainParams, BiomechError> {
         let chain = self.chain()?;
-        let muscles = self
-            .muscles
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                let max_force = match (m.max_force, m.pcsa) {
-                    (Some(f), None) => f,
-                    (None, Some(pcsa)) => pcsa * self.specific_tension.unwrap_or(31.8),
-                    (f, p) => {
-                        return Err(BiomechError::InvalidParameter {
-                            what: "muscle.max_force",
-                            reason: format!(
-                                "muscle {i} ({:?}): give exactly one of max_force and pcsa, \
-                                 got max_force = {f:?}, pcsa = {p:?}",
-                                m.name
-                            ),
-                        })
-                    }
-                };
-                let named = |what: &'static str, reason: String| BiomechError::InvalidParameter {
-                    what,
-                    reason: format!("muscle {i} ({:?}): {reason}", m.name),
-                };
-                let moment_arms = m
-                    .moment_arms
+        let k = chain.segment_count();
+        if self.muscles.is_empty() {
+            return Err(at(
+                "muscles",
+                None,
+                "a muscle-driven chain needs at least one muscle",
+            ));
+        }
+        if let Some(t) = self.specific_tension {
+            positive("specific_tension", None, t)?;
+        }
+        let (lo, hi): (Vec<f64>, Vec<f64>) = chain.joint_range.iter().copied().unzip();
+        let mut muscles = Vec::with_capacity(self.muscles.len());
+        for (i, m) in self.muscles.iter().enumerate() {
+            let moment_arms = self.moment_arms(i, k)?;
+            let max_force = self.max_force(i)?;
+            let (length_at_min, length_at_max) =
+                self.lengths(i, &moment_arms, &chain.joint_range)?;
+            // the length map l = offset + scale · excursion (MuscleChain)
+            let excursion = |theta: &[f64]| -> f64 {
+                moment_arms
                     .iter()
-                    .map(|r| {
-                        Ok((
-                            r.joint,
-                            r.arm().map_err(|e| named("muscle.moment_arms", e))?,
-                        ))
-                    })
-                    .collect::<Result<Vec<_>, BiomechError>>()?;
-                let geometry = (
-                    m.optimal_fiber_length,
-                    m.tendon_slack_length,
-                    m.length_at_zero,
-                );
-                let (length_at_min, length_at_max) =
-                    match (m.length_at_min, m.length_at_max, geometry) {
-                        (Some(lo), Some(hi), (None, None, None)) => (lo, hi),
-                        (None, None, (Some(l0), Some(slack), Some(at_zero))) => {
-                            let g = TendonGeometry {
-                                optimal_fiber_length: l0,
-                                tendon_slack_length: slack,
-                                length_at_zero: at_zero,
-                            };
-                            g.validate().map_err(|e| match e {
-                                BiomechError::InvalidParameter { what, reason } => {
-                                    named(what, reason)
-                                }
-                                other => other,
-                            })?;
-                            g.range(&moment_arms, &chain.joint_range)
-                        }
-                        _ => {
-                            return Err(named(
-                                "muscle.length_at_min",
-                                "give either length_at_min and length_at_max (L0), or \
-                             optimal_fiber_length, tendon_slack_length and length_at_zero (m)"
-                                    .into(),
-                            ))
-                        }
-                    };
-                Ok(MuscleSpec {
-                    name: m.name.clone(),
-                    moment_arms,
-                    max_force,
-                    length_at_min,
-                    length_at_max,
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+                    .map(|(j, r)| r.excursion(theta[*j]))
+                    .sum()
+            };
+            let (e_lo, e_hi) = (excursion(&lo), excursion(&hi));
+            let span = e_hi - e_lo;
+            let name = Some(m.name.as_str());
+            // an excursion that overflows: over a joint range far too wide
+            // for arms that are finite near 0 rad, or an arm's coefficients
+            for (j, r) in &moment_arms {
+                let (a, b) = chain.joint_range[*j];
+                let bounded = |t: f64| r.excursion(t.clamp(-10.0, 10.0)).is_finite();
+                if !(r.excursion(a).is_finite() && r.excursion(b).is_finite())
+                    && bounded(a)
+                    && bounded(b)
+                {
+                    return Err(at(
+                        &format!("joint_range[{j}]"),
+                        None,
+                        format!(
+                            "[{}, {}] rad is so wide that the excursion of muscle {i} ({}) \
+                             over it is not finite",
+                            num(a),
+                            num(b),
+                            quoted(&m.name)
+                        ),
+                    ));
+                }
+            }
+            if span == 0.0 || !span.is_finite() {
+                return Err(at(
+                    &format!("muscles[{i}].moment_arms"),
+                    name,
+                    format!(
+                        "the excursion over the joint ranges is {} m: the length cannot be \
+                         mapped onto its operating range",
+                        approx(span)
+                    ),
+                ));
+            }
+            let scale = (length_at_max - length_at_min) / span;
+            if !scale.is_finite() || !(length_at_min - scale * e_lo).is_finite() {
+                let field = if m.length_at_max.is_some() {
+                    "length_at_max"
+                } else {
+                    "optimal_fiber_length"
+                };
+                return Err(at(
+                    &format!("muscles[{i}].{field}"),
+                    name,
+                    format!(
+                        "the normalised lengths {} and {} L0 over an excursion of {} m give a \
+                         length map whose slope is not finite",
+                        approx(length_at_min),
+                        approx(length_at_max),
+                        approx(span)
+                    ),
+                ));
+            }
+            muscles.push(MuscleSpec {
+                name: m.name.clone(),
+                moment_arms,
+                max_force,
+                length_at_min,
+                length_at_max,
+            });
+        }
         let curves = match self.curves.unwrap_or(CurvesName::Paper) {
             CurvesName::Paper => {
                 if self.max_velocity.is_some() {
-                    return Err(BiomechError::InvalidParameter {
-                        what: "max_velocity",
-                        reason: "applies to \"curves\": \"degroote\" only".into(),
-                    });
+                    return Err(at(
+                        "max_velocity",
+                        None,
+                        "applies to \"curves\": \"degroote\" only",
+                    ));
                 }
-                Curves::Paper(self.tension.unwrap_or_default().params())
+                let tension = self.tension.unwrap_or_default();
+                tension.check()?;
+                Curves::Paper(tension.params())
             }
             CurvesName::Degroote => {
                 if self.tension.is_some() {
-                    return Err(BiomechError::InvalidParameter {
-                        what: "tension",
-                        reason: "the paper's curve constants do not apply to \"curves\": \
-                                 \"degroote\""
-                            .into(),
-                    });
+                    return Err(at(
+                        "tension",
+                        None,
+                        "the paper's curve constants do not apply to \"curves\": \"degroote\"",
+                    ));
                 }
+                let max_velocity = self.max_velocity.unwrap_or(10.0);
+                positive("max_velocity", None, max_velocity)?;
                 Curves::DeGroote {
                     curves: DeGrooteCurves::default(),
-                    max_velocity: self.max_velocity.unwrap_or(10.0),
+                    max_velocity,
                 }
             }
         };
+        let (t_act, t_deact) = (self.t_act.unwrap_or(0.050), self.t_deact.unwrap_or(0.066));
+        positive("t_act", None, t_act)?;
+        positive("t_deact", None, t_deact)?;
         let params = MuscleChainParams {
             chain,
             muscles,
             curves,
-            t_act: self.t_act.unwrap_or(0.050),
-            t_deact: self.t_deact.unwrap_or(0.066),
+            t_act,
+            t_deact,
         };
         params.validate()?;
         Ok(params)
@@ -522,10 +868,11 @@ impl ModelFile {
                 ("t_deact", self.t_deact.is_some()),
             ] {
                 if given {
-                    return Err(BiomechError::InvalidParameter {
+                    return Err(at(
                         what,
-                        reason: "applies to muscles, but the file lists none".into(),
-                    });
+                        None,
+                        "applies to muscles, but the file lists none",
+                    ));
                 }
             }
             Ok(Model::Torques(Box::new(PlanarChain::new(self.chain()?)?)))

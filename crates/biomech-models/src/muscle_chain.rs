@@ -24,7 +24,7 @@ use ilqr_core::{ContinuousDynamics, Hessians, ModelResult};
 
 use crate::chain::{ChainParams, PlanarChain, MAX_SEGMENTS};
 use crate::degroote::DeGrooteCurves;
-use crate::error::{finite, non_negative, positive, BiomechError};
+use crate::error::{finite, non_negative, num, positive, quoted, BiomechError};
 use crate::muscle::MuscleArm;
 use crate::muscle::{
     muscle_second_derivatives, MomentArm, MuscleParams, TensionConsts, TensionParams, Tensions,
@@ -313,7 +313,7 @@ impl MuscleChainParams {
             let bad = |what: &'static str, reason: String| {
                 Err(BiomechError::InvalidParameter {
                     what,
-                    reason: format!("muscle {i} ({:?}): {reason}", m.name),
+                    reason: format!("muscle {i} ({}): {reason}", quoted(&m.name)),
                 })
             };
             if m.moment_arms.is_empty() {
@@ -339,21 +339,36 @@ impl MuscleChainParams {
             let named = |e: BiomechError| match e {
                 BiomechError::InvalidParameter { what, reason } => BiomechError::InvalidParameter {
                     what,
-                    reason: format!("muscle {i} ({:?}): {reason}", m.name),
+                    reason: format!("muscle {i} ({}): {reason}", quoted(&m.name)),
                 },
                 other => other,
             };
             non_negative("muscle.max_force", m.max_force).map_err(named)?;
             positive("muscle.length_at_min", m.length_at_min).map_err(named)?;
             positive("muscle.length_at_max", m.length_at_max).map_err(named)?;
-            let span = self.excursion(i, &hi) - self.excursion(i, &lo);
-            let scale = (m.length_at_max - m.length_at_min) / span;
-            if !scale.is_finite() {
+            let (e_lo, e_hi) = (self.excursion(i, &lo), self.excursion(i, &hi));
+            let span = e_hi - e_lo;
+            if span == 0.0 || !span.is_finite() {
                 return bad(
                     "muscle.moment_arms",
                     format!(
-                        "its excursion over the joint ranges is {span} m: its length cannot be \
-                         mapped onto its operating range"
+                        "its excursion over the joint ranges is {} m: its length cannot be \
+                         mapped onto its operating range",
+                        num(span)
+                    ),
+                );
+            }
+            // the length map l = offset + scale · excursion (MuscleChain::general)
+            let scale = (m.length_at_max - m.length_at_min) / span;
+            if !scale.is_finite() || !(m.length_at_min - scale * e_lo).is_finite() {
+                return bad(
+                    "muscle.length_at_max",
+                    format!(
+                        "{} L0 from length_at_min {} over an excursion of {} m: the length map's \
+                         slope is not finite",
+                        num(m.length_at_max),
+                        num(m.length_at_min),
+                        num(span)
                     ),
                 );
             }

@@ -11,6 +11,7 @@ mod chain;
 mod check_values;
 mod degroote;
 mod dual_numbers;
+mod fuzz;
 mod jacobians;
 mod model_file;
 mod muscle_chain;

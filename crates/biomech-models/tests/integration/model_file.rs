@@ -134,54 +134,58 @@ fn malformed_files_name_the_field() {
     assert!(ModelFile::from_json(ELBOW).unwrap().build().is_ok());
     let cases = [
         (r#""mass": 1.0"#, r#""mas": 1.0"#, "mas"),
-        (r#""com": 0.16, "#, "", "missing field `com`"),
+        (r#""com": 0.16, "#, "", "segments[0]: missing field `com`"),
         (
             r#""joint": 0, "a": -0.019"#,
             r#""joint": 3, "a": -0.019"#,
-            "muscle 1 (\"extensor\"): joint 3 does not exist",
+            "muscles[1].moment_arms[0].joint (muscle \"extensor\"): joint 3 does not exist",
         ),
         (
             r#""max_force": 572.4"#,
             r#""max_force": -572.4"#,
-            "muscle.max_force",
+            "muscles[0].max_force (muscle \"flexor\"): must be non-negative, got -572.4",
         ),
-        (r#"[[0.0, 3.0]]"#, r#"[[4.0, 3.0]]"#, "joint_range"),
-        (r#"[[0.05]]"#, r#"[[0.05, 0.0]]"#, "viscosity"),
+        (
+            r#"[[0.0, 3.0]]"#,
+            r#"[[4.0, 3.0]]"#,
+            "joint_range[0]: the lower end 4.0 must be below the upper end 3.0",
+        ),
+        (r#"[[0.05]]"#, r#"[[0.05, 0.0]]"#, "viscosity: must be 1 rows"),
         (
             r#""max_force": 445.2"#,
             r#""max_force": 445.2, "pcsa": 3.0"#,
-            "exactly one of max_force and pcsa",
+            "muscles[1] (muscle \"extensor\"): give exactly one of max_force and pcsa, got both",
         ),
         (
             r#""length_at_min": 1.1"#,
             r#""length_at_min": "long""#,
-            "line",
+            "muscles[0].length_at_min (muscle \"flexor\"): expected a number, got the string \"long\"",
         ),
         (
             r#""name": "flexor""#,
             r#""name": "flexor", "tendon": 1"#,
-            "unknown field `tendon`",
+            "muscles[0] (muscle \"flexor\"): unknown field `tendon`, expected one of `name`",
         ),
         (
             r#""inertia": 0.045"#,
             r#""inertia": 0.001"#,
-            "segment.inertia",
+            "segments[0].inertia: 0.001 (about the proximal joint) must exceed mass · com² = 0.0256",
         ),
         (
             r#""joint_range": [[0.0, 3.0]],"#,
             r#""joint_range": [[0.0, 3.0]], "t_act": -1,"#,
-            "t_act",
+            "model file: t_act: must be positive, got -1.0",
         ),
         (
             r#""a": -0.019"#,
             r#""a": -0.019, "polynomial": [0.01]"#,
-            "muscle 1 (\"extensor\"): the moment arm at joint 0 gives both",
+            "muscles[1].moment_arms[0] (muscle \"extensor\"): the moment arm at joint 0 gives both",
         ),
         (r#""a": -0.019"#, r#""b": -0.019"#, "needs \"a\""),
         (
             r#""a": -0.019"#,
             r#""polynomial": [-0.02, 0, 0, 0, 0, 0, 1e-4]"#,
-            "got 7",
+            "muscles[1].moment_arms[0].polynomial (muscle \"extensor\"): a polynomial needs 1 to 6 coefficients, got 7",
         ),
         (
             r#""a": -0.019"#,
@@ -201,12 +205,13 @@ fn malformed_files_name_the_field() {
         (
             r#""length_at_min": 0.8, "length_at_max": 1.25"#,
             r#""optimal_fiber_length": 0.0, "tendon_slack_length": 0.1, "length_at_zero": 0.3"#,
-            "muscle.optimal_fiber_length: muscle 1 (\"extensor\")",
+            "muscles[1].optimal_fiber_length (muscle \"extensor\"): must be positive, got 0.0",
         ),
         (
             r#""length_at_min": 0.8, "length_at_max": 1.25"#,
             r#""optimal_fiber_length": 0.1, "tendon_slack_length": 0.3, "length_at_zero": 0.3"#,
-            "muscle.length_at_min",
+            "muscles[1].tendon_slack_length (muscle \"extensor\"): 0.3 m leaves no fibre with the \
+             joints at the lower ends of their ranges, where the muscle–tendon length is 0.3 m",
         ),
     ];
     for (from, to, what) in cases {
@@ -263,4 +268,192 @@ fn polynomial_arms_and_tendon_geometry_load() {
     let l = model.lengths(&[1.7]);
     assert!((l[1] - (0.2 + 0.019 * 1.7 - 0.15) / 0.12).abs() < 1e-12);
     check_jacobians(&model, &[1.1, 0.4, 0.3, 0.6], &[0.8, 0.1], 1e-5, 1e-5);
+}
+
+/// Issue 34, item 6: an error names what the file says — the field as its
+/// path in the file, the value cut to a few dozen characters, numbers short
+/// — and never a field the file does not give or JSON the user did not
+/// write.
+#[test]
+fn errors_name_the_field_the_file_gives() {
+    /// The edits of [`ELBOW`], the message expected, strings it must not have.
+    type Case<'a> = (&'a [(&'a str, &'a str)], &'a str, &'a [&'a str]);
+    let edits: &[Case] = &[
+        // NaN and infinities (as Python's json writes them), and a number
+        // beyond f64: the field, not a column of text
+        (
+            &[(r#""mass": 1.0"#, r#""mass": NaN"#)],
+            "model file: segments[0].mass: must be a finite number, got NaN",
+            &["column"],
+        ),
+        (
+            &[(r#""a": -0.019"#, r#""a": -Infinity"#)],
+            "muscles[1].moment_arms[0].a (muscle \"extensor\"): must be a finite number, got \
+             -Infinity",
+            &["column"],
+        ),
+        (
+            &[(r#""length_at_max": 0.6"#, r#""length_at_max": 1e999"#)],
+            "muscles[0].length_at_max (muscle \"flexor\"): must be a finite number, got 1e999",
+            &["column"],
+        ),
+        // a negative PCSA or specific tension is theirs, not max_force's
+        (
+            &[(r#""max_force": 572.4"#, r#""pcsa": -3.0"#)],
+            "muscles[0].pcsa (muscle \"flexor\"): must be non-negative, got -3.0",
+            &["max_force"],
+        ),
+        (
+            &[
+                (r#""max_force": 572.4"#, r#""pcsa": 18.0"#),
+                (r#""viscosity""#, r#""specific_tension": -31.8, "viscosity""#),
+            ],
+            "model file: specific_tension: must be positive, got -31.8",
+            &["max_force"],
+        ),
+        // tendon geometry: the slack length given, not length_at_min
+        (
+            &[(
+                r#""length_at_min": 0.8, "length_at_max": 1.25"#,
+                r#""optimal_fiber_length": 0.1, "tendon_slack_length": 0.35, "length_at_zero": 0.3"#,
+            )],
+            "muscles[1].tendon_slack_length (muscle \"extensor\"): 0.35 m leaves no fibre with the \
+             joints at the lower ends of their ranges, where the muscle–tendon length is 0.3 m",
+            &["length_at_min"],
+        ),
+        // lengths too far apart for the excursion: theirs, not the moment arms'
+        (
+            &[(r#""length_at_max": 1.25"#, r#""length_at_max": 1e308"#)],
+            "muscles[1].length_at_max (muscle \"extensor\"): the normalised lengths 0.8 and 1e308 \
+             L0 over an excursion of -0.057 m give a length map whose slope is not finite",
+            &["moment_arms"],
+        ),
+        // a huge mass: its numbers short
+        (
+            &[(r#""mass": 1.0"#, r#""mass": 1e308"#)],
+            "segments[0].inertia: 0.045 (about the proximal joint) must exceed mass · com² = \
+             2.56e306",
+            &["000000"],
+        ),
+        // a mistyped value: the field, not a line and column
+        (
+            &[(r#""name": "flexor""#, r#""name": 5"#)],
+            "model file: muscles[0].name: expected a string, got 5",
+            &["line"],
+        ),
+    ];
+    let mut wrong = Vec::new();
+    for (edits, expected, absent) in edits {
+        let mut text = ELBOW.to_string();
+        for (from, to) in edits.iter() {
+            assert!(
+                text.contains(from),
+                "the test's edit {from:?} does not apply"
+            );
+            text = text.replacen(from, to, 1);
+        }
+        let e = ModelFile::from_json(&text)
+            .and_then(|f| f.build())
+            .unwrap_err()
+            .to_string();
+        let short: String = e.chars().take(300).collect();
+        if !e.contains(expected) || absent.iter().any(|a| e.contains(a)) || e.len() >= 300 {
+            wrong.push(format!(
+                "expected {expected:?}, not {absent:?}, got\n  {short}"
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+/// Issue 34, item 6: a value of 10 MB, a 10 MB muscle name or unknown field
+/// make messages of a few hundred characters at most, quoting 40 of them.
+#[test]
+fn errors_quote_a_few_dozen_characters_of_a_value() {
+    let long = "x".repeat(10_000_000);
+    for (from, to) in [
+        (r#""max_force": 572.4"#, format!(r#""max_force": "{long}""#)),
+        (
+            r#""name": "flexor""#,
+            format!(r#""name": "{long}", "pcsa": -1.0"#),
+        ),
+        (
+            r#""name": "flexor""#,
+            format!(r#""name": "flexor", "{long}": 1"#),
+        ),
+        (r#""curves": "paper""#, format!(r#""curves": "{long}""#)),
+    ] {
+        let text = ELBOW
+            .replacen("\"viscosity\"", "\"curves\": \"paper\", \"viscosity\"", 1)
+            .replacen(from, &to, 1);
+        let e = ModelFile::from_json(&text)
+            .and_then(|f| f.build())
+            .unwrap_err()
+            .to_string();
+        assert!(e.len() < 400, "{} characters: {}…", e.len(), &e[..400]);
+        assert!(
+            e.contains(&format!("\"{}\"…", &long[..40]))
+                || e.contains(&format!("`{}…`", &long[..40])),
+            "the value is not quoted: {e}"
+        );
+    }
+}
+
+/// Issue 34, item 6: the whole file — a byte-order mark is skipped, invalid
+/// UTF-8 and a top level that is not an object say so, and every error of
+/// a file on disk names the file.
+#[test]
+fn whole_file_errors_say_what_is_wrong_and_name_the_file() {
+    let bom = format!("\u{feff}{ELBOW}");
+    assert!(ModelFile::from_json(&bom).unwrap().build().is_ok());
+    let e = ModelFile::from_json(&format!("[{ELBOW}]"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("model file: the file must be a JSON object with the fields `name`, "),
+        "{e}"
+    );
+    assert!(e.ends_with("got an array of 1 values"), "{e}");
+
+    let dir = std::env::temp_dir().join(format!("biomech-model-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    };
+    let mut with_bom = b"\xEF\xBB\xBF".to_vec();
+    with_bom.extend_from_slice(ELBOW.as_bytes());
+    assert!(load(write("bom.json", &with_bom)).is_ok());
+    // a Latin-1 "é" in the second muscle's name, line 6
+    let latin1 = ELBOW.replacen("\"extensor\"", "\"ext\u{e9}nsor\"", 1);
+    let latin1 = latin1.replacen('\u{e9}', "\u{1}", 1).into_bytes();
+    let latin1: Vec<u8> = latin1
+        .into_iter()
+        .map(|b| if b == 1 { 0xe9 } else { b })
+        .collect();
+    let e = load(write("latin1.json", &latin1)).unwrap_err().to_string();
+    assert!(e.contains("latin1.json"), "{e}");
+    assert!(
+        e.contains("is not UTF-8 text: byte 0xe9 at line 6 column 16"),
+        "{e}"
+    );
+    let e = load(write("list.json", format!("[{ELBOW}]").as_bytes()))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("list.json: the file must be a JSON object"),
+        "{e}"
+    );
+    let e = load(write(
+        "nan.json",
+        ELBOW.replacen("0.33", "NaN", 1).as_bytes(),
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("nan.json: segments[0].length: must be a finite number, got NaN"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
