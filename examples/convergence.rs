@@ -7,6 +7,7 @@
 //! `max_iter` 3000) unless `--set name=value` changes one.
 //!
 //! `cargo run --release --example convergence [-- --set name=value ...]`
+#![allow(clippy::needless_range_loop)]
 use biomech_models::reach::{ChainReach, Target};
 use biomech_models::{load, Model, MuscleArmReach, PendulumSwingUp, TorqueArmReach};
 use ilqr::core::{
@@ -215,16 +216,11 @@ fn main() {
         );
     }
 
-    // restarts near the muscle arm's optimum (the best one, of DDP)
+    // restarts near the muscle arm's optimum: ILQR's from the default
+    // start with default options, the better of its two minima (3.51891e-6)
     let best = Solver::new(&mp)
         .unwrap()
-        .solve(
-            Some(&muscle.initial_controls()),
-            &Options {
-                method: Method::Ddp,
-                ..opts
-            },
-        )
+        .solve(Some(&muscle.initial_controls()), &Options::default())
         .unwrap();
     let clamp = |v: f64| v.clamp(0.0, 1.0);
     for method in methods {

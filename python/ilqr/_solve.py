@@ -54,6 +54,9 @@ def solve(
     its initial value; default 1e-5, 0 turns it off), ``first_step_ratio``
     (ILQR takes the first step only if it achieves this fraction of its
     predicted reduction, else repeats it regularised; default 0.9),
+    ``mu_ratio_decrease`` (1, default: ILQR shrinks μ after an accepted step
+    by the ratio of its actual to its predicted reduction, Nielsen's rule;
+    0: by Tassa's factor, as DDP does),
     ``alpha_factor``,
     ``alpha_min``, ``accept_ratio``, ``max_time`` (a wall-clock limit in
     seconds, default none: the solve stops after the first iteration that

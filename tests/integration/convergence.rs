@@ -247,3 +247,34 @@ fn a_solve_from_the_optimum_converges_at_once() {
     let s = PendulumSwingUp::default();
     check("pendulum", &s.problem().unwrap(), &s.initial_controls());
 }
+
+/// A restart near the muscle arm's optimum (its controls × 1.001, clamped
+/// into [0, 1]) converges in at most 30 iterations (issue 27's target;
+/// measured 28) to that optimum, where Tassa's μ decrease alone
+/// (`mu_ratio_decrease = 0`, the rule before issue 27) crawled for 279: μ
+/// cycled between 0 and 16 while the Gauss–Newton model overpredicted.
+#[test]
+fn a_restart_near_the_muscle_arms_optimum_converges_quickly() {
+    let m = MuscleArmReach::default();
+    let p = m.problem().unwrap();
+    let best = default_solve(&p, &m.initial_controls());
+    let near: Vec<f64> = best
+        .controls
+        .iter()
+        .map(|u| (1.001 * u).clamp(0.0, 1.0))
+        .collect();
+    let sol = default_solve(&p, &near);
+    assert!(sol.iterations <= 30, "{}", sol.iterations);
+    assert!(
+        (sol.cost - best.cost).abs() <= 1e-9 * best.cost,
+        "{:e}",
+        sol.cost
+    );
+    let tassa = Options {
+        mu_ratio_decrease: 0.0,
+        max_iter: 1000,
+        ..Options::default()
+    };
+    let old = solve(&p, Some(&near), &tassa).unwrap();
+    assert!(old.iterations > 100, "{}", old.iterations);
+}

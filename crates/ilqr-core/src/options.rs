@@ -244,6 +244,16 @@ pub struct Options {
     /// is taken. On a linear-quadratic problem the ratio is 1 and the
     /// first step stays exact.
     pub first_step_ratio: f64,
+    /// ILQR (and iLQG) only: after an accepted step μ shrinks by Nielsen's
+    /// rule, by the ratio ρ of the step's actual to its predicted
+    /// reduction, `μ · max(1/3, 1 − (2ρ − 1)³)` (1, the default), or by
+    /// Tassa's accelerating factor as before issue 27 (0; DDP always). On
+    /// the convergence suite (`cargo run --release --example convergence`)
+    /// it takes the restart at 1.001 × the muscle arm's optimum from 279
+    /// iterations to 28 and the 3-segment arm's hand reaches from 1558,
+    /// 920, 260, 268 to 738, 161, 195, 159, leaving the paper's problems'
+    /// default solves as they were; on DDP it measured worse.
+    pub mu_ratio_decrease: f64,
     /// Line search: first step 1, multiplied by `alpha_factor` (default 0.5)
     /// down to `alpha_min` (default 1e-4).
     pub alpha_factor: f64,
@@ -276,6 +286,7 @@ impl Default for Options {
             mu_factor: 2.0,
             second_order_below: 1e-5,
             first_step_ratio: 0.9,
+            mu_ratio_decrease: 1.0,
             alpha_factor: 0.5,
             alpha_min: 1e-4,
             accept_ratio: 1e-4,
@@ -347,6 +358,15 @@ impl Options {
                 format!("must be in [0, 1), got {}", self.first_step_ratio),
             );
         }
+        if !(self.mu_ratio_decrease == 0.0 || self.mu_ratio_decrease == 1.0) {
+            return bad(
+                "mu_ratio_decrease",
+                format!(
+                    "must be 1 (Nielsen's ratio rule) or 0 (Tassa's factor), got {}",
+                    self.mu_ratio_decrease
+                ),
+            );
+        }
         if self.max_time.is_nan() || self.max_time <= 0.0 {
             return bad(
                 "max_time",
@@ -370,7 +390,7 @@ impl Options {
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 14] = [
+const FIELDS: [Field; 15] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -396,6 +416,11 @@ const FIELDS: [Field; 14] = [
         "first_step_ratio",
         |o| o.first_step_ratio,
         |o, v| o.first_step_ratio = v,
+    ),
+    (
+        "mu_ratio_decrease",
+        |o| o.mu_ratio_decrease,
+        |o, v| o.mu_ratio_decrease = v,
     ),
     (
         "alpha_factor",

@@ -99,8 +99,10 @@ impl Ilqr {
 
     /// The line search over `parts` (measuring `merit` too if given) and
     /// what follows:
-    /// μ shrinks after an accepted step and grows after a rejected one,
-    /// until it exceeds its maximum. The first step of a fresh ILQR solve is
+    /// μ shrinks after an accepted step (ILQR: by the ratio of its actual to
+    /// its predicted reduction, [`Options::mu_ratio_decrease`]; DDP: by
+    /// Tassa's factor) and grows after a rejected one, until it exceeds its
+    /// maximum. The first step of a fresh ILQR solve is
     /// also rejected (and μ raised) if its actual reduction is below
     /// `first_step_ratio` of the predicted one.
     pub(super) fn step_with<D: Dynamics, C: Cost>(
@@ -140,7 +142,12 @@ impl Ilqr {
         let step = match search.alpha {
             Some(alpha) => {
                 traj.accept();
-                self.reg.decrease();
+                if self.expansion == Expansion::GaussNewton && opts.mu_ratio_decrease == 1.0 {
+                    self.reg
+                        .decrease_by_ratio((cost - search.cost) / search.expected);
+                } else {
+                    self.reg.decrease();
+                }
                 self.stale = true;
                 Step::accepted(search.cost, alpha, search.expected)
             }

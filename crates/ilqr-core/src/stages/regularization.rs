@@ -82,6 +82,21 @@ impl Regularization {
         self.mu <= self.max
     }
 
+    /// Decreases μ after a step whose actual reduction was `ratio` times
+    /// the predicted one, by Nielsen's rule (Madsen, Nielsen & Tingleff,
+    /// *Methods for non-linear least squares problems*, 2004, eq. 2.21):
+    /// `μ ← μ · max(1/3, 1 − (2ρ − 1)³)` (never up; to 0 below its
+    /// minimum) — a step the model predicted well (ρ ≈ 1) cuts μ by 3, a
+    /// poorly predicted one barely — and restarts the growth factor.
+    pub(crate) fn decrease_by_ratio(&mut self, ratio: f64) {
+        let factor = (1.0 - (2.0 * ratio - 1.0).powi(3)).clamp(1.0 / 3.0, 1.0);
+        self.delta = 1.0;
+        self.mu *= if factor.is_nan() { 1.0 / 3.0 } else { factor };
+        if self.mu < self.min {
+            self.mu = 0.0;
+        }
+    }
+
     /// Decreases μ (to 0 below its minimum).
     pub(crate) fn decrease(&mut self) {
         self.delta = (1.0 / self.factor).min(self.delta / self.factor);
