@@ -59,23 +59,33 @@ __all__ = ["ChainModel", "MuscleArm", "Pendulum", "TorqueArm", "from_dict", "fro
 
 
 def from_file(path: str | os.PathLike[str]) -> ChainModel:
-    """The model of the JSON model file at ``path``; a malformed file raises
-    ValueError naming the file, the field (and its line) and the muscle.
+    """The model of the JSON model file at ``path`` (a ``str`` or
+    ``os.PathLike``; anything else, an open file or a file descriptor too, is
+    a TypeError). The file is UTF-8 (a byte-order mark is skipped); a malformed
+    one raises ValueError naming the file and the field as its path in the
+    file (``muscles[1].moment_arms[0].joint``) with the muscle's name, or for
+    text that is not JSON or not UTF-8 its line and column.
 
     >>> import pathlib, ilqr
     >>> root = pathlib.Path(ilqr.__file__).resolve().parents[2]
     >>> arm = ilqr.models.from_file(root / "models" / "paper_arm.json")  # doctest: +SKIP
     """
-    with open(path, encoding="utf-8") as f:
-        text = f.read()
+    # open() also takes a file descriptor (an int or a bool): from_file(1)
+    # would read and close stdout
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path: expected a str or os.PathLike, got {type(path).__name__}")
+    with open(path, "rb") as f:
+        data = f.read()
     try:
-        return ChainModel.from_json(text)
+        return ChainModel.from_json(data)
     except ValueError as e:
-        raise ValueError(f"{os.fspath(path)}: {e}") from None
+        raise ValueError(f"{os.fsdecode(path)}: {e}") from None
 
 
 def from_dict(model: dict[str, Any]) -> ChainModel:
-    """The model of a model file's contents as a dict (the same schema).
+    """The model of a model file's contents as a dict (the same schema); errors
+    are ValueError naming the field as :func:`from_file`'s do (NaN and
+    infinities too).
 
     >>> import ilqr
     >>> elbow = ilqr.models.from_dict({
@@ -91,4 +101,5 @@ def from_dict(model: dict[str, Any]) -> ChainModel:
     """
     if not isinstance(model, dict):
         raise TypeError(f"model: expected a dict, got {type(model).__name__}")
+    # NaN and infinities are written as NaN, Infinity: errors naming their field
     return ChainModel.from_json(json.dumps(model))

@@ -18,7 +18,7 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::pyclass_init::PyClassInitializer;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyString, PyTuple};
 use pyo3::PyClass;
 
 use crate::classes::SharedContinuous;
@@ -372,14 +372,27 @@ pub struct PyChainModel {
 
 #[pymethods]
 impl PyChainModel {
-    /// The model of a model file's JSON text; errors name the field.
+    /// The model of a model file's JSON text, or of its bytes (UTF-8, a
+    /// byte-order mark skipped); errors name the field.
     #[staticmethod]
-    fn from_json(text: &str) -> PyResult<Self> {
-        let file = biomech_models::ModelFile::from_json(text).map_err(bio_err)?;
+    fn from_json(text: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let text: String = if let Ok(s) = text.cast::<PyString>() {
+            s.to_cow()?.into_owned()
+        } else if let Ok(b) = text.cast::<PyBytes>() {
+            biomech_models::ModelFile::decode(b.as_bytes())
+                .map_err(bio_err)?
+                .to_owned()
+        } else {
+            return Err(PyTypeError::new_err(format!(
+                "text: expected a str or bytes, got {}",
+                text.get_type().name()?
+            )));
+        };
+        let file = biomech_models::ModelFile::from_json(&text).map_err(bio_err)?;
         let model = file.build().map_err(bio_err)?;
         Ok(Self {
             model: Arc::new(model),
-            json: text.to_owned(),
+            json: text,
             name: file.name.clone(),
             muscles: file.muscles.iter().map(|m| m.name.clone()).collect(),
         })
