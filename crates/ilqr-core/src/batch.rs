@@ -78,49 +78,117 @@ pub fn random_initial_controls<D: Dynamics, C: Cost>(
     seed: u64,
     range: Option<(f64, f64)>,
 ) -> Result<Vec<Vec<f64>>, Error> {
-    let m = problem.control_dim();
-    let len = problem.horizon.checked_mul(m);
-    crate::memory::check_values("count", len.and_then(|l| l.checked_mul(count)))?;
-    let len = len.unwrap_or(0);
-    let (lower, upper): (Vec<f64>, Vec<f64>) = match range {
-        Some((lo, hi)) => {
-            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                return Err(Error::Invalid {
-                    what: "range",
-                    reason: format!("expected finite (lo, hi) with lo <= hi, got ({lo}, {hi})"),
-                });
+    // a sequence's own vector: its values and its header (3 words)
+    let draw = RandomStarts::new(problem, count, range, 3)?;
+    let mut starts = crate::memory::reserve("count", count)?;
+    for i in 0..count {
+        let mut u = crate::memory::reserve("count", draw.len)?;
+        u.extend(draw.sequence(seed, i));
+        starts.push(u);
+    }
+    Ok(starts)
+}
+
+/// [`random_initial_controls`] in one flat vector of `count · N · m`
+/// values, sequence `i` at `i · N · m` (the same values; one allocation,
+/// which is what a caller packing them into one array wants).
+///
+/// ```
+/// use ilqr_core::batch::{random_initial_controls, random_initial_controls_flat};
+/// use ilqr_core::{Bounds, LinearDynamics, Problem, QuadraticCost};
+/// let dynamics = LinearDynamics::new(vec![1.0], vec![1.0], 1, 1)?;
+/// let cost = QuadraticCost::diagonal(&[0.0], &[0.1], &[1.0], &[1.0], 1.0)?;
+/// let problem = Problem::new(dynamics, cost, vec![0.0], 5)?
+///     .with_bounds(Bounds::new(vec![-1.0], vec![1.0])?)?;
+/// let flat = random_initial_controls_flat(&problem, 3, 7, None)?;
+/// assert_eq!(flat, random_initial_controls(&problem, 3, 7, None)?.concat());
+/// # Ok::<(), ilqr_core::Error>(())
+/// ```
+pub fn random_initial_controls_flat<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    count: usize,
+    seed: u64,
+    range: Option<(f64, f64)>,
+) -> Result<Vec<f64>, Error> {
+    let draw = RandomStarts::new(problem, count, range, 0)?;
+    // the count fits (RandomStarts::new checked count · len)
+    let mut flat = crate::memory::reserve("count", count.saturating_mul(draw.len))?;
+    for i in 0..count {
+        flat.extend(draw.sequence(seed, i));
+    }
+    Ok(flat)
+}
+
+/// The draw of random initial controls: the sequence length `N · m` and
+/// each control's interval.
+struct RandomStarts {
+    len: usize,
+    m: usize,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+impl RandomStarts {
+    /// Checks the range and that `count` sequences (of `N · m` values and
+    /// `overhead` more each) fit in the memory.
+    fn new<D: Dynamics, C: Cost>(
+        problem: &Problem<D, C>,
+        count: usize,
+        range: Option<(f64, f64)>,
+        overhead: usize,
+    ) -> Result<Self, Error> {
+        let m = problem.control_dim();
+        let len = problem.horizon.checked_mul(m);
+        crate::memory::check_values(
+            "count",
+            len.and_then(|l| l.checked_add(overhead)?.checked_mul(count)),
+        )?;
+        let len = len.unwrap_or(0);
+        let (lower, upper): (Vec<f64>, Vec<f64>) = match range {
+            Some((lo, hi)) => {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err(Error::Invalid {
+                        what: "range",
+                        reason: format!("expected finite (lo, hi) with lo <= hi, got ({lo}, {hi})"),
+                    });
+                }
+                (vec![lo; m], vec![hi; m])
             }
-            (vec![lo; m], vec![hi; m])
-        }
-        None => {
-            let b = problem.bounds.as_ref();
-            let lower = b.map_or(vec![f64::NEG_INFINITY; m], |b| b.lower().to_vec());
-            let upper = b.map_or(vec![f64::INFINITY; m], |b| b.upper().to_vec());
-            if let Some(j) = (0..m).find(|&j| !(lower[j].is_finite() && upper[j].is_finite())) {
-                return Err(Error::Invalid {
-                    what: "range",
-                    reason: format!(
-                        "control {j} has no finite bounds (lower = {}, upper = {}); give a \
-                         range (lo, hi) to draw it from",
-                        lower[j], upper[j]
-                    ),
-                });
+            None => {
+                let b = problem.bounds.as_ref();
+                let lower = b.map_or(vec![f64::NEG_INFINITY; m], |b| b.lower().to_vec());
+                let upper = b.map_or(vec![f64::INFINITY; m], |b| b.upper().to_vec());
+                if let Some(j) = (0..m).find(|&j| !(lower[j].is_finite() && upper[j].is_finite())) {
+                    return Err(Error::Invalid {
+                        what: "range",
+                        reason: format!(
+                            "control {j} has no finite bounds (lower = {}, upper = {}); give a \
+                             range (lo, hi) to draw it from",
+                            lower[j], upper[j]
+                        ),
+                    });
+                }
+                (lower, upper)
             }
-            (lower, upper)
-        }
-    };
-    Ok((0..count as u64)
-        .map(|i| {
-            splitmix_units(seed.wrapping_add(i))
-                .take(len)
-                .enumerate()
-                .map(|(k, unit)| {
-                    let j = k % m;
-                    lower[j] + (upper[j] - lower[j]) * unit
-                })
-                .collect()
+        };
+        Ok(Self {
+            len,
+            m,
+            lower,
+            upper,
         })
-        .collect())
+    }
+
+    /// Sequence `i`'s values, from the generator seeded with `seed + i`.
+    fn sequence(&self, seed: u64, i: usize) -> impl Iterator<Item = f64> + '_ {
+        splitmix_units(seed.wrapping_add(i as u64))
+            .take(self.len)
+            .enumerate()
+            .map(move |(k, unit)| {
+                let j = k % self.m;
+                self.lower[j] + (self.upper[j] - self.lower[j]) * unit
+            })
+    }
 }
 
 /// One solve of a batch: a problem and its initial controls (`None`: the
@@ -295,6 +363,8 @@ where
     O: Observer,
     F: Fn(usize) -> O + Sync,
 {
+    // the threads before the solvers' memory checks and buffers
+    crate::memory::start_threads()?;
     for (i, job) in jobs.iter().enumerate() {
         if let Some(u) = job.u_init {
             job.problem.check_controls(u).map_err(|e| Error::Invalid {

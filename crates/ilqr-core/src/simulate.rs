@@ -115,17 +115,20 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// `trials` trials of zeros, for a run to fill (its memory checked).
-    fn zeros(trials: usize, n: usize, m: usize, horizon: usize) -> Self {
-        Self {
+    /// `trials` trials of zeros, for a run to fill (its memory checked
+    /// before; the buffers reserved fallibly, a refusal an error naming
+    /// `trials`).
+    fn zeros(trials: usize, n: usize, m: usize, horizon: usize) -> Result<Self, Error> {
+        let zeros = |len: usize| crate::memory::zeros("trials", len);
+        Ok(Self {
             trials,
             n,
             m,
             horizon,
-            states: vec![0.0; trials * (horizon + 1) * n],
-            controls: vec![0.0; trials * horizon * m],
-            costs: vec![0.0; trials],
-        }
+            states: zeros(trials * (horizon + 1) * n)?,
+            controls: zeros(trials * horizon * m)?,
+            costs: zeros(trials)?,
+        })
     }
 
     /// Trial `trial`'s states `x[0..=N]`, `(N + 1) · n` values.
@@ -289,6 +292,8 @@ pub fn simulate<D: Dynamics + Sync, C: Cost + Sync>(
     gains: &[f64],
     options: &SimulationOptions,
 ) -> Result<Simulation, Error> {
+    // the threads before the memory check and the buffers it admits
+    crate::memory::start_threads()?;
     check_inputs(problem, states, controls, gains, options)?;
     let (n, m, big_n, trials) = (
         problem.state_dim(),
@@ -296,7 +301,7 @@ pub fn simulate<D: Dynamics + Sync, C: Cost + Sync>(
         problem.horizon,
         options.trials,
     );
-    let mut sim = Simulation::zeros(trials, n, m, big_n);
+    let mut sim = Simulation::zeros(trials, n, m, big_n)?;
     let perturbation = options.perturbation.as_deref();
     let results: Vec<Result<(), Error>> = sim
         .states
@@ -368,7 +373,7 @@ pub fn simulate_policy<D: Dynamics, C: Cost>(
         problem.horizon,
         options.trials,
     );
-    let mut sim = Simulation::zeros(trials, n, m, big_n);
+    let mut sim = Simulation::zeros(trials, n, m, big_n)?;
     let perturbation = options.perturbation.as_deref();
     for (t, ((xs, us), cost)) in sim
         .states

@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
 
-use ilqr_core::{random_initial_controls as core_random, solve_batch, Batch, Job, Options};
+use ilqr_core::batch::random_initial_controls_flat as core_random;
+use ilqr_core::{solve_batch, Batch, Job, Options};
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -199,9 +200,9 @@ pub fn random_initial_controls<'py>(
         }
     };
     let (big_n, m) = (problem.horizon, problem.control_dim());
-    let starts = py
+    // one flat buffer, moved into numpy: the memory check counts all of it
+    let flat = py
         .detach(|| core_random(&problem, count, seed, range))
         .py()?;
-    let flat: Vec<f64> = starts.into_iter().flatten().collect();
     PyArray1::from_vec(py, flat).reshape([count, big_n, m])
 }
