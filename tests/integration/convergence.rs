@@ -278,3 +278,45 @@ fn a_restart_near_the_muscle_arms_optimum_converges_quickly() {
     let old = solve(&p, Some(&near), &tassa).unwrap();
     assert!(old.iterations > 100, "{}", old.iterations);
 }
+
+/// The random smooth systems of the convergence suite
+/// (`ilqr::bench_problems::smooth_case`, seeds 0–59; some open-loop
+/// unstable): ILQR with default options converges on all but at most one
+/// (issue 27's target; measured 59 of 60, seed 44 `stalled`; 56 before the
+/// issue), each converged one at a cost no DDP solve from its result
+/// improves by more than 1e-6 of it (the gradient test, relative to a
+/// start's gradient that an unstable system makes huge — 2.7e9 on seed 55
+/// — stops within that of a minimum: 9e-7 there).
+#[test]
+fn random_smooth_systems_converge() {
+    use ilqr::bench_problems::smooth_case;
+    use ilqr::core::{Method, Solver};
+    let opts = Options {
+        max_iter: 3000,
+        ..Options::default()
+    };
+    let mut failures = Vec::new();
+    for seed in 0..60 {
+        let (p, u0) = smooth_case(seed);
+        let sol = Solver::new(&p).unwrap().solve(Some(&u0), &opts).unwrap();
+        if !sol.status.is_converged() {
+            failures.push((seed, sol.status));
+            continue;
+        }
+        let ddp = Options {
+            method: Method::Ddp,
+            ..opts.clone()
+        };
+        let polish = Solver::new(&p)
+            .unwrap()
+            .solve(Some(&sol.controls), &ddp)
+            .unwrap();
+        assert!(
+            polish.cost >= sol.cost - 1e-6 * sol.cost.abs(),
+            "seed {seed}: {} then DDP {}",
+            sol.cost,
+            polish.cost
+        );
+    }
+    assert!(failures.len() <= 1, "{failures:?}");
+}

@@ -225,7 +225,8 @@ pub(crate) struct End {
 /// 2. **cost**: the last accepted step changed the cost by at most
 ///    `cost_tol · |J|` (for steps with [`Step::cost_test`]) →
 ///    [`Status::ConvergedCost`] if the projected gradient is at most
-///    `cost_grad_tol · g_ref`, else [`Status::Stalled`];
+///    `cost_grad_tol · g_ref` or the Newton decrement of test 7 is
+///    negligible, else [`Status::Stalled`];
 /// 3. **gradient**: the projected gradient's ∞-norm is at most
 ///    `grad_tol · g_ref` (or exactly 0) → [`Status::ConvergedGradient`];
 /// 4. **iterations**: `max_iter` iterations done → [`Status::MaxIterations`];
@@ -334,13 +335,19 @@ impl StoppingRule {
         let stationary = |tol: f64| gnorm <= tol * g_ref || gnorm == 0.0;
         let small_change = |change: f64, cost: f64| change <= self.cost_tol * cost.abs();
         let loose = self.cost_grad_tol;
+        // test 7's condition: the unregularised model's decrement is negligible
+        let decrement = matches!(dir.predicted, Some(p) if small_change(p, at.cost))
+            && dir.regularization == 0.0;
         if let Some((before, after)) = at.last_change {
             if small_change((before - after).abs(), before) {
-                return Some(if stationary(loose) {
-                    Status::ConvergedCost
-                } else {
-                    Status::Stalled
-                });
+                if stationary(loose) {
+                    return Some(Status::ConvergedCost);
+                }
+                if decrement {
+                    self.decrement_at = Some(gnorm);
+                    return Some(Status::ConvergedCost);
+                }
+                return Some(Status::Stalled);
             }
         }
         if stationary(self.grad_tol) {
@@ -358,7 +365,7 @@ impl StoppingRule {
             // decrement: a bound on what is left to gain, whatever the
             // gradient's size relative to the start's (a start at the
             // optimum, where that reference is the optimum's gradient)
-            Some(p) if small_change(p, at.cost) && dir.regularization == 0.0 => {
+            Some(_) if decrement => {
                 self.decrement_at = Some(gnorm);
                 Some(Status::ConvergedCost)
             }
