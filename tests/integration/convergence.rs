@@ -66,6 +66,19 @@ fn scaled<D: Dynamics, C: Cost>(p: Problem<D, C>, factor: f64) -> Problem<D, Sca
     }
 }
 
+/// Runs the generic `check(name, &problem, &initial_controls)` on the
+/// three paper problems from their default starts.
+macro_rules! on_paper_problems {
+    ($check:ident) => {
+        let m = MuscleArmReach::default();
+        $check("muscle arm", &m.problem().unwrap(), &m.initial_controls());
+        let t = TorqueArmReach::default();
+        $check("torque arm", &t.problem().unwrap(), &t.initial_controls());
+        let s = PendulumSwingUp::default();
+        $check("pendulum", &s.problem().unwrap(), &s.initial_controls());
+    };
+}
+
 /// The first iteration whose cost is within `tol` (relative) of the final.
 fn iterations_to(sol: &Solution, tol: f64) -> usize {
     sol.cost_history
@@ -112,12 +125,7 @@ fn globalisation_is_scale_free() {
             assert_eq!(sol.cost / factor, reference.cost, "{name} × {factor}");
         }
     }
-    let m = MuscleArmReach::default();
-    check("muscle arm", &m.problem().unwrap(), &m.initial_controls());
-    let t = TorqueArmReach::default();
-    check("torque arm", &t.problem().unwrap(), &t.initial_controls());
-    let s = PendulumSwingUp::default();
-    check("pendulum", &s.problem().unwrap(), &s.initial_controls());
+    on_paper_problems!(check);
 }
 
 /// The second-order terms near a minimum make the last iterations
@@ -240,12 +248,7 @@ fn a_solve_from_the_optimum_converges_at_once() {
             assert!(near.iterations > 1, "{name}, {method}: {}", near.iterations);
         }
     }
-    let m = MuscleArmReach::default();
-    check("muscle arm", &m.problem().unwrap(), &m.initial_controls());
-    let t = TorqueArmReach::default();
-    check("torque arm", &t.problem().unwrap(), &t.initial_controls());
-    let s = PendulumSwingUp::default();
-    check("pendulum", &s.problem().unwrap(), &s.initial_controls());
+    on_paper_problems!(check);
 }
 
 /// A restart near the muscle arm's optimum (its controls × 1.001, clamped
