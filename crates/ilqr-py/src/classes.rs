@@ -481,24 +481,15 @@ impl PyQuadraticCost {
         }
     }
 
-    /// The core cost with running weight `dt`.
+    /// The core cost with running weight `dt`: its weights, target and
+    /// reference as validated when it was made (not checked again: a
+    /// dense definiteness check is O(n³)).
     pub(crate) fn build(&self, dt: f64) -> PyResult<QuadraticCost> {
-        let c = self.core();
+        let c = self.core().clone();
         if c.dt() == dt {
-            return Ok(c.clone());
+            return Ok(c);
         }
-        let cost = QuadraticCost::new(
-            c.q().to_vec(),
-            c.r().to_vec(),
-            c.qf().to_vec(),
-            c.x_target().to_vec(),
-            dt,
-        )
-        .py()?;
-        match c.reference() {
-            Some((x, u)) => cost.with_reference(x.to_vec(), u.to_vec()).py(),
-            None => Ok(cost),
-        }
+        c.with_dt(dt).py()
     }
 }
 

@@ -417,7 +417,7 @@ fn row_count(what: &'static str, v: &[f64], width: usize, min: usize) -> Result<
 }
 
 /// Whether the row-major k × k matrix `a` is diagonal.
-fn is_diagonal(a: &[f64], k: usize) -> bool {
+pub(crate) fn is_diagonal(a: &[f64], k: usize) -> bool {
     (0..k).all(|i| (0..k).all(|j| i == j || a[i * k + j] == 0.0))
 }
 
@@ -441,15 +441,29 @@ fn check_symmetric(what: &'static str, a: &[f64], n: usize) -> Result<(), Error>
     Ok(())
 }
 
-pub(crate) fn check_psd(what: &'static str, a: &[f64], n: usize) -> Result<(), Error> {
-    check_symmetric(what, a, n)?;
-    if n == 0 {
-        return Ok(());
-    }
-    let mat = nalgebra::DMatrix::from_row_slice(n, n, a);
-    let eig = mat.symmetric_eigenvalues();
-    let max = eig.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-    let min = eig.iter().fold(f64::INFINITY, |s, &v| s.min(v));
+#[cfg(test)]
+thread_local! {
+    /// Dense definiteness checks (an eigendecomposition or a Cholesky
+    /// factorization) on this thread, for the tests that a diagonal weight
+    /// takes none.
+    static DENSE_CHECKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Counts a dense definiteness check (tests only).
+fn count_dense_check() {
+    #[cfg(test)]
+    DENSE_CHECKS.with(|c| c.set(c.get() + 1));
+}
+
+/// The dense definiteness checks on this thread so far (tests only).
+#[cfg(test)]
+pub(crate) fn dense_checks() -> usize {
+    DENSE_CHECKS.with(|c| c.get())
+}
+
+/// The error of a symmetric matrix `what` whose least eigenvalue `min` is
+/// negative beyond rounding against its largest magnitude `max`, if it is.
+fn psd_verdict(what: &'static str, min: f64, max: f64) -> Result<(), Error> {
     if min < -1e-12 * max.max(1e-300) {
         return Err(Error::Definiteness {
             what,
@@ -459,8 +473,78 @@ pub(crate) fn check_psd(what: &'static str, a: &[f64], n: usize) -> Result<(), E
     Ok(())
 }
 
-fn check_pd(what: &'static str, a: &[f64], n: usize) -> Result<(), Error> {
+/// Checks that the row-major `n × n` matrix `a` (named `what`) is finite,
+/// symmetric and positive semi-definite: a diagonal one (`diagonal`, see
+/// [`is_diagonal`]) in O(n) from its diagonal, any other by its
+/// eigenvalues.
+pub(crate) fn check_psd(
+    what: &'static str,
+    a: &[f64],
+    n: usize,
+    diagonal: bool,
+) -> Result<(), Error> {
+    if diagonal {
+        check_finite(what, a)?;
+        let d = (0..n).map(|i| a[i * n + i]);
+        let max = d.clone().fold(0.0f64, |s, v| s.max(v.abs()));
+        let min = d.fold(f64::INFINITY, f64::min);
+        return if n == 0 {
+            Ok(())
+        } else {
+            psd_verdict(what, min, max)
+        };
+    }
     check_symmetric(what, a, n)?;
+    if n == 0 {
+        return Ok(());
+    }
+    count_dense_check();
+    let mat = nalgebra::DMatrix::from_row_slice(n, n, a);
+    let eig = mat.symmetric_eigenvalues();
+    let max = eig.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let min = eig.iter().fold(f64::INFINITY, |s, &v| s.min(v));
+    psd_verdict(what, min, max)
+}
+
+/// The eigendecomposition of the finite, symmetric, positive semi-definite
+/// row-major `n × n` matrix `a` (named `what`, not diagonal: a diagonal one
+/// is its own), checked by the same rule as [`check_psd`] from the one
+/// decomposition.
+pub(crate) fn psd_eigen(
+    what: &'static str,
+    a: &[f64],
+    n: usize,
+) -> Result<nalgebra::linalg::SymmetricEigen<f64, nalgebra::Dyn>, Error> {
+    check_symmetric(what, a, n)?;
+    count_dense_check();
+    let eig = nalgebra::DMatrix::from_row_slice(n, n, a).symmetric_eigen();
+    let values = &eig.eigenvalues;
+    let max = values.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let min = values.iter().fold(f64::INFINITY, |s, &v| s.min(v));
+    psd_verdict(what, min, max)?;
+    Ok(eig)
+}
+
+/// Checks that the row-major `n × n` matrix `a` (named `what`) is finite,
+/// symmetric and positive definite: a diagonal one (`diagonal`) in O(n),
+/// any other by a Cholesky factorization.
+fn check_pd(what: &'static str, a: &[f64], n: usize, diagonal: bool) -> Result<(), Error> {
+    if diagonal {
+        check_finite(what, a)?;
+        // the pivots of a diagonal's Cholesky factorization are its entries
+        // (finite: no NaN)
+        if let Some(j) = (0..n).find(|&j| a[j * n + j] <= 0.0) {
+            return Err(Error::Definiteness {
+                what,
+                reason: format!(
+                    "must be positive definite, but its Cholesky factorization fails at pivot {j}"
+                ),
+            });
+        }
+        return Ok(());
+    }
+    check_symmetric(what, a, n)?;
+    count_dense_check();
     let mut l = a.to_vec();
     if let Err(j) = linalg::cholesky(&mut l, n) {
         return Err(Error::Definiteness {
@@ -507,10 +591,10 @@ impl QuadraticCost {
                 reason: format!("time step must be positive and finite, got {dt}"),
             });
         }
-        check_psd("Q", &q, n)?;
-        check_psd("Q_f", &qf, n)?;
-        check_pd("R", &r, m)?;
         let diagonal = [is_diagonal(&q, n), is_diagonal(&r, m), is_diagonal(&qf, n)];
+        check_psd("Q", &q, n, diagonal[0])?;
+        check_psd("Q_f", &qf, n, diagonal[2])?;
+        check_pd("R", &r, m, diagonal[1])?;
         Ok(Self {
             n,
             m,
@@ -572,6 +656,28 @@ impl QuadraticCost {
     /// The time step weighting the running part.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// The same cost with the running part weighted by the time step `dt`
+    /// (> 0) instead: the weights, target and reference as they are,
+    /// checked once when the cost was made, not again.
+    ///
+    /// ```
+    /// use ilqr_core::{Cost, QuadraticCost};
+    /// let cost = QuadraticCost::diagonal(&[2.0], &[1.0], &[0.0], &[0.0], 1.0)?.with_dt(0.5)?;
+    /// assert_eq!((cost.dt(), cost.running(&[1.0], &[0.0], 0)?), (0.5, 0.5));
+    /// assert!(cost.with_dt(0.0).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn with_dt(mut self, dt: f64) -> Result<Self, Error> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::Invalid {
+                what: "dt",
+                reason: format!("time step must be positive and finite, got {dt}"),
+            });
+        }
+        self.dt = dt;
+        Ok(self)
     }
 
     /// The same cost tracking a per-step reference of L ≥ 1 steps: states
@@ -842,6 +948,55 @@ impl Cost for QuadraticCost {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diagonal_weights_are_checked_without_a_factorization() {
+        let before = dense_checks();
+        let cost = QuadraticCost::diagonal(&[0.0], &vec![1.0; 4000], &[1.0], &[0.0], 1.0).unwrap();
+        let cost = cost.with_dt(0.01).unwrap();
+        assert_eq!(dense_checks(), before, "a diagonal weight was factored");
+        assert_eq!((cost.control_dim(), cost.dt()), (4000, 0.01));
+        let big = QuadraticCost::diagonal(
+            &vec![1.0; 4000],
+            &[1.0],
+            &vec![0.0; 4000],
+            &vec![0.0; 4000],
+            1.0,
+        );
+        assert!(big.is_ok());
+        assert_eq!(dense_checks(), before);
+        // the same verdicts as the dense checks: a zero or negative pivot of R,
+        // a negative entry of Q
+        for (r, pivot) in [
+            (vec![1.0, 0.0], 1),
+            (vec![2.0, -1.0, 3.0], 1),
+            (vec![0.0], 0),
+        ] {
+            match QuadraticCost::diagonal(&[0.0], &r, &[1.0], &[0.0], 1.0) {
+                Err(Error::Definiteness { what: "R", reason }) => {
+                    assert!(reason.ends_with(&format!("pivot {pivot}")), "{reason}")
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        match QuadraticCost::diagonal(&[1.0, -0.5], &[1.0], &[0.0; 2], &[0.0; 2], 1.0) {
+            Err(Error::Definiteness { what: "Q", reason }) => {
+                assert!(reason.contains("eigenvalue -5e-1"), "{reason}")
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(QuadraticCost::diagonal(&[1.0, -1e-14], &[1.0], &[0.0; 2], &[0.0; 2], 1.0).is_ok());
+        // a dense weight once each
+        let dense = QuadraticCost::new(
+            vec![2.0, 1.0, 1.0, 2.0],
+            vec![1.0],
+            vec![0.0; 4],
+            vec![0.0; 2],
+            1.0,
+        );
+        assert!(dense.is_ok());
+        assert_eq!(dense_checks(), before + 1);
+    }
 
     /// The O(n) diagonal path gives bit for bit what the full products give.
     #[test]

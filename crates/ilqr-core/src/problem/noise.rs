@@ -173,19 +173,35 @@ impl AdditiveNoise {
             });
         }
         check_finite("cov", cov)?;
-        crate::problem::cost::check_psd("cov", cov, n)?;
+        let diagonal = crate::problem::cost::is_diagonal(cov, n);
+        // a diagonal is its own eigendecomposition, checked in O(n); any
+        // other is checked by the one decomposition that gives the channels
+        let eig = if diagonal {
+            crate::problem::cost::check_psd("cov", cov, n, true)?;
+            None
+        } else {
+            Some(crate::problem::cost::psd_eigen("cov", cov, n)?)
+        };
         if m == 0 {
             return Err(Error::Invalid {
                 what: "m",
                 reason: "the control dimension must be at least 1".into(),
             });
         }
-        let eig = nalgebra::DMatrix::from_row_slice(n, n, cov).symmetric_eigen();
         let mut rows = vec![0.0; n * n];
-        for i in 0..n {
-            let scale = eig.eigenvalues[i].max(0.0).sqrt();
-            for r in 0..n {
-                rows[i * n + r] = scale * eig.eigenvectors[(r, i)];
+        match eig {
+            None => {
+                for i in 0..n {
+                    rows[i * n + i] = cov[i * n + i].max(0.0).sqrt();
+                }
+            }
+            Some(eig) => {
+                for i in 0..n {
+                    let scale = eig.eigenvalues[i].max(0.0).sqrt();
+                    for r in 0..n {
+                        rows[i * n + r] = scale * eig.eigenvectors[(r, i)];
+                    }
+                }
             }
         }
         Ok(Self { n, m, rows })
@@ -355,4 +371,69 @@ pub(crate) fn check_noise(noise: &dyn Noise, n: usize, m: usize) -> Result<(), E
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::cost::dense_checks;
+
+    #[test]
+    fn a_diagonal_covariance_is_checked_and_split_without_a_decomposition() {
+        let before = dense_checks();
+        let noise = AdditiveNoise::diagonal(&vec![2.0; 4000], 1).unwrap();
+        assert_eq!(
+            dense_checks(),
+            before,
+            "a diagonal covariance was decomposed"
+        );
+        assert_eq!(noise.channels(), 4000);
+        assert_eq!(noise.rows[4001], 2f64.sqrt());
+        assert!(matches!(
+            AdditiveNoise::diagonal(&[1.0, 0.0], 1).map(|w| w.rows),
+            Ok(r) if r == [1.0, 0.0, 0.0, 0.0]
+        ));
+        // the channels those of the eigendecomposition the dense path takes
+        let variance = [1e-4, 0.0, 2.5, 1e-2];
+        let cov: Vec<f64> = (0..16)
+            .map(|k| if k % 5 == 0 { variance[k / 5] } else { 0.0 })
+            .collect();
+        let eig = nalgebra::DMatrix::from_row_slice(4, 4, &cov).symmetric_eigen();
+        let dense: Vec<f64> = (0..16)
+            .map(|k| eig.eigenvalues[k / 4].max(0.0).sqrt() * eig.eigenvectors[(k % 4, k / 4)])
+            .collect();
+        assert_eq!(AdditiveNoise::new(&cov, 1).unwrap().rows, dense);
+        // a negative variance on the diagonal is the same error as before
+        match AdditiveNoise::new(&[1.0, 0.0, 0.0, -1.0], 1) {
+            Err(Error::Definiteness {
+                what: "cov",
+                reason,
+            }) => {
+                assert!(reason.contains("eigenvalue -1e0"), "{reason}")
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_dense_covariance_is_decomposed_once() {
+        let before = dense_checks();
+        let noise = AdditiveNoise::new(&[2.0, 1.0, 1.0, 2.0], 1).unwrap();
+        assert_eq!(dense_checks(), before + 1);
+        let mut sigma = [0.0; 4];
+        for h in noise.rows.chunks(2) {
+            for i in 0..2 {
+                for j in 0..2 {
+                    sigma[i * 2 + j] += h[i] * h[j];
+                }
+            }
+        }
+        for (s, c) in sigma.iter().zip([2.0, 1.0, 1.0, 2.0]) {
+            assert!((s - c).abs() < 1e-12, "{sigma:?}");
+        }
+        assert!(matches!(
+            AdditiveNoise::new(&[1.0, 2.0, 2.0, 1.0], 1),
+            Err(Error::Definiteness { what: "cov", .. })
+        ));
+    }
 }
