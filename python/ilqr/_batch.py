@@ -100,9 +100,11 @@ def solve_many(
 
     ``method``, ``max_iter``, ``tol`` and the keyword options are those of
     :func:`ilqr.solve`, the same for every solve. ``threads`` is the number of
-    threads (None: one per core). Each solve runs on one thread with a solver
-    of its own, so the results are exactly those of :func:`ilqr.solve` on each
-    start, whatever the number of threads (only the ``time`` fields differ).
+    threads (None: one per core; at most 4 per core, at least 256: more is a
+    ValueError, not a pool that takes longer to start than it saves). Each
+    solve runs on one thread with a solver of its own, so the results are
+    exactly those of :func:`ilqr.solve` on each start, whatever the number
+    of threads (only the ``time`` fields differ).
     ``max_time`` (a keyword option, seconds) limits each solve, as in
     :func:`ilqr.solve`.
 

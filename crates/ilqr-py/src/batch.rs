@@ -77,7 +77,13 @@ pub fn solve_many<'py>(
                     built.len()
                 ))
             })?;
-            Start::parse(problem, u.as_ref()).map_err(|e| prefixed(py, e, &format!("u_inits[{i}]")))
+            let named = |e| prefixed(py, e, &format!("u_inits[{i}]"));
+            let start = Start::parse(problem, u.as_ref()).map_err(named)?;
+            // checked here to be named u_inits[i] (the core's batch says "start i")
+            if let Start::Controls(u) = &start {
+                problem.core.check_controls(u).py().map_err(named)?;
+            }
+            Ok(start)
         })
         .collect::<PyResult<Vec<_>>>()?;
     let problems: Vec<CoreProblem> = built.into_iter().map(|p| p.core).collect();

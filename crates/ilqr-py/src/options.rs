@@ -77,11 +77,19 @@ pub(crate) fn seed(seed: Option<&Bound<'_, PyAny>>, default: u64) -> PyResult<u6
 }
 
 /// `threads`: rayon's global pool (None, one thread per core) or a pool of
-/// a given number of threads (at least 1).
+/// a given number of threads (at least 1, at most [`Threads::limit`]).
 #[derive(Clone, Copy)]
 pub(crate) struct Threads(Option<usize>);
 
 impl Threads {
+    /// The most threads a pool may have: 4 per core, at least 256. More
+    /// only cost the time to start them (5,000 took 42 s for 50 trials),
+    /// so more are rejected rather than capped silently.
+    pub(crate) fn limit() -> usize {
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        cores.saturating_mul(4).max(256)
+    }
+
     pub(crate) fn parse(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         match threads.filter(|t| !t.is_none()) {
             None => Ok(Self(None)),
@@ -89,6 +97,11 @@ impl Threads {
                 0 => Err(PyValueError::new_err(
                     "threads: must be at least 1 (or None for one per core), got 0",
                 )),
+                k if k > Self::limit() => Err(PyValueError::new_err(format!(
+                    "threads: must be at most {} (4 per core, at least 256; None for one per \
+                     core), got {k}",
+                    Self::limit()
+                ))),
                 k => Ok(Self(Some(k))),
             },
         }

@@ -69,6 +69,18 @@ pub fn simulate<'py>(
     let xs = shaped(x, "x", &[big_n + 1, n])?;
     let us = controls(u, "u", big_n, m)?;
     let gains = shaped(K, "K", &[big_n, m, n])?;
+    // named as the arguments are here (the core names them states,
+    // controls, gains)
+    for (what, values) in [("x", &xs), ("u", &us), ("K", &gains)] {
+        if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+            return Err(ilqr_core::Error::NonFinite {
+                what,
+                index,
+                value: values[index],
+            })
+            .py();
+        }
+    }
     let default_trials = SimulationOptions::default().trials;
     let mut options = simulation_options(trials, seed, perturbation, big_n, n, default_trials)?;
     options.open_loop = open_loop;
