@@ -144,7 +144,7 @@ def test_bad_batches_are_named():
     with pytest.raises(ValueError, match=r"u_inits\[2\].*\(50, 6\)"):
         ilqr.solve_many(p, bad)
     nan = [starts[0], np.full((50, 6), np.nan)]
-    with pytest.raises(ValueError, match=r"start 1.*not finite"):
+    with pytest.raises(ValueError, match=r"^u_inits\[1\]: .*not finite"):
         ilqr.solve_many(p, nan)
     with pytest.raises(ValueError, match="one entry per problem"):
         ilqr.solve_many([p, p], starts)

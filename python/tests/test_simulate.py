@@ -197,7 +197,7 @@ def test_bad_simulation_arguments_are_named():
     with pytest.raises(ValueError, match="^K:"):
         ilqr.simulate(problem, bad)
     bad["K"] = np.where(r.K == r.K[3, 0, 0], np.inf, r.K)
-    with pytest.raises(ValueError, match="^gains:"):
+    with pytest.raises(ValueError, match="^K:"):
         ilqr.simulate(problem, bad)
     with pytest.raises(TypeError, match="^result:"):
         ilqr.simulate(problem, r.x)
