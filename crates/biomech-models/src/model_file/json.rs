@@ -77,9 +77,11 @@ fn mark_non_finite(text: &str) -> (Cow<'_, str>, Vec<(usize, isize)>) {
                 .iter()
                 .take_while(|c| c.is_ascii_digit() || matches!(c, b'-' | b'+' | b'.' | b'e' | b'E'))
                 .count();
-            // the token is ASCII, so `i..i + n` are character boundaries
-            match text[i..i + n].parse::<f64>() {
-                Ok(v) if v.is_infinite() => n,
+            // the token is ASCII, so `i..i + n` are character boundaries;
+            // one that is not a JSON number is left to the parser's error
+            let token = &text[i..i + n];
+            match token.parse::<f64>() {
+                Ok(v) if v.is_infinite() && is_json_number(token.as_bytes()) => n,
                 _ => {
                     i += n;
                     continue;
@@ -102,6 +104,34 @@ fn mark_non_finite(text: &str) -> (Cow<'_, str>, Vec<(usize, isize)>) {
     }
     out.push_str(&text[last..]);
     (Cow::Owned(out), shifts)
+}
+
+/// `-?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?`, JSON's number.
+fn is_json_number(b: &[u8]) -> bool {
+    let digits = |b: &[u8]| b.iter().take_while(|c| c.is_ascii_digit()).count();
+    let mut i = usize::from(b.first() == Some(&b'-'));
+    match digits(&b[i..]) {
+        0 => return false,
+        n if n > 1 && b[i] == b'0' => return false,
+        n => i += n,
+    }
+    if b.get(i) == Some(&b'.') {
+        match digits(&b[i + 1..]) {
+            0 => return false,
+            n => i += 1 + n,
+        }
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        i += 1;
+        if matches!(b.get(i), Some(b'+' | b'-')) {
+            i += 1;
+        }
+        match digits(&b[i..]) {
+            0 => return false,
+            n => i += n,
+        }
+    }
+    i == b.len()
 }
 
 /// A syntax error of the marked text, its column moved back to the text as
@@ -509,6 +539,17 @@ mod tests {
         assert_eq!(v["d"], 1e5);
         assert_eq!(shifts.len(), 3);
         assert!(matches!(mark_non_finite("[1, 2]").0, Cow::Borrowed(_)));
+        // not JSON numbers, though Rust reads them: left to the parser
+        for bad in ["3.E999", "01e999", "1e+", "1.e999", "1e999.5"] {
+            assert!(matches!(mark_non_finite(bad).0, Cow::Borrowed(_)), "{bad}");
+        }
+        for good in ["1e999", "-1E+999", "0.5e999", "123.456e400"] {
+            assert!(matches!(mark_non_finite(good).0, Cow::Owned(_)), "{good}");
+        }
+        let e = parse(r#"{"segments": [{"mass": 3.E999}]}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at line 1 column"), "{e}");
     }
 
     #[test]

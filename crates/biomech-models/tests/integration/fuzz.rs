@@ -350,6 +350,14 @@ struct Mutant {
     kind: &'static str,
 }
 
+impl Mutant {
+    /// Whether the text is not JSON (serde_json says so), and so may have a
+    /// syntax error.
+    fn not_json(&self) -> bool {
+        serde_json::from_slice::<Value>(&self.text).is_err()
+    }
+}
+
 const HOLE: &str = "\u{1}junk";
 
 fn mutate(rng: &mut Rng, file: &Value) -> Mutant {
@@ -446,7 +454,7 @@ fn mutate(rng: &mut Rng, file: &Value) -> Mutant {
             let cut = (rng.next_u64() % t.len() as u64) as usize;
             t.truncate(cut);
             Mutant {
-                value: serde_json::from_slice(&t).ok(),
+                value: reference(&t, file),
                 text: t,
                 kind: "the text cut",
             }
@@ -454,10 +462,16 @@ fn mutate(rng: &mut Rng, file: &Value) -> Mutant {
         7 => {
             let mut t = text(&v);
             let at = (rng.next_u64() % (t.len() as u64 + 1)) as usize;
-            let byte = *pick(rng, &[0xff, 0xc3, 0x80, b'{', b']', b',', b'"', b'\\', 0]);
+            let byte = *pick(
+                rng,
+                &[
+                    0xff, 0xc3, 0x80, b'{', b']', b',', b'"', b'\\', 0, b'E', b'.', b'-', b'0',
+                    b'9',
+                ],
+            );
             t.insert(at, byte);
             Mutant {
-                value: serde_json::from_slice(&t).ok(),
+                value: reference(&t, file),
                 text: t,
                 kind: "a byte inserted",
             }
@@ -477,6 +491,18 @@ fn mutate(rng: &mut Rng, file: &Value) -> Mutant {
                 kind: "wrapped in a list or a byte-order mark first",
             }
         }
+    }
+}
+
+/// The value of a mutated text, to resolve error paths in: none if it is not
+/// JSON, the file's if serde_json finds a number beyond f64 (a byte inserted
+/// into a number, `1.5E9999`: the library names that number's field, or
+/// gives the line and column of a number that is not JSON, `1.5E99e-6`).
+fn reference(text: &[u8], file: &Value) -> Option<Value> {
+    match serde_json::from_slice(text) {
+        Ok(v) => Some(v),
+        Err(e) if e.to_string().starts_with("number out of range") => Some(file.clone()),
+        Err(_) => None,
     }
 }
 
@@ -542,11 +568,12 @@ fn check_error(message: &str, mutant: &Mutant) -> Result<(), TestCaseError> {
             }) || rest.starts_with("unknown field `")
         }
         Some(_) => rest.starts_with("the file must be a JSON object"),
-        None => {
-            (rest.contains(" at line ") && rest.contains(" column "))
-                || rest.starts_with("is not UTF-8 text: byte 0x")
-        }
+        None => rest.starts_with("is not UTF-8 text: byte 0x"),
     };
+    // a text that is not JSON (its value, if any, that of the file it was
+    // made from, for a number beyond f64): its line and column
+    let whole =
+        whole || (mutant.not_json() && rest.contains(" at line ") && rest.contains(" column "));
     check(whole, || format!("`{message}` names no field of the file"))
 }
 
