@@ -366,11 +366,15 @@ fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Assembles and factors the Newton matrix at the blocks in `bvp`.
+/// Assembles and factors the Newton matrix at the blocks in `bvp`, with
+/// the costates in the units of the states (see [`costate_scale`]).
 fn assemble(bvp: &mut Bvp) -> Result<(), crate::linalg::banded::Singular> {
     let (n, m, knots) = (bvp.n, bvp.m, bvp.horizon);
     let (jac, blk) = (&mut bvp.jac, &bvp.blocks);
     jac.clear();
+    // the largest entries of the costate equations in the states' columns
+    // and of the state equations in the costates' columns
+    let (mut costate_x, mut state_lambda) = (0.0f64, 0.0f64);
     for k in 0..knots {
         let a = &blk.a[k * n * n..(k + 1) * n * n];
         let b = &blk.b[k * n * m..(k + 1) * n * m];
@@ -390,6 +394,7 @@ fn assemble(bvp: &mut Bvp) -> Result<(), crate::linalg::banded::Singular> {
                     bdx += b[i * m + l] * dux[l * n + j];
                 }
                 jac.add(r + i, lcol(n, k + 1) + j, -bdl);
+                state_lambda = state_lambda.max(bdl.abs());
                 if k >= 1 {
                     jac.add(r + i, xcol(n, k) + j, -(a[i * n + j] + bdx));
                 }
@@ -407,7 +412,9 @@ fn assemble(bvp: &mut Bvp) -> Result<(), crate::linalg::banded::Singular> {
                         hdx += hux[l * n + i] * dux[l * n + j];
                         hdl += hux[l * n + i] * dul[l * n + j];
                     }
-                    jac.add(r + i, xcol(n, k) + j, -(hxx[i * n + j] + hdx));
+                    let v = hxx[i * n + j] + hdx;
+                    jac.add(r + i, xcol(n, k) + j, -v);
+                    costate_x = costate_x.max(v.abs());
                     jac.add(r + i, lcol(n, k + 1) + j, -(a[j * n + i] + hdl));
                 }
             }
@@ -417,10 +424,38 @@ fn assemble(bvp: &mut Bvp) -> Result<(), crate::linalg::banded::Singular> {
     for i in 0..n {
         jac.add(r + i, lcol(n, knots) + i, 1.0);
         for j in 0..n {
-            jac.add(r + i, xcol(n, knots) + j, -blk.phixx[i * n + j]);
+            let v = blk.phixx[i * n + j];
+            jac.add(r + i, xcol(n, knots) + j, -v);
+            costate_x = costate_x.max(v.abs());
+        }
+    }
+    let c = costate_scale(costate_x, state_lambda);
+    for k in 1..=knots {
+        // the costates' rows (λ_k's equation, k = 1..N, at λ_k's column)
+        // and columns
+        for i in lcol(n, k)..lcol(n, k) + n {
+            jac.set_scaling(i, 1.0 / c, c);
         }
     }
     jac.factor()
+}
+
+/// The scale `c` of the costates `λ = c λ̃` that makes the Newton system
+/// independent of the cost's scale: λ = ∂J/∂x carries the cost's units, so
+/// the costate equations' entries in the states' columns (`H_xx`, `φ_xx`)
+/// grow with the cost and the state equations' entries in the costates'
+/// columns (`B ∂u/∂λ'`, with `∂u/∂λ' = −H_uu⁻¹ Bᵀ`) shrink with it. `c` is
+/// the power of two nearest their geometric mean, which balances the two
+/// (a cost 1e12 times larger gives a `c` 1e12 times larger and the same
+/// scaled matrix up to a factor of two); 1 if either block is zero (a
+/// cost without state terms, every control on a bound) or not finite.
+fn costate_scale(costate_x: f64, state_lambda: f64) -> f64 {
+    let usable = |v: f64| v.is_finite() && v > 0.0;
+    if !(usable(costate_x) && usable(state_lambda)) {
+        return 1.0;
+    }
+    let e = ((costate_x.log2() - state_lambda.log2()) / 2.0).round();
+    e.clamp(-1000.0, 1000.0).exp2()
 }
 
 /// The boundary-value method and its iterate.

@@ -172,3 +172,44 @@ fn ode_method_solves_a_linear_quadratic_problem_in_one_newton_step() {
     assert!((cgd.cost - ilqr.cost).abs() < 1e-9 * ilqr.cost);
     assert!(rel_err(&cgd.controls, &ilqr.controls) < 1e-4);
 }
+
+/// Issue 34, item 5: ODE's Newton matrix mixes the state equations (in the
+/// state's units) with the costate equations (whose entries scale with the
+/// cost), so its singularity test must be relative: a well-conditioned LQ
+/// problem whose cost is multiplied by 1e±12 (the issue's
+/// `R = 1e10, Qf = (1e13, 1e12)`) or more is solved like the unscaled one,
+/// as ILQR and DDP do.
+#[test]
+fn every_method_is_invariant_to_the_scale_of_the_cost() {
+    let dt = 0.1;
+    let problem = |s: f64| {
+        let sys =
+            ilqr_core::LinearDynamics::new(vec![1.0, dt, 0.0, 1.0], vec![0.0, dt], 2, 1).unwrap();
+        let cost =
+            QuadraticCost::diagonal(&[0.0, 0.0], &[1e-2 * s], &[10.0 * s, s], &[1.0, 0.0], dt)
+                .unwrap();
+        Problem::new(sys, cost, vec![0.0, 0.0], 30).unwrap()
+    };
+    for method in [Method::Ilqr, Method::Ddp, Method::Ode] {
+        let reference = run(&problem(1.0), method);
+        assert!(reference.status.is_converged(), "{method:?}");
+        for s in [1e-100, 1e-14, 1e-12, 1e-6, 1e6, 1e12, 1e14, 1e100] {
+            let sol = run(&problem(s), method);
+            eprintln!("{method:?} {s:e} {} {}", sol.status, sol.iterations);
+            if std::env::var("DBG").is_ok() {
+                continue;
+            }
+            assert!(
+                sol.status.is_converged(),
+                "{method:?} at cost scale {s:e}: {}",
+                sol.status
+            );
+            let err = rel_err(&sol.controls, &reference.controls);
+            assert!(err < 1e-9, "{method:?} at cost scale {s:e}: {err:e}");
+            assert!(
+                (sol.cost / s - reference.cost).abs() <= 1e-9 * reference.cost,
+                "{method:?} at cost scale {s:e}"
+            );
+        }
+    }
+}
