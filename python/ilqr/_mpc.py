@@ -57,7 +57,19 @@ class MPC:
     now: later changes to ``problem`` do not reach it. It pickles (for
     ``multiprocessing`` or Dask) with its problem and settings but not its
     plan: the copy starts afresh, as after :meth:`reset` (a ``fill`` callable
-    must then be picklable itself).
+    must then be picklable itself). A ``fill`` callable runs inside
+    :meth:`step` and may not call its own controller (RuntimeError).
+
+    A bad measurement never gives a bad control: every control :meth:`step`
+    returns is finite and within the bounds. A state that is not finite
+    raises ValueError and leaves the controller as it was. A finite state
+    from which the plan's rollout overflows (a sensor glitch of 1e200) makes
+    the step solve from scratch from it (``last_step["cold_start"]``); if
+    that plan overflows too, the step returns the last plan's control for
+    this step (clamped into the bounds; on the first step the initial
+    control), reports ``status="non_finite"`` and forgets the plan, so the
+    next step solves from scratch: the controller recovers by itself when
+    the measurements are good again.
 
     >>> import ilqr
     >>> p = ilqr.problems.torque_arm_reach()
@@ -92,6 +104,9 @@ class MPC:
             raise TypeError(f"method: expected a string, got {type(method).__name__}")
         if window is not None and not isinstance(window, str):
             raise TypeError(f"window: expected a string, got {type(window).__name__}")
+        if keep_gains is not None and not isinstance(keep_gains, (bool, np.bool_)):
+            # bool("no") is True: only a real boolean says yes or no
+            raise TypeError(f"keep_gains: expected True, False or None, got {keep_gains!r}")
         # what a pickled copy is rebuilt from: the problem as it is now
         self._settings: tuple[Problem, dict[str, Any]] = (
             copy.deepcopy(problem),
@@ -129,7 +144,9 @@ class MPC:
         A state of the wrong shape or not finite, or a ``t`` out of range,
         raises ValueError and leaves the controller as it was; an error of the
         model during the re-solve propagates unchanged and resets the
-        controller (the next step solves from scratch)."""
+        controller (the next step solves from scratch). The control is always
+        finite and within the bounds, also for a finite state from which no
+        plan is finite (see the class's docstring)."""
         return self._inner.step(x, t)
 
     def reset(self) -> None:
@@ -148,7 +165,9 @@ class MPC:
         """What the last step did: ``t``, ``resolved`` (False: the feedback law
         gave the control), ``iterations``, ``cost`` (the plan's, over its
         window), ``status`` (``"max_iterations"`` is the normal end of a
-        one-iteration step) and ``time`` (seconds)."""
+        one-iteration step), ``time`` (seconds) and ``cold_start`` (True: it
+        solved from scratch — the first step, the first after :meth:`reset`
+        or a forgotten plan, or a step whose warm start overflowed)."""
         return self._inner.last_step
 
     @property

@@ -102,6 +102,9 @@ def simulate(
     """
     if not isinstance(problem, Problem):
         raise TypeError(f"problem: expected ilqr.Problem, got {type(problem).__name__}")
+    if not isinstance(open_loop, (bool, np.bool_)):
+        # bool("no") is True: only a real boolean says yes or no
+        raise TypeError(f"open_loop: expected True or False, got {open_loop!r}")
     if isinstance(result, MPC):
         if open_loop or threads is not None:
             raise TypeError("open_loop and threads: do not apply to an MPC controller")

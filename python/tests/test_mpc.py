@@ -376,3 +376,111 @@ def test_a_controller_pickles_with_its_settings_and_starts_afresh() -> None:
     np.testing.assert_array_equal(a.step_iterations[0, 1::2], 0)
     with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):  # a lambda fill
         pickle.dumps(ilqr.MPC(plant, fill=lambda x, t: np.zeros(6)))
+
+
+def test_a_bad_measurement_never_gives_a_bad_control() -> None:
+    """Issue 34, item 1: one measured state whose plan overflows (1e200, or
+    a velocity of 1000 rad/s on the arm) made every later step non_finite
+    and the controls [nan, nan] — outside the bounds — even back at x0."""
+    p = ilqr.problems.torque_arm_reach(bounds=(-10, 10))
+    x0 = np.asarray(p.x0, dtype=float)
+    lo, hi = -10.0, 10.0
+
+    def in_bounds(u: np.ndarray) -> bool:
+        return bool(np.isfinite(u).all() and (u >= lo).all() and (u <= hi).all())
+
+    # the issue's example: a glitch on the first step, then x0
+    m = ilqr.MPC(p)
+    assert in_bounds(m.step(np.full(4, 1e200), 0))
+    assert m.last_step["status"] == "non_finite" and m.plan is None
+    u = m.step(x0, 1)
+    assert in_bounds(u)
+    assert m.last_step["status"] != "non_finite" and m.last_step["cold_start"]
+    np.testing.assert_array_equal(u, ilqr.MPC(p).step(x0, 1))  # as a fresh controller
+    for t in range(2, 6):
+        assert in_bounds(m.step(x0, t))
+        assert m.last_step["status"] != "non_finite" and not m.last_step["cold_start"]
+
+    # glitches in a closed loop: every control finite and within the bounds,
+    # and after each the controller is back on a fresh controller's control
+    for glitch in [np.full(4, 1e200), x0 + [0, 0, 1000.0, 0], np.array([0, 0, 1e300, -1e300])]:
+        for resolve_every in [1, 2]:
+            m = ilqr.MPC(p, resolve_every=resolve_every)
+            x = x0.copy()
+            us = []
+            for t in range(p.horizon):
+                bad = t in (5, 6, 20)
+                u = m.step(glitch if bad else x, t)
+                assert in_bounds(u), (glitch, t, u)
+                if not bad and m.last_step["resolved"]:
+                    assert m.last_step["status"] != "non_finite", (glitch, t)
+                us.append(u)
+                x = p.rollout(us + [np.zeros(2)] * (p.horizon - t - 1)).x[t + 1]
+            # the final state is as near the target as without the glitches
+            assert np.abs(x[:2] - ilqr.solve(p).x[-1, :2]).max() < 0.05
+
+    # a state that is not finite is an error that changes nothing
+    m = ilqr.MPC(p)
+    m.step(x0, 0)
+    plan, last = m.plan, m.last_step
+    for bad in [np.full(4, np.nan), np.array([0, 0, np.inf, 0])]:
+        with pytest.raises(ValueError, match="x"):
+            m.step(bad, 1)
+        after = m.plan
+        assert after is not None and plan is not None
+        for key in plan:
+            np.testing.assert_array_equal(after[key], plan[key])
+        assert m.last_step == last
+
+
+def test_boolean_arguments_take_booleans_only() -> None:
+    """Issue 34, item 6: keep_gains="no" (and open_loop="no") were silently
+    true; a window's error names the window."""
+    p = ilqr.problems.pendulum_swing_up(horizon=30)
+    r = ilqr.solve(p)
+    for bad in ["no", "yes", 0, 1, 1.0, [True]]:
+        with pytest.raises(TypeError, match="keep_gains"):
+            ilqr.MPC(p, keep_gains=bad)  # type: ignore[arg-type]
+        with pytest.raises(TypeError, match="open_loop"):
+            ilqr.simulate(p, r, open_loop=bad)  # type: ignore[arg-type]
+        with pytest.raises(TypeError, match="verbose"):
+            ilqr.solve(p, verbose="no")
+    for good in [True, False, np.bool_(False)]:
+        ilqr.MPC(p, keep_gains=good)  # type: ignore[arg-type]
+        ilqr.simulate(p, r, open_loop=good)  # type: ignore[arg-type]
+    # keep_gains=False is False: the warm steps differ from keeping them
+    x = np.asarray(p.x0, dtype=float) + [0.1, 0.0]
+    a, b = ilqr.MPC(p, keep_gains=True), ilqr.MPC(p, keep_gains=False)
+    a.step(p.x0, 0)
+    b.step(p.x0, 0)
+    assert not np.array_equal(a.step(x, 1), b.step(x, 1))
+    with pytest.raises(ValueError, match="window") as e:
+        ilqr.MPC(p, window="foo")
+    assert "horizon" not in str(e.value)
+
+
+def test_a_fill_callback_may_not_call_its_own_controller() -> None:
+    """Issue 34, item 6: a fill that called back into its own MPC got "in use
+    by another thread", on the same thread."""
+    p = ilqr.problems.pendulum_swing_up(horizon=30)
+    x = np.asarray(p.x0, dtype=float)
+    other = ilqr.MPC(p)
+    other.step(x, 0)
+    calls = []
+
+    def fill(x_last: np.ndarray, t: int) -> np.ndarray:
+        calls.append(t)
+        if len(calls) == 1:
+            return np.zeros(1) + (other.plan or {"u": np.zeros((1, 1))})["u"][-1]
+        if len(calls) == 2:
+            return mpc.last_step  # type: ignore[return-value]
+        return mpc.plan["u"][-1]  # type: ignore[index]
+
+    mpc = ilqr.MPC(p, window="receding", fill=fill)
+    mpc.step(x, 0)
+    mpc.step(x, 1)  # another controller may be called
+    for t in (2, 3):
+        with pytest.raises(RuntimeError, match="fill callback may not call its own controller"):
+            mpc.step(x, t)
+        # the controller is left usable: its plan is still the step-1 plan
+        assert mpc.plan is not None and mpc.plan["t"] == 1

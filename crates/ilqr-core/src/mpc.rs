@@ -30,6 +30,23 @@
 //! derivative defaults); every later step on that thread allocates nothing
 //! (ILQR, DDP and iLQG; the other methods rebuild their buffers when a
 //! shrinking window changes length).
+//!
+//! # A bad measurement
+//!
+//! The control returned is always finite and within the bounds. A state
+//! that is not finite (NaN, ±∞) is an error and leaves the controller as
+//! it was. A finite state from which the plan's rollout overflows (a
+//! sensor glitch of 1e200, a velocity that makes the dynamics blow up) is
+//! no error: the warm start's plan is not finite, so the step solves from
+//! scratch from that state as the first step does ([`StepInfo::cold_start`];
+//! with [`MpcOptions::initial`], capped by [`MpcOptions::max_time`]); if that
+//! plan is not finite either, the step returns the last plan's control at
+//! this step (on the first step the initial control), clamped into the
+//! bounds, with status [`Status::NonFinite`], and forgets the plan
+//! ([`Mpc::plan`] is `None`): the next step solves from scratch, so the
+//! controller recovers by itself once the states are good again. Between
+//! re-solves, a feedback control `ū + K (x − x̄)` that overflows is
+//! replaced by the plan's `ū`.
 
 use std::time::Instant;
 
@@ -213,6 +230,11 @@ pub struct StepInfo {
     pub status: Status,
     /// Wall-clock seconds of the whole step.
     pub time: f64,
+    /// Whether the step solved from scratch: the first step, the first
+    /// after a [reset](Mpc::reset) or a forgotten plan, or a step whose
+    /// warm start's plan was not finite (see [a bad
+    /// measurement](self#a-bad-measurement)).
+    pub cold_start: bool,
 }
 
 impl Default for StepInfo {
@@ -224,6 +246,7 @@ impl Default for StepInfo {
             cost: f64::NAN,
             status: Status::Stopped,
             time: 0.0,
+            cold_start: false,
         }
     }
 }
@@ -288,9 +311,11 @@ pub struct Mpc<D, C> {
     /// The step at which the current plan starts; `None` before the first
     /// solve (and after [`Mpc::reset`]).
     planned_at: Option<usize>,
-    /// The control returned, and the tail's fill (m each).
+    /// The control returned, the tail's fill, and the control returned if
+    /// no plan from the measured state is finite (m each).
     u: Vec<f64>,
     fill: Vec<f64>,
+    fallback: Vec<f64>,
     last: StepInfo,
 }
 
@@ -343,6 +368,7 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
             planned_at: None,
             u: vec![0.0; m],
             fill: vec![0.0; m],
+            fallback: vec![0.0; m],
             last: StepInfo::default(),
         })
     }
@@ -385,6 +411,10 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
     /// `x` (n values, finite): see the [module docs](self). `t` must not
     /// decrease between steps (a smaller `t` needs [`Mpc::reset`]), and
     /// with [`Horizon::Shrinking`] must be below the problem's horizon.
+    ///
+    /// The control is always finite and within the bounds: a finite `x`
+    /// from which no plan is finite is no error (see [a bad
+    /// measurement](self#a-bad-measurement)).
     ///
     /// Errors: `x` of the wrong length or not finite, `t` out of range, an
     /// error or non-finite control of a [`Fill::Policy`] (the controller
@@ -439,6 +469,7 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                     cost: self.last.cost,
                     status: self.last.status,
                     time: 0.0,
+                    cold_start: false,
                 }
             }
             Some(s) => {
@@ -446,6 +477,9 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                 let fill = std::mem::take(&mut self.fill);
                 self.solver.shift(s, &fill);
                 self.fill = fill;
+                // the last plan's control at this step
+                let (_, us, _, _) = self.solver.trajectory();
+                self.fallback.copy_from_slice(&us[..self.u.len()]);
                 self.resolve(x, t, window, false)
                     .inspect_err(|_| self.reset())?
             }
@@ -456,6 +490,12 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                 let channels = p.noise.as_ref().map_or(0, |w| w.channels());
                 let len = crate::scratch::bound(p.state_dim(), p.control_dim(), channels);
                 crate::scratch::reserve(4, len);
+                // the initial control at this step
+                let m = self.u.len();
+                match initial_controls(self.options.initial_controls.as_deref(), m, t, 1) {
+                    Some(u) => self.fallback.copy_from_slice(u),
+                    None => self.fallback.fill(0.0),
+                }
                 self.resolve(x, t, window, true)
                     .inspect_err(|_| self.reset())?
             }
@@ -469,8 +509,10 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
 
     /// Re-solves over `window` steps from `t` in state `x` — the `first`
     /// solve from the initial controls, a later one from the shifted plan in
-    /// the workspace; on success the plan starts at `t` and `self.u` is its
-    /// first control.
+    /// the workspace, and from the initial controls again if that plan is
+    /// not finite. With a finite plan, it starts at `t` and `self.u` is its
+    /// first control; else the plan is forgotten and `self.u` is
+    /// `self.fallback` clamped into the bounds.
     fn resolve(
         &mut self,
         x: &[f64],
@@ -482,32 +524,37 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
         // validated above: a window of at least one step, a finite x
         self.solver.set_window(t, window)?;
         self.solver.set_initial_state(x)?;
-        let (options, init) = if first {
-            // the initial controls from step t on (none left past N)
-            let u = self
-                .options
-                .initial_controls
-                .as_deref()
-                .and_then(|u| u.get(t.saturating_mul(m)..));
-            // a shrinking window after a reset starts later: its tail
-            let init = match u {
-                Some(u) if u.len() >= window * m => Init::Controls(Some(&u[..window * m])),
-                _ => Init::Controls(None),
-            };
-            (&self.options.initial, init)
+        let mut outcome = if first {
+            self.solve_from_scratch(t, window, None)?
         } else {
-            (&self.options.solver, Init::InPlace(self.options.warm))
+            let mut deadline = Deadline {
+                start: Instant::now(),
+                limit: self.options.max_time,
+            };
+            let init = Init::InPlace(self.options.warm);
+            self.solver
+                .iterate(init, &self.options.solver, &mut deadline, &mut self.log)?
         };
-        let mut deadline = Deadline {
-            start: Instant::now(),
-            limit: if first { None } else { self.options.max_time },
-        };
-        let outcome = self
-            .solver
-            .iterate(init, options, &mut deadline, &mut self.log)?;
-        self.planned_at = Some(t);
-        let (_, us, _, _) = self.solver.trajectory();
-        self.u.copy_from_slice(&us[..m]);
+        let mut cold_start = first;
+        if !first && !self.plan_is_finite(outcome.end.cost) {
+            // the rollout from x overflowed: a cold start, as the first
+            // step's (the shifted plan is gone, but its first control is
+            // in self.fallback)
+            outcome = self.solve_from_scratch(t, window, self.options.max_time)?;
+            cold_start = true;
+        }
+        if self.plan_is_finite(outcome.end.cost) {
+            self.planned_at = Some(t);
+            let (_, us, _, _) = self.solver.trajectory();
+            self.u.copy_from_slice(&us[..m]);
+        } else {
+            // no finite plan from x: the next step solves from scratch
+            self.planned_at = None;
+            self.u.copy_from_slice(&self.fallback);
+            if let Some(b) = &self.solver.problem().bounds {
+                b.clamp(&mut self.u);
+            }
+        }
         Ok(StepInfo {
             t,
             resolved: true,
@@ -515,7 +562,43 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
             cost: outcome.end.cost,
             status: outcome.end.status,
             time: 0.0,
+            cold_start,
         })
+    }
+
+    /// A solve from the initial controls (zeros where they do not reach)
+    /// with [`MpcOptions::initial`], stopped after `limit` seconds.
+    fn solve_from_scratch(
+        &mut self,
+        t: usize,
+        window: usize,
+        limit: Option<f64>,
+    ) -> Result<crate::solver::Outcome, Error> {
+        let mut deadline = Deadline {
+            start: Instant::now(),
+            limit,
+        };
+        let Self {
+            solver,
+            options,
+            log,
+            u,
+            ..
+        } = self;
+        let init = initial_controls(options.initial_controls.as_deref(), u.len(), t, window);
+        solver.iterate(Init::Controls(init), &options.initial, &mut deadline, log)
+    }
+
+    /// Whether the plan in the workspace whose solve ended at `cost` is
+    /// finite: its rollout (cost not +∞ or NaN: a rollout that overflows
+    /// stops there, with the rest of the plan stale), states, controls and
+    /// gains.
+    fn plan_is_finite(&self, cost: f64) -> bool {
+        let (xs, us, gains, _) = self.solver.trajectory();
+        !(cost.is_nan() || cost == f64::INFINITY)
+            && [xs, us, gains]
+                .iter()
+                .all(|v| v.iter().all(|x| x.is_finite()))
     }
 
     /// `self.u = clamp(ū[s] + K[s] (x − x̄[s]))` from the current plan.
@@ -531,6 +614,10 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
                     .zip(x.iter().zip(x_bar))
                     .map(|(k, (xj, xbj))| k * (xj - xbj))
                     .sum::<f64>();
+        }
+        if self.u.iter().any(|v| !v.is_finite()) {
+            // K (x − x̄) overflowed (a finite but huge x): the plan's ū
+            self.u.copy_from_slice(&us[s * m..(s + 1) * m]);
         }
         if let Some(b) = &self.solver.problem().bounds {
             b.clamp(&mut self.u);
@@ -554,6 +641,13 @@ impl<D: Dynamics, C: Cost> Mpc<D, C> {
         }
         Ok(())
     }
+}
+
+/// The initial controls `u` (m each) of `window` steps from step `t`, if
+/// they reach that far (a shrinking window after a reset starts later:
+/// their tail; none left past N).
+fn initial_controls(u: Option<&[f64]>, m: usize, t: usize, window: usize) -> Option<&[f64]> {
+    u?.get(t.checked_mul(m)?..)?.get(..window.checked_mul(m)?)
 }
 
 impl<D: Dynamics, C: Cost> Policy for Mpc<D, C> {

@@ -3,6 +3,7 @@
 //! core's `simulate_policy`.
 
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
+use std::thread::ThreadId;
 use std::time::Instant;
 
 use ilqr_core::mpc::{Fill, Horizon, Mpc, MpcOptions};
@@ -24,22 +25,74 @@ type CoreMpc =
 #[pyclass(frozen, name = "MPC", module = "ilqr._ilqr")]
 pub struct PyMpc {
     inner: Mutex<CoreMpc>,
+    /// The thread holding `inner`, while one does: a call from the same
+    /// thread is a `fill` callback calling its own controller.
+    holder: Mutex<Option<ThreadId>>,
     n: usize,
     m: usize,
 }
 
+/// The controller, locked by the calling thread (see [`PyMpc::lock`]).
+struct Locked<'a> {
+    guard: MutexGuard<'a, CoreMpc>,
+    holder: &'a Mutex<Option<ThreadId>>,
+}
+
+impl std::ops::Deref for Locked<'_> {
+    type Target = CoreMpc;
+    fn deref(&self) -> &CoreMpc {
+        &self.guard
+    }
+}
+
+impl std::ops::DerefMut for Locked<'_> {
+    fn deref_mut(&mut self) -> &mut CoreMpc {
+        &mut self.guard
+    }
+}
+
+impl Drop for Locked<'_> {
+    fn drop(&mut self) {
+        // cleared while the controller is still locked (the guard is
+        // dropped after this)
+        *holder_of(self.holder) = None;
+    }
+}
+
+/// The holder's slot (held only to read or write it: never poisoned by a
+/// panic in between).
+fn holder_of(holder: &Mutex<Option<ThreadId>>) -> MutexGuard<'_, Option<ThreadId>> {
+    holder.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 impl PyMpc {
-    /// The controller, unless another thread is stepping it.
-    fn lock(&self) -> PyResult<MutexGuard<'_, CoreMpc>> {
-        match self.inner.try_lock() {
-            Ok(guard) => Ok(guard),
+    /// The controller, unless it is in use: by another thread (stepping
+    /// it), or by this one — a `fill` callback, which runs inside `step`,
+    /// calling its own controller.
+    fn lock(&self) -> PyResult<Locked<'_>> {
+        let guard = match self.inner.try_lock() {
+            Ok(guard) => guard,
             // a panic cannot happen inside (no unwrap on user input); the
             // controller's state is still consistent
-            Err(TryLockError::Poisoned(p)) => Ok(p.into_inner()),
-            Err(TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(
-                "MPC: the controller is in use by another thread",
-            )),
-        }
+            Err(TryLockError::Poisoned(p)) => p.into_inner(),
+            Err(TryLockError::WouldBlock) => {
+                let me = std::thread::current().id();
+                return Err(PyRuntimeError::new_err(
+                    if *holder_of(&self.holder) == Some(me) {
+                        "MPC: the fill callback may not call its own controller (it runs \
+                         inside that controller's step; read what it needs from its \
+                         arguments x and t)"
+                    } else {
+                        "MPC: the controller is in use by another thread"
+                    },
+                ));
+            }
+        };
+        *holder_of(&self.holder) = Some(std::thread::current().id());
+        Ok(Locked {
+            guard,
+            holder: &self.holder,
+        })
     }
 }
 
@@ -199,6 +252,7 @@ impl PyMpc {
         };
         Ok(Self {
             inner: Mutex::new(Mpc::new(problem, mpc_options).py()?),
+            holder: Mutex::new(None),
             n,
             m,
         })
@@ -253,7 +307,8 @@ impl PyMpc {
     }
 
     /// What the last step did, as a dict: `t`, `resolved`, `iterations`,
-    /// `cost` (the plan's, over its window), `status`, `time` (seconds).
+    /// `cost` (the plan's, over its window), `status`, `time` (seconds),
+    /// `cold_start` (whether it solved from scratch).
     #[getter]
     fn last_step<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let inner = self.lock()?;
@@ -265,6 +320,7 @@ impl PyMpc {
         d.set_item("cost", s.cost)?;
         d.set_item("status", s.status.name())?;
         d.set_item("time", s.time)?;
+        d.set_item("cold_start", s.cold_start)?;
         Ok(d)
     }
 

@@ -455,3 +455,201 @@ fn ilqg_re_solves_its_shrinking_window() {
         x = next;
     }
 }
+
+/// Checks that `u` is finite and within `[lo, hi]`.
+fn finite_in_bounds(u: &[f64], lo: f64, hi: f64, what: &str) {
+    assert!(
+        u.iter().all(|v| v.is_finite() && (lo..=hi).contains(v)),
+        "{what}: {u:?}"
+    );
+}
+
+/// Issue 34, item 1: a measured state from which every rollout overflows
+/// (a sensor glitch of 1e200: the cost's square is +∞, or an unstable
+/// system's states reach ±∞) made the plan non-finite, and the warm start
+/// `ū + K (x − x̄)` with `x̄ = ±∞` then gave NaN controls — outside the
+/// bounds — or `non_finite` steps at the good states after it. Now every
+/// control is finite and within the bounds, the glitch's step returns the
+/// last plan's control and forgets the plan, and the first good state
+/// after it is solved from scratch, exactly as a fresh controller would.
+#[test]
+fn a_measurement_whose_plan_overflows_gives_a_finite_control_and_the_controller_recovers() {
+    use ilqr_core::Bounds;
+    let bounds = || Bounds::new(vec![-4.0], vec![4.0]).unwrap();
+    let pendulum = pendulum(60).with_bounds(bounds()).unwrap();
+    let glitches = [
+        vec![1e200, 0.0],
+        vec![0.0, -1e200],
+        vec![1e160, 1e160],
+        vec![f64::MAX, -f64::MAX],
+    ];
+    check_glitches(&pendulum, &glitches);
+    // ẋ = x³ + u: from 1e200 the next state is ±∞ (a running cost of the
+    // control alone stays finite), so the warm start's x̄ is ±∞
+    let cubic = Problem::new(
+        Euler::new(Cubic, 0.01).unwrap(),
+        QuadraticCost::diagonal(&[0.0], &[0.1], &[1.0], &[0.0], 0.01).unwrap(),
+        vec![0.5],
+        60,
+    )
+    .unwrap()
+    .with_bounds(bounds())
+    .unwrap();
+    check_glitches(&cubic, &[vec![1e200], vec![-1e200], vec![1e120]]);
+}
+
+/// `ẋ = x³ + u`.
+#[derive(Clone)]
+struct Cubic;
+impl ilqr_core::ContinuousDynamics for Cubic {
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn control_dim(&self) -> usize {
+        1
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ilqr_core::ModelResult<()> {
+        xdot[0] = x[0].powi(3) + u[0];
+        Ok(())
+    }
+}
+
+/// The closed loop of `problem` under MPC (both windows, re-solving every
+/// step and every third) with the measurement replaced by a glitch at
+/// steps 0, 10, 11 and 20; see above.
+fn check_glitches<D: Dynamics + Clone, C: ilqr_core::Cost + Clone>(
+    problem: &Problem<D, C>,
+    glitches: &[Vec<f64>],
+) {
+    let (lo, hi) = {
+        let b = problem.bounds.as_ref().unwrap();
+        (b.lower()[0], b.upper()[0])
+    };
+    for mode in [Horizon::Shrinking, Horizon::Receding] {
+        for resolve_every in [1, 3] {
+            for glitch in glitches {
+                let what = format!("{mode:?}, resolve_every {resolve_every}, glitch {glitch:?}");
+                let options = MpcOptions {
+                    horizon: mode,
+                    resolve_every,
+                    ..MpcOptions::default()
+                };
+                let mut mpc = Mpc::new(problem, options.clone()).unwrap();
+                let mut x = problem.x0.clone();
+                let mut forgotten = false;
+                for t in 0..40 {
+                    let bad = [0, 10, 11, 20].contains(&t);
+                    let measured = if bad { glitch.clone() } else { x.clone() };
+                    let u = mpc.step(&measured, t).unwrap().to_vec();
+                    let info = *mpc.last_step();
+                    finite_in_bounds(&u, lo, hi, &format!("{what}, t = {t}"));
+                    if bad && info.resolved {
+                        // no finite plan from the glitch: the plan is forgotten
+                        assert_eq!(info.status, Status::NonFinite, "{what}, t = {t}");
+                        assert!(mpc.plan().is_none(), "{what}, t = {t}");
+                    }
+                    if !bad {
+                        assert_ne!(info.status, Status::NonFinite, "{what}, t = {t}");
+                        if forgotten {
+                            // recovered: as a fresh controller from this state
+                            let mut fresh = Mpc::new(problem, options.clone()).unwrap();
+                            assert_eq!(u, fresh.step(&x, t).unwrap(), "{what}, t = {t}");
+                            assert!(info.cold_start, "{what}, t = {t}");
+                        } else if t > 0 {
+                            assert!(!info.cold_start, "{what}, t = {t}");
+                        }
+                    }
+                    forgotten = mpc.plan().is_none();
+                    let mut next = vec![0.0; x.len()];
+                    problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+                    x = next;
+                }
+            }
+        }
+    }
+}
+
+/// A finite state whose warm start overflows but from which a cold start
+/// does not (here a fill of 1e200 in the shifted plan's tail, a receding
+/// window with no iteration to repair it): the step solves from scratch
+/// instead, its control that of a fresh controller, the plan finite.
+#[test]
+fn a_warm_start_that_overflows_falls_back_to_a_cold_start() {
+    let problem = pendulum(30);
+    let fill = Fill::Policy(Arc::new(|_x: &[f64], _t: usize, u: &mut [f64]| {
+        u[0] = 1e200;
+        Ok(())
+    }));
+    let options = MpcOptions {
+        horizon: Horizon::Receding,
+        fill,
+        solver: Options {
+            max_iter: 0,
+            ..Options::default()
+        },
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(&problem, options.clone()).unwrap();
+    let mut x = problem.x0.clone();
+    for t in 0..10 {
+        let u = mpc.step(&x, t).unwrap().to_vec();
+        let info = *mpc.last_step();
+        assert!(u[0].is_finite(), "t = {t}: {u:?}");
+        assert!(
+            info.cold_start && info.status.is_converged(),
+            "t = {t}: {info:?}"
+        );
+        let plan = mpc.plan().unwrap();
+        assert_eq!(plan.t, t);
+        assert!(plan
+            .states
+            .iter()
+            .chain(plan.controls)
+            .all(|v| v.is_finite()));
+        let mut fresh = Mpc::new(&problem, options.clone()).unwrap();
+        assert_eq!(u, fresh.step(&x, t).unwrap(), "t = {t}");
+        let mut next = vec![0.0; 2];
+        problem.dynamics.step(&x, &u, t, &mut next).unwrap();
+        x = next;
+    }
+}
+
+/// Between re-solves a feedback control that overflows (a finite state
+/// so large that `K (x − x̄)` is ±∞ or NaN) is the plan's `ū` instead; and a
+/// state that is not finite is an error that leaves the plan as it was.
+#[test]
+fn a_feedback_control_that_overflows_is_the_plans_and_a_non_finite_state_changes_nothing() {
+    let problem = pendulum(30);
+    let options = MpcOptions {
+        resolve_every: 5,
+        ..MpcOptions::default()
+    };
+    let mut mpc = Mpc::new(&problem, options).unwrap();
+    mpc.step(&problem.x0, 0).unwrap();
+    let plan = mpc.plan().unwrap();
+    let (xs, us, gains) = (
+        plan.states.to_vec(),
+        plan.controls.to_vec(),
+        plan.gains.to_vec(),
+    );
+    let info = *mpc.last_step();
+    for bad in [
+        [f64::NAN, 0.0],
+        [0.0, f64::INFINITY],
+        [f64::NEG_INFINITY, 1.0],
+    ] {
+        assert!(mpc.step(&bad, 1).is_err());
+        let plan = mpc.plan().unwrap();
+        assert_eq!(
+            (plan.t, plan.states, plan.controls, plan.gains),
+            (0, &xs[..], &us[..], &gains[..])
+        );
+        assert_eq!(*mpc.last_step(), info);
+    }
+    // K (x − x̄) of ±f64::MAX in both components: inf − inf or overflow
+    let huge = [f64::MAX, -f64::MAX];
+    let u = mpc.step(&huge, 1).unwrap().to_vec();
+    assert!(!mpc.last_step().resolved);
+    assert_eq!(u, us[1..2]);
+    assert_eq!(mpc.plan().unwrap().t, 0);
+}
