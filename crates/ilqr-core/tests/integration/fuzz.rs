@@ -775,3 +775,6 @@ fn ode_with_finite_difference_derivatives_is_not_slow() {
         start.elapsed()
     );
 }
+
+/// Receding-horizon control with bad measurements (`fuzz/mpc.rs`).
+mod mpc;
