@@ -7,7 +7,6 @@
 //! `max_iter` 3000) unless `--set name=value` changes one.
 //!
 //! `cargo run --release --example convergence [-- --set name=value ...]`
-#![allow(clippy::needless_range_loop)]
 use biomech_models::reach::{ChainReach, Target};
 use biomech_models::{load, Model, MuscleArmReach, PendulumSwingUp, TorqueArmReach};
 use ilqr::bench_problems::{smooth_case, Rng};

@@ -149,15 +149,15 @@ impl Dynamics for Smooth {
     }
     fn step(&self, x: &[f64], u: &[f64], _k: usize, out: &mut [f64]) -> ModelResult<()> {
         let (n, m) = (self.n, self.m);
-        for i in 0..n {
-            out[i] = (0..n).map(|j| self.a[i * n + j] * x[j]).sum();
+        let dot = |row: &[f64], v: &[f64]| row.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        for (o, a) in out.iter_mut().zip(self.a.chunks_exact(n)) {
+            *o = dot(a, x);
         }
         for r in 0..m {
-            let s: f64 = (0..n).map(|j| self.c[r * n + j] * x[j]).sum::<f64>()
-                + (0..m).map(|j| self.d[r * m + j] * u[j]).sum::<f64>();
+            let s = dot(&self.c[r * n..(r + 1) * n], x) + dot(&self.d[r * m..(r + 1) * m], u);
             let t = s.tanh();
-            for i in 0..n {
-                out[i] += self.b[i * m + r] * t;
+            for (o, b) in out.iter_mut().zip(self.b.chunks_exact(m)) {
+                *o += b[r] * t;
             }
         }
         Ok(())
