@@ -18,7 +18,7 @@ pub enum Status {
     /// No step reduced the cost even at the largest regularisation.
     NoDescent,
     /// `Q_uu` was not positive definite and the method has no regularisation
-    /// to fix it (the paper's variant).
+    /// to fix it (the paper's variant), or ODE's Newton matrix is singular.
     Diverged,
     /// A rollout, the cost or a derivative turned non-finite (NaN or ±∞)
     /// and could not be recovered; the best finite iterate found is returned.
@@ -98,7 +98,8 @@ impl Status {
             Status::MaxIterations => "stopped: iteration limit reached",
             Status::NoDescent => "stopped: no descent step found at the largest regularisation",
             Status::Diverged => {
-                "diverged: Q_uu not positive definite (no regularisation in this method)"
+                "diverged: the paper's ILQR met a Q_uu not positive definite (it has no \
+                 regularisation), or ODE's Newton matrix is singular"
             }
             Status::NonFinite => "stopped: the rollout, the cost or a derivative became non-finite",
             Status::Stopped => "stopped by the observer",
