@@ -5,7 +5,7 @@ from typing import Any, Callable, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from typing_extensions import Self
+from typing_extensions import Self, disjoint_base
 
 from ._problem import Problem
 
@@ -16,6 +16,9 @@ __all__ = [
     "DiscreteDynamics",
     "LinearDynamics",
     "QuadraticCost",
+    "CompiledContinuousDynamics",
+    "CompiledCost",
+    "CompiledDiscreteDynamics",
     "paper_problem",
     "MuscleArm",
     "ChainModel",
@@ -86,10 +89,12 @@ class LinearDynamics:
 class DiscreteDynamics:
     def __new__(
         cls,
-        f: Callable[[_F, _F], ArrayLike],
+        f: Callable[[_F, _F], ArrayLike] | Callable[[_F, _F, int], ArrayLike],
         state_dim: int,
         control_dim: int,
-        jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]] | None = None,
+        jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]]
+        | Callable[[_F, _F, int], tuple[ArrayLike, ArrayLike]]
+        | None = None,
         vectorized: bool = False,
     ) -> Self: ...
     @property
@@ -116,6 +121,53 @@ class ContinuousDynamics:
     def control_dim(self) -> int: ...
     @property
     def vectorized(self) -> bool: ...
+
+# The base classes of ilqr.numba's (not for direct use): each function is the
+# tuple ilqr.numba compiles.
+_Compiled = tuple[Any, Callable[[_F, _F, int], None], str, bool, str]
+
+@disjoint_base
+class CompiledDiscreteDynamics:
+    def __new__(
+        cls,
+        f: _Compiled,
+        state_dim: int,
+        control_dim: int,
+        jacobian: _Compiled | None = None,
+    ) -> Self: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+
+@disjoint_base
+class CompiledContinuousDynamics:
+    def __new__(
+        cls,
+        f: _Compiled,
+        state_dim: int,
+        control_dim: int,
+        jacobian: _Compiled | None = None,
+        nq: int | None = None,
+    ) -> Self: ...
+    @property
+    def state_dim(self) -> int: ...
+    @property
+    def control_dim(self) -> int: ...
+
+@disjoint_base
+class CompiledCost:
+    def __new__(
+        cls,
+        running: _Compiled,
+        terminal: _Compiled,
+        gradient: _Compiled | None = None,
+        hessian: _Compiled | None = None,
+        terminal_gradient: _Compiled | None = None,
+        terminal_hessian: _Compiled | None = None,
+    ) -> Self: ...
+    @property
+    def time_indexed(self) -> bool: ...
 
 @final
 class QuadraticCost:

@@ -18,30 +18,33 @@ use pyo3::prelude::*;
 use crate::convert::{real, shaped, vector};
 use crate::type_name;
 
-/// Calls `f(x, u)` (or `f(x)` when `u` is `None`).
+/// Calls `f(x, u)` (or `f(x)` when `u` is `None`, `f(x, u, k)` with the
+/// step index `k`).
 fn call<'py>(
     py: Python<'py>,
     f: &Py<PyAny>,
     x: &[f64],
     u: Option<&[f64]>,
+    k: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let xa = PyArray1::from_slice(py, x);
-    match u {
-        Some(u) => f.bind(py).call1((xa, PyArray1::from_slice(py, u))),
-        None => f.bind(py).call1((xa,)),
+    match (u, k) {
+        (Some(u), Some(k)) => f.bind(py).call1((xa, PyArray1::from_slice(py, u), k)),
+        (Some(u), None) => f.bind(py).call1((xa, PyArray1::from_slice(py, u))),
+        (None, _) => f.bind(py).call1((xa,)),
     }
 }
 
-/// `f(x, u)` → a vector of length `out.len()` written into `out`.
+/// `f(x, u)` (or `f(x, u, k)`) → a vector of length `out.len()` written
+/// into `out`.
 fn call_vector(
     f: &Py<PyAny>,
     what: &str,
-    x: &[f64],
-    u: &[f64],
+    (x, u, k): (&[f64], &[f64], Option<usize>),
     out: &mut [f64],
 ) -> ModelResult<()> {
     Python::attach(|py| {
-        let r = call(py, f, x, Some(u))?;
+        let r = call(py, f, x, Some(u), k)?;
         // the common case, a contiguous float64 vector, read in place
         if let Ok(a) = r.cast::<PyArray1<f64>>() {
             if let Ok(view) = a.try_readonly() {
@@ -60,18 +63,18 @@ fn call_vector(
     .map_err(ModelError::new)
 }
 
-/// `jac(x, u)` → `(A, B)` with shapes (n, n) and (n, m), written row-major.
+/// `jac(x, u)` (or `jac(x, u, k)`) → `(A, B)` with shapes (n, n) and
+/// (n, m), written row-major.
 fn call_jacobian(
     jac: &Py<PyAny>,
     what: &str,
-    x: &[f64],
-    u: &[f64],
+    (x, u, k): (&[f64], &[f64], Option<usize>),
     a: &mut [f64],
     b: &mut [f64],
 ) -> ModelResult<()> {
     let (n, m) = (x.len(), u.len());
     Python::attach(|py| {
-        let r = call(py, jac, x, Some(u))?;
+        let r = call(py, jac, x, Some(u), k)?;
         let (ra, rb) = pair(&r, what)?;
         a.copy_from_slice(&shaped(&ra, &format!("{what}[0] (A = df/dx)"), &[n, n])?);
         b.copy_from_slice(&shaped(&rb, &format!("{what}[1] (B = df/du)"), &[n, m])?);
@@ -82,6 +85,7 @@ fn call_jacobian(
 
 /// Names of the Jacobian callable in its two forms, for error messages.
 const PER_KNOT: &str = "jacobian(x, u)";
+const PER_KNOT_K: &str = "jacobian(x, u, k)";
 const ALONG: &str = "jacobian(xs, us)";
 
 /// `jac(xs, us)` with `xs` (K, n) and `us` (K, m), the states and controls
@@ -142,34 +146,52 @@ fn pair<'py>(
     })
 }
 
-/// The kind of a [`PyCallable`]: `f(x, u)` is the next state.
+/// The kind of a [`PyCallable`]: `f(x, u)` (or `f(x, u, k)`) is the next
+/// state.
 pub(crate) struct Discrete;
 /// The kind of a [`PyCallable`]: `f(x, u)` is ẋ.
 pub(crate) struct Continuous;
 
+impl Discrete {
+    /// Whether `f` may take the step index.
+    pub const TIME_INDEXED: bool = true;
+}
+
+impl Continuous {
+    /// Whether `f` may take the step index.
+    pub const TIME_INDEXED: bool = false;
+}
+
 /// A Python callable `f(x, u)` of a system of `n` states and `m` controls,
-/// [`Discrete`] (a core `Dynamics`) or [`Continuous`] (a core
-/// `ContinuousDynamics`); Jacobians by the core's finite differences.
+/// [`Discrete`] (a core `Dynamics`, also `f(x, u, k)` with the step index
+/// if `takes_k`) or [`Continuous`] (a core `ContinuousDynamics`); Jacobians
+/// by the core's finite differences.
 pub(crate) struct PyCallable<K> {
     f: Py<PyAny>,
     n: usize,
     m: usize,
+    takes_k: bool,
     kind: PhantomData<K>,
 }
 
 impl<K> PyCallable<K> {
-    pub fn new(f: Py<PyAny>, n: usize, m: usize) -> Self {
+    pub fn new(f: Py<PyAny>, n: usize, m: usize, takes_k: bool) -> Self {
         Self {
             f,
             n,
             m,
+            takes_k,
             kind: PhantomData,
         }
     }
 
-    /// `f(x, u)` into `out`.
-    fn eval(&self, x: &[f64], u: &[f64], out: &mut [f64]) -> ModelResult<()> {
-        call_vector(&self.f, "dynamics f(x, u)", x, u, out)
+    /// `f(x, u)` (or `f(x, u, k)`) into `out`.
+    fn eval(&self, x: &[f64], u: &[f64], k: usize, out: &mut [f64]) -> ModelResult<()> {
+        let (what, k) = match self.takes_k {
+            true => ("dynamics f(x, u, k)", Some(k)),
+            false => ("dynamics f(x, u)", None),
+        };
+        call_vector(&self.f, what, (x, u, k), out)
     }
 }
 
@@ -180,12 +202,26 @@ pub(crate) struct WithJacobian<K, J> {
     pub jac: J,
 }
 
-/// A `jacobian(x, u) -> (A, B)` callable, called once per knot.
-pub(crate) struct PerKnot(pub Py<PyAny>);
+/// A `jacobian(x, u) -> (A, B)` callable (`jacobian(x, u, k)` with the
+/// step index if `takes_k`), called once per knot.
+pub(crate) struct PerKnot {
+    pub jac: Py<PyAny>,
+    pub takes_k: bool,
+}
 
 impl PerKnot {
-    fn at(&self, x: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
-        call_jacobian(&self.0, PER_KNOT, x, u, a, b)
+    fn at_knot(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        match self.takes_k {
+            true => call_jacobian(&self.jac, PER_KNOT_K, (x, u, Some(k)), a, b),
+            false => call_jacobian(&self.jac, PER_KNOT, (x, u, None), a, b),
+        }
     }
 }
 
@@ -213,6 +249,18 @@ impl VectorizedJacobian {
     /// The Jacobians at the points `xs`, `us` (one call, a row per point).
     fn at(&self, xs: &[f64], us: &[f64], a: &mut [f64], b: &mut [f64]) -> ModelResult<()> {
         call_jacobians_along(&self.jac, self.dims, xs, us, a, b)
+    }
+
+    /// The Jacobians at one knot (a call with one row).
+    fn at_knot(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        _k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        self.at(x, u, a, b)
     }
 
     /// The Jacobians at the knots of a linearisation, remembered for
@@ -254,24 +302,24 @@ macro_rules! dims {
 macro_rules! with_jacobian {
     (Dynamics) => {
         dims!(base);
-        fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
-            self.base.eval(x, u, x_next)
+        fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+            self.base.eval(x, u, k, x_next)
         }
         fn jacobians(
             &self,
             x: &[f64],
             u: &[f64],
-            _k: usize,
+            k: usize,
             a: &mut [f64],
             b: &mut [f64],
         ) -> ModelResult<()> {
-            self.jac.at(x, u, a, b)
+            self.jac.at_knot(x, u, k, a, b)
         }
     };
     (ContinuousDynamics) => {
         dims!(base);
         fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
-            self.base.eval(x, u, xdot)
+            self.base.eval(x, u, 0, xdot)
         }
         fn jacobians(
             &self,
@@ -280,15 +328,15 @@ macro_rules! with_jacobian {
             fx: &mut [f64],
             fu: &mut [f64],
         ) -> ModelResult<()> {
-            self.jac.at(x, u, fx, fu)
+            self.jac.at_knot(x, u, 0, fx, fu)
         }
     };
 }
 
 impl Dynamics for PyCallable<Discrete> {
     dims!();
-    fn step(&self, x: &[f64], u: &[f64], _k: usize, x_next: &mut [f64]) -> ModelResult<()> {
-        self.eval(x, u, x_next)
+    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        self.eval(x, u, k, x_next)
     }
 }
 
@@ -323,7 +371,7 @@ impl Dynamics for WithJacobian<Discrete, VectorizedJacobian> {
 impl ContinuousDynamics for PyCallable<Continuous> {
     dims!();
     fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
-        self.eval(x, u, xdot)
+        self.eval(x, u, 0, xdot)
     }
 }
 
@@ -648,7 +696,7 @@ impl PyCallableCost {
     fn terminal_gradient_at(&self, f: &Py<PyAny>, x: &[f64], vx: &mut [f64]) -> ModelResult<()> {
         let what = "cost terminal_gradient(x)";
         Python::attach(|py| {
-            let r = call(py, f, x, None)?;
+            let r = call(py, f, x, None, None)?;
             read_part(&r, what, &[self.n], false, vx)
         })
         .map_err(ModelError::new)
@@ -661,7 +709,9 @@ impl Cost for PyCallableCost {
         call_scalar(&what, |py| self.running.at(py, x, u, k))
     }
     fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        call_scalar("cost terminal(x)", |py| call(py, &self.terminal, x, None))
+        call_scalar("cost terminal(x)", |py| {
+            call(py, &self.terminal, x, None, None)
+        })
     }
     fn running_derivatives(
         &self,
@@ -767,7 +817,7 @@ impl Cost for PyCallableCost {
                 self.terminal_gradient_at(gradient, x, vx)?;
                 let what = "cost terminal_hessian(x)";
                 Python::attach(|py| {
-                    let r = call(py, hessian, x, None)?;
+                    let r = call(py, hessian, x, None, None)?;
                     read_part(&r, what, &[self.n, self.n], false, vxx)
                 })
                 .map_err(ModelError::new)

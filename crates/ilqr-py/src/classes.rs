@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::callables::{
-    Callback, Continuous, Discrete, PerKnot, PyCallable, PyCallableCost, VectorizedJacobian,
-    WithJacobian,
+    takes_index, Callback, Continuous, Discrete, PerKnot, PyCallable, PyCallableCost,
+    VectorizedJacobian, WithJacobian,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::type_name;
@@ -182,8 +182,9 @@ impl PyLinearDynamics {
 
 /// What `DiscreteDynamics` and `ContinuousDynamics` keep of their
 /// arguments, checked: the dimensions, the number of positions `nq`
-/// (continuous only), and `f`, `jacobian` and `vectorized` as given (for
-/// pickling).
+/// (continuous only), `f`, `jacobian` and `vectorized` as given (for
+/// pickling), and whether `f` and a per-knot `jacobian` take the step index
+/// (discrete only: `f(x, u, k)`, see [`takes_index`]).
 struct CallableArgs {
     n: usize,
     m: usize,
@@ -191,6 +192,8 @@ struct CallableArgs {
     f: Py<PyAny>,
     jacobian: Option<Py<PyAny>>,
     vectorized: bool,
+    f_takes_k: bool,
+    jacobian_takes_k: bool,
 }
 
 impl CallableArgs {
@@ -201,8 +204,16 @@ impl CallableArgs {
         jacobian: Option<&Bound<'_, PyAny>>,
         nq: Option<&Bound<'_, PyAny>>,
         vectorized: bool,
+        time_indexed: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
+        let f_takes_k = takes_index(f);
+        if f_takes_k && !time_indexed {
+            return Err(PyValueError::new_err(
+                "f: continuous dynamics are f(x, u); a time-dependent f(x, u, k) is discrete \
+                 (DiscreteDynamics)",
+            ));
+        }
         let (n, m) = (
             dim(state_dim, "state_dim")?,
             dim(control_dim, "control_dim")?,
@@ -220,6 +231,7 @@ impl CallableArgs {
             }
             None => {}
         }
+        let jacobian_takes_k = time_indexed && !vectorized && jacobian.is_some_and(takes_index);
         Ok(Self {
             n,
             m,
@@ -227,6 +239,8 @@ impl CallableArgs {
             f: f.clone().unbind(),
             jacobian: jacobian.map(|j| j.clone().unbind()),
             vectorized,
+            f_takes_k,
+            jacobian_takes_k,
         })
     }
 
@@ -273,9 +287,11 @@ macro_rules! callable_dynamics_class {
                 vectorized: bool,
             ) -> PyResult<Self> {
                 let nq: Option<&Bound<'_, PyAny>> = None $(.or($nq))?;
-                let args = CallableArgs::new(f, state_dim, control_dim, jacobian, nq, vectorized)?;
+                let args = CallableArgs::new(
+                    f, state_dim, control_dim, jacobian, nq, vectorized, <$kind>::TIME_INDEXED,
+                )?;
                 let (py, n, m) = (f.py(), args.n, args.m);
-                let base = PyCallable::<$kind>::new(args.f.clone_ref(py), n, m);
+                let base = PyCallable::<$kind>::new(args.f.clone_ref(py), n, m, args.f_takes_k);
                 // `base` alone, or with its Jacobian callable, per knot or
                 // vectorized
                 let inner: Arc<$object> = match args.jacobian.as_ref().map(|j| j.clone_ref(py)) {
@@ -283,7 +299,10 @@ macro_rules! callable_dynamics_class {
                         jac: VectorizedJacobian::new(j, n, m),
                         base,
                     }),
-                    Some(j) => Arc::new(WithJacobian { base, jac: PerKnot(j) }),
+                    Some(j) => Arc::new(WithJacobian {
+                        base,
+                        jac: PerKnot { jac: j, takes_k: args.jacobian_takes_k },
+                    }),
                     None => Arc::new(base),
                 };
                 Ok(Self { inner, args })
@@ -330,6 +349,9 @@ macro_rules! callable_dynamics_class {
 callable_dynamics_class! {
     /// Discrete dynamics `x_next = f(x, u)` given by a Python callable, with an
     /// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
+    /// Time-dependent dynamics take the step index as a third argument,
+    /// `f(x, u, k)` (and `jacobian(x, u, k)`): a callable whose signature
+    /// requires three positional arguments is called so.
     /// With `vectorized=True` the Jacobian callable takes every knot at once:
     /// `jacobian(xs, us) -> (A, B)` with `xs` (N, n), `us` (N, m), `A`
     /// (N, n, n), `B` (N, n, m) — one call per linearisation instead of N, and

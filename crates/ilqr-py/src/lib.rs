@@ -33,6 +33,7 @@
 mod batch;
 mod callables;
 mod classes;
+mod compiled;
 mod convert;
 mod models;
 mod mpc;
@@ -58,6 +59,8 @@ mod _ilqr {
     use crate::classes::{
         PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     };
+    #[pymodule_export]
+    use crate::compiled::{PyCompiledContinuous, PyCompiledCost, PyCompiledDiscrete};
     #[pymodule_export]
     use crate::models::{paper_problem, PyChainModel, PyMuscleArm, PyPendulum, PyTorqueArm};
     #[pymodule_export]

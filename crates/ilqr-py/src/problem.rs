@@ -16,6 +16,7 @@ use crate::classes::{
     PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
     SharedContinuous, SharedDynamics,
 };
+use crate::compiled::{PyCompiledContinuous, PyCompiledCost, PyCompiledDiscrete};
 use crate::convert::{
     count, dense, fmt_shape, optional_real, vector, vector_or_scalar, CoreResultExt,
 };
@@ -103,6 +104,13 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
     if let Ok(d) = obj.cast::<PyDiscreteDynamics>() {
         return Ok(Kind::Discrete(d.get().inner.clone()));
     }
+    if let Ok(d) = obj.cast::<PyCompiledDiscrete>() {
+        return Ok(Kind::Discrete(d.get().inner.clone()));
+    }
+    if let Ok(d) = obj.cast::<PyCompiledContinuous>() {
+        let d = d.get();
+        return Ok(Kind::Continuous(d.inner.clone(), d.nq()));
+    }
     if let Some((model, nq)) = crate::models::continuous(obj) {
         return Ok(Kind::Continuous(model, Some(nq)));
     }
@@ -111,8 +119,8 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
         return Ok(Kind::Continuous(d.inner.clone(), d.nq()));
     }
     Err(PyTypeError::new_err(format!(
-        "dynamics: expected LinearDynamics, DiscreteDynamics, ContinuousDynamics or a model \
-         from ilqr.models, got {}",
+        "dynamics: expected LinearDynamics, DiscreteDynamics, ContinuousDynamics (or theirs \
+         from ilqr.numba) or a model from ilqr.models, got {}",
         type_name(obj)
     )))
 }
@@ -179,8 +187,11 @@ fn objective(
     if let Ok(c) = obj.cast::<PyCost>() {
         return Ok((Box::new(c.get().build(obj.py(), n, m)), None));
     }
+    if let Ok(c) = obj.cast::<PyCompiledCost>() {
+        return Ok((Box::new(c.get().inner.clone()), None));
+    }
     Err(PyTypeError::new_err(format!(
-        "objective: expected QuadraticCost, HandCost or Cost, got {}",
+        "objective: expected QuadraticCost, HandCost or Cost (or ilqr.numba.Cost), got {}",
         type_name(obj)
     )))
 }
