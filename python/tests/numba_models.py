@@ -7,6 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
+try:
+    from numba import njit
+except ImportError:  # the plain functions still run as Python
+
+    def njit(f):
+        return f
+
+
 # ilqr.models.Pendulum's defaults
 MASS, LENGTH, GRAVITY, FRICTION = 1.0, 1.0, 9.8, 0.01
 ML2 = MASS * LENGTH * LENGTH
@@ -85,3 +93,39 @@ def torque_arm_jacobian_inplace(x, u, fx, fu):
     fx[3, 3] = i12 * g1 + i22 * g2
     fu[2, 0], fu[2, 1] = i11, i12
     fu[3, 0], fu[3, 1] = i12, i22
+
+
+# trajax's acrobot (tests/optimizers_test.py of google/trajax, after OpenAI
+# gym's Acrobot): masses, length, centres of mass, inertias, gravity
+AM1, AM2, AL1, ALC1, ALC2, AI1, AI2, AG = 1.0, 1.0, 1.0, 0.5, 0.5, 1.0, 1.0, 9.8
+
+
+def _acrobot_accelerations(x, u):
+    th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
+    d1 = AM1 * ALC1**2 + AM2 * (AL1**2 + ALC2**2 + 2 * AL1 * ALC2 * np.cos(th2)) + AI1 + AI2
+    d2 = AM2 * (ALC2**2 + AL1 * ALC2 * np.cos(th2)) + AI2
+    phi2 = AM2 * ALC2 * AG * np.cos(th1 + th2 - np.pi / 2.0)
+    phi1 = (
+        -AM2 * AL1 * ALC2 * w2**2 * np.sin(th2)
+        - 2 * AM2 * AL1 * ALC2 * w2 * w1 * np.sin(th2)
+        + (AM1 * ALC1 + AM2 * AL1) * AG * np.cos(th1 - np.pi / 2)
+        + phi2
+    )
+    acc2 = (u[0] + d2 / d1 * phi1 - AM2 * AL1 * ALC2 * w1**2 * np.sin(th2) - phi2) / (
+        AM2 * ALC2**2 + AI2 - d2**2 / d1
+    )
+    return -(d2 * acc2 + phi1) / d1, acc2
+
+
+# a function that the compiled ones call must be compiled too
+acrobot_accelerations = njit(_acrobot_accelerations)
+
+
+def acrobot(x, u):
+    acc1, acc2 = acrobot_accelerations(x, u)
+    return np.array([x[2], x[3], acc1, acc2])
+
+
+def acrobot_inplace(x, u, xdot):
+    xdot[0], xdot[1] = x[2], x[3]
+    xdot[2], xdot[3] = acrobot_accelerations(x, u)

@@ -43,3 +43,22 @@ def test_readme_cost_example_runs():
     fd = ilqr.solve(swing)
     assert fd.success and abs(fd.cost - res.cost) < 1e-9 * res.cost
     assert abs(fd.u - res.u).max() < 1e-6
+
+
+def test_readme_numba_example_runs():
+    import pytest
+
+    pytest.importorskip("numba", reason="numba is not installed (pip install ilqr[numba])")
+    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
+    compiled = [b for b in blocks if "ilqr.numba" in b]
+    assert compiled, "README has no example of ilqr.numba"
+    namespace: dict = {}
+    exec(compile(compiled[0], "README.md", "exec"), namespace)  # noqa: S102
+    res, ilqr = namespace["res"], namespace["ilqr"]
+    fast = namespace["fast"]
+    # the same problem with the built-in pendulum: the same solve
+    fast.dynamics = ilqr.models.Pendulum()
+    builtin = ilqr.solve(fast)
+    assert res.success and res.nit == builtin.nit
+    assert abs(res.u - builtin.u).max() < 1e-9
