@@ -206,6 +206,35 @@ def test_numba_cost_in_place_equals_returning():
     assert_same_solve(a, b, atol=0)
 
 
+def interpreted():
+    """True when run by the interpreter; False in numba-compiled code."""
+    return True
+
+
+@numba.extending.overload(interpreted)
+def _compiled_interpreted():
+    return lambda: False
+
+
+pendulum_inplace = numba.njit(nm.pendulum_inplace)
+
+
+def pendulum_never_interpreted(x, u, xdot):
+    if interpreted():
+        raise AssertionError("the compiled pendulum was run by the interpreter")
+    pendulum_inplace(x, u, xdot)
+
+
+def test_compiled_models_make_no_python_call():
+    dynamics = inb.ContinuousDynamics(pendulum_never_interpreted, 2, 1, inplace=True)
+    for method in ilqr.METHODS:
+        if method != "ilqg":
+            assert ilqr.solve(pendulum(dynamics), method=method, max_iter=5).nit >= 1
+    # the check can fail: the same function run by the interpreter raises
+    with pytest.raises(AssertionError, match="run by the interpreter"):
+        pendulum_never_interpreted(np.zeros(2), np.zeros(1), np.zeros(2))
+
+
 def test_compiled_models_run_without_the_gil():
     # a problem long enough that the solve takes a while, a thread counting meanwhile
     problem = pendulum(PENDULUMS["finite differences"](), horizon=4000, dt=0.0005)
