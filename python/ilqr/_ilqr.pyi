@@ -108,10 +108,12 @@ class DiscreteDynamics:
 class ContinuousDynamics:
     def __new__(
         cls,
-        f: Callable[[_F, _F], ArrayLike],
+        f: Callable[[_F, _F], ArrayLike] | Callable[[_F, _F, int], ArrayLike],
         state_dim: int,
         control_dim: int,
-        jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]] | None = None,
+        jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]]
+        | Callable[[_F, _F, int], tuple[ArrayLike, ArrayLike]]
+        | None = None,
         nq: int | None = None,
         vectorized: bool = False,
     ) -> Self: ...

@@ -24,8 +24,9 @@ without ``gradient`` / ``hessian``.
 
 The functions:
 
-- dynamics: ``f(x, u)`` (discrete dynamics also ``f(x, u, k)``, with the
-  step index) returns an array of n values; ``jacobian(x, u)`` (same
+- dynamics: ``f(x, u)`` (or ``f(x, u, k)``, with the step index; for
+  continuous dynamics ``k`` is constant within a step) returns an array of
+  n values; ``jacobian(x, u)`` (same
   arguments) returns the pair ``(A, B)`` of shapes (n, n) and (n, m);
 - cost: ``running(x, u)`` or ``running(x, u, k)`` and ``terminal(x)``
   return a float; ``gradient`` (the running cost's arguments) returns
@@ -247,7 +248,8 @@ class DiscreteDynamics(_ilqr.CompiledDiscreteDynamics):
 
 
 class ContinuousDynamics(_ilqr.CompiledContinuousDynamics):
-    """Continuous dynamics ``xdot = f(x, u)`` compiled by numba, with an
+    """Continuous dynamics ``xdot = f(x, u)`` (or ``f(x, u, k)``, constant
+    within the step ``k``) compiled by numba, with an
     optional compiled ``jacobian`` returning ``(dF/dx, dF/du)`` (finite
     differences of ``f`` in Rust otherwise); with ``inplace=True`` the
     functions write into output arrays instead, ``f(x, u, xdot)`` and
@@ -280,10 +282,10 @@ class ContinuousDynamics(_ilqr.CompiledContinuousDynamics):
         _check_inplace(inplace)
         self = super().__new__(
             cls,
-            _compile(f, "f", (2,), _VECTOR, inplace),
+            _compile(f, "f", (2, 3), _VECTOR, inplace),
             state_dim,
             control_dim,
-            _optional(jacobian, "jacobian", (2,), _JACOBIAN, inplace),
+            _optional(jacobian, "jacobian", (2, 3), _JACOBIAN, inplace),
             nq,
         )
         self._args = (f, state_dim, control_dim, jacobian, nq, inplace)

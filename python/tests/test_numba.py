@@ -114,11 +114,51 @@ def test_time_dependent_discrete_dynamics_equal_time_varying_linear_dynamics():
         np.testing.assert_allclose(r.u, reference.u, rtol=0, atol=1e-8)
 
 
-def test_continuous_dynamics_take_no_step_index():
-    with pytest.raises(TypeError, match=r"f: expected a function f\(x, u\)"):
-        inb.ContinuousDynamics(linear_step, 2, 1)
-    with pytest.raises(ValueError, match=r"continuous dynamics are f\(x, u\).*DiscreteDynamics"):
-        ilqr.ContinuousDynamics(linear_step, 2, 1)
+def oscillator(x, u, k):
+    # time-dependent continuous dynamics: xdot = (v, -w_k^2 p + u), w_k^2 = 1 + 0.1 k
+    return np.array([x[1], -(1.0 + 0.1 * k) * x[0] + u[0]])
+
+
+def oscillator_jacobian(x, u, k):
+    return np.array([[0.0, 1.0], [-(1.0 + 0.1 * k), 0.0]]), np.array([[0.0], [1.0]])
+
+
+def rk4_oscillator(x, u, k, dt=0.1):
+    # RK4 with k held within the step
+    k1 = oscillator(x, u, k)
+    k2 = oscillator(x + dt / 2 * k1, u, k)
+    k3 = oscillator(x + dt / 2 * k2, u, k)
+    k4 = oscillator(x + dt * k3, u, k)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def test_time_dependent_continuous_dynamics_hold_k_within_a_step():
+    horizon = 20
+    cost = ilqr.QuadraticCost(Q=[1, 1], R=[0.1], Qf=[10, 10], x_target=[1, 0], dt=1.0)
+
+    def solve(dynamics, **kw):
+        return ilqr.solve(ilqr.Problem(dynamics, cost, x0=[0, 0], horizon=horizon, **kw))
+
+    # explicit Euler with dt = 0.1 is linear_step: the time-varying linear optimum
+    A = np.array([[[1.0, 0.1], [-0.1 * (1.0 + 0.1 * k), 1.0]] for k in range(horizon)])
+    B = np.tile([[0.0], [0.1]], (horizon, 1, 1))
+    reference = solve(ilqr.LinearDynamics(A, B))
+    rk4 = solve(ilqr.DiscreteDynamics(rk4_oscillator, 2, 1))
+    forms = [
+        (inb.ContinuousDynamics, {}),
+        (inb.ContinuousDynamics, {"jacobian": oscillator_jacobian}),
+        (ilqr.ContinuousDynamics, {}),
+        (ilqr.ContinuousDynamics, {"jacobian": oscillator_jacobian}),
+    ]
+    for cls, kw in forms:
+        euler = solve(cls(oscillator, 2, 1, **kw), dt=0.1)
+        assert euler.success and euler.nit <= 2
+        np.testing.assert_allclose(euler.u, reference.u, rtol=0, atol=1e-8)
+        r = solve(cls(oscillator, 2, 1, **kw), dt=0.1, integrator="rk4")
+        assert r.success
+        np.testing.assert_allclose(r.u, rk4.u, rtol=0, atol=1e-8)
+    with pytest.raises(ValueError, match=r"vectorized: time-dependent continuous dynamics"):
+        ilqr.ContinuousDynamics(oscillator, 2, 1, jacobian=oscillator_jacobian, vectorized=True)
 
 
 # a cart-pole-like cost, non-quadratic, with a time index

@@ -6,6 +6,7 @@
 //! re-raised unchanged by [`crate::convert::core_err`].
 
 use std::marker::PhantomData;
+use std::sync::Arc;
 
 use ilqr_core::{
     hessians_from_gradient, hessians_from_gradient_along, BatchedDifferences, ContinuousDynamics,
@@ -16,6 +17,7 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use crate::convert::{real, shaped, vector};
+use crate::stepped::{SharedStepped, StepContinuous};
 use crate::type_name;
 
 /// Calls `f(x, u)` (or `f(x)` when `u` is `None`, `f(x, u, k)` with the
@@ -149,17 +151,56 @@ fn pair<'py>(
 /// The kind of a [`PyCallable`]: `f(x, u)` (or `f(x, u, k)`) is the next
 /// state.
 pub(crate) struct Discrete;
-/// The kind of a [`PyCallable`]: `f(x, u)` is ẋ.
+/// The kind of a [`PyCallable`]: `f(x, u)` (or `f(x, u, k)`, a
+/// [`StepContinuous`]) is ẋ.
 pub(crate) struct Continuous;
 
 impl Discrete {
-    /// Whether `f` may take the step index.
-    pub const TIME_INDEXED: bool = true;
+    /// Whether the kind is discrete.
+    pub const DISCRETE: bool = true;
+
+    /// Discrete dynamics take the step in the core's `Dynamics`: never a
+    /// [`StepContinuous`].
+    pub fn stepped(
+        _py: Python<'_>,
+        _f: &Py<PyAny>,
+        _jacobian: Option<&Py<PyAny>>,
+        _dims: (usize, usize),
+        _takes_k: (bool, bool),
+    ) -> Option<SharedStepped> {
+        None
+    }
 }
 
 impl Continuous {
-    /// Whether `f` may take the step index.
-    pub const TIME_INDEXED: bool = false;
+    /// Whether the kind is discrete.
+    pub const DISCRETE: bool = false;
+
+    /// The time-dependent dynamics of `f(x, u, k)` (with a per-knot
+    /// `jacobian(x, u[, k])`) if `f` takes the step (`takes_k.0`; `takes_k.1`:
+    /// whether the Jacobian does).
+    pub fn stepped(
+        py: Python<'_>,
+        f: &Py<PyAny>,
+        jacobian: Option<&Py<PyAny>>,
+        (n, m): (usize, usize),
+        (f_takes_k, jacobian_takes_k): (bool, bool),
+    ) -> Option<SharedStepped> {
+        if !f_takes_k {
+            return None;
+        }
+        let base = PyCallable::<Continuous>::new(f.clone_ref(py), n, m, true);
+        Some(match jacobian {
+            Some(j) => Arc::new(WithJacobian {
+                base,
+                jac: PerKnot {
+                    jac: j.clone_ref(py),
+                    takes_k: jacobian_takes_k,
+                },
+            }),
+            None => Arc::new(base),
+        })
+    }
 }
 
 /// A Python callable `f(x, u)` of a system of `n` states and `m` controls,
@@ -377,6 +418,49 @@ impl ContinuousDynamics for PyCallable<Continuous> {
 
 impl ContinuousDynamics for WithJacobian<Continuous, PerKnot> {
     with_jacobian!(ContinuousDynamics);
+}
+
+impl StepContinuous for PyCallable<Continuous> {
+    dims!();
+    fn derivative(&self, x: &[f64], u: &[f64], k: usize, xdot: &mut [f64]) -> ModelResult<()> {
+        self.eval(x, u, k, xdot)
+    }
+    fn has_jacobians(&self) -> bool {
+        false
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        _k: usize,
+        _fx: &mut [f64],
+        _fu: &mut [f64],
+    ) -> ModelResult<()> {
+        let (n, m) = (x.len(), u.len());
+        Err(ModelError::msg(format!(
+            "dynamics f(x, u, k) of n = {n}, m = {m}: no jacobian callable"
+        )))
+    }
+}
+
+impl StepContinuous for WithJacobian<Continuous, PerKnot> {
+    dims!(base);
+    fn derivative(&self, x: &[f64], u: &[f64], k: usize, xdot: &mut [f64]) -> ModelResult<()> {
+        self.base.eval(x, u, k, xdot)
+    }
+    fn has_jacobians(&self) -> bool {
+        true
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        self.jac.at_knot(x, u, k, fx, fu)
+    }
 }
 
 impl ContinuousDynamics for WithJacobian<Continuous, VectorizedJacobian> {

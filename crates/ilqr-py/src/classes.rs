@@ -14,6 +14,7 @@ use crate::callables::{
     VectorizedJacobian, WithJacobian,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
+use crate::stepped::{ContinuousModel, SharedStepped};
 use crate::type_name;
 
 /// Shared core dynamics.
@@ -184,7 +185,7 @@ impl PyLinearDynamics {
 /// arguments, checked: the dimensions, the number of positions `nq`
 /// (continuous only), `f`, `jacobian` and `vectorized` as given (for
 /// pickling), and whether `f` and a per-knot `jacobian` take the step index
-/// (discrete only: `f(x, u, k)`, see [`takes_index`]).
+/// (`f(x, u, k)`, see [`takes_index`]).
 struct CallableArgs {
     n: usize,
     m: usize,
@@ -204,14 +205,14 @@ impl CallableArgs {
         jacobian: Option<&Bound<'_, PyAny>>,
         nq: Option<&Bound<'_, PyAny>>,
         vectorized: bool,
-        time_indexed: bool,
+        discrete: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
         let f_takes_k = takes_index(f);
-        if f_takes_k && !time_indexed {
+        if f_takes_k && vectorized && !discrete {
             return Err(PyValueError::new_err(
-                "f: continuous dynamics are f(x, u); a time-dependent f(x, u, k) is discrete \
-                 (DiscreteDynamics)",
+                "vectorized: time-dependent continuous dynamics f(x, u, k) take a per-knot \
+                 jacobian(x, u, k) (vectorized=False)",
             ));
         }
         let (n, m) = (
@@ -231,7 +232,7 @@ impl CallableArgs {
             }
             None => {}
         }
-        let jacobian_takes_k = time_indexed && !vectorized && jacobian.is_some_and(takes_index);
+        let jacobian_takes_k = !vectorized && jacobian.is_some_and(takes_index);
         Ok(Self {
             n,
             m,
@@ -270,6 +271,10 @@ macro_rules! callable_dynamics_class {
         #[pyclass(frozen, name = $name, module = "ilqr._ilqr")]
         pub struct $class {
             pub(crate) inner: Arc<$object>,
+            /// The time-dependent dynamics of a continuous `f(x, u, k)`.
+            // read by the continuous class only (discrete `Dynamics` take the step)
+            #[allow(dead_code)]
+            stepped: Option<SharedStepped>,
             args: CallableArgs,
         }
 
@@ -288,7 +293,7 @@ macro_rules! callable_dynamics_class {
             ) -> PyResult<Self> {
                 let nq: Option<&Bound<'_, PyAny>> = None $(.or($nq))?;
                 let args = CallableArgs::new(
-                    f, state_dim, control_dim, jacobian, nq, vectorized, <$kind>::TIME_INDEXED,
+                    f, state_dim, control_dim, jacobian, nq, vectorized, <$kind>::DISCRETE,
                 )?;
                 let (py, n, m) = (f.py(), args.n, args.m);
                 let base = PyCallable::<$kind>::new(args.f.clone_ref(py), n, m, args.f_takes_k);
@@ -305,7 +310,14 @@ macro_rules! callable_dynamics_class {
                     }),
                     None => Arc::new(base),
                 };
-                Ok(Self { inner, args })
+                let stepped = <$kind>::stepped(
+                    py,
+                    &args.f,
+                    args.jacobian.as_ref(),
+                    (n, m),
+                    (args.f_takes_k, args.jacobian_takes_k),
+                );
+                Ok(Self { inner, stepped, args })
             }
 
             /// Pickling: the class and its arguments as given; it pickles if
@@ -366,6 +378,9 @@ callable_dynamics_class! {
     /// optional `jacobian(x, u) -> (dF/dx, dF/du)` (finite differences
     /// otherwise); the problem's `dt` and `integrator` discretise it. `nq` (the
     /// number of positions) is needed only by the semi-implicit Euler integrator.
+    /// Time-dependent dynamics take the step index as a third argument,
+    /// `f(x, u, k)` (and `jacobian(x, u, k)`), constant within the step: each
+    /// step is the integrator applied to `f(·, ·, k)`.
     /// With `vectorized=True` the Jacobian callable takes every knot at once,
     /// as for `DiscreteDynamics`; the Euler integrators then call it once per
     /// linearisation, RK4 (whose stage points depend on each other) once per
@@ -380,6 +395,14 @@ impl PyContinuousDynamics {
     /// The number of positions, if given.
     pub(crate) fn nq(&self) -> Option<usize> {
         self.args.nq
+    }
+
+    /// The dynamics, time-dependent if `f` takes the step.
+    pub(crate) fn model(&self) -> ContinuousModel {
+        match &self.stepped {
+            Some(s) => ContinuousModel::Stepped(s.clone()),
+            None => ContinuousModel::Invariant(self.inner.clone()),
+        }
     }
 }
 

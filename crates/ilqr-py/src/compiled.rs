@@ -30,6 +30,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::classes::{dim, SharedContinuous, SharedDynamics};
+use crate::stepped::{ContinuousModel, SharedStepped, StepContinuous};
 use crate::type_name;
 
 /// The C signature of every compiled function (see the module's docs).
@@ -242,6 +243,34 @@ impl Dynamics for CompiledDynamics {
     }
 }
 
+impl StepContinuous for CompiledDynamics {
+    fn state_dim(&self) -> usize {
+        self.n
+    }
+    fn control_dim(&self) -> usize {
+        self.m
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], k: usize, xdot: &mut [f64]) -> ModelResult<()> {
+        self.f.call(x, u, k, &mut [xdot])
+    }
+    fn has_jacobians(&self) -> bool {
+        self.jacobian.is_some()
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        match &self.jacobian {
+            Some(j) => j.call(x, u, k, &mut [fx, fu]),
+            None => Err(ModelError::msg(format!("{}: no jacobian", self.f.name()))),
+        }
+    }
+}
+
 impl ContinuousDynamics for CompiledDynamics {
     fn state_dim(&self) -> usize {
         self.n
@@ -368,6 +397,10 @@ macro_rules! compiled_dynamics_class {
         #[pyclass(frozen, subclass, name = $name, module = "ilqr._ilqr")]
         pub struct $class {
             pub(crate) inner: $shared,
+            /// The time-dependent dynamics of `f(x, u, k)` (continuous).
+            // read by the continuous class only (discrete `Dynamics` take the step)
+            #[allow(dead_code)]
+            stepped: Option<SharedStepped>,
             n: usize,
             m: usize,
             $($nq: Option<usize>,)?
@@ -392,17 +425,12 @@ macro_rules! compiled_dynamics_class {
                     f: CFunction::new(f, "f")?,
                     jacobian: optional(jacobian, "jacobian")?,
                 };
-                $(
-                    let _ = $nq;
-                    if dynamics.f.takes_k() {
-                        return Err(PyValueError::new_err(format!(
-                            "f: continuous dynamics take (x, u), got {}; time-dependent \
-                             dynamics f(x, u, k) are discrete (ilqr.numba.DiscreteDynamics)",
-                            dynamics.f.name()
-                        )));
-                    }
-                )?
-                Ok(Self { inner: Arc::new(dynamics), n, m $(, $nq)? })
+                let dynamics = Arc::new(dynamics);
+                let stepped: Option<SharedStepped> = match dynamics.f.takes_k() {
+                    true => Some(dynamics.clone()),
+                    false => None,
+                };
+                Ok(Self { inner: dynamics, stepped, n, m $(, $nq)? })
             }
             /// State dimension n.
             #[getter]
@@ -436,6 +464,14 @@ impl PyCompiledContinuous {
     /// The number of positions, if given.
     pub(crate) fn nq(&self) -> Option<usize> {
         self.nq
+    }
+
+    /// The dynamics, time-dependent if `f` takes the step.
+    pub(crate) fn model(&self) -> ContinuousModel {
+        match &self.stepped {
+            Some(s) => ContinuousModel::Stepped(s.clone()),
+            None => ContinuousModel::Invariant(self.inner.clone()),
+        }
     }
 }
 

@@ -44,6 +44,7 @@ mod reach;
 mod result;
 mod simulate;
 mod solve;
+mod stepped;
 mod testing;
 
 use pyo3::prelude::*;

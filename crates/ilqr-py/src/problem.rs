@@ -14,7 +14,7 @@ use pyo3::types::{PyBytes, PyDict, PyString};
 
 use crate::classes::{
     PyContinuousDynamics, PyCost, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost,
-    SharedContinuous, SharedDynamics,
+    SharedDynamics,
 };
 use crate::compiled::{PyCompiledContinuous, PyCompiledCost, PyCompiledDiscrete};
 use crate::convert::{
@@ -22,6 +22,7 @@ use crate::convert::{
 };
 use crate::noise::shared_noise;
 use crate::reach::PyHandCost;
+use crate::stepped::{ContinuousModel, Stepped};
 use crate::type_name;
 
 /// The core problem every Python problem becomes.
@@ -94,7 +95,7 @@ pub(crate) fn integrator_name(obj: &Bound<'_, PyAny>) -> PyResult<Option<String>
 enum Kind {
     Discrete(SharedDynamics),
     /// A continuous system and its number of positions (for semi-implicit Euler).
-    Continuous(SharedContinuous, Option<usize>),
+    Continuous(ContinuousModel, Option<usize>),
 }
 
 fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
@@ -109,14 +110,17 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
     }
     if let Ok(d) = obj.cast::<PyCompiledContinuous>() {
         let d = d.get();
-        return Ok(Kind::Continuous(d.inner.clone(), d.nq()));
+        return Ok(Kind::Continuous(d.model(), d.nq()));
     }
     if let Some((model, nq)) = crate::models::continuous(obj) {
-        return Ok(Kind::Continuous(model, Some(nq)));
+        return Ok(Kind::Continuous(
+            ContinuousModel::Invariant(model),
+            Some(nq),
+        ));
     }
     if let Ok(d) = obj.cast::<PyContinuousDynamics>() {
         let d = d.get();
-        return Ok(Kind::Continuous(d.inner.clone(), d.nq()));
+        return Ok(Kind::Continuous(d.model(), d.nq()));
     }
     Err(PyTypeError::new_err(format!(
         "dynamics: expected LinearDynamics, DiscreteDynamics, ContinuousDynamics (or theirs \
@@ -128,7 +132,7 @@ fn dynamics_kind(obj: &Bound<'_, PyAny>) -> PyResult<Kind> {
 /// Discretizes continuous dynamics by the integrator named `integrator`
 /// (default explicit Euler), parsed and built by the core's [`Integrator`].
 fn discretize(
-    sys: SharedContinuous,
+    sys: ContinuousModel,
     nq: Option<usize>,
     dt: Option<f64>,
     integrator: Option<&str>,
@@ -151,7 +155,10 @@ fn discretize(
         }
         (_, None) => 0,
     };
-    Ok(Box::new(integrator.discretize(sys, dt, nq).py()?))
+    Ok(match sys {
+        ContinuousModel::Invariant(sys) => Box::new(integrator.discretize(sys, dt, nq).py()?),
+        ContinuousModel::Stepped(sys) => Box::new(Stepped::new(sys, integrator, dt, nq).py()?),
+    })
 }
 
 /// The objective as a core cost for dynamics of `n` states and `m`
