@@ -204,7 +204,17 @@ _SCALAR, _GRADIENT, _HESSIAN = ("(1,)",), ("(n,)", "(m,)"), ("(n, n)", "(m, m)",
 _MATRIX = ("(n, n)",)
 
 
-class DiscreteDynamics(_ilqr.CompiledDiscreteDynamics):
+class _ByArguments:
+    """Pickles as its class called with the arguments it was made from:
+    compiled again when unpickled."""
+
+    _args: tuple[Any, ...]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), self._args)
+
+
+class DiscreteDynamics(_ByArguments, _ilqr.CompiledDiscreteDynamics):
     """Discrete dynamics ``x_next = f(x, u)`` (or ``f(x, u, k)``) compiled by
     numba, with an optional compiled ``jacobian`` returning ``(A, B)``
     (finite differences of ``f`` in Rust otherwise); with ``inplace=True``
@@ -218,8 +228,6 @@ class DiscreteDynamics(_ilqr.CompiledDiscreteDynamics):
     >>> d.state_dim, d.control_dim
     (2, 1)
     """
-
-    _args: tuple[Any, ...]
 
     def __new__(
         cls,
@@ -240,14 +248,11 @@ class DiscreteDynamics(_ilqr.CompiledDiscreteDynamics):
         self._args = (f, state_dim, control_dim, jacobian, inplace)
         return self
 
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (type(self), self._args)
-
     def __repr__(self) -> str:
         return f"ilqr.numba.DiscreteDynamics(n={self.state_dim}, m={self.control_dim})"
 
 
-class ContinuousDynamics(_ilqr.CompiledContinuousDynamics):
+class ContinuousDynamics(_ByArguments, _ilqr.CompiledContinuousDynamics):
     """Continuous dynamics ``xdot = f(x, u)`` (or ``f(x, u, k)``, constant
     within the step ``k``) compiled by numba, with an
     optional compiled ``jacobian`` returning ``(dF/dx, dF/du)`` (finite
@@ -267,8 +272,6 @@ class ContinuousDynamics(_ilqr.CompiledContinuousDynamics):
     >>> ilqr.solve(problem).success
     True
     """
-
-    _args: tuple[Any, ...]
 
     def __new__(
         cls,
@@ -291,14 +294,11 @@ class ContinuousDynamics(_ilqr.CompiledContinuousDynamics):
         self._args = (f, state_dim, control_dim, jacobian, nq, inplace)
         return self
 
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (type(self), self._args)
-
     def __repr__(self) -> str:
         return f"ilqr.numba.ContinuousDynamics(n={self.state_dim}, m={self.control_dim})"
 
 
-class Cost(_ilqr.CompiledCost):
+class Cost(_ByArguments, _ilqr.CompiledCost):
     """A cost ``terminal(x[N]) + Σ running(x[k], u[k])`` (or ``running(x, u,
     k)``) compiled by numba, with optional compiled derivatives as
     :class:`ilqr.Cost` takes them (``gradient`` → ``(l_x, l_u)``, ``hessian``
@@ -318,8 +318,6 @@ class Cost(_ilqr.CompiledCost):
     >>> ilqr.numba.Cost(running, terminal).time_indexed
     False
     """
-
-    _args: tuple[Any, ...]
 
     def __new__(
         cls,
@@ -352,9 +350,6 @@ class Cost(_ilqr.CompiledCost):
             inplace,
         )
         return self
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (type(self), self._args)
 
     def __repr__(self) -> str:
         names = ("gradient", "hessian", "terminal_gradient", "terminal_hessian")
