@@ -1,0 +1,320 @@
+"""Dynamics and costs written with ``jax.numpy``, with exact derivatives from JAX.
+
+Needs JAX (``pip install 'ilqr[jax]'``, or ``pip install jax``); ``import ilqr``
+alone never imports JAX, and ``import ilqr.jax`` works without it (constructing
+anything then raises ImportError saying what to install)::
+
+    import jax.numpy as jnp, ilqr, ilqr.jax
+
+    def xdot(x, u):                       # the pendulum of ilqr.models.Pendulum
+        return jnp.array([x[1], 9.8 * jnp.sin(x[0]) - 0.01 * x[1] + u[0]])
+
+    dynamics = ilqr.jax.ContinuousDynamics(xdot, state_dim=2, control_dim=1)
+    problem = ilqr.problems.pendulum_swing_up(dynamics=dynamics)
+    result = ilqr.solve(problem)
+
+The three constructors return the library's own classes (``ilqr.ContinuousDynamics``,
+``ilqr.DiscreteDynamics``, ``ilqr.Cost``), so what they make works wherever those
+do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
+:class:`ilqr.MPC`); they are functions, not classes (``isinstance`` against
+``ilqr.ContinuousDynamics``, not ``ilqr.jax.ContinuousDynamics``).
+
+- The function itself (``f``, ``running``, ``terminal``) is ``jax.jit``-compiled
+  and called once per knot from the solver, with float64 numpy arrays.
+- The Jacobians of ``f`` are ``jax.jacfwd``, the cost's gradient and Hessian
+  ``jax.grad`` / ``jax.hessian``, ``jax.vmap``-ed over the knots and jit-compiled:
+  one call per linearisation for the whole trajectory (``vectorized=True`` of
+  the underlying classes). The second-order dynamics terms of ``method="ddp"``
+  are the binding's finite differences of that vectorized Jacobian.
+- Each compiled function is compiled on its first call with arrays of a new
+  shape (the first solve of a horizon pays for compilation; RK4 calls the
+  Jacobian with one row, DDP's second-order terms with 2 (n + m) rows per knot).
+- Time-dependent costs: ``running(x, u, k)`` (a third positional parameter
+  without a default, as for :class:`ilqr.Cost`) gets the step index ``k``, an
+  integer (traced: the functions are not re-compiled for each ``k``). Time-dependent
+  dynamics ``f(x, u, k)`` need ``ilqr.DiscreteDynamics`` / ``ilqr.ContinuousDynamics``
+  that take a step index; with those of this version, TypeError says so.
+
+**float64**: importing ``ilqr.jax`` (with JAX installed) sets
+``jax.config.update("jax_enable_x64", True)`` for the whole process, because the
+solver works in float64 (JAX's default float32 would make derivatives good to
+1e-7 at best); constructing with it turned off again raises RuntimeError.
+
+Pickling (``pickle``, ``copy``, multiprocessing, :mod:`ilqr.dask`): the objects
+pickle as the user's functions and dimensions and are re-compiled where they
+are unpickled, so the functions must pickle (module-level functions do,
+lambdas and closures only with cloudpickle).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from typing import Any, Callable
+
+import numpy as np
+
+from . import _ilqr
+
+__all__ = ["ContinuousDynamics", "Cost", "DiscreteDynamics"]
+
+
+def _import_jax() -> tuple[Any, Any, ImportError | None]:
+    """``jax`` and ``jax.numpy`` with float64 enabled, or the ImportError that
+    construction re-raises (JAX not installed)."""
+    try:
+        jax = importlib.import_module("jax")
+        jnp = importlib.import_module("jax.numpy")
+    except ImportError as exc:
+        return None, None, exc
+    jax.config.update("jax_enable_x64", True)
+    return jax, jnp, None
+
+
+_jax, _jnp, _import_error = _import_jax()
+
+
+def _require_jax(what: str) -> Any:
+    """The ``jax`` module, float64 enabled; ImportError saying what to install."""
+    if _jax is None:
+        raise ImportError(
+            f"ilqr.jax.{what} needs JAX: pip install 'ilqr[jax]' (or pip install jax)",
+            name="jax",
+        ) from _import_error
+    if not _jax.config.jax_enable_x64:
+        raise RuntimeError(
+            f"ilqr.jax.{what}: jax_enable_x64 is off (import ilqr.jax turns it on; it was "
+            "turned off since): the solver needs float64, "
+            'jax.config.update("jax_enable_x64", True)'
+        )
+    return _jax
+
+
+def _check_function(fn: Any, what: str) -> None:
+    if not callable(fn):
+        raise TypeError(f"{what} must be callable, got {type(fn).__name__}")
+
+
+def _takes_step(fn: Callable[..., Any]) -> bool:
+    """Whether ``fn`` takes the step index: the rule of ``ilqr.Cost`` (its
+    signature requires at least three positional arguments, i.e. positional
+    parameters without a default; an unreadable signature says no)."""
+    try:
+        parameters = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    required = [p for p in parameters if p.kind in positional and p.default is p.empty]
+    return len(required) >= 3
+
+
+def _dim(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{what} must be an integer, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"{what} must be at least 1, got {value}")
+    return int(value)
+
+
+def _scalar(fn: Callable[..., Any], what: str) -> Callable[..., Any]:
+    """``fn`` with its result as a 0-d array: a result of one element of any
+    shape is accepted, others raise ValueError (when traced) naming ``what``."""
+
+    def scalar(*args: Any) -> Any:
+        r = _jnp.asarray(fn(*args))
+        if r.size != 1:
+            raise ValueError(f"{what} must return a scalar, got an array of shape {r.shape}")
+        return _jnp.reshape(r, ())
+
+    return scalar
+
+
+def _array(a: Any) -> np.ndarray:
+    return np.asarray(a, dtype=np.float64)
+
+
+class _DynamicsFunctions:
+    """The compiled ``f`` of a user function and its vectorized Jacobian, as
+    the methods ``f`` and ``jacobian`` that ``ilqr.ContinuousDynamics`` /
+    ``ilqr.DiscreteDynamics`` call; pickles as the user function (compiled
+    again when unpickled)."""
+
+    def __init__(self, f: Callable[..., Any], n: int, m: int, what: str) -> None:
+        jax = _require_jax(what)
+        self.user_f, self.n, self.m, self.what = f, n, m, what
+        self.time_indexed = _takes_step(f)
+        self._f = jax.jit(f)
+        self._jacobian = jax.jit(jax.vmap(jax.jacfwd(f, argnums=(0, 1))))
+        # the shape of f(x, u), abstractly (no compilation): a wrong one is an
+        # error now, not a confusing Jacobian shape at the first solve
+        args = [jax.ShapeDtypeStruct((n,), np.float64), jax.ShapeDtypeStruct((m,), np.float64)]
+        if self.time_indexed:
+            args.append(jax.ShapeDtypeStruct((), np.int64))
+        shape = tuple(jax.eval_shape(f, *args).shape)
+        if shape != (n,):
+            call = "f(x, u, k)" if self.time_indexed else "f(x, u)"
+            raise ValueError(
+                f"ilqr.jax.{what}: {call} returns an array of shape {shape}, "
+                f"expected ({n},) (state_dim)"
+            )
+
+    def f(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return _array(self._f(x, u))
+
+    def jacobian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._jacobian(xs, us)
+        return _array(a), _array(b)
+
+    def f_k(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
+        return _array(self._f(x, u, k))
+
+    def jacobian_k(
+        self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._jacobian(xs, us, ks)
+        return _array(a), _array(b)
+
+    def methods(self) -> tuple[Callable[..., np.ndarray], Callable[..., Any]]:
+        """``f`` and ``jacobian``, with the step index if ``f`` takes one."""
+        if self.time_indexed:
+            return self.f_k, self.jacobian_k
+        return self.f, self.jacobian
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (type(self), (self.user_f, self.n, self.m, self.what))
+
+
+def _dynamics_functions(
+    f: Callable[..., Any], state_dim: Any, control_dim: Any, what: str
+) -> _DynamicsFunctions:
+    _require_jax(what)
+    _check_function(f, "f")
+    n, m = _dim(state_dim, "state_dim"), _dim(control_dim, "control_dim")
+    if _takes_step(f) and not _steps_supported(what):
+        raise TypeError(
+            f"ilqr.jax.{what}: f takes a step index (f(x, u, k)), which this version's "
+            f"ilqr.{what} does not support; write f(x, u) (time-dependent costs "
+            "running(x, u, k) are supported)"
+        )
+    return _DynamicsFunctions(f, n, m, what)
+
+
+def _steps_supported(what: str) -> bool:
+    """Whether ``ilqr.<what>`` takes a step index ``f(x, u, k)`` (it then has a
+    ``time_indexed`` property, as ``ilqr.Cost`` has)."""
+    return hasattr(getattr(_ilqr, what), "time_indexed")
+
+
+def ContinuousDynamics(
+    f: Callable[..., Any], state_dim: int, control_dim: int, nq: int | None = None
+) -> _ilqr.ContinuousDynamics:
+    """Continuous dynamics ``xdot = f(x, u)`` written with ``jax.numpy``: an
+    ``ilqr.ContinuousDynamics`` whose ``f`` is ``f`` jit-compiled and whose
+    Jacobians ``(df/dx, df/du)`` are ``jax.jacfwd`` of it, vectorized over all
+    knots; the problem's ``dt`` and ``integrator`` discretise it. ``nq`` (the
+    number of positions) is needed only by the semi-implicit Euler integrator."""
+    fns = _dynamics_functions(f, state_dim, control_dim, "ContinuousDynamics")
+    f_, jacobian = fns.methods()
+    return _ilqr.ContinuousDynamics(f_, fns.n, fns.m, jacobian=jacobian, nq=nq, vectorized=True)
+
+
+def DiscreteDynamics(
+    f: Callable[..., Any], state_dim: int, control_dim: int
+) -> _ilqr.DiscreteDynamics:
+    """Discrete dynamics ``x_next = f(x, u)`` written with ``jax.numpy``: an
+    ``ilqr.DiscreteDynamics`` whose ``f`` is ``f`` jit-compiled and whose
+    Jacobians ``(A, B)`` are ``jax.jacfwd`` of it, vectorized over all knots."""
+    fns = _dynamics_functions(f, state_dim, control_dim, "DiscreteDynamics")
+    f_, jacobian = fns.methods()
+    return _ilqr.DiscreteDynamics(f_, fns.n, fns.m, jacobian=jacobian, vectorized=True)
+
+
+class _CostFunctions:
+    """The compiled running and terminal cost of user functions with their
+    derivatives, as the methods ``ilqr.Cost`` calls (those of the running cost
+    with the step index if ``running`` takes one); pickles as the user
+    functions (compiled again when unpickled)."""
+
+    def __init__(self, running: Callable[..., Any], terminal: Callable[..., Any]) -> None:
+        jax = _require_jax("Cost")
+        self.user_running, self.user_terminal = running, terminal
+        self.time_indexed = _takes_step(running)
+        run = _scalar(running, "running(x, u, k)" if self.time_indexed else "running(x, u)")
+        end = _scalar(terminal, "terminal(x)")
+        self._running = jax.jit(run)
+        self._terminal = jax.jit(end)
+        self._gradient = jax.jit(jax.vmap(jax.grad(run, argnums=(0, 1))))
+        self._hessian = jax.jit(jax.vmap(jax.hessian(run, argnums=(0, 1))))
+        self._terminal_gradient = jax.jit(jax.grad(end))
+        self._terminal_hessian = jax.jit(jax.hessian(end))
+
+    # the running cost without, and with, the step index
+    def running(self, x: np.ndarray, u: np.ndarray) -> float:
+        return float(self._running(x, u))
+
+    def gradient(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        gx, gu = self._gradient(xs, us)
+        return _array(gx), _array(gu)
+
+    def hessian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        (hxx, _), (hux, huu) = self._hessian(xs, us)
+        return _array(hxx), _array(huu), _array(hux)
+
+    def running_k(self, x: np.ndarray, u: np.ndarray, k: int) -> float:
+        return float(self._running(x, u, k))
+
+    def gradient_k(
+        self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        gx, gu = self._gradient(xs, us, ks)
+        return _array(gx), _array(gu)
+
+    def hessian_k(
+        self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        (hxx, _), (hux, huu) = self._hessian(xs, us, ks)
+        return _array(hxx), _array(huu), _array(hux)
+
+    def terminal(self, x: np.ndarray) -> float:
+        return float(self._terminal(x))
+
+    def terminal_gradient(self, x: np.ndarray) -> np.ndarray:
+        return _array(self._terminal_gradient(x))
+
+    def terminal_hessian(self, x: np.ndarray) -> np.ndarray:
+        return _array(self._terminal_hessian(x))
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (type(self), (self.user_running, self.user_terminal))
+
+
+def Cost(running: Callable[..., Any], terminal: Callable[..., Any]) -> _ilqr.Cost:
+    """A cost written with ``jax.numpy``: ``running(x, u)`` or ``running(x, u, k)``
+    (the whole running term of step ``k``, including any ``dt`` weight) and
+    ``terminal(x)``, each returning a scalar. An ``ilqr.Cost`` whose ``running``
+    and ``terminal`` are the functions jit-compiled, and whose gradients and
+    Hessians are ``jax.grad`` / ``jax.hessian`` of them, those of the running
+    cost vectorized over all knots (one call of each per linearisation)."""
+    _require_jax("Cost")
+    _check_function(running, "running")
+    _check_function(terminal, "terminal")
+    fns = _CostFunctions(running, terminal)
+    if fns.time_indexed:
+        return _ilqr.Cost(
+            fns.running_k,
+            fns.terminal,
+            gradient=fns.gradient_k,
+            hessian=fns.hessian_k,
+            terminal_gradient=fns.terminal_gradient,
+            terminal_hessian=fns.terminal_hessian,
+            vectorized=True,
+        )
+    return _ilqr.Cost(
+        fns.running,
+        fns.terminal,
+        gradient=fns.gradient,
+        hessian=fns.hessian,
+        terminal_gradient=fns.terminal_gradient,
+        terminal_hessian=fns.terminal_hessian,
+        vectorized=True,
+    )
