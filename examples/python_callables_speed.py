@@ -15,7 +15,29 @@ quadratic approximation about upright), in milliseconds per iteration.
 Run it with the package installed (``pip install .``)::
 
     python examples/python_callables_speed.py [--repeat 15] [--cartpole-repeat 5]
-                                              [--only pendulum|cartpole]
+                                              [--only pendulum|cartpole|models]
+                                              [--models-repeat 15] [--no-numba] [--markdown]
+
+And the three models side by side (``--only models``, issue 29): the pendulum
+swing-up, the torque-arm reach (the paper's problems, ``ilqr.problems``) and
+trajax's acrobot test (``tests/optimizers_test.py::testAcrobotSolve`` of
+google/trajax: Euler, dt = 0.1, T = 50, from rest, goal (pi, 0, 0, 0),
+stage cost 0.05 |x - goal|^2 + 0.005 u^2, terminal 500 |x - goal|^2), each
+written every way a user can: the built-in model (where one exists), plain
+callables (``f`` only, finite-difference Jacobians in Rust), vectorized
+callables (``f`` and a Jacobian for all knots at once in numpy: exact for the
+pendulum, central differences of a vectorized ``f`` for the others), numba
+(``ilqr.numba``; those rows are skipped, saying why, when ``import ilqr.numba``
+fails; ``--no-numba`` skips them), JAX (``ilqr.jax`` dynamics with the built-in
+``QuadraticCost``, and with an ``ilqr.jax.Cost`` too), and trajax's own iLQR
+(``trajax.optimizers.ilqr``, the whole solve under ``jax.jit``, float64, with
+its test's options, which stop at a gradient norm of 1e-4, and once more to a
+gradient norm of 1e-9, ilqr's minimum; rows skipped when trajax is not
+installed), all from zero controls with the same
+cost, in one sitting: per problem, ``--repeat`` rounds that each time every
+form once (after one untimed warm-up solve of each, which compiles the JAX
+and numba functions), the median per form. ``--markdown`` prints the table as
+Markdown (``benches/peers/trajax.py`` writes it to ``benches/peers/TRAJAX.md``).
 
 It prints the median wall time of ``ilqr.solve`` for each form, the ratio to
 the built-in model, the iterations and the number of Python calls; for the
@@ -29,10 +51,12 @@ script also measures an older build.
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import math
 import statistics
 import time
-from typing import Any
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -285,19 +309,421 @@ def cartpole(repeat: int) -> None:
         )
 
 
+# --- the three models, every way a user can write them (issue 29) -----------
+#
+# Each model once per-point for plain callables and numba (scalars, ``math``:
+# the fastest plain Python), and once for arrays of any leading shape in the
+# array module ``xp`` (numpy for the vectorized callables, ``jax.numpy`` for
+# ilqr.jax and trajax; ``x[..., i]`` is a scalar at one point).
+
+# the torque arm of ilqr.models.TorqueArm (docs/models.md section 2)
+ARM_A1, ARM_A2, ARM_A3 = 0.025 + 0.045 + 1.0 * 0.3**2, 1.0 * 0.3 * 0.16, 0.045
+ARM_B11, ARM_B12, ARM_B21, ARM_B22 = 0.05, 0.025, 0.025, 0.05
+# trajax's acrobot (Acrobot-v2 of OpenAI gym): masses, lengths, centres, inertias
+ACRO_M1, ACRO_M2, ACRO_L1, ACRO_LC1, ACRO_LC2, ACRO_I1, ACRO_I2 = 1.0, 1.0, 1.0, 0.5, 0.5, 1.0, 1.0
+ACRO_G = 9.8
+
+
+def pendulum_xdot(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    return np.array([x[1], GRAVITY / LENGTH * math.sin(x[0]) - FRICTION / ML2 * x[1] + u[0] / ML2])
+
+
+def pendulum_xdot_xp(x: Any, u: Any, xp: Any = np) -> Any:
+    th, w = x[..., 0], x[..., 1]
+    acc = GRAVITY / LENGTH * xp.sin(th) - FRICTION / ML2 * w + u[..., 0] / ML2
+    return xp.stack([w, acc], axis=-1)
+
+
+def pendulum_jacobian_along(xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    fx = np.zeros((len(xs), 2, 2))
+    fx[:, 0, 1] = 1.0
+    fx[:, 1, 0] = GRAVITY / LENGTH * np.cos(xs[:, 0])
+    fx[:, 1, 1] = -FRICTION / ML2
+    fu = np.zeros((len(xs), 2, 1))
+    fu[:, 1, 0] = 1.0 / ML2
+    return fx, fu
+
+
+def arm_xdot(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """theta'' = M(theta)^-1 (tau - C(theta, theta') - B theta'), the 2 x 2
+    inverse written out."""
+    c2, s2 = math.cos(x[1]), math.sin(x[1])
+    w1, w2 = x[2], x[3]
+    m11, m12 = ARM_A1 + 2.0 * ARM_A2 * c2, ARM_A3 + ARM_A2 * c2
+    r1 = u[0] + ARM_A2 * s2 * w2 * (2.0 * w1 + w2) - ARM_B11 * w1 - ARM_B12 * w2
+    r2 = u[1] - ARM_A2 * s2 * w1 * w1 - ARM_B21 * w1 - ARM_B22 * w2
+    det = m11 * ARM_A3 - m12 * m12
+    return np.array([w1, w2, (ARM_A3 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det])
+
+
+def arm_xdot_xp(x: Any, u: Any, xp: Any = np) -> Any:
+    c2, s2 = xp.cos(x[..., 1]), xp.sin(x[..., 1])
+    w1, w2 = x[..., 2], x[..., 3]
+    m11, m12 = ARM_A1 + 2.0 * ARM_A2 * c2, ARM_A3 + ARM_A2 * c2
+    r1 = u[..., 0] + ARM_A2 * s2 * w2 * (2.0 * w1 + w2) - ARM_B11 * w1 - ARM_B12 * w2
+    r2 = u[..., 1] - ARM_A2 * s2 * w1 * w1 - ARM_B21 * w1 - ARM_B22 * w2
+    det = m11 * ARM_A3 - m12 * m12
+    return xp.stack([w1, w2, (ARM_A3 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det], axis=-1)
+
+
+def acrobot_xdot(x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """trajax's ``acrobot`` (tests/optimizers_test.py), term by term."""
+    th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
+    m2, l1, lc2 = ACRO_M2, ACRO_L1, ACRO_LC2
+    d1 = (
+        ACRO_M1 * ACRO_LC1**2
+        + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * math.cos(th2))
+        + ACRO_I1
+        + ACRO_I2
+    )
+    d2 = m2 * (lc2**2 + l1 * lc2 * math.cos(th2)) + ACRO_I2
+    phi2 = m2 * lc2 * ACRO_G * math.cos(th1 + th2 - math.pi / 2.0)
+    phi1 = (
+        -m2 * l1 * lc2 * w2**2 * math.sin(th2)
+        - 2 * m2 * l1 * lc2 * w2 * w1 * math.sin(th2)
+        + (ACRO_M1 * ACRO_LC1 + m2 * l1) * ACRO_G * math.cos(th1 - math.pi / 2)
+        + phi2
+    )
+    acc2 = (u[0] + d2 / d1 * phi1 - m2 * l1 * lc2 * w1**2 * math.sin(th2) - phi2) / (
+        m2 * lc2**2 + ACRO_I2 - d2**2 / d1
+    )
+    acc1 = -(d2 * acc2 + phi1) / d1
+    return np.array([w1, w2, acc1, acc2])
+
+
+def acrobot_xdot_xp(x: Any, u: Any, xp: Any = np) -> Any:
+    th1, th2, w1, w2 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
+    m2, l1, lc2 = ACRO_M2, ACRO_L1, ACRO_LC2
+    d1 = (
+        ACRO_M1 * ACRO_LC1**2
+        + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * xp.cos(th2))
+        + ACRO_I1
+        + ACRO_I2
+    )
+    d2 = m2 * (lc2**2 + l1 * lc2 * xp.cos(th2)) + ACRO_I2
+    phi2 = m2 * lc2 * ACRO_G * xp.cos(th1 + th2 - math.pi / 2.0)
+    phi1 = (
+        -m2 * l1 * lc2 * w2**2 * xp.sin(th2)
+        - 2 * m2 * l1 * lc2 * w2 * w1 * xp.sin(th2)
+        + (ACRO_M1 * ACRO_LC1 + m2 * l1) * ACRO_G * xp.cos(th1 - math.pi / 2)
+        + phi2
+    )
+    acc2 = (u[..., 0] + d2 / d1 * phi1 - m2 * l1 * lc2 * w1**2 * xp.sin(th2) - phi2) / (
+        m2 * lc2**2 + ACRO_I2 - d2**2 / d1
+    )
+    acc1 = -(d2 * acc2 + phi1) / d1
+    return xp.stack([w1, w2, acc1, acc2], axis=-1)
+
+
+def differences_along(xdot_xp: Callable[..., Any], n: int, m: int) -> Callable[..., Any]:
+    """A vectorized Jacobian callable: central differences of the vectorized
+    ``xdot_xp`` (numpy), all knots and directions in one evaluation."""
+
+    def jacobian(xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = np.concatenate([xs, us], axis=1)  # (K, n + m)
+        h = 1e-6 * np.maximum(1.0, np.abs(z))
+        eye = np.eye(n + m)
+        zp = z[:, None, :] + h[:, :, None] * eye  # (K, n + m directions, n + m)
+        zm = z[:, None, :] - h[:, :, None] * eye
+        diff = xdot_xp(zp[..., :n], zp[..., n:]) - xdot_xp(zm[..., :n], zm[..., n:])
+        jac = np.swapaxes(diff / (2.0 * h[:, :, None]), 1, 2)  # (K, n, n + m)
+        return np.ascontiguousarray(jac[:, :, :n]), np.ascontiguousarray(jac[:, :, n:])
+
+    return jacobian
+
+
+class Model(NamedTuple):
+    """A problem of the comparison: continuous dynamics under explicit Euler
+    and the quadratic cost ``weight * ½ [(x - t)' Q (x - t) + u' R u]`` per step,
+    ``½ (x - t)' Qf (x - t)`` at the end, from zero controls."""
+
+    name: str
+    n: int
+    m: int
+    horizon: int
+    dt: float
+    x0: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    Qf: np.ndarray
+    target: np.ndarray
+    weight: float
+    xdot: Callable[..., Any]
+    xdot_xp: Callable[..., Any]
+    jacobian_along: Callable[..., Any]
+    jacobian_kind: str
+    builtin: ilqr.Problem | None
+
+    def problem(self, dynamics: Any, objective: Any = None) -> ilqr.Problem:
+        if objective is None:
+            objective = ilqr.QuadraticCost(
+                Q=self.Q, R=self.R, Qf=self.Qf, x_target=self.target, dt=self.weight
+            )
+        return ilqr.Problem(dynamics, objective, x0=self.x0, horizon=self.horizon, dt=self.dt)
+
+
+def paper_model(name: str, builtin: ilqr.Problem, xdot: Any, xdot_xp: Any, jac: Any) -> Model:
+    c = builtin.objective
+    n, m = builtin.dynamics.state_dim, builtin.dynamics.control_dim
+    return Model(
+        name, n, m, builtin.horizon, builtin.dt, np.asarray(builtin.x0, dtype=float),
+        c.Q, c.R, c.Qf, c.x_target, builtin.dt, xdot, xdot_xp,
+        jac if jac is not None else differences_along(xdot_xp, n, m),
+        "exact" if jac is not None else "central differences", builtin,
+    )  # fmt: skip
+
+
+def three_models() -> list[Model]:
+    acrobot = Model(
+        "acrobot (trajax's test)", 4, 1, 50, 0.1, np.zeros(4), 0.1 * np.eye(4),
+        np.array([[0.01]]), 1000.0 * np.eye(4), np.array([math.pi, 0.0, 0.0, 0.0]), 1.0,
+        acrobot_xdot, acrobot_xdot_xp, differences_along(acrobot_xdot_xp, 4, 1),
+        "central differences", None,
+    )  # fmt: skip
+    return [
+        paper_model(
+            "pendulum swing-up",
+            ilqr.problems.pendulum_swing_up(),
+            pendulum_xdot,
+            pendulum_xdot_xp,
+            pendulum_jacobian_along,
+        ),
+        paper_model(
+            "torque-arm reach", ilqr.problems.torque_arm_reach(), arm_xdot, arm_xdot_xp, None
+        ),
+        acrobot,
+    ]
+
+
+#: A form's solve: () -> (iterations, final cost, status).
+Solve = Callable[[], "tuple[int, float, str]"]
+
+
+def ilqr_solve(problem: ilqr.Problem) -> Solve:
+    def solve() -> tuple[int, float, str]:
+        r = ilqr.solve(problem)
+        return int(r.nit), float(r.cost), str(r.status)
+
+    return solve
+
+
+def numba_module() -> tuple[Any, str]:
+    """``ilqr.numba`` or None and why not."""
+    try:
+        return importlib.import_module("ilqr.numba"), ""
+    except Exception as exc:  # any failure of the optional part skips its rows
+        return None, f"{type(exc).__name__}: {exc}"
+
+
+def jax_modules() -> tuple[Any, Any, str]:
+    """``ilqr.jax`` and ``jax.numpy``, or None and why not."""
+    try:
+        ijax = importlib.import_module("ilqr.jax")
+        jnp = importlib.import_module("jax.numpy")
+    except ImportError as exc:
+        return None, None, str(exc)
+    return ijax, jnp, ""
+
+
+def trajax_solve(model: Model, jnp: Any, **options: float) -> Solve:
+    """trajax's iLQR on the model (its integrator ``euler``; the options of its
+    acrobot test and ``options``), the whole solve under ``jax.jit``."""
+    jax = importlib.import_module("jax")
+    optimizers = importlib.import_module("trajax.optimizers")
+    euler = importlib.import_module("trajax.integrators").euler
+    horizon = model.horizon
+    q, r, qf = (jnp.asarray(a) for a in (model.Q, model.R, model.Qf))
+    target, weight = jnp.asarray(model.target), model.weight
+
+    def xdot(x: Any, u: Any, t: Any) -> Any:
+        return model.xdot_xp(x, u, jnp)
+
+    def cost(x: Any, u: Any, t: Any) -> Any:
+        d = x - target
+        stage = weight * 0.5 * (d @ q @ d + u @ r @ u)
+        return jnp.where(t == horizon, 0.5 * d @ qf @ d, stage)
+
+    dynamics = euler(xdot, dt=model.dt)
+    solve_jit = jax.jit(
+        lambda x0, u0: optimizers.ilqr(
+            cost, dynamics, x0, u0, maxiter=100, make_psd=False, **options
+        )
+    )
+    x0, u0 = jnp.asarray(model.x0), jnp.zeros((horizon, model.m))
+
+    def solve() -> tuple[int, float, str]:
+        out = jax.block_until_ready(solve_jit(x0, u0))
+        gradient_norm = float(jnp.linalg.norm(out[3]))
+        return int(out[6]), float(out[2]), f"gradient norm {gradient_norm:.1e}"
+
+    return solve
+
+
+def model_forms(model: Model, use_numba: bool) -> list[tuple[str, Solve | str]]:
+    """The forms of a model: (name, solve), or (name, why it is skipped)."""
+    n, m = model.n, model.m
+    forms: list[tuple[str, Solve | str]] = []
+    if model.builtin is not None:
+        forms.append(("built-in model", ilqr_solve(model.builtin)))
+    plain = ilqr.ContinuousDynamics(model.xdot, n, m)
+    forms.append(("callables, f only (FD in Rust)", ilqr_solve(model.problem(plain))))
+    vectorized = ilqr.ContinuousDynamics(
+        model.xdot, n, m, jacobian=model.jacobian_along, vectorized=True
+    )
+    forms.append(
+        (f"vectorized Jacobian ({model.jacobian_kind})", ilqr_solve(model.problem(vectorized)))
+    )
+    if use_numba:
+        numba, why = numba_module()
+        if numba is None:
+            forms.append(("numba", f"skipped: import ilqr.numba failed ({why})"))
+        else:
+            try:
+                dynamics = numba.ContinuousDynamics(model.xdot, n, m)
+            except Exception as exc:  # reported in its row, the others still run
+                forms.append(("numba", f"skipped: {type(exc).__name__}: {exc}"))
+            else:
+                forms.append(("numba", ilqr_solve(model.problem(dynamics))))
+    ijax, jnp, why = jax_modules()
+    if ijax is None:
+        forms.append(("ilqr.jax", f"skipped: {why}"))
+        return forms
+    dynamics = ijax.ContinuousDynamics(lambda x, u: model.xdot_xp(x, u, jnp), n, m)
+    forms.append(("ilqr.jax dynamics", ilqr_solve(model.problem(dynamics))))
+    q, r, qf = (jnp.asarray(a) for a in (model.Q, model.R, model.Qf))
+    target, weight = jnp.asarray(model.target), model.weight
+
+    def running(x: Any, u: Any) -> Any:
+        d = x - target
+        return weight * 0.5 * (d @ q @ d + u @ r @ u)
+
+    def terminal(x: Any) -> Any:
+        d = x - target
+        return 0.5 * d @ qf @ d
+
+    with_cost = model.problem(dynamics, ijax.Cost(running, terminal))
+    forms.append(("ilqr.jax dynamics + ilqr.jax.Cost", ilqr_solve(with_cost)))
+    if importlib.util.find_spec("trajax") is None:
+        forms.append(("trajax ilqr (jit)", "skipped: trajax is not installed"))
+    else:
+        forms.append(("trajax ilqr (jit)", trajax_solve(model, jnp)))
+        # trajax stops at a gradient norm of 1e-4 (absolute): also to ilqr's minimum
+        tight = trajax_solve(model, jnp, grad_norm_threshold=1e-9)
+        forms.append(("trajax ilqr (jit), gradient norm < 1e-9", tight))
+    return forms
+
+
+class Row(NamedTuple):
+    problem: str
+    form: str
+    nit: int = 0
+    cost: float = math.nan
+    status: str = ""
+    ms: float = math.nan
+    skipped: str = ""
+    ratio_builtin: float = math.nan
+    ratio_trajax: float = math.nan
+
+
+def compare_models(repeat: int, use_numba: bool) -> list[Row]:
+    """Every form of the three models, in one sitting: per model one untimed
+    warm-up solve of each form (compiles JAX and numba functions), then
+    ``repeat`` rounds timing each form once; the median per form."""
+    rows: list[Row] = []
+    for model in three_models():
+        forms = model_forms(model, use_numba)
+        solves = {name: s for name, s in forms if not isinstance(s, str)}
+        results = {name: s() for name, s in solves.items()}  # warm-up
+        times: dict[str, list[float]] = {name: [] for name in solves}
+        for _ in range(repeat):
+            for name, solve in solves.items():
+                t0 = time.perf_counter()
+                results[name] = solve()
+                times[name].append(time.perf_counter() - t0)
+        medians = {name: statistics.median(t) for name, t in times.items()}
+        builtin = medians.get("built-in model")
+        trajax = medians.get("trajax ilqr (jit)")
+        for name, s in forms:
+            if isinstance(s, str):
+                rows.append(Row(model.name, name, skipped=s))
+                continue
+            nit, cost, status = results[name]
+            ms = medians[name]
+            rows.append(
+                Row(
+                    model.name, name, nit, cost, status, 1e3 * ms,
+                    ratio_builtin=ms / builtin if builtin else math.nan,
+                    ratio_trajax=ms / trajax if trajax else math.nan,
+                )
+            )  # fmt: skip
+    return rows
+
+
+def ratio(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.2f}"
+
+
+def print_rows(rows: list[Row], markdown: bool) -> None:
+    head = ["problem", "form", "it", "final cost", "median ms", "x built-in", "x trajax", "status"]
+    if markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+    else:
+        print(
+            f"{'problem':<24} {'form':<46} {'it':>4} {'final cost':>20} {'median ms':>10}"
+            f" {'x built-in':>10} {'x trajax':>8}  status"
+        )
+    for r in rows:
+        if r.skipped:
+            cells = [r.problem, r.form, "", "", "", "", "", r.skipped]
+        else:
+            cells = [
+                r.problem, r.form, str(r.nit), f"{r.cost:.12g}", f"{r.ms:.3g}",
+                ratio(r.ratio_builtin), ratio(r.ratio_trajax), r.status,
+            ]  # fmt: skip
+        if markdown:
+            print("| " + " | ".join(cells) + " |")
+        else:
+            print(
+                f"{cells[0]:<24} {cells[1]:<46} {cells[2]:>4} {cells[3]:>20} {cells[4]:>10}"
+                f" {cells[5]:>10} {cells[6]:>8}  {cells[7]}"
+            )
+
+
+def models(repeat: int, use_numba: bool, markdown: bool) -> None:
+    print(
+        f"\nthe three models, every form (median of {repeat} rounds after one warm-up solve; "
+        "cost = the final objective)"
+    )
+    print_rows(compare_models(repeat, use_numba), markdown)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=15, help="pendulum solves per form (median)")
     parser.add_argument(
         "--cartpole-repeat", type=int, default=5, help="cart-pole solves per form (median)"
     )
-    parser.add_argument("--only", choices=["pendulum", "cartpole"], help="one of the two parts")
+    parser.add_argument(
+        "--only", choices=["pendulum", "cartpole", "models"], help="one of the three parts"
+    )
+    parser.add_argument(
+        "--models-repeat", type=int, default=15, help="rounds of the three models (median)"
+    )
+    parser.add_argument(
+        "--no-numba", action="store_true", help="skip the ilqr.numba rows of the three models"
+    )
+    parser.add_argument(
+        "--markdown", action="store_true", help="the three models' table as Markdown"
+    )
     args = parser.parse_args()
     print(f"ilqr {ilqr.__version__} ({ilqr.build_profile})")
-    if args.only != "cartpole":
+    if args.only in (None, "pendulum"):
         pendulum(args.repeat)
-    if args.only != "pendulum":
+    if args.only in (None, "cartpole"):
         cartpole(args.cartpole_repeat)
+    if args.only in (None, "models"):
+        models(args.models_repeat, not args.no_numba, args.markdown)
 
 
 def pendulum(repeat: int) -> None:

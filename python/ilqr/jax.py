@@ -130,6 +130,8 @@ def _scalar(fn: Callable[..., Any], what: str) -> Callable[..., Any]:
 
 
 def _array(a: Any) -> np.ndarray:
+    # np.asarray of a JAX array on the CPU: its buffer, no copy (and float() of a
+    # 0-d JAX array takes twice as long as float() of this)
     return np.asarray(a, dtype=np.float64)
 
 
@@ -250,7 +252,7 @@ class _CostFunctions:
 
     # the running cost without, and with, the step index
     def running(self, x: np.ndarray, u: np.ndarray) -> float:
-        return float(self._running(x, u))
+        return float(_array(self._running(x, u)))
 
     def gradient(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         gx, gu = self._gradient(xs, us)
@@ -261,7 +263,7 @@ class _CostFunctions:
         return _array(hxx), _array(huu), _array(hux)
 
     def running_k(self, x: np.ndarray, u: np.ndarray, k: int) -> float:
-        return float(self._running(x, u, k))
+        return float(_array(self._running(x, u, k)))
 
     def gradient_k(
         self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
@@ -276,7 +278,7 @@ class _CostFunctions:
         return _array(hxx), _array(huu), _array(hux)
 
     def terminal(self, x: np.ndarray) -> float:
-        return float(self._terminal(x))
+        return float(_array(self._terminal(x)))
 
     def terminal_gradient(self, x: np.ndarray) -> np.ndarray:
         return _array(self._terminal_gradient(x))
