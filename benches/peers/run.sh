@@ -5,8 +5,15 @@
 #   benches/peers/run.sh [--repeats R] [--rounds K] [--only PROBLEM ...] [--no-write]
 #   benches/peers/run.sh --muscle [--starts R] [--no-single-shooting] [--no-write]
 #
+#   benches/peers/run.sh --trajax [--repeat R] [--no-numba] [--no-write]
+#
 # The second form runs muscle.py instead: the muscle arm's iterations and minima
-# against IPOPT and Crocoddyl's box DDP (writes benches/peers/MUSCLE.md).
+# against IPOPT and Crocoddyl's box DDP (writes benches/peers/MUSCLE.md). The third
+# runs trajax.py: ilqr's Python models (callables, ilqr.numba, ilqr.jax) against
+# trajax's jit-compiled iLQR (writes benches/peers/TRAJAX.md), in an environment of
+# its own (TRAJAX_VENV, default benches/peers/.venv-trajax) with JAX, numba, trajax
+# (TRAJAX_SRC: a pip requirement or a path, default the GitHub repository) and this
+# ilqr, built in release.
 #
 # Environment: PYTHON (default python3.11, else python3), JOBS (cargo -j, default 2).
 set -euo pipefail
@@ -19,6 +26,23 @@ python="${PYTHON:-$(command -v python3.11 || command -v python3)}"
 # pip's default pairing crocoddyl 3.2.1 + pin/libpinocchio 4.1.0 silently returns wrong
 # forward dynamics for models with gravity: pin 4.0.0 explicitly.
 packages=(crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 casadi numpy ruff)
+
+if [[ "${1:-}" == "--trajax" ]]; then
+    shift
+    tvenv="${TRAJAX_VENV:-$here/.venv-trajax}"
+    if [[ ! -x "$tvenv/bin/python" ]]; then
+        "$python" -m venv "$tvenv"
+    fi
+    "$tvenv/bin/python" -m pip install --quiet --disable-pip-version-check \
+        jax numba numpy ruff "maturin>=1.9.4,<2" "${TRAJAX_SRC:-git+https://github.com/google/trajax}"
+    "$tvenv/bin/ruff" check "$here"
+    # this ilqr, built in release (cargo's own target directory for the wheel)
+    CARGO_BUILD_JOBS="${JOBS:-2}" CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target-py}" \
+        "$tvenv/bin/python" -m pip install --quiet --disable-pip-version-check \
+        --no-build-isolation "$root"
+    export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+    exec "$tvenv/bin/python" "$here/trajax.py" "$@"
+fi
 
 if [[ ! -x "$venv/bin/python" ]]; then
     "$python" -m venv "$venv"
