@@ -29,11 +29,13 @@ do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
 - Each compiled function is compiled on its first call with arrays of a new
   shape (the first solve of a horizon pays for compilation; RK4 calls the
   Jacobian with one row, DDP's second-order terms with 2 (n + m) rows per knot).
-- Time-dependent costs: ``running(x, u, k)`` (a third positional parameter
+- Time-dependent functions: ``running(x, u, k)`` (a third positional parameter
   without a default, as for :class:`ilqr.Cost`) gets the step index ``k``, an
-  integer (traced: the functions are not re-compiled for each ``k``). Time-dependent
-  dynamics ``f(x, u, k)`` need ``ilqr.DiscreteDynamics`` / ``ilqr.ContinuousDynamics``
-  that take a step index; with those of this version, TypeError says so.
+  integer (traced: the functions are not re-compiled for each ``k``); so does a
+  discrete ``f(x, u, k)`` where ``ilqr.DiscreteDynamics`` takes one (its
+  Jacobians are then one call per knot: the vectorized Jacobian callable has no
+  step index), and with an ``ilqr`` whose ``DiscreteDynamics`` calls ``f`` with
+  two arguments TypeError says so. Continuous dynamics are ``f(x, u)``.
 
 **float64**: importing ``ilqr.jax`` (with JAX installed) sets
 ``jax.config.update("jax_enable_x64", True)`` for the whole process, because the
@@ -55,6 +57,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import _ilqr
+from ._problem import Problem
 
 __all__ = ["ContinuousDynamics", "Cost", "DiscreteDynamics"]
 
@@ -136,17 +139,20 @@ def _array(a: Any) -> np.ndarray:
 
 
 class _DynamicsFunctions:
-    """The compiled ``f`` of a user function and its vectorized Jacobian, as
-    the methods ``f`` and ``jacobian`` that ``ilqr.ContinuousDynamics`` /
-    ``ilqr.DiscreteDynamics`` call; pickles as the user function (compiled
-    again when unpickled)."""
+    """The compiled ``f`` of a user function and its Jacobians, as the methods
+    that ``ilqr.ContinuousDynamics`` / ``ilqr.DiscreteDynamics`` call: ``f`` and
+    the vectorized ``jacobian`` (all knots at once), or for a time-dependent
+    ``f(x, u, k)`` ``f_k`` and the per-knot ``jacobian_k`` (the vectorized
+    Jacobian callable of the classes has no step index). Pickles as the user
+    function (compiled again when unpickled)."""
 
     def __init__(self, f: Callable[..., Any], n: int, m: int, what: str) -> None:
         jax = _require_jax(what)
         self.user_f, self.n, self.m, self.what = f, n, m, what
         self.time_indexed = _takes_step(f)
         self._f = jax.jit(f)
-        self._jacobian = jax.jit(jax.vmap(jax.jacfwd(f, argnums=(0, 1))))
+        jacobian = jax.jacfwd(f, argnums=(0, 1))
+        self._jacobian = jax.jit(jacobian if self.time_indexed else jax.vmap(jacobian))
         # the shape of f(x, u), abstractly (no compilation): a wrong one is an
         # error now, not a confusing Jacobian shape at the first solve
         args = [jax.ShapeDtypeStruct((n,), np.float64), jax.ShapeDtypeStruct((m,), np.float64)]
@@ -170,17 +176,15 @@ class _DynamicsFunctions:
     def f_k(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
         return _array(self._f(x, u, k))
 
-    def jacobian_k(
-        self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        a, b = self._jacobian(xs, us, ks)
+    def jacobian_k(self, x: np.ndarray, u: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._jacobian(x, u, k)
         return _array(a), _array(b)
 
-    def methods(self) -> tuple[Callable[..., np.ndarray], Callable[..., Any]]:
-        """``f`` and ``jacobian``, with the step index if ``f`` takes one."""
+    def arguments(self) -> dict[str, Any]:
+        """The arguments of the library's class after ``f, n, m``."""
         if self.time_indexed:
-            return self.f_k, self.jacobian_k
-        return self.f, self.jacobian
+            return dict(f=self.f_k, jacobian=self.jacobian_k, vectorized=False)
+        return dict(f=self.f, jacobian=self.jacobian, vectorized=True)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (type(self), (self.user_f, self.n, self.m, self.what))
@@ -192,19 +196,49 @@ def _dynamics_functions(
     _require_jax(what)
     _check_function(f, "f")
     n, m = _dim(state_dim, "state_dim"), _dim(control_dim, "control_dim")
-    if _takes_step(f) and not _steps_supported(what):
-        raise TypeError(
-            f"ilqr.jax.{what}: f takes a step index (f(x, u, k)), which this version's "
-            f"ilqr.{what} does not support; write f(x, u) (time-dependent costs "
-            "running(x, u, k) are supported)"
-        )
+    if _takes_step(f):
+        if what == "ContinuousDynamics":
+            raise TypeError(
+                "ilqr.jax.ContinuousDynamics: f takes a step index (f(x, u, k)); continuous "
+                "dynamics are f(x, u) (time-dependent dynamics: ilqr.jax.DiscreteDynamics"
+                + ("" if _discrete_steps_supported() else ", with a newer ilqr")
+                + ")"
+            )
+        if not _discrete_steps_supported():
+            raise TypeError(
+                "ilqr.jax.DiscreteDynamics: f takes a step index (f(x, u, k)), which this "
+                "version's ilqr.DiscreteDynamics does not support; write f(x, u) "
+                "(time-dependent costs running(x, u, k) are supported)"
+            )
     return _DynamicsFunctions(f, n, m, what)
 
 
-def _steps_supported(what: str) -> bool:
-    """Whether ``ilqr.<what>`` takes a step index ``f(x, u, k)`` (it then has a
-    ``time_indexed`` property, as ``ilqr.Cost`` has)."""
-    return hasattr(getattr(_ilqr, what), "time_indexed")
+_DISCRETE_STEPS: list[bool] = []
+
+
+def _discrete_steps_supported() -> bool:
+    """Whether this ``ilqr.DiscreteDynamics`` calls ``f(x, u, k)`` with the step
+    index: tried once, by a one-step rollout of a one-state system (the classes
+    before it call every ``f`` with two arguments)."""
+    if not _DISCRETE_STEPS:
+
+        def step(x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
+            return x
+
+        probe: Any = step  # typed as the classes of this version take it
+        problem = Problem(
+            _ilqr.DiscreteDynamics(probe, 1, 1),
+            _ilqr.QuadraticCost(Q=[0.0], R=[1.0], Qf=[0.0]),
+            x0=[0.0],
+            horizon=1,
+        )
+        try:
+            problem.rollout(np.zeros((1, 1)))
+        except TypeError:  # probe() called as probe(x, u)
+            _DISCRETE_STEPS.append(False)
+        else:
+            _DISCRETE_STEPS.append(True)
+    return _DISCRETE_STEPS[0]
 
 
 def ContinuousDynamics(
@@ -216,8 +250,7 @@ def ContinuousDynamics(
     knots; the problem's ``dt`` and ``integrator`` discretise it. ``nq`` (the
     number of positions) is needed only by the semi-implicit Euler integrator."""
     fns = _dynamics_functions(f, state_dim, control_dim, "ContinuousDynamics")
-    f_, jacobian = fns.methods()
-    return _ilqr.ContinuousDynamics(f_, fns.n, fns.m, jacobian=jacobian, nq=nq, vectorized=True)
+    return _ilqr.ContinuousDynamics(state_dim=fns.n, control_dim=fns.m, nq=nq, **fns.arguments())
 
 
 def DiscreteDynamics(
@@ -225,10 +258,11 @@ def DiscreteDynamics(
 ) -> _ilqr.DiscreteDynamics:
     """Discrete dynamics ``x_next = f(x, u)`` written with ``jax.numpy``: an
     ``ilqr.DiscreteDynamics`` whose ``f`` is ``f`` jit-compiled and whose
-    Jacobians ``(A, B)`` are ``jax.jacfwd`` of it, vectorized over all knots."""
+    Jacobians ``(A, B)`` are ``jax.jacfwd`` of it, vectorized over all knots.
+    A time-dependent ``f(x, u, k)`` gets the step index (where
+    ``ilqr.DiscreteDynamics`` supports it), its Jacobians one call per knot."""
     fns = _dynamics_functions(f, state_dim, control_dim, "DiscreteDynamics")
-    f_, jacobian = fns.methods()
-    return _ilqr.DiscreteDynamics(f_, fns.n, fns.m, jacobian=jacobian, vectorized=True)
+    return _ilqr.DiscreteDynamics(state_dim=fns.n, control_dim=fns.m, **fns.arguments())
 
 
 class _CostFunctions:

@@ -227,15 +227,27 @@ def test_a_time_dependent_cost_solves_as_quadratic_tracking():
         assert_same_solve(r, ref)
 
 
-def test_time_dependent_dynamics_raise_a_clear_error_unless_supported():
-    def f(x, u, k):
-        return x + 0.1 * u[0] * k
+C_STEPS = np.stack([0.01 * np.arange(N_TRACK), np.zeros(N_TRACK)], axis=1)
 
-    if hasattr(ilqr.DiscreteDynamics, "time_indexed"):
-        pytest.skip("this ilqr's dynamics take a step index")
-    for make in (ilqr.jax.DiscreteDynamics, ilqr.jax.ContinuousDynamics):
-        with pytest.raises(TypeError, match=r"f\(x, u, k\)"):
-            make(f, 2, 1)
+
+def drifting_double_integrator(x, u, k):
+    # x_next = A x + B u + c[k]: time-varying LinearDynamics with c of shape (N, n)
+    return double_integrator_step(x, u) + jnp.asarray(C_STEPS)[k]
+
+
+def test_time_dependent_dynamics_solve_as_linear_dynamics_or_raise_a_clear_error():
+    with pytest.raises(TypeError, match=r"f\(x, u, k\).*continuous dynamics are f\(x, u\)"):
+        ilqr.jax.ContinuousDynamics(drifting_double_integrator, 2, 1)
+    if not ilqr.jax._discrete_steps_supported():
+        with pytest.raises(TypeError, match=r"f\(x, u, k\).*does not support"):
+            ilqr.jax.DiscreteDynamics(drifting_double_integrator, 2, 1)
+        return
+    a = np.broadcast_to([[1.0, 0.1], [0.0, 1.0]], (N_TRACK, 2, 2))
+    b = np.broadcast_to([[0.0], [0.1]], (N_TRACK, 2, 1))
+    cost = ilqr.QuadraticCost(Q=Q_TRACK, R=[R_TRACK], Qf=QF_TRACK, dt=0.1, x_ref=X_REF)
+    ref = ilqr.solve(ilqr.Problem(ilqr.LinearDynamics(a, b, C_STEPS), cost, [0, 0], N_TRACK))
+    d = ilqr.jax.DiscreteDynamics(drifting_double_integrator, 2, 1)
+    assert_same_solve(ilqr.solve(ilqr.Problem(d, cost, [0, 0], N_TRACK)), ref)
 
 
 def nan_beyond_one(x, u):
