@@ -27,8 +27,10 @@ written every way a user can: the built-in model (where one exists), plain
 callables (``f`` only, finite-difference Jacobians in Rust), vectorized
 callables (``f`` and a Jacobian for all knots at once in numpy: exact for the
 pendulum, central differences of a vectorized ``f`` for the others), numba
-(``ilqr.numba``; those rows are skipped, saying why, when ``import ilqr.numba``
-fails; ``--no-numba`` skips them), JAX (``ilqr.jax`` dynamics with the built-in
+(``ilqr.numba.ContinuousDynamics(f, n, m)`` of the plain ``f``, and of an
+``f(x, u, out)`` writing into ``out`` with ``inplace=True``; those rows are
+skipped, saying why, when ``import ilqr.numba`` fails; ``--no-numba`` skips
+them), JAX (``ilqr.jax`` dynamics with the built-in
 ``QuadraticCost``, and with an ``ilqr.jax.Cost`` too), and trajax's own iLQR
 (``trajax.optimizers.ilqr``, the whole solve under ``jax.jit``, float64, with
 its test's options, which stop at a gradient norm of 1e-4, and once more to a
@@ -415,6 +417,48 @@ def acrobot_xdot_xp(x: Any, u: Any, xp: Any = np) -> Any:
     return xp.stack([w1, w2, acc1, acc2], axis=-1)
 
 
+# the same three in place, f(x, u, out) writing xdot into out (ilqr.numba's
+# inplace=True: no array allocated per call)
+def pendulum_xdot_out(x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+    out[0] = x[1]
+    out[1] = GRAVITY / LENGTH * math.sin(x[0]) - FRICTION / ML2 * x[1] + u[0] / ML2
+
+
+def arm_xdot_out(x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+    c2, s2 = math.cos(x[1]), math.sin(x[1])
+    w1, w2 = x[2], x[3]
+    m11, m12 = ARM_A1 + 2.0 * ARM_A2 * c2, ARM_A3 + ARM_A2 * c2
+    r1 = u[0] + ARM_A2 * s2 * w2 * (2.0 * w1 + w2) - ARM_B11 * w1 - ARM_B12 * w2
+    r2 = u[1] - ARM_A2 * s2 * w1 * w1 - ARM_B21 * w1 - ARM_B22 * w2
+    det = m11 * ARM_A3 - m12 * m12
+    out[0], out[1] = w1, w2
+    out[2], out[3] = (ARM_A3 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+
+
+def acrobot_xdot_out(x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+    th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
+    m2, l1, lc2 = ACRO_M2, ACRO_L1, ACRO_LC2
+    d1 = (
+        ACRO_M1 * ACRO_LC1**2
+        + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * math.cos(th2))
+        + ACRO_I1
+        + ACRO_I2
+    )
+    d2 = m2 * (lc2**2 + l1 * lc2 * math.cos(th2)) + ACRO_I2
+    phi2 = m2 * lc2 * ACRO_G * math.cos(th1 + th2 - math.pi / 2.0)
+    phi1 = (
+        -m2 * l1 * lc2 * w2**2 * math.sin(th2)
+        - 2 * m2 * l1 * lc2 * w2 * w1 * math.sin(th2)
+        + (ACRO_M1 * ACRO_LC1 + m2 * l1) * ACRO_G * math.cos(th1 - math.pi / 2)
+        + phi2
+    )
+    acc2 = (u[0] + d2 / d1 * phi1 - m2 * l1 * lc2 * w1**2 * math.sin(th2) - phi2) / (
+        m2 * lc2**2 + ACRO_I2 - d2**2 / d1
+    )
+    out[0], out[1] = w1, w2
+    out[2], out[3] = -(d2 * acc2 + phi1) / d1, acc2
+
+
 def differences_along(xdot_xp: Callable[..., Any], n: int, m: int) -> Callable[..., Any]:
     """A vectorized Jacobian callable: central differences of the vectorized
     ``xdot_xp`` (numpy), all knots and directions in one evaluation."""
@@ -449,6 +493,7 @@ class Model(NamedTuple):
     target: np.ndarray
     weight: float
     xdot: Callable[..., Any]
+    xdot_out: Callable[..., Any]
     xdot_xp: Callable[..., Any]
     jacobian_along: Callable[..., Any]
     jacobian_kind: str
@@ -462,12 +507,14 @@ class Model(NamedTuple):
         return ilqr.Problem(dynamics, objective, x0=self.x0, horizon=self.horizon, dt=self.dt)
 
 
-def paper_model(name: str, builtin: ilqr.Problem, xdot: Any, xdot_xp: Any, jac: Any) -> Model:
+def paper_model(
+    name: str, builtin: ilqr.Problem, xdot: Any, xdot_out: Any, xdot_xp: Any, jac: Any
+) -> Model:
     c = builtin.objective
     n, m = builtin.dynamics.state_dim, builtin.dynamics.control_dim
     return Model(
         name, n, m, builtin.horizon, builtin.dt, np.asarray(builtin.x0, dtype=float),
-        c.Q, c.R, c.Qf, c.x_target, builtin.dt, xdot, xdot_xp,
+        c.Q, c.R, c.Qf, c.x_target, builtin.dt, xdot, xdot_out, xdot_xp,
         jac if jac is not None else differences_along(xdot_xp, n, m),
         "exact" if jac is not None else "central differences", builtin,
     )  # fmt: skip
@@ -477,7 +524,7 @@ def three_models() -> list[Model]:
     acrobot = Model(
         "acrobot (trajax's test)", 4, 1, 50, 0.1, np.zeros(4), 0.1 * np.eye(4),
         np.array([[0.01]]), 1000.0 * np.eye(4), np.array([math.pi, 0.0, 0.0, 0.0]), 1.0,
-        acrobot_xdot, acrobot_xdot_xp, differences_along(acrobot_xdot_xp, 4, 1),
+        acrobot_xdot, acrobot_xdot_out, acrobot_xdot_xp, differences_along(acrobot_xdot_xp, 4, 1),
         "central differences", None,
     )  # fmt: skip
     return [
@@ -485,11 +532,17 @@ def three_models() -> list[Model]:
             "pendulum swing-up",
             ilqr.problems.pendulum_swing_up(),
             pendulum_xdot,
+            pendulum_xdot_out,
             pendulum_xdot_xp,
             pendulum_jacobian_along,
         ),
         paper_model(
-            "torque-arm reach", ilqr.problems.torque_arm_reach(), arm_xdot, arm_xdot_xp, None
+            "torque-arm reach",
+            ilqr.problems.torque_arm_reach(),
+            arm_xdot,
+            arm_xdot_out,
+            arm_xdot_xp,
+            None,
         ),
         acrobot,
     ]
@@ -575,15 +628,19 @@ def model_forms(model: Model, use_numba: bool) -> list[tuple[str, Solve | str]]:
     )
     if use_numba:
         numba, why = numba_module()
-        if numba is None:
-            forms.append(("numba", f"skipped: import ilqr.numba failed ({why})"))
-        else:
+        for name, f, kw in (
+            ("numba", model.xdot, {}),
+            ("numba, in place (f(x, u, out))", model.xdot_out, {"inplace": True}),
+        ):
+            if numba is None:
+                forms.append((name, f"skipped: import ilqr.numba failed ({why})"))
+                continue
             try:
-                dynamics = numba.ContinuousDynamics(model.xdot, n, m)
+                dynamics = numba.ContinuousDynamics(f, n, m, **kw)
             except Exception as exc:  # reported in its row, the others still run
-                forms.append(("numba", f"skipped: {type(exc).__name__}: {exc}"))
+                forms.append((name, f"skipped: {type(exc).__name__}: {exc}"))
             else:
-                forms.append(("numba", ilqr_solve(model.problem(dynamics))))
+                forms.append((name, ilqr_solve(model.problem(dynamics))))
     ijax, jnp, why = jax_modules()
     if ijax is None:
         forms.append(("ilqr.jax", f"skipped: {why}"))

@@ -94,6 +94,9 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=15, help="timed rounds (median)")
     parser.add_argument("--no-numba", action="store_true", help="skip the ilqr.numba rows")
     parser.add_argument("--no-write", action="store_true", help="print only, keep TRAJAX.md")
+    parser.add_argument(
+        "--tree", help="what ilqr tree is measured (default: the commit of this checkout)"
+    )
     args = parser.parse_args()
     speed = example()
     numba, why = speed.numba_module()
@@ -108,7 +111,7 @@ def main() -> int:
     header = (
         f"Measured {stamp} on {cpu_model()} ({os.cpu_count()} logical CPUs, shared), "
         f"time = median of {args.repeat} rounds that each solve every form once (after "
-        f"one warm-up solve of each), {git_state()}, {versions(numba_note)}. "
+        f"one warm-up solve of each), {args.tree or git_state()}, {versions(numba_note)}. "
         f"1-min load average {load_start:.2f} at the start, {load_end:.2f} at the end "
         "(other jobs share the machine: expect run-to-run noise of tens of percent)."
     )
@@ -143,7 +146,8 @@ Forms: built-in model (`ilqr.problems`); callables, f only (`ilqr.ContinuousDyna
 n, m)`, `f` per point in plain Python with `math`, Jacobians by finite differences in
 Rust); vectorized Jacobian (`jacobian(xs, us)` in numpy for all knots: exact for the
 pendulum, central differences of a vectorized `f` for the arm and the acrobot); numba
-(`ilqr.numba.ContinuousDynamics(f, n, m)` of the same plain `f`); ilqr.jax dynamics
+(`ilqr.numba.ContinuousDynamics(f, n, m)` of the same plain `f`, and with
+`inplace=True` of an `f(x, u, out)` writing into `out`); ilqr.jax dynamics
 (`ilqr.jax.ContinuousDynamics` of the model in `jax.numpy`, Jacobians by `jax.jacfwd`);
 the same with the cost as `ilqr.jax.Cost`.
 
