@@ -39,7 +39,7 @@ installed), all from zero controls with the same
 cost, in one sitting: per problem, ``--repeat`` rounds that each time every
 form once (after one untimed warm-up solve of each, which compiles the JAX
 and numba functions), the median per form. ``--markdown`` prints the table as
-Markdown (``benches/peers/trajax.py`` writes it to ``benches/peers/TRAJAX.md``).
+Markdown (``benches/peers/python_models.py`` writes it to ``benches/peers/TRAJAX.md``).
 
 It prints the median wall time of ``ilqr.solve`` for each form, the ratio to
 the built-in model, the iterations and the number of Python calls; for the

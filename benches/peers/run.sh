@@ -9,7 +9,7 @@
 #
 # The second form runs muscle.py instead: the muscle arm's iterations and minima
 # against IPOPT and Crocoddyl's box DDP (writes benches/peers/MUSCLE.md). The third
-# runs trajax.py: ilqr's Python models (callables, ilqr.numba, ilqr.jax) against
+# runs python_models.py: ilqr's Python models (callables, ilqr.numba, ilqr.jax) against
 # trajax's jit-compiled iLQR (writes benches/peers/TRAJAX.md), in an environment of
 # its own (TRAJAX_VENV, default benches/peers/.venv-trajax) with JAX, numba, trajax
 # (TRAJAX_SRC: a pip requirement or a path, default the GitHub repository) and this
@@ -41,7 +41,7 @@ if [[ "${1:-}" == "--trajax" ]]; then
         "$tvenv/bin/python" -m pip install --quiet --disable-pip-version-check \
         --no-build-isolation "$root"
     export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
-    exec "$tvenv/bin/python" "$here/trajax.py" "$@"
+    exec "$tvenv/bin/python" "$here/python_models.py" "$@"
 fi
 
 if [[ ! -x "$venv/bin/python" ]]; then
