@@ -37,6 +37,18 @@ do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
   step index), and with an ``ilqr`` whose ``DiscreteDynamics`` calls ``f`` with
   two arguments TypeError says so. Continuous dynamics are ``f(x, u)``.
 
+**Speed**: the derivatives cost one JAX call per linearisation, but ``f`` (and a
+cost's ``running``) are called once per knot of every rollout, each a JAX
+dispatch of some 10-30 microseconds however small the function: on trajax's
+acrobot test (N = 50, 40 iterations) about 2x trajax's own jit-compiled iLQR,
+on the pendulum swing-up (N = 200) 70x the built-in model
+(``benches/peers/TRAJAX.md``). Where the model is written with numpy
+operations, :mod:`ilqr.numba` runs it without Python calls (10x faster than
+trajax there); a quadratic objective is fastest as the built-in
+``ilqr.QuadraticCost`` (an ``ilqr.jax.Cost`` doubles the calls). Functions
+indexing arrays by the step index need JAX arrays (``jnp.asarray(table)[k]``:
+``k`` is traced).
+
 **float64**: importing ``ilqr.jax`` (with JAX installed) sets
 ``jax.config.update("jax_enable_x64", True)`` for the whole process, because the
 solver works in float64 (JAX's default float32 would make derivatives good to
