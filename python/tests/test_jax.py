@@ -275,7 +275,8 @@ def test_nan_from_a_jax_function_ends_the_solve_non_finite(where):
     u[7] = 1.5
     r = ilqr.solve(p, u_init=u)
     assert r.status == "non_finite" and not r.success and r.nit == 0
-    assert "knot 7" in r.message or "knot 8" in r.message, r.message
+    function = "the dynamics" if where == "dynamics" else "the running cost"
+    assert r.message.endswith(f"{function} at knot 7"), r.message
 
 
 class Boom(Exception):
