@@ -35,11 +35,12 @@ them), JAX (``ilqr.jax`` dynamics with the built-in
 (``trajax.optimizers.ilqr``, the whole solve under ``jax.jit``, float64, with
 its test's options, which stop at a gradient norm of 1e-4, and once more to a
 gradient norm of 1e-9, ilqr's minimum; rows skipped when trajax is not
-installed), all from zero controls with the same
-cost, in one sitting: per problem, ``--repeat`` rounds that each time every
-form once (after one untimed warm-up solve of each, which compiles the JAX
-and numba functions), the median per form. ``--markdown`` prints the table as
-Markdown (``benches/peers/python_models.py`` writes it to ``benches/peers/TRAJAX.md``).
+installed), all from zero controls with the same cost, in one sitting: per
+problem one warm-up solve of each form (it compiles the JAX functions and
+trajax's solve; numba compiles at construction), timed as "first solve", then
+``--models-repeat`` rounds that time every form once, the median per form.
+``--markdown`` prints the table as Markdown (``benches/peers/python_models.py``
+writes it to ``benches/peers/TRAJAX.md``).
 
 It prints the median wall time of ``ilqr.solve`` for each form, the ratio to
 the built-in model, the iterations and the number of Python calls; for the
@@ -680,17 +681,22 @@ class Row(NamedTuple):
     skipped: str = ""
     ratio_builtin: float = math.nan
     ratio_trajax: float = math.nan
+    first_ms: float = math.nan
 
 
 def compare_models(repeat: int, use_numba: bool) -> list[Row]:
-    """Every form of the three models, in one sitting: per model one untimed
-    warm-up solve of each form (compiles JAX and numba functions), then
+    """Every form of the three models, in one sitting: per model one warm-up
+    solve of each form (compiles the JAX functions), timed on its own, then
     ``repeat`` rounds timing each form once; the median per form."""
     rows: list[Row] = []
     for model in three_models():
         forms = model_forms(model, use_numba)
         solves = {name: s for name, s in forms if not isinstance(s, str)}
-        results = {name: s() for name, s in solves.items()}  # warm-up
+        results, first = {}, {}
+        for name, solve in solves.items():  # the warm-up, timed on its own
+            t0 = time.perf_counter()
+            results[name] = solve()
+            first[name] = time.perf_counter() - t0
         times: dict[str, list[float]] = {name: [] for name in solves}
         for _ in range(repeat):
             for name, solve in solves.items():
@@ -711,6 +717,7 @@ def compare_models(repeat: int, use_numba: bool) -> list[Row]:
                     model.name, name, nit, cost, status, 1e3 * ms,
                     ratio_builtin=ms / builtin if builtin else math.nan,
                     ratio_trajax=ms / trajax if trajax else math.nan,
+                    first_ms=1e3 * first[name],
                 )
             )  # fmt: skip
     return rows
@@ -721,29 +728,30 @@ def ratio(x: float) -> str:
 
 
 def print_rows(rows: list[Row], markdown: bool) -> None:
-    head = ["problem", "form", "it", "final cost", "median ms", "x built-in", "x trajax", "status"]
+    head = ["problem", "form", "it", "final cost", "median ms", "x built-in", "x trajax"]
+    head += ["first solve ms", "status"]
     if markdown:
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))
     else:
         print(
             f"{'problem':<24} {'form':<46} {'it':>4} {'final cost':>20} {'median ms':>10}"
-            f" {'x built-in':>10} {'x trajax':>8}  status"
+            f" {'x built-in':>10} {'x trajax':>8} {'first ms':>9}  status"
         )
     for r in rows:
         if r.skipped:
-            cells = [r.problem, r.form, "", "", "", "", "", r.skipped]
+            cells = [r.problem, r.form, "", "", "", "", "", "", r.skipped]
         else:
             cells = [
                 r.problem, r.form, str(r.nit), f"{r.cost:.12g}", f"{r.ms:.3g}",
-                ratio(r.ratio_builtin), ratio(r.ratio_trajax), r.status,
+                ratio(r.ratio_builtin), ratio(r.ratio_trajax), f"{r.first_ms:.3g}", r.status,
             ]  # fmt: skip
         if markdown:
             print("| " + " | ".join(cells) + " |")
         else:
             print(
                 f"{cells[0]:<24} {cells[1]:<46} {cells[2]:>4} {cells[3]:>20} {cells[4]:>10}"
-                f" {cells[5]:>10} {cells[6]:>8}  {cells[7]}"
+                f" {cells[5]:>10} {cells[6]:>8} {cells[7]:>9}  {cells[8]}"
             )
 
 

@@ -140,7 +140,8 @@ functions; trajax: the same cost as `cost(x, u, t)` with the terminal term at
 acrobot test's call; it stops at a gradient norm of 1e-4) under `jax.jit`, float64,
 and once more with `grad_norm_threshold=1e-9`. "it" is each solver's iteration count,
 "final cost" the objective it returns; × built-in and × trajax are time ratios to the
-built-in model and to trajax's default row (below 1: faster).
+built-in model and to trajax's default row (below 1: faster); "first solve ms" is the warm-up
+solve, which compiles the JAX functions and trajax's whole solve (numba compiles at construction).
 
 Forms: built-in model (`ilqr.problems`); callables, f only (`ilqr.ContinuousDynamics(f,
 n, m)`, `f` per point in plain Python with `math`, Jacobians by finite differences in
