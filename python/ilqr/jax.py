@@ -27,8 +27,10 @@ do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
   the underlying classes). The second-order dynamics terms of ``method="ddp"``
   are the binding's finite differences of that vectorized Jacobian.
 - Each compiled function is compiled on its first call with arrays of a new
-  shape (the first solve of a horizon pays for compilation; RK4 calls the
-  Jacobian with one row, DDP's second-order terms with 2 (n + m) rows per knot).
+  shape (the first solve of a horizon pays for compilation: about a second,
+  against a few for trajax's whole solve); the vectorized derivatives get
+  their rows padded to a power of two, so methods that differentiate growing
+  sets of knots (``ode``) compile them a few times, not once per set.
 - Time-dependent functions: ``running(x, u, k)`` (a third positional parameter
   without a default, as for :class:`ilqr.Cost`) gets the step index ``k``, an
   integer (traced: the functions are not re-compiled for each ``k``); so does a
@@ -150,6 +152,21 @@ def _array(a: Any) -> np.ndarray:
     return np.asarray(a, dtype=np.float64)
 
 
+def _rows(fn: Callable[..., Any], *arrays: np.ndarray) -> list[np.ndarray]:
+    """``fn`` of arrays of K rows (the vectorized derivatives), called with the
+    rows padded to the next power of two (repeating the last row) and its
+    results cut back to K rows: each compiled function is compiled once per
+    shape, and the methods that differentiate growing sets of knots (``ode``:
+    6, 12, 18, ... rows) would otherwise compile it hundreds of times in a
+    solve."""
+    k = len(arrays[0])
+    padded = 1 << max(k - 1, 0).bit_length()
+    if padded != k:
+        arrays = tuple(np.concatenate([a, np.repeat(a[-1:], padded - k, axis=0)]) for a in arrays)
+    leaves = _jax.tree_util.tree_leaves(fn(*arrays))
+    return [_array(leaf)[:k] for leaf in leaves] if padded != k else [_array(a) for a in leaves]
+
+
 class _DynamicsFunctions:
     """The compiled ``f`` of a user function and its Jacobians, as the methods
     that ``ilqr.ContinuousDynamics`` / ``ilqr.DiscreteDynamics`` call: ``f`` and
@@ -182,8 +199,8 @@ class _DynamicsFunctions:
         return _array(self._f(x, u))
 
     def jacobian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, b = self._jacobian(xs, us)
-        return _array(a), _array(b)
+        a, b = _rows(self._jacobian, xs, us)
+        return a, b
 
     def f_k(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
         return _array(self._f(x, u, k))
@@ -301,12 +318,12 @@ class _CostFunctions:
         return float(_array(self._running(x, u)))
 
     def gradient(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        gx, gu = self._gradient(xs, us)
-        return _array(gx), _array(gu)
+        gx, gu = _rows(self._gradient, xs, us)
+        return gx, gu
 
     def hessian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        (hxx, _), (hux, huu) = self._hessian(xs, us)
-        return _array(hxx), _array(huu), _array(hux)
+        hxx, _, hux, huu = _rows(self._hessian, xs, us)  # ((xx, xu), (ux, uu))
+        return hxx, huu, hux
 
     def running_k(self, x: np.ndarray, u: np.ndarray, k: int) -> float:
         return float(_array(self._running(x, u, k)))
@@ -314,14 +331,14 @@ class _CostFunctions:
     def gradient_k(
         self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        gx, gu = self._gradient(xs, us, ks)
-        return _array(gx), _array(gu)
+        gx, gu = _rows(self._gradient, xs, us, ks)
+        return gx, gu
 
     def hessian_k(
         self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        (hxx, _), (hux, huu) = self._hessian(xs, us, ks)
-        return _array(hxx), _array(huu), _array(hux)
+        hxx, _, hux, huu = _rows(self._hessian, xs, us, ks)
+        return hxx, huu, hux
 
     def terminal(self, x: np.ndarray) -> float:
         return float(_array(self._terminal(x)))

@@ -386,3 +386,58 @@ def test_float64_is_enabled_and_required():
             ilqr.jax.Cost(pendulum_running, pendulum_terminal)
     finally:
         jax.config.update("jax_enable_x64", True)
+
+
+def clamped_tracking_running(x, u, k):
+    d = x - jnp.asarray(X_REF)[jnp.minimum(k, N_TRACK)]
+    return 0.1 * 0.5 * (jnp.dot(Q_TRACK * d, d) + R_TRACK * jnp.dot(u, u))
+
+
+def clamped_tracking_running_np(x, u, k):
+    d = x - X_REF[min(k, N_TRACK)]
+    return 0.1 * 0.5 * (np.dot(Q_TRACK * d, d) + R_TRACK * np.dot(u, u))
+
+
+def clamped_tracking_gradient_np(x, u, k):
+    return 0.1 * Q_TRACK * (x - X_REF[min(k, N_TRACK)]), 0.1 * R_TRACK * u
+
+
+def tracking_hessian_np(x, u, k):
+    return np.diag(0.1 * Q_TRACK), np.array([[0.1 * R_TRACK]]), None
+
+
+def tracking_terminal_np(x):
+    d = x - X_REF[-1]
+    return 0.5 * np.dot(QF_TRACK * d, d)
+
+
+@pytest.mark.parametrize("window", ["receding", "shrinking"])
+def test_mpc_gives_a_time_dependent_cost_the_absolute_step(window):
+    # the JAX cost against the same cost with hand-written derivatives
+    plain = ilqr.Cost(
+        clamped_tracking_running_np,
+        tracking_terminal_np,
+        gradient=clamped_tracking_gradient_np,
+        hessian=tracking_hessian_np,
+        terminal_gradient=lambda x: QF_TRACK * (x - X_REF[-1]),
+        terminal_hessian=lambda x: np.diag(QF_TRACK),
+    )
+    with_jax = ilqr.jax.Cost(clamped_tracking_running, tracking_terminal)
+    dynamics = ilqr.jax.DiscreteDynamics(double_integrator_step, 2, 1)
+    mpcs = [
+        ilqr.MPC(ilqr.Problem(dynamics, c, [0.0, 0.0], 10), window=window)
+        for c in (plain, with_jax)
+    ]
+    x = np.zeros(2)
+    for t in range(4):
+        u_plain, u_jax = (mpc.step(x, t) for mpc in mpcs)
+        np.testing.assert_allclose(u_jax, u_plain, rtol=0, atol=1e-9)
+        x = np.array([x[0] + 0.1 * x[1], x[1] + 0.1 * u_plain[0]])
+
+
+@pytest.mark.parametrize("method", ["ddp", "ode"])
+def test_a_jax_cost_solves_as_the_quadratic_cost_with_other_methods(method):
+    builtin = ilqr.solve(ilqr.problems.pendulum_swing_up(), method=method)
+    p = ilqr.problems.pendulum_swing_up(dynamics=ilqr.jax.ContinuousDynamics(pendulum_xdot, 2, 1))
+    p.objective = ilqr.jax.Cost(pendulum_running, pendulum_terminal)
+    assert_same_solve(ilqr.solve(p, method=method), builtin)
