@@ -1,0 +1,385 @@
+"""Dynamics and costs written with ``jax.numpy``, with exact derivatives from JAX.
+
+Needs JAX (``pip install 'ilqr[jax]'``, or ``pip install jax``); ``import ilqr``
+alone never imports JAX, and ``import ilqr.jax`` works without it (constructing
+anything then raises ImportError saying what to install)::
+
+    import jax.numpy as jnp, ilqr, ilqr.jax
+
+    def xdot(x, u):                       # the pendulum of ilqr.models.Pendulum
+        return jnp.array([x[1], 9.8 * jnp.sin(x[0]) - 0.01 * x[1] + u[0]])
+
+    dynamics = ilqr.jax.ContinuousDynamics(xdot, state_dim=2, control_dim=1)
+    problem = ilqr.problems.pendulum_swing_up(dynamics=dynamics)
+    result = ilqr.solve(problem)
+
+The three constructors return the library's own classes (``ilqr.ContinuousDynamics``,
+``ilqr.DiscreteDynamics``, ``ilqr.Cost``), so what they make works wherever those
+do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
+:class:`ilqr.MPC`); they are functions, not classes (``isinstance`` against
+``ilqr.ContinuousDynamics``, not ``ilqr.jax.ContinuousDynamics``).
+
+- The function itself (``f``, ``running``, ``terminal``) is ``jax.jit``-compiled
+  and called once per knot from the solver, with float64 numpy arrays.
+- The Jacobians of ``f`` are ``jax.jacfwd``, the cost's gradient and Hessian
+  ``jax.grad`` / ``jax.hessian``, ``jax.vmap``-ed over the knots and jit-compiled:
+  one call per linearisation for the whole trajectory (``vectorized=True`` of
+  the underlying classes). The second-order dynamics terms of ``method="ddp"``
+  are the binding's finite differences of that vectorized Jacobian.
+- Each compiled function is compiled on its first call with arrays of a new
+  shape (the first solve of a horizon pays for compilation: about a second,
+  against a few for trajax's whole solve); the vectorized derivatives get
+  their rows padded to a power of two, so methods that differentiate growing
+  sets of knots (``ode``) compile them a few times, not once per set.
+- Time-dependent functions: ``running(x, u, k)`` (a third positional parameter
+  without a default, as for :class:`ilqr.Cost`) gets the step index ``k``, an
+  integer (traced: the functions are not re-compiled for each ``k``); so does a
+  discrete ``f(x, u, k)`` where ``ilqr.DiscreteDynamics`` takes one (its
+  Jacobians are then one call per knot: the vectorized Jacobian callable has no
+  step index), and with an ``ilqr`` whose ``DiscreteDynamics`` calls ``f`` with
+  two arguments TypeError says so. Continuous dynamics are ``f(x, u)``.
+
+**Speed**: the derivatives cost one JAX call per linearisation, but ``f`` (and a
+cost's ``running``) are called once per knot of every rollout, each a JAX
+dispatch of some 10-30 microseconds however small the function: on trajax's
+acrobot test (N = 50, 40 iterations) about 2x trajax's own jit-compiled iLQR,
+on the pendulum swing-up (N = 200) 70x the built-in model
+(``benches/peers/TRAJAX.md``). Where the model is written with numpy
+operations, :mod:`ilqr.numba` runs it without Python calls (10x faster than
+trajax there); a quadratic objective is fastest as the built-in
+``ilqr.QuadraticCost`` (an ``ilqr.jax.Cost`` doubles the calls). Functions
+indexing arrays by the step index need JAX arrays (``jnp.asarray(table)[k]``:
+``k`` is traced).
+
+**float64**: importing ``ilqr.jax`` (with JAX installed) sets
+``jax.config.update("jax_enable_x64", True)`` for the whole process, because the
+solver works in float64 (JAX's default float32 would make derivatives good to
+1e-7 at best); constructing with it turned off again raises RuntimeError.
+
+Pickling (``pickle``, ``copy``, multiprocessing, :mod:`ilqr.dask`): the objects
+pickle as the user's functions and dimensions and are re-compiled where they
+are unpickled, so the functions must pickle (module-level functions do,
+lambdas and closures only with cloudpickle).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from typing import Any, Callable
+
+import numpy as np
+
+from . import _ilqr
+from ._problem import Problem
+
+__all__ = ["ContinuousDynamics", "Cost", "DiscreteDynamics"]
+
+
+def _import_jax() -> tuple[Any, Any, ImportError | None]:
+    """``jax`` and ``jax.numpy`` with float64 enabled, or the ImportError that
+    construction re-raises (JAX not installed)."""
+    try:
+        jax = importlib.import_module("jax")
+        jnp = importlib.import_module("jax.numpy")
+    except ImportError as exc:
+        return None, None, exc
+    jax.config.update("jax_enable_x64", True)
+    return jax, jnp, None
+
+
+_jax, _jnp, _import_error = _import_jax()
+
+
+def _require_jax(what: str) -> Any:
+    """The ``jax`` module, float64 enabled; ImportError saying what to install."""
+    if _jax is None:
+        raise ImportError(
+            f"ilqr.jax.{what} needs JAX: pip install 'ilqr[jax]' (or pip install jax)",
+            name="jax",
+        ) from _import_error
+    if not _jax.config.jax_enable_x64:
+        raise RuntimeError(
+            f"ilqr.jax.{what}: jax_enable_x64 is off (import ilqr.jax turns it on; it was "
+            "turned off since): the solver needs float64, "
+            'jax.config.update("jax_enable_x64", True)'
+        )
+    return _jax
+
+
+def _check_function(fn: Any, what: str) -> None:
+    if not callable(fn):
+        raise TypeError(f"{what} must be callable, got {type(fn).__name__}")
+
+
+def _takes_step(fn: Callable[..., Any]) -> bool:
+    """Whether ``fn`` takes the step index: the rule of ``ilqr.Cost`` (its
+    signature requires at least three positional arguments, i.e. positional
+    parameters without a default; an unreadable signature says no)."""
+    try:
+        parameters = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    required = [p for p in parameters if p.kind in positional and p.default is p.empty]
+    return len(required) >= 3
+
+
+def _dim(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{what} must be an integer, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"{what} must be at least 1, got {value}")
+    return int(value)
+
+
+def _scalar(fn: Callable[..., Any], what: str) -> Callable[..., Any]:
+    """``fn`` with its result as a 0-d array: a result of one element of any
+    shape is accepted, others raise ValueError (when traced) naming ``what``."""
+
+    def scalar(*args: Any) -> Any:
+        r = _jnp.asarray(fn(*args))
+        if r.size != 1:
+            raise ValueError(f"{what} must return a scalar, got an array of shape {r.shape}")
+        return _jnp.reshape(r, ())
+
+    return scalar
+
+
+def _array(a: Any) -> np.ndarray:
+    # np.asarray of a JAX array on the CPU: its buffer, no copy (and float() of a
+    # 0-d JAX array takes twice as long as float() of this)
+    return np.asarray(a, dtype=np.float64)
+
+
+def _rows(fn: Callable[..., Any], *arrays: np.ndarray) -> list[np.ndarray]:
+    """``fn`` of arrays of K rows (the vectorized derivatives), called with the
+    rows padded to the next power of two (repeating the last row) and its
+    results cut back to K rows: each compiled function is compiled once per
+    shape, and the methods that differentiate growing sets of knots (``ode``:
+    6, 12, 18, ... rows) would otherwise compile it hundreds of times in a
+    solve."""
+    k = len(arrays[0])
+    padded = 1 << max(k - 1, 0).bit_length()
+    if padded != k:
+        arrays = tuple(np.concatenate([a, np.repeat(a[-1:], padded - k, axis=0)]) for a in arrays)
+    leaves = _jax.tree_util.tree_leaves(fn(*arrays))
+    return [_array(leaf)[:k] for leaf in leaves] if padded != k else [_array(a) for a in leaves]
+
+
+class _DynamicsFunctions:
+    """The compiled ``f`` of a user function and its Jacobians, as the methods
+    that ``ilqr.ContinuousDynamics`` / ``ilqr.DiscreteDynamics`` call: ``f`` and
+    the vectorized ``jacobian`` (all knots at once), or for a time-dependent
+    ``f(x, u, k)`` ``f_k`` and the per-knot ``jacobian_k`` (the vectorized
+    Jacobian callable of the classes has no step index). Pickles as the user
+    function (compiled again when unpickled)."""
+
+    def __init__(self, f: Callable[..., Any], n: int, m: int, what: str) -> None:
+        jax = _require_jax(what)
+        self.user_f, self.n, self.m, self.what = f, n, m, what
+        self.time_indexed = _takes_step(f)
+        self._f = jax.jit(f)
+        jacobian = jax.jacfwd(f, argnums=(0, 1))
+        self._jacobian = jax.jit(jacobian if self.time_indexed else jax.vmap(jacobian))
+        # the shape of f(x, u), abstractly (no compilation): a wrong one is an
+        # error now, not a confusing Jacobian shape at the first solve
+        args = [jax.ShapeDtypeStruct((n,), np.float64), jax.ShapeDtypeStruct((m,), np.float64)]
+        if self.time_indexed:
+            args.append(jax.ShapeDtypeStruct((), np.int64))
+        shape = tuple(jax.eval_shape(f, *args).shape)
+        if shape != (n,):
+            call = "f(x, u, k)" if self.time_indexed else "f(x, u)"
+            raise ValueError(
+                f"ilqr.jax.{what}: {call} returns an array of shape {shape}, "
+                f"expected ({n},) (state_dim)"
+            )
+
+    def f(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return _array(self._f(x, u))
+
+    def jacobian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a, b = _rows(self._jacobian, xs, us)
+        return a, b
+
+    def f_k(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
+        return _array(self._f(x, u, k))
+
+    def jacobian_k(self, x: np.ndarray, u: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._jacobian(x, u, k)
+        return _array(a), _array(b)
+
+    def arguments(self) -> dict[str, Any]:
+        """The arguments of the library's class after ``f, n, m``."""
+        if self.time_indexed:
+            return dict(f=self.f_k, jacobian=self.jacobian_k, vectorized=False)
+        return dict(f=self.f, jacobian=self.jacobian, vectorized=True)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (type(self), (self.user_f, self.n, self.m, self.what))
+
+
+def _dynamics_functions(
+    f: Callable[..., Any], state_dim: Any, control_dim: Any, what: str
+) -> _DynamicsFunctions:
+    _require_jax(what)
+    _check_function(f, "f")
+    n, m = _dim(state_dim, "state_dim"), _dim(control_dim, "control_dim")
+    if _takes_step(f):
+        if what == "ContinuousDynamics":
+            raise TypeError(
+                "ilqr.jax.ContinuousDynamics: f takes a step index (f(x, u, k)); continuous "
+                "dynamics are f(x, u) (time-dependent dynamics: ilqr.jax.DiscreteDynamics"
+                + ("" if _discrete_steps_supported() else ", with a newer ilqr")
+                + ")"
+            )
+        if not _discrete_steps_supported():
+            raise TypeError(
+                "ilqr.jax.DiscreteDynamics: f takes a step index (f(x, u, k)), which this "
+                "version's ilqr.DiscreteDynamics does not support; write f(x, u) "
+                "(time-dependent costs running(x, u, k) are supported)"
+            )
+    return _DynamicsFunctions(f, n, m, what)
+
+
+_DISCRETE_STEPS: list[bool] = []
+
+
+def _discrete_steps_supported() -> bool:
+    """Whether this ``ilqr.DiscreteDynamics`` calls ``f(x, u, k)`` with the step
+    index: tried once, by a one-step rollout of a one-state system (the classes
+    before it call every ``f`` with two arguments)."""
+    if not _DISCRETE_STEPS:
+
+        def step(x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
+            return x
+
+        probe: Any = step  # typed as the classes of this version take it
+        problem = Problem(
+            _ilqr.DiscreteDynamics(probe, 1, 1),
+            _ilqr.QuadraticCost(Q=[0.0], R=[1.0], Qf=[0.0]),
+            x0=[0.0],
+            horizon=1,
+        )
+        try:
+            problem.rollout(np.zeros((1, 1)))
+        except TypeError:  # probe() called as probe(x, u)
+            _DISCRETE_STEPS.append(False)
+        else:
+            _DISCRETE_STEPS.append(True)
+    return _DISCRETE_STEPS[0]
+
+
+def ContinuousDynamics(
+    f: Callable[..., Any], state_dim: int, control_dim: int, nq: int | None = None
+) -> _ilqr.ContinuousDynamics:
+    """Continuous dynamics ``xdot = f(x, u)`` written with ``jax.numpy``: an
+    ``ilqr.ContinuousDynamics`` whose ``f`` is ``f`` jit-compiled and whose
+    Jacobians ``(df/dx, df/du)`` are ``jax.jacfwd`` of it, vectorized over all
+    knots; the problem's ``dt`` and ``integrator`` discretise it. ``nq`` (the
+    number of positions) is needed only by the semi-implicit Euler integrator."""
+    fns = _dynamics_functions(f, state_dim, control_dim, "ContinuousDynamics")
+    return _ilqr.ContinuousDynamics(state_dim=fns.n, control_dim=fns.m, nq=nq, **fns.arguments())
+
+
+def DiscreteDynamics(
+    f: Callable[..., Any], state_dim: int, control_dim: int
+) -> _ilqr.DiscreteDynamics:
+    """Discrete dynamics ``x_next = f(x, u)`` written with ``jax.numpy``: an
+    ``ilqr.DiscreteDynamics`` whose ``f`` is ``f`` jit-compiled and whose
+    Jacobians ``(A, B)`` are ``jax.jacfwd`` of it, vectorized over all knots.
+    A time-dependent ``f(x, u, k)`` gets the step index (where
+    ``ilqr.DiscreteDynamics`` supports it), its Jacobians one call per knot."""
+    fns = _dynamics_functions(f, state_dim, control_dim, "DiscreteDynamics")
+    return _ilqr.DiscreteDynamics(state_dim=fns.n, control_dim=fns.m, **fns.arguments())
+
+
+class _CostFunctions:
+    """The compiled running and terminal cost of user functions with their
+    derivatives, as the methods ``ilqr.Cost`` calls (those of the running cost
+    with the step index if ``running`` takes one); pickles as the user
+    functions (compiled again when unpickled)."""
+
+    def __init__(self, running: Callable[..., Any], terminal: Callable[..., Any]) -> None:
+        jax = _require_jax("Cost")
+        self.user_running, self.user_terminal = running, terminal
+        self.time_indexed = _takes_step(running)
+        run = _scalar(running, "running(x, u, k)" if self.time_indexed else "running(x, u)")
+        end = _scalar(terminal, "terminal(x)")
+        self._running = jax.jit(run)
+        self._terminal = jax.jit(end)
+        self._gradient = jax.jit(jax.vmap(jax.grad(run, argnums=(0, 1))))
+        self._hessian = jax.jit(jax.vmap(jax.hessian(run, argnums=(0, 1))))
+        self._terminal_gradient = jax.jit(jax.grad(end))
+        self._terminal_hessian = jax.jit(jax.hessian(end))
+
+    # the running cost without, and with, the step index
+    def running(self, x: np.ndarray, u: np.ndarray) -> float:
+        return float(_array(self._running(x, u)))
+
+    def gradient(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        gx, gu = _rows(self._gradient, xs, us)
+        return gx, gu
+
+    def hessian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        hxx, _, hux, huu = _rows(self._hessian, xs, us)  # ((xx, xu), (ux, uu))
+        return hxx, huu, hux
+
+    def running_k(self, x: np.ndarray, u: np.ndarray, k: int) -> float:
+        return float(_array(self._running(x, u, k)))
+
+    def gradient_k(
+        self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        gx, gu = _rows(self._gradient, xs, us, ks)
+        return gx, gu
+
+    def hessian_k(
+        self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        hxx, _, hux, huu = _rows(self._hessian, xs, us, ks)
+        return hxx, huu, hux
+
+    def terminal(self, x: np.ndarray) -> float:
+        return float(_array(self._terminal(x)))
+
+    def terminal_gradient(self, x: np.ndarray) -> np.ndarray:
+        return _array(self._terminal_gradient(x))
+
+    def terminal_hessian(self, x: np.ndarray) -> np.ndarray:
+        return _array(self._terminal_hessian(x))
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (type(self), (self.user_running, self.user_terminal))
+
+
+def Cost(running: Callable[..., Any], terminal: Callable[..., Any]) -> _ilqr.Cost:
+    """A cost written with ``jax.numpy``: ``running(x, u)`` or ``running(x, u, k)``
+    (the whole running term of step ``k``, including any ``dt`` weight) and
+    ``terminal(x)``, each returning a scalar. An ``ilqr.Cost`` whose ``running``
+    and ``terminal`` are the functions jit-compiled, and whose gradients and
+    Hessians are ``jax.grad`` / ``jax.hessian`` of them, those of the running
+    cost vectorized over all knots (one call of each per linearisation)."""
+    _require_jax("Cost")
+    _check_function(running, "running")
+    _check_function(terminal, "terminal")
+    fns = _CostFunctions(running, terminal)
+    if fns.time_indexed:
+        return _ilqr.Cost(
+            fns.running_k,
+            fns.terminal,
+            gradient=fns.gradient_k,
+            hessian=fns.hessian_k,
+            terminal_gradient=fns.terminal_gradient,
+            terminal_hessian=fns.terminal_hessian,
+            vectorized=True,
+        )
+    return _ilqr.Cost(
+        fns.running,
+        fns.terminal,
+        gradient=fns.gradient,
+        hessian=fns.hessian,
+        terminal_gradient=fns.terminal_gradient,
+        terminal_hessian=fns.terminal_hessian,
+        vectorized=True,
+    )
