@@ -32,7 +32,7 @@ The numerics run in the compiled module ``ilqr._ilqr`` (Rust crates ``ilqr-core`
 and ``biomech-models``); this package only arranges the arguments.
 """
 
-from . import models, noise, problems
+from . import constraints, models, noise, problems
 from ._batch import random_initial_controls, solve_many
 from ._ilqr import (
     ContinuousDynamics,
@@ -66,6 +66,7 @@ __all__ = [
     "Simulation",
     "__version__",
     "build_profile",
+    "constraints",
     "models",
     "noise",
     "problems",

@@ -19,6 +19,9 @@ __all__ = [
     "CompiledContinuousDynamics",
     "CompiledCost",
     "CompiledDiscreteDynamics",
+    "Constraint",
+    "LinearConstraint",
+    "StateBounds",
     "paper_problem",
     "MuscleArm",
     "ChainModel",
@@ -170,6 +173,40 @@ class CompiledCost:
     ) -> Self: ...
     @property
     def time_indexed(self) -> bool: ...
+
+_Knots = str | tuple[int, int]
+
+@final
+class StateBounds:
+    def __new__(cls, lower: ArrayLike, upper: ArrayLike, knots: _Knots | None = None) -> Self: ...
+    @property
+    def dim(self) -> int: ...
+
+@final
+class LinearConstraint:
+    def __new__(
+        cls,
+        C: ArrayLike,
+        D: ArrayLike | None = None,
+        e: ArrayLike | None = None,
+        kind: str = "ineq",
+        knots: _Knots | None = None,
+    ) -> Self: ...
+    @property
+    def dim(self) -> int: ...
+
+@final
+class Constraint:
+    def __new__(
+        cls,
+        fn: Callable[..., ArrayLike],
+        dim: int,
+        kind: str = "ineq",
+        stage: str = "path",
+        jacobian: Callable[..., Any] | None = None,
+    ) -> Self: ...
+    @property
+    def dim(self) -> int: ...
 
 @final
 class QuadraticCost:

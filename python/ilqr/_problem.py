@@ -32,6 +32,7 @@ SETTINGS = (
     "bounds",
     "initial_control",
     "noise",
+    "constraints",
 )
 
 
@@ -88,6 +89,14 @@ class Problem:
         ``signal_dependent`` or a callable ``Noise``) of the problem's
         dimensions, or None: what :func:`ilqr.simulate` draws and the
         stochastic method plans for; the deterministic methods ignore it.
+    constraints
+        A list of constraints from :mod:`ilqr.constraints` (state bounds,
+        linear and terminal equalities or inequalities, Python callables), or
+        None: :func:`ilqr.solve` then meets them by an augmented Lagrangian
+        around its method (the result's ``constraint_violation``,
+        ``multipliers``, ``outer_iterations``; status ``"infeasible"`` when
+        they are not met to ``constraint_tol``). Box bounds on the controls
+        stay ``bounds``.
 
     Arrays are real: integer data is converted, complex and boolean data raise
     TypeError. ``horizon`` is an integer (not a bool).
@@ -120,6 +129,7 @@ class Problem:
     bounds: Any
     initial_control: Any
     noise: Any
+    constraints: Any
 
     def __init__(
         self,
@@ -133,6 +143,7 @@ class Problem:
         bounds: Any = None,
         initial_control: Any = None,
         noise: Any = None,
+        constraints: Any = None,
     ) -> None:
         settings = dict(
             dynamics=dynamics,
@@ -144,6 +155,7 @@ class Problem:
             bounds=bounds,
             initial_control=initial_control,
             noise=noise,
+            constraints=None if constraints is None else list(constraints),
         )
         self.__dict__.update(settings)
         _ilqr.check_problem(self)
@@ -185,8 +197,8 @@ class Problem:
             raise
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        # a problem pickled before it had a noise attribute has none
-        self.__dict__.update({"noise": None, **state})
+        # a problem pickled before it had noise or constraints has none
+        self.__dict__.update({"noise": None, "constraints": None, **state})
 
     @property
     def state_dim(self) -> int:
@@ -271,5 +283,6 @@ class Problem:
             f"Problem(dynamics={self.dynamics!r}, objective={self.objective!r}, "
             f"x0={np.asarray(self.x0).tolist()!r}, horizon={self.horizon!r}, dt={self.dt!r}, "
             f"integrator={self.integrator!r}, bounds={self.bounds!r}, "
-            f"initial_control={self.initial_control!r}, noise={self.noise!r})"
+            f"initial_control={self.initial_control!r}, noise={self.noise!r}, "
+            f"constraints={self.constraints!r})"
         )

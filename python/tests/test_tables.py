@@ -157,6 +157,16 @@ STATUS_CASES = {
     "no_descent": lambda: ilqr.solve(CONCAVE, mu_max=1.0),
     "unbounded": lambda: ilqr.solve(CONCAVE, method="ilqr", max_iter=1000),
     "time_limit": lambda: ilqr.solve(ilqr.problems.torque_arm_reach(), max_time=1e-9),
+    # upright at the end and the final angle at least 0.5: no feasible point
+    "infeasible": lambda: ilqr.solve(
+        ilqr.problems.pendulum_swing_up(
+            constraints=[
+                ilqr.constraints.terminal_state([0.0, 0.0]),
+                ilqr.constraints.StateBounds([0.5, -np.inf], [np.inf, np.inf], knots="terminal"),
+            ]
+        ),
+        max_outer=12,
+    ),
     # -u^2 + u^4 from u = 0: zero gradient at a maximum
     "stationary_point": lambda: ilqr.solve(
         ilqr.Problem(

@@ -47,6 +47,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod batch;
+pub mod constrained;
 mod counted;
 mod driver;
 pub mod error;

@@ -40,11 +40,15 @@ pub enum Status {
     /// semi-definite: a saddle or a maximum (a pendulum at rest hanging
     /// down, a symmetric start), not a minimum.
     StationaryPoint,
+    /// A constrained solve ([`constrained::solve`](crate::constrained::solve))
+    /// ended with a constraint violated by more than `constraint_tol`: the
+    /// constraints may not be satisfiable.
+    Infeasible,
 }
 
 impl Status {
     /// Every status.
-    pub const ALL: [Status; 11] = [
+    pub const ALL: [Status; 12] = [
         Status::ConvergedCost,
         Status::ConvergedGradient,
         Status::MaxIterations,
@@ -56,13 +60,13 @@ impl Status {
         Status::Unbounded,
         Status::TimeLimit,
         Status::StationaryPoint,
+        Status::Infeasible,
     ];
 
     /// A short name: `"converged_cost"`, `"converged_gradient"`,
     /// `"max_iterations"`, `"no_descent"`, `"diverged"`, `"non_finite"`,
     /// `"stopped"`, `"stalled"`, `"unbounded"`, `"time_limit"`,
-    /// `"stationary_point"` (the Python
-    /// `status` field).
+    /// `"stationary_point"`, `"infeasible"` (the Python `status` field).
     ///
     /// ```
     /// use ilqr_core::Status;
@@ -83,6 +87,7 @@ impl Status {
             Status::Unbounded => "unbounded",
             Status::TimeLimit => "time_limit",
             Status::StationaryPoint => "stationary_point",
+            Status::Infeasible => "infeasible",
         }
     }
 
@@ -112,6 +117,10 @@ impl Status {
                 "stopped at a stationary point that is not a minimum: the gradient is zero but the \
                  cost curves down along some controls (a saddle or a maximum); start from other \
                  controls"
+            }
+            Status::Infeasible => {
+                "stopped: the constraints are violated by more than constraint_tol (they may be \
+                 infeasible)"
             }
         }
     }

@@ -66,7 +66,10 @@ pub fn solve_many<'py>(
         options,
     )?;
     let threads = Threads::parse(threads)?;
-    let built = problems.iter().map(convert).collect::<PyResult<Vec<_>>>()?;
+    let built = problems
+        .iter()
+        .map(|p| convert(p)?.unconstrained("solve_many"))
+        .collect::<PyResult<Vec<_>>>()?;
     let starts = jobs
         .iter()
         .enumerate()

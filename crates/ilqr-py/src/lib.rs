@@ -34,6 +34,7 @@ mod batch;
 mod callables;
 mod classes;
 mod compiled;
+mod constraints;
 mod convert;
 mod models;
 mod mpc;
@@ -62,6 +63,8 @@ mod _ilqr {
     };
     #[pymodule_export]
     use crate::compiled::{PyCompiledContinuous, PyCompiledCost, PyCompiledDiscrete};
+    #[pymodule_export]
+    use crate::constraints::{PyConstraint, PyLinearConstraint, PyStateBounds};
     #[pymodule_export]
     use crate::models::{paper_problem, PyChainModel, PyMuscleArm, PyPendulum, PyTorqueArm};
     #[pymodule_export]

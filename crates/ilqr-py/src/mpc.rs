@@ -225,7 +225,7 @@ impl PyMpc {
         keep_gains: Option<bool>,
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Self> {
-        let problem = convert(problem)?;
+        let problem = convert(problem)?.unconstrained("MPC")?;
         let initial_controls = Start::parse(&problem, u_init)?.controls(problem.core.horizon);
         let problem = problem.core;
         let (n, m) = (problem.state_dim(), problem.control_dim());

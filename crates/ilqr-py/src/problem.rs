@@ -6,6 +6,9 @@
 //! here, when it is called, and checks each one, naming it.
 
 use std::str::FromStr;
+use std::sync::Arc;
+
+use ilqr_core::constrained::Constraint;
 
 use ilqr_core::{Bounds, Cost, Dynamics, Integrator, Problem};
 use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
@@ -17,6 +20,7 @@ use crate::classes::{
     SharedDynamics,
 };
 use crate::compiled::{PyCompiledContinuous, PyCompiledCost, PyCompiledDiscrete};
+use crate::constraints::core_constraints;
 use crate::convert::{
     count, dense, fmt_shape, optional_real, vector, vector_or_scalar, CoreResultExt,
 };
@@ -34,6 +38,22 @@ pub(crate) type CoreProblem = Problem<Box<dyn Dynamics + Send + Sync>, Box<dyn C
 pub(crate) struct Converted<'py> {
     pub core: CoreProblem,
     pub initial_control: Bound<'py, PyAny>,
+    /// The problem's `constraints` (empty for None).
+    pub constraints: Vec<Arc<dyn Constraint>>,
+}
+
+impl Converted<'_> {
+    /// The problem for `caller`, which does not support constraints yet:
+    /// an error naming `constraints` if it has any.
+    pub(crate) fn unconstrained(self, caller: &str) -> PyResult<Self> {
+        if self.constraints.is_empty() {
+            Ok(self)
+        } else {
+            Err(PyValueError::new_err(format!(
+                "constraints: {caller} does not support constraints yet; ilqr.solve does"
+            )))
+        }
+    }
 }
 
 /// The attribute `name` of the problem `obj`; an object without it is not
@@ -52,9 +72,9 @@ fn attribute<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, Py
 }
 
 /// Converts an `ilqr.Problem` (its attributes `dynamics`, `objective`,
-/// `x0`, `horizon`, `dt`, `integrator`, `bounds`, `noise` and
-/// `initial_control` as they are now) into the core problem. Every error
-/// names the attribute.
+/// `x0`, `horizon`, `dt`, `integrator`, `bounds`, `noise`,
+/// `initial_control` and `constraints` as they are now) into the core
+/// problem and its constraints. Every error names the attribute.
 pub(crate) fn convert<'py>(problem: &Bound<'py, PyAny>) -> PyResult<Converted<'py>> {
     let get = |name| attribute(problem, name);
     let integrator = integrator_name(&get("integrator")?)?;
@@ -69,9 +89,12 @@ pub(crate) fn convert<'py>(problem: &Bound<'py, PyAny>) -> PyResult<Converted<'p
         &get("bounds")?,
         &get("noise")?,
     )?;
+    let constraints =
+        core_constraints(&get("constraints")?, (core.state_dim(), core.control_dim()))?;
     Ok(Converted {
         core,
         initial_control: get("initial_control")?,
+        constraints,
     })
 }
 

@@ -6,13 +6,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
 use ilqr_core::{
-    IterationRecord, Observer, ObserverAction, Options, PrintObserver, Solution, Solver,
+    constrained, IterationRecord, Observer, ObserverAction, Options, PrintObserver, Solution,
+    Solver,
 };
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::PyTypeError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::constraints::{add_result, split_options};
 use crate::convert::{shaped, CoreResultExt};
 use crate::options::solver_options;
 use crate::problem::{controls, convert, Start};
@@ -194,7 +196,7 @@ pub fn solve<'py>(
     x_init: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let verbose = verbose.map_or(Ok(Verbose::Off), Verbose::parse)?;
-    let problem = convert(problem)?;
+    let mut problem = convert(problem)?;
     let start = Start::parse(&problem, u_init)?;
     let guess = match x_init.filter(|x| !x.is_none()) {
         Some(x) => {
@@ -203,7 +205,21 @@ pub fn solve<'py>(
         }
         None => None,
     };
-    let opts = solver_options("solve", Options::default(), method, max_iter, tol, options)?;
+    let constraints = std::mem::take(&mut problem.constraints);
+    let (al, options) = split_options(options, !constraints.is_empty())?;
+    if !constraints.is_empty() && guess.is_some() {
+        return Err(PyValueError::new_err(
+            "x_init: a guess of the states is not supported with constraints yet; pass u_init",
+        ));
+    }
+    let opts = solver_options(
+        "solve",
+        Options::default(),
+        method,
+        max_iter,
+        tol,
+        options.as_ref(),
+    )?;
     let callback = callback_arg(callback)?;
     let error = Mutex::new(None);
     let mut observer = PyObserver {
@@ -214,18 +230,32 @@ pub fn solve<'py>(
     };
     let problem = problem.core;
     let result = py.detach(|| {
-        let mut solver = Solver::new(&problem)?;
         let u0 = start.controls(problem.horizon);
+        if !constraints.is_empty() {
+            let c = constrained::solve_with_observer(
+                &problem,
+                &constraints,
+                u0.as_deref(),
+                &opts,
+                &al,
+                &mut observer,
+            )?;
+            return Ok((c.solution.clone(), Some(c)));
+        }
+        let mut solver = Solver::new(&problem)?;
         match &guess {
             Some(xs) => solver.solve_from_guess(xs, u0.as_deref(), &opts, &mut observer),
             None => solver.solve_with_observer(u0.as_deref(), &opts, &mut observer),
         }
+        .map(|s| (s, None))
     });
     if let Some(e) = kept_error(error) {
         return Err(e);
     }
-    let result = result.py()?;
-    solution_dict(py, &result)
+    let (result, constrained) = result.py()?;
+    let d = solution_dict(py, &result)?;
+    add_result(py, &d, constrained.as_ref(), &constraints)?;
+    Ok(d)
 }
 
 /// Simulates the controls `u` open loop from the problem's `x0`; returns

@@ -10,6 +10,7 @@ mod common;
 mod architecture;
 mod baselines;
 mod batch;
+mod constrained;
 mod cost_derivatives;
 mod derivatives;
 mod domain;
