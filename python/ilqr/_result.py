@@ -13,8 +13,12 @@ class OptimizeResult(dict[str, Any]):
     Keys: ``x`` (N + 1, n) states, ``u`` (N, m) controls, ``K`` (N, m, n)
     feedback gains and ``k`` (N, m) feedforward terms (the local feedback law is
     ``u[t] + K[t] (x - x[t])``), ``cost``, ``expected_cost`` (``method="ilqg"``: the
-    expected cost of the noisy closed loop under ``K``; None for the deterministic
-    methods), ``cost_history`` (before the first iteration and after each),
+    expected cost of the linearised noisy closed loop under ``K``, the unregularised
+    gains; None for the deterministic methods), ``cost_history`` (the method's
+    objective — the cost, or iLQG's expected cost — before the first iteration and
+    after each), ``deterministic_cost_history`` (the cost of the same iterates
+    without the noise's share; equal to ``cost_history`` for the deterministic
+    methods),
     ``nit``, ``success``, ``status`` (a name of ``ilqr._ilqr.STATUSES``, such as
     ``"converged_cost"``), ``message``,
     ``method``, ``gradient_norm``, ``time`` (seconds), ``nfev``/``njev``/``nhev``

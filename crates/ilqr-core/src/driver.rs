@@ -136,10 +136,10 @@ pub(crate) struct Direction {
     pub regularization: f64,
     /// Why no direction exists, if none does.
     pub failure: Option<Status>,
-    /// The current iterate's objective, re-evaluated by a method whose
-    /// objective moves with its direction (iLQG's expected cost, whose
-    /// noise share uses the new backward pass): the cost the step and the
-    /// stopping rule then start from.
+    /// The current iterate's objective, for a method whose objective the
+    /// direction computes (iLQG's expected cost, whose noise share needs
+    /// the backward pass): the cost the step and the stopping rule then
+    /// start from, and the first entry of the cost history.
     pub cost: Option<f64>,
 }
 
@@ -177,6 +177,9 @@ pub(crate) struct Step {
     /// one can leave the controls, and so the cost, unchanged far from the
     /// optimum (it counts only at full steps).
     pub cost_test: bool,
+    /// The deterministic cost `J` of the iterate after the step (= `cost`
+    /// but for iLQG, whose `cost` is its expected cost).
+    pub deterministic: f64,
 }
 
 impl Step {
@@ -189,6 +192,7 @@ impl Step {
             expected_reduction,
             failure: None,
             cost_test: true,
+            deterministic: cost,
         }
     }
     /// A rejected step: the iterate (of cost `cost`) stays.
@@ -200,6 +204,7 @@ impl Step {
             expected_reduction,
             failure,
             cost_test: false,
+            deterministic: cost,
         }
     }
 }
@@ -374,10 +379,13 @@ impl StoppingRule {
     }
 }
 
-/// The trace and cost history of a solve.
+/// The trace and cost histories of a solve: the method's objective (the
+/// cost, or iLQG's expected cost) and the deterministic cost `J` of the
+/// iterate before the first iteration and after each.
 pub(crate) struct Log {
     pub trace: Vec<IterationRecord>,
     pub history: Vec<f64>,
+    pub deterministic: Vec<f64>,
 }
 
 impl Log {
@@ -385,9 +393,12 @@ impl Log {
         let cap = opts.max_iter.min(10_000) + 1;
         let mut history = Vec::with_capacity(cap + 1);
         history.push(initial_cost);
+        let mut deterministic = Vec::with_capacity(cap + 1);
+        deterministic.push(initial_cost);
         Self {
             trace: Vec::with_capacity(cap),
             history,
+            deterministic,
         }
     }
 
@@ -396,6 +407,8 @@ impl Log {
         self.trace.clear();
         self.history.clear();
         self.history.push(initial_cost);
+        self.deterministic.clear();
+        self.deterministic.push(initial_cost);
     }
 }
 
@@ -418,6 +431,8 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
     cx.gradient_reference = rule.reference();
     let started = Instant::now();
     let mut cost = method.start(cx, cost, warm.regularization)?;
+    // the deterministic cost of the iterate (`cost` is the objective)
+    let mut deterministic = cost;
     let mut iterations = 0;
     let mut last_change = None;
     let mut gradient_norm;
@@ -427,6 +442,12 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         gradient_norm = direction.gradient_norm;
         if let Some(c) = direction.cost {
             cost = c;
+            if iterations == 0 {
+                // the history is of the objective from its first entry
+                if let Some(first) = log.history.first_mut() {
+                    *first = c;
+                }
+            }
         }
         let progress = Progress {
             iterations,
@@ -461,7 +482,11 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
             time_backward: t_direction,
             time_forward: t_step,
         };
+        if step.accepted {
+            deterministic = step.deterministic;
+        }
         log.history.push(record.cost);
+        log.deterministic.push(deterministic);
         log.trace.push(record);
         let action = observer.observe(&record);
         last_change = (step.accepted && step.cost_test).then_some((cost, step.cost));

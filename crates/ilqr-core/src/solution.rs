@@ -327,13 +327,22 @@ pub struct Solution {
     /// Final total cost.
     pub cost: f64,
     /// The expected cost of the noisy closed loop under the returned gains,
-    /// for [`Method::Ilqg`] (the cost plus the noise's share, `½ Σ_k Σᵢ cᵢᵀ
-    /// S_{k+1} cᵢ`); `None` for the deterministic methods.
+    /// for [`Method::Ilqg`]: the cost plus the linearised noise's share,
+    /// `½ Σ_k Σᵢ cᵢᵀ S_{k+1} cᵢ`, with `S` the value Hessians of the
+    /// unregularised Gauss–Newton backward pass at the returned nominal,
+    /// whose gains are the returned ones — the expected cost of the
+    /// linearised system under the returned policy, which does not depend on
+    /// the regularisation. `None` for the deterministic methods.
     pub expected_cost: Option<f64>,
-    /// Cost before the first iteration and after each one (for
-    /// [`Method::Ilqg`] with noise: its expected cost, each measured with
-    /// the backward pass of its iteration).
+    /// The method's objective before the first iteration and after each
+    /// one: the cost, or for [`Method::Ilqg`] with noise its expected cost
+    /// (as [`Solution::expected_cost`], at each iterate); never rises from
+    /// one entry to the next for the monotone methods (ILQR, DDP, iLQG).
     pub cost_history: Vec<f64>,
+    /// The deterministic cost (the total cost of the nominal trajectory)
+    /// beside each entry of [`Solution::cost_history`]: the same numbers for
+    /// the deterministic methods, iLQG's cost without the noise's share.
+    pub deterministic_cost_history: Vec<f64>,
     /// Number of iterations.
     pub iterations: usize,
     /// Why the solve ended.

@@ -384,6 +384,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             cost: outcome.end.cost,
             expected_cost: outcome.end.expected_cost,
             cost_history: log.history,
+            deterministic_cost_history: log.deterministic,
             iterations: outcome.iterations,
             status: outcome.end.status,
             non_finite: outcome.non_finite,

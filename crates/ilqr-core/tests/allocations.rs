@@ -109,8 +109,8 @@ fn no_allocation_per_iteration_after_the_first() {
 }
 
 /// The buffers of a [`ilqr_core::Solution`]: states, controls, gains,
-/// feedforward, cost history and trace.
-const RESULT_BUFFERS: usize = 6;
+/// feedforward, cost history, deterministic cost history and trace.
+const RESULT_BUFFERS: usize = 7;
 
 #[test]
 fn a_second_solve_allocates_only_its_result() {

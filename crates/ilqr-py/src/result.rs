@@ -120,6 +120,10 @@ pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Boun
     d.set_item("cost", s.cost)?;
     d.set_item("expected_cost", s.expected_cost)?;
     d.set_item("cost_history", PyArray1::from_slice(py, &s.cost_history))?;
+    d.set_item(
+        "deterministic_cost_history",
+        PyArray1::from_slice(py, &s.deterministic_cost_history),
+    )?;
     d.set_item("nit", s.iterations)?;
     d.set_item("success", s.status.is_converged())?;
     d.set_item("status", s.status.name())?;

@@ -12,6 +12,7 @@ mod check_values;
 mod degroote;
 mod dual_numbers;
 mod fuzz;
+mod ilqg;
 mod jacobians;
 mod model_file;
 mod muscle_chain;

@@ -24,7 +24,7 @@ pub(crate) struct Ilqr {
     /// The expansion the solve starts with.
     expansion: Expansion,
     /// The expansion in use.
-    current: Expansion,
+    pub(super) current: Expansion,
     /// Whether the first step of the solve is still to be tested against
     /// `first_step_ratio`.
     test_first: bool,

@@ -186,6 +186,57 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
     Ok(())
 }
 
+/// iLQG's objective pass: the Gauss–Newton backward pass with the noise
+/// terms and **no** regularisation (μ = 0) at the nominal in `ws`, whose
+/// value Hessians `S*` (left in `ws.value`) and noise share (`ws.noise.cost`)
+/// define the expected cost of the nominal under its unregularised gains —
+/// a function of the nominal alone, whatever μ the step was computed with.
+/// With `keep_policy` the policy in `ws` (the regularised pass's step) is
+/// kept in `ws.kept_policy` (sized at the first call) and restored;
+/// otherwise the pass's own gains are left there. Returns false if
+/// `Q_uu` is not positive definite (or not finite) without
+/// regularisation — a non-convex cost —, after re-running the pass of
+/// `fallback` (the regularised pass that succeeded), whose value function
+/// and policy are then those in `ws`.
+pub(crate) fn objective_pass<D: Dynamics, C: Cost>(
+    p: &Counted<'_, D, C>,
+    ws: &mut Workspace,
+    keep_policy: bool,
+    fallback: BackwardConfig,
+) -> Result<bool, Error> {
+    if keep_policy {
+        let kept = &mut ws.kept_policy;
+        kept.clear();
+        kept.extend_from_slice(&ws.policy.gains);
+        kept.extend_from_slice(&ws.policy.feedforward);
+    }
+    let cfg = BackwardConfig {
+        mu: 0.0,
+        expansion: Expansion::GaussNewton,
+        use_bounds: true,
+        noise: true,
+    };
+    match backward_pass(p, ws, cfg) {
+        Ok(_) => {
+            if keep_policy {
+                let g = ws.policy.gains.len();
+                ws.policy.gains.copy_from_slice(&ws.kept_policy[..g]);
+                ws.policy.feedforward.copy_from_slice(&ws.kept_policy[g..]);
+            }
+            Ok(true)
+        }
+        Err(BackwardFailure::Model(e)) => Err(e.into()),
+        Err(BackwardFailure::NotPositiveDefinite { .. } | BackwardFailure::NonFinite) => {
+            match backward_pass(p, ws, fallback) {
+                Ok(_) => Ok(false),
+                Err(BackwardFailure::Model(e)) => Err(e.into()),
+                // the pass succeeded with these inputs a moment ago
+                Err(_) => Ok(false),
+            }
+        }
+    }
+}
+
 /// The regularisation of [`second_order_condition`], relative to the
 /// control-cost scale: a Hessian whose free block has no eigenvalue below
 /// `−1e-9` of that scale passes (positive semi-definite up to roundoff).

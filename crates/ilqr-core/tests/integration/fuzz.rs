@@ -282,7 +282,7 @@ fn solve<D: Dynamics, C: Cost>(problem: &Problem<D, C>, u0: &[f64], method: Meth
 
 /// A random LQ problem from a seed; bounded on a random subset of controls
 /// around the unconstrained optimum (so that some bounds are active).
-fn lq_case(
+pub(crate) fn lq_case(
     seed: u64,
     n: usize,
     m: usize,

@@ -59,7 +59,16 @@ fn without_noise_ilqg_is_ilqr() {
         // backward pass is the general one; ILQR's unbounded (2, 1) one is
         // the fixed-size kernel, whose rounding moves where the two stop
         // within the cost tolerance: 1e-10 in u, 2e-8 in K measured), and
-        // an expected cost equal to the cost
+        // an expected cost equal to the cost. Its gains are those of the
+        // unregularised Gauss–Newton pass at the returned controls (whose
+        // expected cost it reports), ILQR's those of its last pass, which
+        // near the minimum is second order (4e-3 apart unbounded, one knot's
+        // gain 2× bounded): they are those of Gauss–Newton ILQR
+        let gauss_newton = Options {
+            second_order_below: 0.0,
+            ..options(Method::Ilqr)
+        };
+        let ilqr_gn = solve(&problem, None, &gauss_newton).unwrap();
         let silent = problem
             .with_noise(SignalDependentNoise::new(&[0.0], 2).unwrap())
             .unwrap();
@@ -71,10 +80,10 @@ fn without_noise_ilqg_is_ilqr() {
         let tol = if bounded { 1e-12 } else { 1e-7 };
         let errors = (
             rel_err(&zero.controls, &ilqr.controls),
-            rel_err(&zero.gains, &ilqr.gains),
+            rel_err(&zero.gains, &ilqr_gn.gains),
         );
         assert!(
-            errors.0 < tol && errors.1 < tol,
+            errors.0 < tol && errors.1 < 1e-6,
             "bounded {bounded}: {errors:?}"
         );
         assert!((zero.cost - ilqr.cost).abs() <= tol * ilqr.cost);
@@ -211,4 +220,82 @@ fn additive_noise_leaves_the_policy_and_adds_a_constant() {
     assert!((ilqg.cost - ilqr.cost).abs() <= 1e-9 * ilqr.cost);
     // ½ Σ_k tr(S_{k+1} Σ) > 0
     assert!(ilqg.expected_cost.unwrap() > ilqg.cost);
+}
+
+/// Whether `history` never rises from one entry to the next.
+fn monotone(history: &[f64]) -> bool {
+    history.windows(2).all(|w| w[1] <= w[0])
+}
+
+/// The objective (`cost_history`) does not depend on the regularisation
+/// and never rises: on 60 random LQ problems with control-multiplicative
+/// noise, bounded or not (the fuzz's cases), and on the bounded swing-up
+/// with motor noise. Before the objective was the unregularised pass's it
+/// rose at an accepted step in most of them (its `S` was that of the
+/// regularised gains), and the same controls reported expected costs that
+/// differed by orders of magnitude with μ.
+#[test]
+fn the_expected_cost_is_monotone_and_independent_of_mu() {
+    let mut rises = Vec::new();
+    for case in 0..60u64 {
+        let mut rng = Rng::new(case);
+        let (n, m, horizon) = (
+            1 + (rng.next_u64() % 4) as usize,
+            1 + (rng.next_u64() % 3) as usize,
+            2 + (rng.next_u64() % 12) as usize,
+        );
+        let bounded = case % 2 == 1;
+        let (lq, u0, bounds) = crate::fuzz::lq_case(case, n, m, horizon, bounded);
+        let sigma = rng.vec(m, 0.2, 1.5);
+        let mut problem = to_problem(&lq)
+            .with_noise(SignalDependentNoise::new(&sigma, n).unwrap())
+            .unwrap();
+        if let Some(b) = bounds {
+            problem = problem.with_bounds(b).unwrap();
+        }
+        let opts = Options {
+            mu_init: 1.0,
+            ..options(Method::Ilqg)
+        };
+        let sol = solve(&problem, Some(&u0), &opts).unwrap();
+        if !monotone(&sol.cost_history) {
+            rises.push(case);
+        }
+        assert_eq!(sol.cost_history.len(), sol.iterations + 1);
+        assert_eq!(sol.deterministic_cost_history.len(), sol.cost_history.len());
+        assert_eq!(sol.cost_history.last().copied(), sol.expected_cost);
+        assert_eq!(sol.deterministic_cost_history.last(), Some(&sol.cost));
+        // the same controls, the same expected cost at any μ
+        let at = |mu_init: f64| {
+            let o = Options {
+                mu_init,
+                max_iter: 0,
+                ..options(Method::Ilqg)
+            };
+            solve(&problem, Some(&sol.controls), &o)
+                .unwrap()
+                .expected_cost
+                .unwrap()
+        };
+        let (e0, e4) = (at(0.0), at(1e4));
+        assert_eq!(e0, e4, "case {case}: {e0} at mu 0, {e4} at mu 1e4");
+    }
+    assert!(rises.is_empty(), "the objective rose in cases {rises:?}");
+    // the swing-up with 30 % motor noise, from a large μ
+    let problem = swing_up(true)
+        .with_noise(SignalDependentNoise::new(&[0.3], 2).unwrap())
+        .unwrap();
+    for mu_init in [0.0, 1.0, 1e4] {
+        let opts = Options {
+            mu_init,
+            ..options(Method::Ilqg)
+        };
+        let sol = solve(&problem, None, &opts).unwrap();
+        assert!(
+            monotone(&sol.cost_history),
+            "mu_init {mu_init}: {:?}",
+            sol.cost_history
+        );
+        assert!(sol.cost_history.last() > sol.deterministic_cost_history.last());
+    }
 }
