@@ -14,7 +14,11 @@ class OptimizeResult(dict[str, Any]):
     feedback gains and ``k`` (N, m) feedforward terms (the local feedback law is
     ``u[t] + K[t] (x - x[t])``), ``cost``, ``expected_cost`` (``method="ilqg"``: the
     expected cost of the linearised noisy closed loop under ``K``, the unregularised
-    gains; None for the deterministic methods), ``cost_history`` (the method's
+    gains, or with ``noise_samples`` the mean cost of that many fresh simulated
+    trials; None for the deterministic methods), ``expected_cost_estimate`` (how it
+    was computed: ``"linearized"``, ``"sampled"`` or None) and
+    ``expected_cost_std_error`` (the sampled estimate's standard error, else
+    None), ``cost_history`` (the method's
     objective — the cost, or iLQG's expected cost — before the first iteration and
     after each), ``deterministic_cost_history`` (the cost of the same iterates
     without the noise's share; equal to ``cost_history`` for the deterministic

@@ -60,7 +60,14 @@ def solve(
     ``alpha_factor``,
     ``alpha_min``, ``accept_ratio``, ``max_time`` (a wall-clock limit in
     seconds, default none: the solve stops after the first iteration that
-    ends past it, status ``"time_limit"``, with the best iterate) (all names and defaults:
+    ends past it, status ``"time_limit"``, with the best iterate),
+    ``noise_samples`` (``"ilqg"`` only; default 0, the linearised expected
+    cost: with S > 0 the objective is the mean cost of S simulated noisy
+    closed-loop trials on fixed draws — ``ilqr.simulate``'s trials with seed
+    ``ilqr.noise.SAMPLE_SEED`` —, best started from a linearised
+    ``"ilqg"`` solve's ``u``; ``expected_cost`` is then the mean of S fresh
+    trials, ``expected_cost_std_error`` its standard error, and the status
+    is never a converged one) (all names and defaults:
     ``ilqr._ilqr.OPTIONS``, ``ilqr._ilqr.OPTION_DEFAULTS``); another keyword
     raises TypeError.
 

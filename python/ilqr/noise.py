@@ -33,7 +33,20 @@ from typing import Any
 
 from ._ilqr import AdditiveNoise, Noise, SignalDependentNoise
 
-__all__ = ["AdditiveNoise", "Noise", "SignalDependentNoise", "additive", "signal_dependent"]
+__all__ = [
+    "SAMPLE_SEED",
+    "AdditiveNoise",
+    "Noise",
+    "SignalDependentNoise",
+    "additive",
+    "signal_dependent",
+]
+
+#: The seed of ``method="ilqg"``'s sampled objective (``noise_samples=S``): its
+#: trials are those of ``ilqr.simulate(..., trials=S, seed=SAMPLE_SEED)``
+#: (the core's ``NOISE_SAMPLE_SEED``); simulate with another seed to check a
+#: policy on draws it was not optimised on.
+SAMPLE_SEED = 0x1_1C06
 
 
 def additive(cov: Any, control_dim: int) -> AdditiveNoise:

@@ -13,22 +13,9 @@ use rayon::prelude::*;
 use crate::error::Error;
 use crate::options::Options;
 use crate::problem::{Cost, Dynamics, Problem};
+use crate::random::splitmix_units;
 use crate::solution::{Observer, Solution};
 use crate::solver::Solver;
-
-/// Unit values i.i.d. uniform in `[0, 1)` from a splitmix64 generator
-/// seeded with `seed` (the top 53 bits of each output).
-pub(crate) fn splitmix_units(seed: u64) -> impl Iterator<Item = f64> {
-    let mut state = seed;
-    std::iter::repeat_with(move || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    })
-}
 
 /// `len` values drawn i.i.d. uniform in `[lo, hi)` from a splitmix64
 /// generator seeded with `seed`. The same seed gives the same values on

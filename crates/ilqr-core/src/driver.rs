@@ -221,6 +221,8 @@ pub(crate) struct End {
     /// Its expected cost under noise, for the method that plans for it
     /// (iLQG; `cost` is then the deterministic cost).
     pub expected_cost: Option<f64>,
+    /// How it was computed.
+    pub expected_cost_estimate: Option<crate::solution::ExpectedCost>,
 }
 
 /// The one stopping rule of every method. Its tests, in order:
@@ -508,6 +510,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         cost,
         gradient_norm,
         expected_cost: None,
+        expected_cost_estimate: None,
     };
     let mut end = method.finish(cx, end)?;
     // `finish` leaves the returned iterate's derivatives in the workspace

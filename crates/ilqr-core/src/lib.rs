@@ -58,6 +58,7 @@ mod methods;
 pub mod mpc;
 pub mod options;
 pub mod problem;
+mod random;
 mod scratch;
 pub mod simulate;
 pub mod solution;
@@ -68,7 +69,7 @@ mod workspace;
 pub use batch::{random_initial_controls, solve_batch, solve_many, Batch, Job};
 pub use error::{Error, ModelError, ModelResult};
 pub use mpc::{Mpc, MpcOptions};
-pub use options::{Method, Options};
+pub use options::{Method, Options, NOISE_SAMPLE_SEED};
 pub use problem::{
     hessians_from_gradient, hessians_from_gradient_along, state_second_derivatives, AdditiveNoise,
     BatchedDifferences, Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians,
@@ -79,7 +80,7 @@ pub use simulate::{
     simulate, simulate_policy, simulate_solution, Policy, Simulation, SimulationOptions,
 };
 pub use solution::{
-    Evaluations, Field, IterationRecord, NonFiniteAt, NonFiniteSource, Observer, ObserverAction,
-    PrintObserver, Solution, Status,
+    Evaluations, ExpectedCost, Field, IterationRecord, NonFiniteAt, NonFiniteSource, Observer,
+    ObserverAction, PrintObserver, Solution, Status,
 };
 pub use solver::{solve, Solver, WarmStart};

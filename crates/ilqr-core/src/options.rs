@@ -52,7 +52,8 @@ pub enum Method {
     /// cᵢ` per step), reported as [`Solution::expected_cost`]. With
     /// signal-dependent noise this is an extra, state-dependent control
     /// penalty, and the gains differ from ILQR's; without noise it is ILQR
-    /// exactly.
+    /// exactly. With [`Options::noise_samples`] > 0 the objective is instead
+    /// the sampled closed-loop cost (the sample-average approximation).
     ///
     /// [`Solution::expected_cost`]: crate::Solution::expected_cost
     Ilqg,
@@ -270,6 +271,21 @@ pub struct Options {
     ///
     /// [`Status::TimeLimit`]: crate::Status::TimeLimit
     pub max_time: f64,
+    /// iLQG only: the number of noisy closed-loop trials of its sampled
+    /// objective (default 0: the linearised expected cost). With `S > 0`
+    /// the objective of the line search and of the acceptance test is the
+    /// mean cost of `S` trials of the nonlinear system on fixed draws — the
+    /// trials `0 .. S` of [`simulate`](crate::simulate()) with seed
+    /// [`NOISE_SAMPLE_SEED`](crate::NOISE_SAMPLE_SEED), the bounds clamping
+    /// the commanded and the noisy control — under the returned policy
+    /// (the nominal with its unregularised gains), the directions those of
+    /// the linearised model; [`Solution::expected_cost`] is then the mean
+    /// of `S` fresh trials with its standard error
+    /// ([`ExpectedCost::Sampled`]). A whole number `0 ≤ S < 2³²`.
+    ///
+    /// [`Solution::expected_cost`]: crate::Solution::expected_cost
+    /// [`ExpectedCost::Sampled`]: crate::ExpectedCost::Sampled
+    pub noise_samples: usize,
 }
 
 impl Default for Options {
@@ -291,6 +307,7 @@ impl Default for Options {
             alpha_min: 1e-4,
             accept_ratio: 1e-4,
             max_time: f64::INFINITY,
+            noise_samples: 0,
         }
     }
 }
@@ -386,11 +403,17 @@ impl Options {
     }
 }
 
+/// The seed of iLQG's sampled objective ([`Options::noise_samples`]): its
+/// trials are [`simulate`](crate::simulate())'s trials `0 .. S` with this
+/// seed (simulate with another seed to check a policy on draws it was not
+/// optimised on).
+pub const NOISE_SAMPLE_SEED: u64 = 0x1_1C06;
+
 /// The numeric options by name, each with a reader and a writer: the one
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 15] = [
+const FIELDS: [Field; 16] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -434,6 +457,11 @@ const FIELDS: [Field; 15] = [
         |o, v| o.accept_ratio = v,
     ),
     ("max_time", |o| o.max_time, |o, v| o.max_time = v),
+    (
+        "noise_samples",
+        |o| o.noise_samples as f64,
+        |o, v| o.noise_samples = v as usize,
+    ),
 ];
 
 impl Options {
@@ -482,6 +510,14 @@ impl Options {
                 ),
             });
         };
+        if field.0 == "noise_samples"
+            && !((0.0..4_294_967_296.0).contains(&value) && value.fract() == 0.0)
+        {
+            return Err(Error::Invalid {
+                what: "noise_samples",
+                reason: format!("must be a whole number from 0 to 2^32 - 1, got {value}"),
+            });
+        }
         if field.0 == "max_iter"
             && !((0.0..9.007_199_254_740_992e15).contains(&value) && value.fract() == 0.0)
         {

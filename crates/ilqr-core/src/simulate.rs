@@ -37,10 +37,10 @@
 
 use rayon::prelude::*;
 
-use crate::batch::splitmix_units;
 use crate::error::{check_finite, check_len, outside_domain, Error};
 use crate::linalg;
 use crate::problem::{Cost, Dynamics, Problem};
+use crate::random::{trial_seed, Normals};
 use crate::solution::Solution;
 
 /// What [`simulate`] runs: how many trials, the seed, open or closed loop,
@@ -171,40 +171,6 @@ impl Simulation {
         }
         let var = self.costs.iter().map(|c| (c - mean).powi(2)).sum::<f64>() / (t - 1) as f64;
         (var / t as f64).sqrt()
-    }
-}
-
-/// The seed of trial `trial`'s generator: `seed` and the trial index mixed
-/// by the splitmix64 finaliser, so that the streams of neighbouring trials
-/// (or seeds) do not overlap.
-fn trial_seed(seed: u64, trial: u64) -> u64 {
-    let mix = |mut z: u64| {
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    };
-    mix(seed ^ mix(trial.wrapping_mul(0xD1B5_4A32_D192_ED03).wrapping_add(1)))
-}
-
-/// Standard normals by the Box–Muller transform of a uniform stream, both
-/// values of each pair used.
-struct Normals<I> {
-    units: I,
-    spare: Option<f64>,
-}
-
-impl<I: Iterator<Item = f64>> Normals<I> {
-    fn next(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
-        }
-        // 1 − u ∈ (0, 1]: the logarithm is finite
-        let u1 = 1.0 - self.units.next().unwrap_or(0.5);
-        let u2 = self.units.next().unwrap_or(0.5);
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
     }
 }
 
@@ -489,10 +455,7 @@ fn trial<D: Dynamics, C: Cost>(
     // per-trial scratch: the directions, the normals, the noisy control
     let (mut h, mut g) = (vec![0.0; p * n], vec![0.0; p * m]);
     let (mut xi, mut u_noisy) = (vec![0.0; p], vec![0.0; m]);
-    let mut normals = Normals {
-        units: splitmix_units(seed),
-        spare: None,
-    };
+    let mut normals = Normals::from_seed(seed);
     let clamp = |u: &mut [f64]| {
         if let Some(b) = &problem.bounds {
             b.clamp(u);

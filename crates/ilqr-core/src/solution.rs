@@ -332,8 +332,16 @@ pub struct Solution {
     /// unregularised Gauss–Newton backward pass at the returned nominal,
     /// whose gains are the returned ones — the expected cost of the
     /// linearised system under the returned policy, which does not depend on
-    /// the regularisation. `None` for the deterministic methods.
+    /// the regularisation. With [`Options::noise_samples`] > 0 it is
+    /// instead the mean cost of that many fresh simulated trials of the
+    /// returned policy. How it was computed, with its standard error if it
+    /// has one: [`Solution::expected_cost_estimate`]. `None` for the
+    /// deterministic methods.
+    ///
+    /// [`Options::noise_samples`]: crate::Options::noise_samples
     pub expected_cost: Option<f64>,
+    /// How [`Solution::expected_cost`] was computed (`None` with it).
+    pub expected_cost_estimate: Option<ExpectedCost>,
     /// The method's objective before the first iteration and after each
     /// one: the cost, or for [`Method::Ilqg`] with noise its expected cost
     /// (as [`Solution::expected_cost`], at each iterate); never rises from
@@ -386,6 +394,54 @@ impl Solution {
     /// The final state `x[N]`.
     pub fn final_state(&self) -> &[f64] {
         self.x(self.horizon)
+    }
+}
+
+/// How a [`Solution::expected_cost`] was computed.
+///
+/// ```
+/// use ilqr_core::ExpectedCost;
+/// let e = ExpectedCost::Sampled { trials: 200, std_error: 1e-7 };
+/// assert_eq!(e.name(), "sampled");
+/// assert_eq!(e.std_error(), Some(1e-7));
+/// assert_eq!(ExpectedCost::Linearized.std_error(), None);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum ExpectedCost {
+    /// From the noise linearised along the nominal (iLQG's model): exact
+    /// for linear dynamics, a quadratic cost and bounds that never bind;
+    /// otherwise an approximation with no error bar, which can be off by
+    /// orders of magnitude where the noise drives the loop away from the
+    /// nominal or against the bounds — check it with
+    /// [`simulate`](crate::simulate()).
+    Linearized,
+    /// The mean cost of `trials` simulated noisy closed-loop trials of the
+    /// nonlinear system under the returned policy (drawn afresh, not those
+    /// the solve optimised on), with the standard error of that mean.
+    Sampled {
+        /// The number of trials.
+        trials: usize,
+        /// The standard error of their mean cost (NaN if a trial failed).
+        std_error: f64,
+    },
+}
+
+impl ExpectedCost {
+    /// `"linearized"` or `"sampled"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ExpectedCost::Linearized => "linearized",
+            ExpectedCost::Sampled { .. } => "sampled",
+        }
+    }
+
+    /// The standard error of the estimate, if it has one.
+    pub fn std_error(&self) -> Option<f64> {
+        match self {
+            ExpectedCost::Linearized => None,
+            ExpectedCost::Sampled { std_error, .. } => Some(*std_error),
+        }
     }
 }
 

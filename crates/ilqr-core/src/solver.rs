@@ -383,6 +383,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             feedforward: ws.policy.feedforward.clone(),
             cost: outcome.end.cost,
             expected_cost: outcome.end.expected_cost,
+            expected_cost_estimate: outcome.end.expected_cost_estimate,
             cost_history: log.history,
             deterministic_cost_history: log.deterministic,
             iterations: outcome.iterations,
@@ -489,6 +490,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 cost,
                 gradient_norm: f64::NAN,
                 expected_cost: None,
+                expected_cost_estimate: None,
             };
             (end, 0, None)
         } else {

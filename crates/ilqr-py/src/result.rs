@@ -119,6 +119,14 @@ pub(crate) fn solution_dict<'py>(py: Python<'py>, s: &Solution) -> PyResult<Boun
     )?;
     d.set_item("cost", s.cost)?;
     d.set_item("expected_cost", s.expected_cost)?;
+    d.set_item(
+        "expected_cost_estimate",
+        s.expected_cost_estimate.map(|e| e.name()),
+    )?;
+    d.set_item(
+        "expected_cost_std_error",
+        s.expected_cost_estimate.and_then(|e| e.std_error()),
+    )?;
     d.set_item("cost_history", PyArray1::from_slice(py, &s.cost_history))?;
     d.set_item(
         "deterministic_cost_history",

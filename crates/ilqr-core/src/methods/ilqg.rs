@@ -16,16 +16,34 @@
 //! `Q_uu` is indefinite without regularisation — a non-convex cost — `S`
 //! at that nominal is the regularised pass's.) Without noise it is ILQR
 //! exactly.
+//!
+//! **The sampled objective** ([`Options::noise_samples`] = S > 0): the
+//! objective is instead the mean cost of S noisy closed-loop trials of the
+//! nonlinear system on fixed draws ([`sampled_cost`]: `simulate`'s trials,
+//! both clamps included) under the nominal with its unregularised gains —
+//! what a Monte Carlo run of the returned policy measures, up to the
+//! sampling. The directions stay the linearised model's; the line search
+//! measures a candidate's sampled cost under the old nominal's gains, and
+//! a step stands only if the sampled cost under the new nominal's own
+//! gains fell. The reported expected cost is the mean of S fresh trials,
+//! with its standard error. The stopping rule's gradient and prediction
+//! are the linearised model's, so a converged status would not say that
+//! the sampled objective is stationary: it becomes [`Status::Stalled`].
+//!
+//! [`Options::noise_samples`]: crate::Options::noise_samples
 
 use crate::driver::{Algorithm, Context, Direction, End, Step};
 use crate::error::Error;
 use crate::methods::ilqr::Ilqr;
-use crate::problem::{Cost, Dynamics};
+use crate::problem::{Cost, Dynamics, Noise};
+use crate::solution::ExpectedCost;
 use crate::solution::Status;
 use crate::stages::backward_pass::{objective_pass, BackwardConfig, Expansion};
 use crate::stages::forward_pass::SearchParts;
 use crate::stages::linearize::projected_norm;
-use crate::stages::noise::{linearize_noise, noise_gradient, noise_merit};
+use crate::stages::noise::{
+    linearize_noise, noise_gradient, noise_merit, sampled_cost, std_error, Samples,
+};
 use crate::workspace::{Trajectory, Workspace};
 
 /// iLQG: [`Ilqr`] with the noise's terms and the expected cost. Its only
@@ -40,6 +58,9 @@ pub(crate) struct Ilqg {
     /// Whether the last direction computed the objective (its backward
     /// pass succeeded), so that the objective pass can run at the nominal.
     objective_ok: bool,
+    /// The sampled objective's draws and scratch (`count` 0: the
+    /// linearised objective).
+    samples: Samples,
 }
 
 impl Ilqg {
@@ -49,9 +70,14 @@ impl Ilqg {
             deterministic: f64::NAN,
             pending: None,
             objective_ok: false,
+            samples: Samples::default(),
         }
     }
 }
+
+/// Mixed into [`NOISE_SAMPLE_SEED`](crate::NOISE_SAMPLE_SEED) for the
+/// fresh trials of the sampled objective's final estimate.
+const FRESH: u64 = 0x9E37_79B9_7F4A_7C15;
 
 /// Whether the problem has noise to plan for.
 fn noisy<D: Dynamics, C: Cost>(cx: &Context<'_, '_, D, C>) -> bool {
@@ -75,10 +101,38 @@ impl Ilqg {
             use_bounds: true,
             noise: true,
         };
+        let sampled = self.samples.count > 0;
         if fallback.mu == 0.0 && fallback.expansion == Expansion::GaussNewton {
+            if sampled {
+                self.samples.gains.copy_from_slice(&cx.ws.policy.gains);
+            }
             return Ok(true);
         }
-        objective_pass(cx.p, cx.ws, keep_policy, fallback)
+        let out = sampled.then_some(&mut self.samples.gains[..]);
+        objective_pass(cx.p, cx.ws, keep_policy, fallback, out)
+    }
+
+    /// The objective at the nominal in `cx.ws` (of cost `deterministic`)
+    /// after [`Ilqg::objective`]: the linearised expected cost, or the
+    /// sampled one under the objective's gains.
+    fn value_at<D: Dynamics, C: Cost>(
+        &mut self,
+        cx: &mut Context<'_, '_, D, C>,
+        deterministic: f64,
+    ) -> Result<f64, Error> {
+        let ws = &*cx.ws;
+        match cx.p.noise {
+            Some(noise) if self.samples.count > 0 => Ok(sampled_cost(
+                cx.p,
+                &noise,
+                ws.dims,
+                &ws.bounds,
+                &ws.traj.xs,
+                &ws.traj.us,
+                &mut self.samples,
+            )?),
+            _ => Ok(deterministic + ws.noise.cost),
+        }
     }
 }
 
@@ -91,6 +145,13 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqg {
     ) -> Result<f64, Error> {
         self.deterministic = cost;
         self.pending = None;
+        self.samples.count = 0;
+        if let (Some(noise), true) = (cx.p.noise, cx.opts.noise_samples > 0) {
+            let (count, dims, p) = (cx.opts.noise_samples, cx.ws.dims, noise.channels());
+            crate::memory::check_values("noise_samples", Samples::floats(count, dims, p))?;
+            self.samples
+                .draw(count, dims, p, crate::options::NOISE_SAMPLE_SEED);
+        }
         Algorithm::<D, C>::start(&mut self.ilqr, cx, cost, keep_regularization)
     }
 
@@ -119,7 +180,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqg {
             let ws = &mut *cx.ws;
             noise_gradient(ws.dims, &ws.value, &mut ws.noise, &mut ws.adjoint.grad);
             dir.gradient_norm = projected_norm(&ws.adjoint.grad, &ws.traj.us, &ws.bounds);
-            dir.cost = Some(self.deterministic + ws.noise.cost);
+            dir.cost = Some(self.value_at(cx, self.deterministic)?);
         }
         Ok(dir)
     }
@@ -146,10 +207,25 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqg {
                 ..
             } = &mut *cx.ws;
             let (dims, lin, value) = (*dims, &*lin, &*value);
-            // the expected cost's noise share of the candidate, with the
-            // nominal's states, Jacobians and S
-            let mut merit = |traj: &Trajectory| {
-                noise_merit(&noise, dims, &traj.xs, &traj.us_new, lin, value, nb)
+            let samples = &mut self.samples;
+            let (x0, bounds_ref) = (cx.p, &*bounds);
+            // the candidate's expected cost: its noise share with the
+            // nominal's states, Jacobians and S, or its sampled cost under
+            // the nominal's objective gains
+            let mut merit = |traj: &Trajectory, j: f64| {
+                if samples.count > 0 {
+                    sampled_cost(
+                        x0,
+                        &noise,
+                        dims,
+                        bounds_ref,
+                        &traj.xs_new,
+                        &traj.us_new,
+                        samples,
+                    )
+                } else {
+                    Ok(j + noise_merit(&noise, dims, &traj.xs, &traj.us_new, lin, value, nb)?)
+                }
             };
             let parts = SearchParts {
                 traj,
@@ -205,6 +281,35 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqg {
             self.objective(cx, false)?;
         }
         end.expected_cost = Some(end.cost);
+        end.expected_cost_estimate = Some(ExpectedCost::Linearized);
+        if let (Some(noise), true) = (cx.p.noise, self.samples.count > 0) {
+            // fresh trials for the estimate (the solve's own are biased
+            // low: it chose the policy on them), under the returned gains
+            let ws = &*cx.ws;
+            let (count, dims, p) = (self.samples.count, ws.dims, noise.channels());
+            self.samples
+                .draw(count, dims, p, crate::options::NOISE_SAMPLE_SEED ^ FRESH);
+            self.samples.gains.copy_from_slice(&ws.policy.gains);
+            let mean = sampled_cost(
+                cx.p,
+                &noise,
+                dims,
+                &ws.bounds,
+                &ws.traj.xs,
+                &ws.traj.us,
+                &mut self.samples,
+            )?;
+            end.expected_cost = Some(mean);
+            end.expected_cost_estimate = Some(ExpectedCost::Sampled {
+                trials: count,
+                std_error: std_error(&self.samples.costs),
+            });
+            // the stopping rule's tests are the linearised model's: they do
+            // not show the sampled objective stationary
+            if end.status.is_converged() {
+                end.status = Status::Stalled;
+            }
+        }
         end.cost = self.deterministic;
         Ok(end)
     }

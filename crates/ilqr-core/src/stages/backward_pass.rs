@@ -197,12 +197,15 @@ pub(crate) fn feedback_gains<D: Dynamics, C: Cost>(
 /// `Q_uu` is not positive definite (or not finite) without
 /// regularisation — a non-convex cost —, after re-running the pass of
 /// `fallback` (the regularised pass that succeeded), whose value function
-/// and policy are then those in `ws`.
+/// and policy are then those in `ws`. The gains of the value function
+/// left in `ws` (the unregularised ones, or the fallback's) are copied to
+/// `gains_out` if given.
 pub(crate) fn objective_pass<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     ws: &mut Workspace,
     keep_policy: bool,
     fallback: BackwardConfig,
+    gains_out: Option<&mut [f64]>,
 ) -> Result<bool, Error> {
     if keep_policy {
         let kept = &mut ws.kept_policy;
@@ -218,6 +221,9 @@ pub(crate) fn objective_pass<D: Dynamics, C: Cost>(
     };
     match backward_pass(p, ws, cfg) {
         Ok(_) => {
+            if let Some(out) = gains_out {
+                out.copy_from_slice(&ws.policy.gains);
+            }
             if keep_policy {
                 let g = ws.policy.gains.len();
                 ws.policy.gains.copy_from_slice(&ws.kept_policy[..g]);
@@ -228,7 +234,12 @@ pub(crate) fn objective_pass<D: Dynamics, C: Cost>(
         Err(BackwardFailure::Model(e)) => Err(e.into()),
         Err(BackwardFailure::NotPositiveDefinite { .. } | BackwardFailure::NonFinite) => {
             match backward_pass(p, ws, fallback) {
-                Ok(_) => Ok(false),
+                Ok(_) => {
+                    if let Some(out) = gains_out {
+                        out.copy_from_slice(&ws.policy.gains);
+                    }
+                    Ok(false)
+                }
                 Err(BackwardFailure::Model(e)) => Err(e.into()),
                 // the pass succeeded with these inputs a moment ago
                 Err(_) => Ok(false),

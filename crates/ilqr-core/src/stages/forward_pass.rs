@@ -147,14 +147,15 @@ pub(crate) struct SearchParts<'a> {
     pub dx: &'a mut [f64],
 }
 
-/// A merit's addition to a candidate's cost, from the trajectory whose
-/// candidate it is (iLQG's noise share, [`crate::stages::noise`]).
-pub(crate) type Merit<'a> = &'a mut dyn FnMut(&Trajectory) -> ModelResult<f64>;
+/// A merit of a candidate in place of its cost, from the trajectory whose
+/// candidate it is and the candidate's cost (iLQG's expected cost,
+/// [`crate::stages::noise`]).
+pub(crate) type Merit<'a> = &'a mut dyn FnMut(&Trajectory, f64) -> ModelResult<f64>;
 
 /// Backtracking line search over α = 1, ρ, ρ², … ≥ α_min, accepting the
 /// first step whose actual reduction is positive and at least
 /// `accept_ratio` times the predicted one. With a `merit` it measures the
-/// cost plus the merit's addition (iLQG's expected cost).
+/// merit instead of the cost (iLQG's expected cost).
 pub(crate) fn line_search<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     parts: SearchParts<'_>,
@@ -173,7 +174,7 @@ pub(crate) fn line_search<D: Dynamics, C: Cost>(
     while alpha >= opts.alpha_min {
         let deterministic = forward_pass(p, traj, policy, bounds, dx, alpha)?;
         let new_cost = match merit.as_mut() {
-            Some(merit) if deterministic.is_finite() => deterministic + merit(traj)?,
+            Some(merit) if deterministic.is_finite() => merit(traj, deterministic)?,
             _ => deterministic,
         };
         if new_cost == f64::NEG_INFINITY {

@@ -299,3 +299,49 @@ fn the_expected_cost_is_monotone_and_independent_of_mu() {
         assert!(sol.cost_history.last() > sol.deterministic_cost_history.last());
     }
 }
+
+/// The sampled objective (`noise_samples`) is `simulate`'s mean over its
+/// trials with `NOISE_SAMPLE_SEED`, for the returned policy; its history
+/// never rises; the expected cost is that of fresh trials with a standard
+/// error; and the status is never a converged one (the stopping rule's
+/// tests are the linearised model's).
+#[test]
+fn the_sampled_objective_is_simulates_mean() {
+    use ilqr_core::{simulate_solution, ExpectedCost, SimulationOptions, NOISE_SAMPLE_SEED};
+    let problem = swing_up(true)
+        .with_noise(SignalDependentNoise::new(&[0.3], 2).unwrap())
+        .unwrap();
+    let warm = solve(&problem, None, &options(Method::Ilqg)).unwrap();
+    let opts = Options {
+        noise_samples: 50,
+        ..options(Method::Ilqg)
+    };
+    let sol = solve(&problem, Some(&warm.controls), &opts).unwrap();
+    assert!(monotone(&sol.cost_history), "{:?}", sol.cost_history);
+    let own = SimulationOptions {
+        trials: 50,
+        seed: NOISE_SAMPLE_SEED,
+        ..SimulationOptions::default()
+    };
+    let mean = simulate_solution(&problem, &sol, &own).unwrap().mean_cost();
+    let last = *sol.cost_history.last().unwrap();
+    assert!((last - mean).abs() <= 1e-12 * mean, "{last} vs {mean}");
+    assert!(!sol.status.is_converged());
+    match sol.expected_cost_estimate {
+        Some(ExpectedCost::Sampled {
+            trials: 50,
+            std_error,
+        }) => {
+            assert!(std_error > 0.0 && std_error.is_finite())
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_ne!(sol.expected_cost, Some(last));
+    assert_eq!(warm.expected_cost_estimate, Some(ExpectedCost::Linearized));
+    // without noise the option changes nothing
+    let plain = swing_up(true);
+    let a = solve(&plain, None, &options(Method::Ilqg)).unwrap();
+    let b = solve(&plain, None, &opts).unwrap();
+    assert_identical(&a, &b);
+    assert_eq!(b.expected_cost_estimate, None);
+}
