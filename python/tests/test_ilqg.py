@@ -96,3 +96,41 @@ def test_an_exception_in_a_callable_noise_reaches_the_caller():
 
     with pytest.raises(Boom, match="from the noise"):
         ilqr.solve(linear(ilqr.noise.Noise(directions, 2, 1, 1)), method="ilqg")
+
+
+def test_the_objective_history_and_the_deterministic_one_beside_it():
+    p = ilqr.problems.muscle_arm_reach()
+    p.noise = ilqr.noise.signal_dependent([0.5] * 6, state_dim=len(p.x0))
+    res = ilqr.solve(p, method="ilqg", mu_init=1.0)
+    history, deterministic = res.cost_history, res.deterministic_cost_history
+    assert history.shape == deterministic.shape == (res.nit + 1,)
+    assert np.all(np.diff(history) <= 0.0)
+    assert history[-1] == res.expected_cost and deterministic[-1] == res.cost
+    assert res.expected_cost_estimate == "linearized" and res.expected_cost_std_error is None
+    # the same controls report the same expected cost at any mu
+    at = [
+        ilqr.solve(p, res.u, method="ilqg", max_iter=0, mu_init=mu).expected_cost
+        for mu in (0.0, 1e4)
+    ]
+    assert at[0] == at[1]
+    plain = ilqr.solve(p)
+    np.testing.assert_array_equal(plain.cost_history, plain.deterministic_cost_history)
+    assert plain.expected_cost_estimate is None and plain.expected_cost_std_error is None
+
+
+def test_the_sampled_objective_is_simulates_mean_on_its_seed():
+    p = linear(ilqr.noise.signal_dependent([0.6], 2))
+    p.bounds = ([-0.5], [0.5])
+    warm = ilqr.solve(p, method="ilqg")
+    res = ilqr.solve(p, warm.u, method="ilqg", noise_samples=64)
+    assert not res.success and res.expected_cost_estimate == "sampled"
+    own = ilqr.simulate(p, res, trials=64, seed=ilqr.noise.SAMPLE_SEED)
+    assert res.cost_history[-1] == pytest.approx(own.mean_cost, rel=1e-12)
+    assert np.all(np.diff(res.cost_history) <= 0.0)
+    # the reported expected cost: fresh trials, with their standard error
+    assert res.expected_cost_std_error > 0.0
+    check = ilqr.simulate(p, res, trials=4000, seed=5)
+    both = np.hypot(res.expected_cost_std_error, check.cost_sem)
+    assert abs(res.expected_cost - check.mean_cost) < 3 * both
+    with pytest.raises(ValueError, match="noise_samples"):
+        ilqr.solve(p, method="ilqg", noise_samples=2.5)
