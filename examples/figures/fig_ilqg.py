@@ -1,6 +1,6 @@
 """Feedback under motor noise: where the muscle arm's hand ends up at the final
-time T under open-loop ILQR controls, under ILQR's feedback gains and under
-iLQG's (issue 14).
+time T under open-loop ILQR controls, under ILQR's feedback gains, under iLQG's
+(issue 14) and under the sampled iLQG's (issue 33).
 
 ``fig_ilqg_endpoints.png``: for signal-dependent motor noise
 ``u' = u (1 + σ ξ)`` on all six neural inputs (``ilqr.noise.signal_dependent``),
@@ -8,13 +8,16 @@ at σ = 0.03 (left) and σ = 0.2 (right), the hand position at T relative to the
 target (mm) of 200 seeded trials of each policy, all three on the same noise
 draws (``ilqr.simulate(..., seed=0)``): open loop (ILQR's controls,
 ``open_loop=True``), ILQR's controls with its gains K, and iLQG's controls with
-its gains (``method="ilqg"``, which plans for the noise). The legend gives each
+its gains (``method="ilqg"``, which plans for the noise), and the sampled
+iLQG's (``noise_samples=100``, started from iLQG's controls: its objective is
+the mean cost of 100 simulated trials). The legend gives each
 policy's mean cost ± its standard error and the RMS distance (± SE) of the hand
-to the target; the lower panels zoom on the two feedback policies, titled with
-the iLQG − ILQR cost difference on the paired draws (± its paired standard
-error), the share of the feedback correction ``K δx`` that the control bounds
-[0, 1] cut off (‖commanded law − clamped‖ / ‖K δx‖ over all trials and steps: a
-clamp the linearised models ignore) and iLQG's own expected cost.
+to the target; the lower panels zoom on the three feedback policies, titled with
+the iLQG − ILQR and sampled iLQG − ILQR cost differences on the paired draws
+(± their paired standard errors), the share of the feedback correction ``K δx``
+that the control bounds [0, 1] cut off (‖commanded law − clamped‖ / ‖K δx‖ over
+all trials and steps: a clamp the linearised models ignore) and the expected
+costs the two iLQGs report.
 
 The script prints the same numbers as a table; ``--trials T`` (default 200;
 ``--quick``: 20) and ``--sigmas S1 S2 ...`` (one column of panels each) change
@@ -43,7 +46,10 @@ POLICIES = {
     "open loop": ("0.55", "x"),
     "ILQR gains": ("#1f77b4", "o"),
     "iLQG gains": ("#d62728", "^"),
+    "sampled iLQG gains": ("#2ca02c", "s"),
 }
+#: the sampled iLQG's trials (``noise_samples``)
+SAMPLES = 100
 
 
 def solved(p: ilqr.Problem, method: str) -> ilqr.OptimizeResult:
@@ -62,17 +68,32 @@ def run(sigma: float, trials: int) -> dict:
     p.noise = ilqr.noise.signal_dependent([sigma] * 6, state_dim=len(p.x0))
     r_ilqr = solved(p, "ilqr")
     r_ilqg = solved(p, "ilqg")
+    # never "converged" (its stopping tests are the linearised model's)
+    r_sampled = ilqr.solve(p, r_ilqg.u, method="ilqg", noise_samples=SAMPLES)
+    results = {
+        "open loop": r_ilqr,
+        "ILQR gains": r_ilqr,
+        "iLQG gains": r_ilqg,
+        "sampled iLQG gains": r_sampled,
+    }
     sims = {
         "open loop": ilqr.simulate(p, r_ilqr, trials=trials, seed=SEED, open_loop=True),
         "ILQR gains": ilqr.simulate(p, r_ilqr, trials=trials, seed=SEED),
         "iLQG gains": ilqr.simulate(p, r_ilqg, trials=trials, seed=SEED),
+        "sampled iLQG gains": ilqr.simulate(p, r_sampled, trials=trials, seed=SEED),
     }
     lengths = common.arm_lengths()
     target = common.hand(np.asarray(p.target, dtype=float)[:2], lengths)
     lo, hi = (np.asarray(b, dtype=float) for b in p.bounds)
-    out: dict = {"sigma": sigma, "ilqr": r_ilqr, "ilqg": r_ilqg, "policies": {}}
+    out: dict = {
+        "sigma": sigma,
+        "ilqr": r_ilqr,
+        "ilqg": r_ilqg,
+        "sampled": r_sampled,
+        "policies": {},
+    }
     for name, s in sims.items():
-        r = r_ilqg if name == "iLQG gains" else r_ilqr
+        r = results[name]
         # the share of the feedback correction K (x - x_plan) that the bounds
         # cut off the commanded control (its norm over all trials and steps)
         feedback = np.einsum("kmn,tkn->tkm", r.K, s.x[:, :-1] - r.x[None, :-1])
@@ -94,9 +115,10 @@ def run(sigma: float, trials: int) -> dict:
             "rms_se": rms_se,
             "clamped": clamped,
         }
-    diff = sims["iLQG gains"].cost - sims["ILQR gains"].cost
-    out["diff"] = float(diff.mean())
-    out["diff_se"] = float(diff.std(ddof=1) / np.sqrt(len(diff)))
+    for key, name in (("diff", "iLQG gains"), ("diff_sampled", "sampled iLQG gains")):
+        diff = sims[name].cost - sims["ILQR gains"].cost
+        out[key] = float(diff.mean())
+        out[key + "_se"] = float(diff.std(ddof=1) / np.sqrt(len(diff)))
     return out
 
 
@@ -116,8 +138,15 @@ def table(runs: list[dict], trials: int) -> None:
                 f"RMS hand-target {s['rms']:.4g} ± {s['rms_se']:.2g} mm   "
                 f"feedback cut by the bounds {100 * s['clamped']:.1f}%"
             )
-        z = run_["diff"] / run_["diff_se"] if run_["diff_se"] > 0 else float("nan")
-        print(f"  iLQG - ILQR (paired): {run_['diff']:.3e} ± {run_['diff_se']:.1e} ({z:+.1f} SE)")
+        r_s = run_["sampled"]
+        print(
+            f"  sampled iLQG: {r_s.nit} it ({r_s.status}), expected {r_s.expected_cost:.4e}"
+            f" ± {r_s.expected_cost_std_error:.1e}"
+        )
+        for key, label in (("diff", "iLQG"), ("diff_sampled", "sampled iLQG")):
+            d, se = run_[key], run_[key + "_se"]
+            z = d / se if se > 0 else float("nan")
+            print(f"  {label} - ILQR (paired): {d:.3e} ± {se:.1e} ({z:+.1f} SE)")
 
 
 def pm(mean: float, sem: float, scale: float = 1.0) -> str:
@@ -165,8 +194,9 @@ def fig_ilqg(out: Path, trials: int, sigmas: tuple[float, ...]) -> Path:
     for col, run_ in enumerate(runs):
         top, bottom = axes[0, col], axes[1, col]
         scatter(top, run_, tuple(POLICIES), legend=True)
-        top.set_title(f"σ = {run_['sigma']}: all three policies")
-        fb = max(run_["policies"][n]["rms"] for n in ("ILQR gains", "iLQG gains"))
+        top.set_title(f"σ = {run_['sigma']}: all four policies")
+        feedback = ("ILQR gains", "iLQG gains", "sampled iLQG gains")
+        fb = max(run_["policies"][n]["rms"] for n in feedback)
         top.annotate(
             f"feedback: RMS ≤ {fb:.2g} mm\n(zoomed below)",
             (0, 0),
@@ -175,17 +205,21 @@ def fig_ilqg(out: Path, trials: int, sigmas: tuple[float, ...]) -> Path:
             fontsize=7.5,
             arrowprops={"arrowstyle": "-", "color": "0.3", "lw": 0.8},
         )
-        scatter(bottom, run_, ("ILQR gains", "iLQG gains"), legend=False)
-        r_ilqg = run_["ilqg"]
+        scatter(bottom, run_, feedback, legend=False)
+        r_ilqg, r_s = run_["ilqg"], run_["sampled"]
         bottom.set_title(
-            f"σ = {run_['sigma']}, zoomed: the two feedback policies\n"
+            f"σ = {run_['sigma']}, zoomed: the three feedback policies\n"
             f"iLQG − ILQR cost (paired): {run_['diff']:+.2e} ± {run_['diff_se']:.1e}"
             f" ({run_['diff'] / run_['diff_se']:+.1f} SE)\n"
+            f"sampled iLQG − ILQR: {run_['diff_sampled']:+.2e} ± "
+            f"{run_['diff_sampled_se']:.1e}"
+            f" ({run_['diff_sampled'] / run_['diff_sampled_se']:+.1f} SE)\n"
             f"feedback K δx cut off by the bounds: ILQR "
             f"{100 * run_['policies']['ILQR gains']['clamped']:.0f}%, iLQG "
             f"{100 * run_['policies']['iLQG gains']['clamped']:.0f}%\n"
             f"iLQG expects {r_ilqg.expected_cost * 1e6:.4g}·10⁻⁶ "
-            f"({r_ilqg.nit} iterations; ILQR {run_['ilqr'].nit})"
+            f"({r_ilqg.nit} iterations; ILQR {run_['ilqr'].nit})\nsampled iLQG expects "
+            f"({pm(r_s.expected_cost, r_s.expected_cost_std_error, 1e-6)})·10⁻⁶"
         )
     fig.suptitle(
         "Muscle arm under motor noise u′ = u(1 + σξ): the hand at the final time, "
