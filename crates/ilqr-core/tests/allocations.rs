@@ -9,7 +9,7 @@ mod common;
 use common::{Pendulum, Wobbly};
 use ilqr_core::{
     Bounds, Euler, IterationRecord, Method, ObserverAction, Options, Problem, QuadraticCost, Rk4,
-    Solver, WarmStart,
+    SignalDependentNoise, Solver, WarmStart,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -46,13 +46,22 @@ fn counts<D: ilqr_core::Dynamics, C: ilqr_core::Cost>(
     problem: &Problem<D, C>,
     method: Method,
 ) -> Vec<usize> {
-    let mut solver = Solver::new(problem).unwrap();
-    let mut seen = Vec::with_capacity(1000);
     let options = Options {
         method,
         max_iter: 30,
         ..Options::default()
     };
+    counts_with(problem, &options)
+}
+
+/// [`counts`] with given options.
+fn counts_with<D: ilqr_core::Dynamics, C: ilqr_core::Cost>(
+    problem: &Problem<D, C>,
+    options: &Options,
+) -> Vec<usize> {
+    let mut solver = Solver::new(problem).unwrap();
+    let mut seen = Vec::with_capacity(1000);
+    let options = options.clone();
     solver
         .solve_with_observer(None, &options, &mut |_: &IterationRecord| {
             seen.push(allocations());
@@ -105,6 +114,40 @@ fn no_allocation_per_iteration_after_the_first() {
                 "{name} {method:?}: allocation counts {seen:?}"
             );
         }
+    }
+}
+
+/// iLQG with noise (the problems above have none: it is ILQR there), its
+/// linearised objective and its sampled one (whose draws are made once per
+/// solve, before the first iteration), allocates nothing per iteration.
+#[test]
+fn noisy_ilqg_allocates_nothing_per_iteration() {
+    let dt = 0.01;
+    let cost = QuadraticCost::diagonal(&[0.0, 0.0], &[1e-5], &[1.0, 1.0], &[0.0, 0.0], dt).unwrap();
+    let problem = Problem::new(
+        Euler::new(Pendulum, dt).unwrap(),
+        cost,
+        vec![std::f64::consts::PI, 0.0],
+        120,
+    )
+    .unwrap()
+    .with_bounds(Bounds::new(vec![-5.0], vec![5.0]).unwrap())
+    .unwrap()
+    .with_noise(SignalDependentNoise::new(&[0.3], 2).unwrap())
+    .unwrap();
+    for noise_samples in [0, 20] {
+        let options = Options {
+            method: Method::Ilqg,
+            max_iter: 30,
+            noise_samples,
+            ..Options::default()
+        };
+        let seen = counts_with(&problem, &options);
+        assert!(seen.len() >= 3, "{noise_samples}: {seen:?}");
+        assert!(
+            seen[1..].windows(2).all(|w| w[0] == w[1]),
+            "noise_samples {noise_samples}: allocation counts {seen:?}"
+        );
     }
 }
 
