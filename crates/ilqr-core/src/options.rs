@@ -281,7 +281,12 @@ pub struct Options {
     /// (the nominal with its unregularised gains), the directions those of
     /// the linearised model; [`Solution::expected_cost`] is then the mean
     /// of `S` fresh trials with its standard error
-    /// ([`ExpectedCost::Sampled`]). A whole number `0 ≤ S < 2³²`.
+    /// ([`ExpectedCost::Sampled`]), and the status is never a converged one
+    /// (the stopping tests are the linearised model's). Start it from a
+    /// linearised iLQG solve's controls: from a poor start the linearised
+    /// directions rarely lower the sampled cost (docs/ilqg_benchmark.md:
+    /// from the linearised solution it beats ILQR's gains on the muscle arm
+    /// at every σ measured, 16× at σ = 0.5). A whole number `0 ≤ S < 2³²`.
     ///
     /// [`Solution::expected_cost`]: crate::Solution::expected_cost
     /// [`ExpectedCost::Sampled`]: crate::ExpectedCost::Sampled

@@ -200,7 +200,9 @@ impl std::fmt::Display for NonFiniteAt {
 pub struct IterationRecord {
     /// Iteration number, from 1.
     pub iteration: usize,
-    /// Cost after the iteration (of the accepted trajectory).
+    /// The method's objective after the iteration (of the accepted
+    /// trajectory): its cost, or iLQG's expected cost with noise (the entry
+    /// of [`Solution::cost_history`]).
     pub cost: f64,
     /// Reduction the backward pass predicted for the step taken (or for a
     /// full step if none was accepted).
@@ -324,7 +326,7 @@ pub struct Solution {
     pub gains: Vec<f64>,
     /// Feedforward terms `k[0..N]`, `N · m` values.
     pub feedforward: Vec<f64>,
-    /// Final total cost.
+    /// Final total cost (of the returned trajectory, without noise).
     pub cost: f64,
     /// The expected cost of the noisy closed loop under the returned gains,
     /// for [`Method::Ilqg`]: the cost plus the linearised noise's share,
