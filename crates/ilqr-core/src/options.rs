@@ -276,7 +276,7 @@ pub struct Options {
     /// the objective of the line search and of the acceptance test is the
     /// mean cost of `S` trials of the nonlinear system on fixed draws — the
     /// trials `0 .. S` of [`simulate`](crate::simulate()) with seed
-    /// [`NOISE_SAMPLE_SEED`](crate::NOISE_SAMPLE_SEED), the bounds clamping
+    /// [`NOISE_SAMPLE_SEED`], the bounds clamping
     /// the commanded and the noisy control — under the returned policy
     /// (the nominal with its unregularised gains), the directions those of
     /// the linearised model; [`Solution::expected_cost`] is then the mean
