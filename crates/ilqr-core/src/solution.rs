@@ -209,7 +209,9 @@ impl std::fmt::Display for NonFiniteAt {
 pub struct IterationRecord {
     /// Iteration number, from 1.
     pub iteration: usize,
-    /// Cost after the iteration (of the accepted trajectory).
+    /// The method's objective after the iteration (of the accepted
+    /// trajectory): its cost, or iLQG's expected cost with noise (the entry
+    /// of [`Solution::cost_history`]).
     pub cost: f64,
     /// Reduction the backward pass predicted for the step taken (or for a
     /// full step if none was accepted).
@@ -333,16 +335,33 @@ pub struct Solution {
     pub gains: Vec<f64>,
     /// Feedforward terms `k[0..N]`, `N · m` values.
     pub feedforward: Vec<f64>,
-    /// Final total cost.
+    /// Final total cost (of the returned trajectory, without noise).
     pub cost: f64,
     /// The expected cost of the noisy closed loop under the returned gains,
-    /// for [`Method::Ilqg`] (the cost plus the noise's share, `½ Σ_k Σᵢ cᵢᵀ
-    /// S_{k+1} cᵢ`); `None` for the deterministic methods.
+    /// for [`Method::Ilqg`]: the cost plus the linearised noise's share,
+    /// `½ Σ_k Σᵢ cᵢᵀ S_{k+1} cᵢ`, with `S` the value Hessians of the
+    /// unregularised Gauss–Newton backward pass at the returned nominal,
+    /// whose gains are the returned ones — the expected cost of the
+    /// linearised system under the returned policy, which does not depend on
+    /// the regularisation. With [`Options::noise_samples`] > 0 it is
+    /// instead the mean cost of that many fresh simulated trials of the
+    /// returned policy. How it was computed, with its standard error if it
+    /// has one: [`Solution::expected_cost_estimate`]. `None` for the
+    /// deterministic methods.
+    ///
+    /// [`Options::noise_samples`]: crate::Options::noise_samples
     pub expected_cost: Option<f64>,
-    /// Cost before the first iteration and after each one (for
-    /// [`Method::Ilqg`] with noise: its expected cost, each measured with
-    /// the backward pass of its iteration).
+    /// How [`Solution::expected_cost`] was computed (`None` with it).
+    pub expected_cost_estimate: Option<ExpectedCost>,
+    /// The method's objective before the first iteration and after each
+    /// one: the cost, or for [`Method::Ilqg`] with noise its expected cost
+    /// (as [`Solution::expected_cost`], at each iterate); never rises from
+    /// one entry to the next for the monotone methods (ILQR, DDP, iLQG).
     pub cost_history: Vec<f64>,
+    /// The deterministic cost (the total cost of the nominal trajectory)
+    /// beside each entry of [`Solution::cost_history`]: the same numbers for
+    /// the deterministic methods, iLQG's cost without the noise's share.
+    pub deterministic_cost_history: Vec<f64>,
     /// Number of iterations.
     pub iterations: usize,
     /// Why the solve ended.
@@ -386,6 +405,54 @@ impl Solution {
     /// The final state `x[N]`.
     pub fn final_state(&self) -> &[f64] {
         self.x(self.horizon)
+    }
+}
+
+/// How a [`Solution::expected_cost`] was computed.
+///
+/// ```
+/// use ilqr_core::ExpectedCost;
+/// let e = ExpectedCost::Sampled { trials: 200, std_error: 1e-7 };
+/// assert_eq!(e.name(), "sampled");
+/// assert_eq!(e.std_error(), Some(1e-7));
+/// assert_eq!(ExpectedCost::Linearized.std_error(), None);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum ExpectedCost {
+    /// From the noise linearised along the nominal (iLQG's model): exact
+    /// for linear dynamics, a quadratic cost and bounds that never bind;
+    /// otherwise an approximation with no error bar, which can be off by
+    /// orders of magnitude where the noise drives the loop away from the
+    /// nominal or against the bounds — check it with
+    /// [`simulate`](crate::simulate()).
+    Linearized,
+    /// The mean cost of `trials` simulated noisy closed-loop trials of the
+    /// nonlinear system under the returned policy (drawn afresh, not those
+    /// the solve optimised on), with the standard error of that mean.
+    Sampled {
+        /// The number of trials.
+        trials: usize,
+        /// The standard error of their mean cost (NaN if a trial failed).
+        std_error: f64,
+    },
+}
+
+impl ExpectedCost {
+    /// `"linearized"` or `"sampled"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ExpectedCost::Linearized => "linearized",
+            ExpectedCost::Sampled { .. } => "sampled",
+        }
+    }
+
+    /// The standard error of the estimate, if it has one.
+    pub fn std_error(&self) -> Option<f64> {
+        match self {
+            ExpectedCost::Linearized => None,
+            ExpectedCost::Sampled { std_error, .. } => Some(*std_error),
+        }
     }
 }
 
