@@ -91,7 +91,7 @@ fn feedback_corrects_a_velocity_kick_on_the_torque_arm() {
 /// expected cost is what the simulation measures. (The linearised iLQG, whose
 /// objective no longer depends on μ (issue 33), ends `no_descent` here and
 /// its policy costs 1e-3 more than ILQR's, +25 paired SEs:
-/// docs/ilqg_benchmark.md.)
+/// BENCHMARKS.md, "iLQG under simulation".)
 #[test]
 fn ilqg_beats_ilqr_under_motor_noise_on_the_muscle_arm() {
     use ilqr::core::{solve, Method, Options, SignalDependentNoise};

@@ -284,7 +284,7 @@ pub struct Options {
     /// ([`ExpectedCost::Sampled`]), and the status is never a converged one
     /// (the stopping tests are the linearised model's). Start it from a
     /// linearised iLQG solve's controls: from a poor start the linearised
-    /// directions rarely lower the sampled cost (docs/ilqg_benchmark.md:
+    /// directions rarely lower the sampled cost (BENCHMARKS.md, "iLQG under simulation":
     /// from the linearised solution it beats ILQR's gains on the muscle arm
     /// at every σ measured, 16× at σ = 0.5). A whole number `0 ≤ S < 2³²`.
     ///
