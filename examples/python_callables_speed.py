@@ -27,8 +27,9 @@ written every way a user can: the built-in model (where one exists), plain
 callables (``f`` only, finite-difference Jacobians in Rust), vectorized
 callables (``f`` and a Jacobian for all knots at once in numpy: exact for the
 pendulum, central differences of a vectorized ``f`` for the others), numba
-(``ilqr.numba.ContinuousDynamics(f, n, m)`` of the plain ``f``, and of an
-``f(x, u, out)`` writing into ``out`` with ``inplace=True``; those rows are
+(``ilqr.numba.ContinuousDynamics(f, n, m)`` of the plain ``f``, of an
+``f(x, u, out)`` writing into ``out`` with ``inplace=True``, and of that with
+a hand-written ``jacobian(x, u, A, B)`` compiled too; those rows are
 skipped, saying why, when ``import ilqr.numba`` fails; ``--no-numba`` skips
 them), JAX (``ilqr.jax`` dynamics with the built-in
 ``QuadraticCost``, and with an ``ilqr.jax.Cost`` too), and trajax's own iLQR
@@ -460,6 +461,97 @@ def acrobot_xdot_out(x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
     out[2], out[3] = -(d2 * acc2 + phi1) / d1, acc2
 
 
+# the three Jacobians, written by hand in place (ilqr.numba's jacobian with
+# inplace=True: jacobian(x, u, A, B) writes dxdot/dx into A (n, n) and
+# dxdot/du into B (n, m), both zero-filled); tests/test_numba.py checks them
+# against finite differences
+def pendulum_jacobian_out(x: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    a[0, 1] = 1.0
+    a[1, 0] = GRAVITY / LENGTH * math.cos(x[0])
+    a[1, 1] = -FRICTION / ML2
+    b[1, 0] = 1.0 / ML2
+
+
+def arm_jacobian_out(x: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    """The torque arm's: M depends on theta_2 only, r on theta_2, theta' and tau."""
+    c2, s2 = math.cos(x[1]), math.sin(x[1])
+    w1, w2 = x[2], x[3]
+    m11, m12 = ARM_A1 + 2.0 * ARM_A2 * c2, ARM_A3 + ARM_A2 * c2
+    r1 = u[0] + ARM_A2 * s2 * w2 * (2.0 * w1 + w2) - ARM_B11 * w1 - ARM_B12 * w2
+    r2 = u[1] - ARM_A2 * s2 * w1 * w1 - ARM_B21 * w1 - ARM_B22 * w2
+    det = m11 * ARM_A3 - m12 * m12
+    acc1, acc2 = (ARM_A3 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+    a[0, 2], a[1, 3] = 1.0, 1.0
+    # theta_2: M, det and r change
+    dm11, dm12 = -2.0 * ARM_A2 * s2, -ARM_A2 * s2
+    dr1, dr2 = ARM_A2 * c2 * w2 * (2.0 * w1 + w2), -ARM_A2 * c2 * w1 * w1
+    ddet = dm11 * ARM_A3 - 2.0 * m12 * dm12
+    a[2, 1] = (ARM_A3 * dr1 - dm12 * r2 - m12 * dr2 - acc1 * ddet) / det
+    a[3, 1] = (dm11 * r2 + m11 * dr2 - dm12 * r1 - m12 * dr1 - acc2 * ddet) / det
+    # theta'_1, theta'_2, tau_1, tau_2: r only
+    for col, (d1, d2) in enumerate(
+        (
+            (2.0 * ARM_A2 * s2 * w2 - ARM_B11, -2.0 * ARM_A2 * s2 * w1 - ARM_B21),
+            (2.0 * ARM_A2 * s2 * (w1 + w2) - ARM_B12, -ARM_B22),
+            (1.0, 0.0),
+            (0.0, 1.0),
+        )
+    ):
+        g1, g2 = (ARM_A3 * d1 - m12 * d2) / det, (m11 * d2 - m12 * d1) / det
+        if col < 2:
+            a[2, 2 + col], a[3, 2 + col] = g1, g2
+        else:
+            b[2, col - 2], b[3, col - 2] = g1, g2
+
+
+def acrobot_jacobian_out(x: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    """The acrobot's, term by term along acrobot_xdot: each intermediate's
+    derivative with respect to z = (theta_1, theta_2, theta'_1, theta'_2, u)."""
+    th1, th2, w1, w2 = x[0], x[1], x[2], x[3]
+    m2, l1, lc2 = ACRO_M2, ACRO_L1, ACRO_LC2
+    c2, s2 = math.cos(th2), math.sin(th2)
+    k = m2 * l1 * lc2
+    d1 = ACRO_M1 * ACRO_LC1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + ACRO_I1 + ACRO_I2
+    d2 = m2 * (lc2**2 + l1 * lc2 * c2) + ACRO_I2
+    phi2 = m2 * lc2 * ACRO_G * math.cos(th1 + th2 - math.pi / 2.0)
+    g1 = (ACRO_M1 * ACRO_LC1 + m2 * l1) * ACRO_G
+    phi1 = -k * w2**2 * s2 - 2 * k * w2 * w1 * s2 + g1 * math.cos(th1 - math.pi / 2) + phi2
+    den = m2 * lc2**2 + ACRO_I2 - d2**2 / d1
+    num = u[0] + d2 / d1 * phi1 - k * w1**2 * s2 - phi2
+    acc2 = num / den
+    acc1 = -(d2 * acc2 + phi1) / d1
+    sp2 = -m2 * lc2 * ACRO_G * math.sin(th1 + th2 - math.pi / 2.0)
+    a[0, 2], a[1, 3] = 1.0, 1.0
+    for j in range(5):
+        dd1 = -2 * k * s2 if j == 1 else 0.0
+        dd2 = -k * s2 if j == 1 else 0.0
+        dphi2 = sp2 if j <= 1 else 0.0
+        if j == 0:
+            dphi1 = -g1 * math.sin(th1 - math.pi / 2) + dphi2
+        elif j == 1:
+            dphi1 = -k * w2**2 * c2 - 2 * k * w2 * w1 * c2 + dphi2
+        elif j == 2:
+            dphi1 = -2 * k * w2 * s2
+        elif j == 3:
+            dphi1 = -2 * k * w2 * s2 - 2 * k * w1 * s2
+        else:
+            dphi1 = 0.0
+        dden = -2 * d2 * dd2 / d1 + d2**2 * dd1 / d1**2
+        dnum = (dd2 / d1 - d2 * dd1 / d1**2) * phi1 + d2 / d1 * dphi1 - dphi2
+        if j == 1:
+            dnum -= k * w1**2 * c2
+        elif j == 2:
+            dnum -= 2 * k * w1 * s2
+        elif j == 4:
+            dnum += 1.0
+        dacc2 = (dnum - acc2 * dden) / den
+        dacc1 = -(dd2 * acc2 + d2 * dacc2 + dphi1) / d1 - acc1 * dd1 / d1
+        if j < 4:
+            a[2, j], a[3, j] = dacc1, dacc2
+        else:
+            b[2, 0], b[3, 0] = dacc1, dacc2
+
+
 def differences_along(xdot_xp: Callable[..., Any], n: int, m: int) -> Callable[..., Any]:
     """A vectorized Jacobian callable: central differences of the vectorized
     ``xdot_xp`` (numpy), all knots and directions in one evaluation."""
@@ -498,6 +590,7 @@ class Model(NamedTuple):
     xdot_xp: Callable[..., Any]
     jacobian_along: Callable[..., Any]
     jacobian_kind: str
+    jacobian_out: Callable[..., Any]
     builtin: ilqr.Problem | None
 
     def problem(self, dynamics: Any, objective: Any = None) -> ilqr.Problem:
@@ -509,7 +602,13 @@ class Model(NamedTuple):
 
 
 def paper_model(
-    name: str, builtin: ilqr.Problem, xdot: Any, xdot_out: Any, xdot_xp: Any, jac: Any
+    name: str,
+    builtin: ilqr.Problem,
+    xdot: Any,
+    xdot_out: Any,
+    xdot_xp: Any,
+    jac: Any,
+    jacobian_out: Any,
 ) -> Model:
     c = builtin.objective
     n, m = builtin.dynamics.state_dim, builtin.dynamics.control_dim
@@ -517,7 +616,7 @@ def paper_model(
         name, n, m, builtin.horizon, builtin.dt, np.asarray(builtin.x0, dtype=float),
         c.Q, c.R, c.Qf, c.x_target, builtin.dt, xdot, xdot_out, xdot_xp,
         jac if jac is not None else differences_along(xdot_xp, n, m),
-        "exact" if jac is not None else "central differences", builtin,
+        "exact" if jac is not None else "central differences", jacobian_out, builtin,
     )  # fmt: skip
 
 
@@ -526,7 +625,7 @@ def three_models() -> list[Model]:
         "acrobot (trajax's test)", 4, 1, 50, 0.1, np.zeros(4), 0.1 * np.eye(4),
         np.array([[0.01]]), 1000.0 * np.eye(4), np.array([math.pi, 0.0, 0.0, 0.0]), 1.0,
         acrobot_xdot, acrobot_xdot_out, acrobot_xdot_xp, differences_along(acrobot_xdot_xp, 4, 1),
-        "central differences", None,
+        "central differences", acrobot_jacobian_out, None,
     )  # fmt: skip
     return [
         paper_model(
@@ -536,6 +635,7 @@ def three_models() -> list[Model]:
             pendulum_xdot_out,
             pendulum_xdot_xp,
             pendulum_jacobian_along,
+            pendulum_jacobian_out,
         ),
         paper_model(
             "torque-arm reach",
@@ -544,6 +644,7 @@ def three_models() -> list[Model]:
             arm_xdot_out,
             arm_xdot_xp,
             None,
+            arm_jacobian_out,
         ),
         acrobot,
     ]
@@ -632,6 +733,11 @@ def model_forms(model: Model, use_numba: bool) -> list[tuple[str, Solve | str]]:
         for name, f, kw in (
             ("numba", model.xdot, {}),
             ("numba, in place (f(x, u, out))", model.xdot_out, {"inplace": True}),
+            (
+                "numba, in place, with its Jacobian",
+                model.xdot_out,
+                {"inplace": True, "jacobian": model.jacobian_out},
+            ),
         ):
             if numba is None:
                 forms.append((name, f"skipped: import ilqr.numba failed ({why})"))

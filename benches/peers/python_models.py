@@ -147,8 +147,10 @@ Forms: built-in model (`ilqr.problems`); callables, f only (`ilqr.ContinuousDyna
 n, m)`, `f` per point in plain Python with `math`, Jacobians by finite differences in
 Rust); vectorized Jacobian (`jacobian(xs, us)` in numpy for all knots: exact for the
 pendulum, central differences of a vectorized `f` for the arm and the acrobot); numba
-(`ilqr.numba.ContinuousDynamics(f, n, m)` of the same plain `f`, and with
-`inplace=True` of an `f(x, u, out)` writing into `out`); ilqr.jax dynamics
+(`ilqr.numba.ContinuousDynamics(f, n, m)` of the same plain `f`, with
+`inplace=True` of an `f(x, u, out)` writing into `out`, and that with its Jacobian
+written by hand, `jacobian(x, u, A, B)`, compiled too: the second-order terms
+are then central differences of it in Rust); ilqr.jax dynamics
 (`ilqr.jax.ContinuousDynamics` of the model in `jax.numpy`, Jacobians by `jax.jacfwd`);
 the same with the cost as `ilqr.jax.Cost`.
 

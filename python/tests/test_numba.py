@@ -82,6 +82,52 @@ def test_numba_torque_arm_equals_the_built_in(integrator):
     assert_same_solve(ilqr.solve(torque_arm(arm, integrator=integrator)), builtin)
 
 
+def speed_example():
+    """examples/python_callables_speed.py, imported by its path."""
+    import importlib.util
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "python_callables_speed.py"
+    spec = importlib.util.spec_from_file_location("python_callables_speed", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # NamedTuple needs its module registered
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_speed_examples_hand_written_jacobians_are_exact():
+    # the benchmark's "with its Jacobian" rows (BENCHMARKS.md): each hand-written
+    # Jacobian agrees with central differences of its f at random points, and
+    # compiled it gives the finite-difference solve (trajax's acrobot included)
+    speed = speed_example()
+    rng = np.random.default_rng(29)
+    for model in speed.three_models():
+        n, m = model.n, model.m
+        for _ in range(5):
+            x, u = rng.normal(size=n), rng.normal(size=m)
+            exact = [np.zeros((n, n)), np.zeros((n, m))]
+            model.jacobian_out(x, u, *exact)
+            z, h = np.concatenate([x, u]), 1e-6
+            for j in range(n + m):
+                dz = np.zeros(n + m)
+                dz[j] = h
+                plus, minus = z + dz, z - dz
+                diff = model.xdot(plus[:n], plus[n:]) - model.xdot(minus[:n], minus[n:])
+                column = exact[0][:, j] if j < n else exact[1][:, j - n]
+                np.testing.assert_allclose(column, diff / (2 * h), rtol=1e-6, atol=1e-6)
+        with_jacobian = inb.ContinuousDynamics(
+            model.xdot_out, n, m, jacobian=model.jacobian_out, inplace=True
+        )
+        differenced = inb.ContinuousDynamics(model.xdot_out, n, m, inplace=True)
+        a = ilqr.solve(model.problem(with_jacobian))
+        assert a.success
+        assert_same_solve(a, ilqr.solve(model.problem(differenced)), atol=1e-7)
+        if model.builtin is not None:
+            assert_same_solve(a, ilqr.solve(model.builtin), atol=1e-9)
+        else:  # trajax's test asserts its objective is at most 44.5133
+            assert a.cost <= 44.5133
+
+
 def linear_step(x, u, k):
     # time-varying: x_next = A_k x + B u with A_k = [[1, dt], [-w_k^2 dt, 1]]
     w2 = 1.0 + 0.1 * k
