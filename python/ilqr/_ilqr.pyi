@@ -99,6 +99,7 @@ class DiscreteDynamics:
         | Callable[[_F, _F, int], tuple[ArrayLike, ArrayLike]]
         | None = None,
         vectorized: bool = False,
+        rollout: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
@@ -119,6 +120,7 @@ class ContinuousDynamics:
         | None = None,
         nq: int | None = None,
         vectorized: bool = False,
+        rollout: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...

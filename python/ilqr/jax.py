@@ -19,8 +19,12 @@ do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
 :class:`ilqr.MPC`); they are functions, not classes (``isinstance`` against
 ``ilqr.ContinuousDynamics``, not ``ilqr.jax.ContinuousDynamics``).
 
-- The function itself (``f``, ``running``, ``terminal``) is ``jax.jit``-compiled
-  and called once per knot from the solver, with float64 numpy arrays.
+- The dynamics' ``f`` is ``jax.jit``-compiled; each line-search trial's
+  closed loop (the control law, the clamp onto the bounds and the problem's
+  integrator, knot after knot) is one compiled ``jax.lax.scan``, one call per
+  trial (``rollout=`` of the underlying classes); ``f`` itself is called per
+  knot only by open-loop rollouts (the initial controls', ``simulate``). A
+  cost's ``running`` and ``terminal`` are compiled and called per knot.
 - The Jacobians of ``f`` are ``jax.jacfwd``, the cost's gradient and Hessian
   ``jax.grad`` / ``jax.hessian``, ``jax.vmap``-ed over the knots and jit-compiled:
   one call per linearisation for the whole trajectory (``vectorized=True`` of
@@ -39,17 +43,17 @@ do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
   step index), and with an ``ilqr`` whose ``DiscreteDynamics`` calls ``f`` with
   two arguments TypeError says so. Continuous dynamics are ``f(x, u)``.
 
-**Speed**: the derivatives cost one JAX call per linearisation, but ``f`` (and a
-cost's ``running``) are called once per knot of every rollout, each a JAX
-dispatch of some 10-30 microseconds however small the function: on trajax's
-acrobot test (N = 50, 40 iterations) about 2x trajax's own jit-compiled iLQR,
-on the pendulum swing-up (N = 200) 70x the built-in model
-(``benches/peers/TRAJAX.md``). Where the model is written with numpy
-operations, :mod:`ilqr.numba` runs it without Python calls (10x faster than
-trajax there); a quadratic objective is fastest as the built-in
-``ilqr.QuadraticCost`` (an ``ilqr.jax.Cost`` doubles the calls). Functions
-indexing arrays by the step index need JAX arrays (``jnp.asarray(table)[k]``:
-``k`` is traced).
+**Speed**: one JAX call per linearisation (the derivatives) and one per
+line-search trial (the rollout), each a dispatch of some 10-30 microseconds
+however small the function: on trajax's acrobot test (N = 50, 40 iterations)
+faster than trajax's own jit-compiled iLQR, on the pendulum swing-up (N = 200)
+about 8x the built-in model (``benches/peers/TRAJAX.md``). Where the model is
+written with numpy operations, :mod:`ilqr.numba` runs it without Python calls;
+a quadratic objective is fastest as the built-in ``ilqr.QuadraticCost`` (an
+``ilqr.jax.Cost`` is called per knot of every rollout). Functions indexing
+arrays by the step index need JAX arrays (``jnp.asarray(table)[k]``: ``k`` is
+traced); time-dependent dynamics ``f(x, u, k)`` are called per knot (no
+rollout).
 
 **float64**: importing ``ilqr.jax`` (with JAX installed) sets
 ``jax.config.update("jax_enable_x64", True)`` for the whole process, because the
@@ -167,6 +171,65 @@ def _rows(fn: Callable[..., Any], *arrays: np.ndarray) -> list[np.ndarray]:
     return [_array(leaf)[:k] for leaf in leaves] if padded != k else [_array(a) for a in leaves]
 
 
+#: The solver's clamp onto a finite bound: within this (relative) of it is on it
+_ROUNDING = 4.0 * np.finfo(np.float64).eps
+#: Runge-Kutta 4's stage offsets and weights, as the core's integrator has them
+_RK4_C = (0.0, 0.5, 0.5, 1.0)
+_RK4_W = (1.0 / 6.0, 2.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0)
+
+
+def _closed_loop(f: Callable[..., Any]) -> Callable[..., Any]:
+    """The closed-loop rollout of a line-search trial as one traceable
+    function of the nominal (xs, us), the policy (feedforward, gains), the
+    step alpha, the bounds and the time step: ``u[k] = clamp(us[k] + alpha
+    feedforward[k] + gains[k] (x[k] - xs[k]))``, then ``x[k+1]`` the
+    integrator's step of ``f`` (or ``f`` itself for discrete dynamics), under
+    ``jax.lax.scan``; the arithmetic of the core's forward pass and
+    integrators, in their order."""
+    jnp, lax = _jnp, _jax.lax
+
+    def clamp(v: Any, lo: Any, hi: Any) -> Any:
+        on_lo = (v <= lo) | (jnp.isfinite(lo) & (v - lo <= _ROUNDING * jnp.abs(lo)))
+        on_hi = (v >= hi) | (jnp.isfinite(hi) & (hi - v <= _ROUNDING * jnp.abs(hi)))
+        return jnp.where(on_lo, lo, jnp.where(on_hi, hi, v))
+
+    def step(x: Any, u: Any, dt: Any, integrator: str, nq: int) -> Any:
+        if integrator == "discrete":
+            return f(x, u)
+        if integrator == "euler":
+            return x + dt * f(x, u)
+        if integrator == "rk4":
+            nxt, stage = x, x
+            for i in range(4):
+                kk = f(stage, u)
+                nxt = nxt + dt * _RK4_W[i] * kk
+                if i < 3:
+                    stage = x + _RK4_C[i + 1] * dt * kk
+            return nxt
+        if integrator == "semi-implicit-euler":
+            xd = f(x, u)
+            rest = x[nq:] + dt * xd[nq:]
+            return jnp.concatenate([x[:nq] + dt * rest[:nq], rest])
+        raise ValueError(f"integrator: unknown {integrator!r}")
+
+    def rollout(
+        x0: Any, xs: Any, us: Any, ff: Any, gains: Any, alpha: Any, lo: Any, hi: Any, dt: Any,
+        *, integrator: str, nq: int, bounded: bool,
+    ) -> tuple[Any, Any]:  # fmt: skip
+        def knot(x: Any, nominal: tuple[Any, ...]) -> tuple[Any, tuple[Any, Any]]:
+            xb, ub, fk, gk = nominal
+            u = ub + alpha * fk + gk @ (x - xb)
+            if bounded:
+                u = clamp(u, lo, hi)
+            nxt = step(x, u, dt, integrator, nq)
+            return nxt, (nxt, u)
+
+        _, (states, controls) = lax.scan(knot, x0, (xs[:-1], us, ff, gains))
+        return jnp.concatenate([x0[None], states]), controls
+
+    return rollout
+
+
 class _DynamicsFunctions:
     """The compiled ``f`` of a user function and its Jacobians, as the methods
     that ``ilqr.ContinuousDynamics`` / ``ilqr.DiscreteDynamics`` call: ``f`` and
@@ -180,6 +243,7 @@ class _DynamicsFunctions:
         self.user_f, self.n, self.m, self.what = f, n, m, what
         self.time_indexed = _takes_step(f)
         self._f = jax.jit(f)
+        self._rollout: Any = None  # compiled at the first line search
         jacobian = jax.jacfwd(f, argnums=(0, 1))
         self._jacobian = jax.jit(jacobian if self.time_indexed else jax.vmap(jacobian))
         # the shape of f(x, u), abstractly (no compilation): a wrong one is an
@@ -198,6 +262,38 @@ class _DynamicsFunctions:
     def f(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         return _array(self._f(x, u))
 
+    def rollout(
+        self,
+        x0: np.ndarray,
+        xs: np.ndarray,
+        us: np.ndarray,
+        feedforward: np.ndarray,
+        gains: np.ndarray,
+        alpha: float,
+        lower: np.ndarray | None,
+        upper: np.ndarray | None,
+        *,
+        first: int = 0,
+        dt: float | None = None,
+        integrator: str | None = None,
+        nq: int = 0,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The closed loop of a line-search trial, every knot in one JAX call
+        (``rollout=`` of the library's classes)."""
+        if self._rollout is None:
+            self._rollout = _jax.jit(
+                _closed_loop(self.user_f), static_argnames=("integrator", "nq", "bounded")
+            )
+        bounded = lower is not None
+        lo = lower if bounded else np.zeros(self.m)
+        hi = upper if bounded else np.zeros(self.m)
+        step = 1.0 if dt is None else dt
+        x, u = self._rollout(
+            x0, xs, us, feedforward, gains, alpha, lo, hi, step,
+            integrator=integrator or "discrete", nq=nq, bounded=bounded,
+        )  # fmt: skip
+        return _array(x), _array(u)
+
     def jacobian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         a, b = _rows(self._jacobian, xs, us)
         return a, b
@@ -213,7 +309,7 @@ class _DynamicsFunctions:
         """The arguments of the library's class after ``f, n, m``."""
         if self.time_indexed:
             return dict(f=self.f_k, jacobian=self.jacobian_k, vectorized=False)
-        return dict(f=self.f, jacobian=self.jacobian, vectorized=True)
+        return dict(f=self.f, jacobian=self.jacobian, vectorized=True, rollout=self.rollout)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         return (type(self), (self.user_f, self.n, self.m, self.what))

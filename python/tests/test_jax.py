@@ -441,3 +441,112 @@ def test_a_jax_cost_solves_as_the_quadratic_cost_with_other_methods(method):
     p = ilqr.problems.pendulum_swing_up(dynamics=ilqr.jax.ContinuousDynamics(pendulum_xdot, 2, 1))
     p.objective = ilqr.jax.Cost(pendulum_running, pendulum_terminal)
     assert_same_solve(ilqr.solve(p, method=method), builtin)
+
+
+# --- the closed loop of a line-search trial in one call (rollout=) ----------
+
+
+def test_jax_dynamics_roll_out_each_trial_in_one_call():
+    # ilqr.jax hands the classes a rollout: f is called per knot only by the
+    # open-loop rollouts, not by the line search
+    calls = {"f": 0, "rollout": 0}
+    dynamics = ilqr.jax.ContinuousDynamics(pendulum_xdot, 2, 1)
+    f, _, _, jacobian, _, vectorized, rollout = dynamics.__reduce__()[1]
+    assert rollout is not None
+
+    def counted_f(x, u):
+        calls["f"] += 1
+        return f(x, u)
+
+    def counted_rollout(*args, **kw):
+        calls["rollout"] += 1
+        return rollout(*args, **kw)
+
+    counted = ilqr.ContinuousDynamics(
+        counted_f, 2, 1, jacobian=jacobian, vectorized=vectorized, rollout=counted_rollout
+    )
+    r = ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=counted))
+    ref = ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=dynamics))
+    assert_same_solve(r, ref, tol=0)
+    assert calls["rollout"] >= r.nit
+    assert calls["f"] <= 2 * 200  # the initial open-loop rollout (and no trial)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4", "semi-implicit-euler"])
+def test_a_bounded_jax_solve_equals_the_plain_callables(integrator):
+    # controls on their bounds for much of the swing-up: the rollout's clamp
+    # is the solver's
+    def problem(dynamics):
+        return ilqr.problems.pendulum_swing_up(
+            dynamics=dynamics, integrator=integrator, bounds=([-2.0], [2.0])
+        )
+
+    plain = ilqr.ContinuousDynamics(
+        pendulum_xdot_np, 2, 1, jacobian=pendulum_jacobian_along_np, nq=1, vectorized=True
+    )
+    r = ilqr.solve(problem(ilqr.jax.ContinuousDynamics(pendulum_xdot, 2, 1, nq=1)))
+    ref = ilqr.solve(problem(plain))
+    assert r.success, r.message
+    assert np.sum(np.isclose(np.abs(ref.u), 2.0)) >= 10
+    assert np.all(np.abs(r.u) <= 2.0)
+    assert_same_solve(r, ref)
+
+
+def stepped_rollout(x0, xs, us, feedforward, gains, alpha, lower, upper, *, first, dt,
+                    integrator, nq):  # fmt: skip
+    """The closed loop in numpy, Euler only: what a rollout must compute."""
+    assert integrator == "euler" and first == 0 and dt == 0.01
+    states, controls = [np.asarray(x0, dtype=float)], []
+    for k in range(len(us)):
+        u = us[k] + alpha * feedforward[k] + gains[k] @ (states[-1] - xs[k])
+        if lower is not None:
+            u = np.clip(u, lower, upper)
+        controls.append(u)
+        states.append(states[-1] + dt * pendulum_xdot_np(states[-1], u))
+    return np.array(states), np.array(controls)
+
+
+def test_a_rollout_callable_fails_as_other_callables_do():
+    def dynamics(rollout):
+        return ilqr.ContinuousDynamics(
+            pendulum_xdot_np, 2, 1, jacobian=pendulum_jacobian_np, rollout=rollout
+        )
+
+    ref = ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=dynamics(None)))
+    r = ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=dynamics(stepped_rollout)))
+    assert_same_solve(r, ref)
+    # wrong shapes name the rollout and what it returned
+    with pytest.raises(ValueError, match=r"rollout\(.*\)\[0\] \(the states\): expected shape"):
+        ilqr.solve(
+            ilqr.problems.pendulum_swing_up(
+                dynamics=dynamics(lambda *a, **kw: (np.zeros((3, 2)), np.zeros((200, 1))))
+            )
+        )
+    with pytest.raises(TypeError, match=r"rollout\(.*\) must return a pair"):
+        ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=dynamics(lambda *a, **kw: 1.0)))
+
+    # an exception reaches the caller unchanged
+    def boom(*args, **kw):
+        raise Boom("from the function")
+
+    with pytest.raises(Boom, match="from the function") as info:
+        ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=dynamics(boom)))
+    assert type(info.value) is Boom
+    with pytest.raises(TypeError, match="rollout: expected a callable"):
+        dynamics(3)
+
+    # NaN in a trial's states rejects that trial only
+    trials = []
+
+    def nan_first_trials(*args, **kw):
+        xs, us = stepped_rollout(*args, **kw)
+        trials.append(args[5])
+        if len(trials) <= 2:
+            xs[-1] = np.nan
+        return xs, us
+
+    r = ilqr.solve(ilqr.problems.pendulum_swing_up(dynamics=dynamics(nan_first_trials)))
+    assert r.success and r.status != "non_finite", r.message
+    assert trials[:3] == [1.0, 0.5, 0.25]
+    assert r.cost == pytest.approx(ref.cost, rel=1e-9)
+    assert np.all(np.diff(r.cost_history) <= 0)

@@ -4,7 +4,7 @@
 use std::cell::Cell;
 
 use crate::error::ModelResult;
-use crate::problem::{Cost, Dynamics, Hessians, Problem};
+use crate::problem::{ClosedLoop, Cost, Dynamics, Hessians, Problem};
 use crate::solution::Evaluations;
 
 /// Borrowed dynamics, cost, initial state and horizon; every model call
@@ -94,6 +94,25 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
     }
     /// [`Dynamics::jacobians_along`] from the stages' knot 0 over the knots of `xs`
     /// (`xs.len() / n` of them), counted as that many Jacobian evaluations.
+    /// [`Dynamics::closed_loop_rollout`] at this problem's time (`law.first`
+    /// is taken as 0), counting the N steps of a rollout done.
+    pub(crate) fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let law = ClosedLoop {
+            first: self.time + law.first,
+            ..*law
+        };
+        let done = self.dynamics.closed_loop_rollout(&law, xs, us)?;
+        if done {
+            self.dynamics_calls
+                .set(self.dynamics_calls.get() + self.horizon);
+        }
+        Ok(done)
+    }
     pub(crate) fn jacobians_along(
         &self,
         xs: &[f64],

@@ -73,9 +73,9 @@ pub use mpc::{Mpc, MpcOptions};
 pub use options::{Method, Options, NOISE_SAMPLE_SEED};
 pub use problem::{
     hessians_from_gradient, hessians_from_gradient_along, state_second_derivatives, AdditiveNoise,
-    BatchedDifferences, Bounds, ContinuousDynamics, Cost, Discretized, Dynamics, Euler, Hessians,
-    Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost, Rk4, Rollout,
-    SemiImplicitEuler, SignalDependentNoise,
+    BatchedDifferences, Bounds, ClosedLoop, ContinuousDynamics, Cost, Discretized, Dynamics, Euler,
+    Hessians, Integrator, LinearDynamics, Noise, Parallel, Problem, QuadraticCost, Rk4, Rollout,
+    Scheme, SemiImplicitEuler, SignalDependentNoise,
 };
 pub use simulate::{
     simulate, simulate_policy, simulate_solution, Policy, Simulation, SimulationOptions,

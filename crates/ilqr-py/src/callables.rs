@@ -9,12 +9,13 @@ use std::marker::PhantomData;
 use std::sync::Arc;
 
 use ilqr_core::{
-    hessians_from_gradient, hessians_from_gradient_along, BatchedDifferences, ContinuousDynamics,
-    Cost, Dynamics, Hessians, ModelError, ModelResult, Noise,
+    hessians_from_gradient, hessians_from_gradient_along, BatchedDifferences, ClosedLoop,
+    ContinuousDynamics, Cost, Dynamics, Hessians, ModelError, ModelResult, Noise, Scheme,
 };
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::convert::{real, shaped, vector};
 use crate::stepped::{SharedStepped, StepContinuous};
@@ -482,6 +483,175 @@ impl ContinuousDynamics for WithJacobian<Continuous, VectorizedJacobian> {
         out: Hessians<'_>,
     ) -> ModelResult<()> {
         self.jac.second_derivatives(x, u, w, out)
+    }
+}
+
+/// The name of a `rollout` callable, for error messages.
+const ROLLOUT: &str = "rollout(x0, xs, us, feedforward, gains, alpha, lower, upper)";
+
+/// A model with a `rollout` callable (`ilqr.ContinuousDynamics(...,
+/// rollout=...)`, which `ilqr.jax` gives): each line-search trial's closed
+/// loop is one Python call ([`Dynamics::closed_loop_rollout`]) instead of
+/// one per knot; everything else is the model's.
+pub(crate) struct WithRollout<T: ?Sized> {
+    pub model: Arc<T>,
+    pub rollout: Py<PyAny>,
+}
+
+/// Calls `rollout(x0, xs, us, feedforward, gains, alpha, lower, upper,
+/// first=..., [dt=..., integrator=..., nq=...])` with the nominal `xs`
+/// (N + 1, n), `us` (N, m), the feedforward (N, m), the gains (N, m, n) and
+/// the bounds (m,) or None (and the continuous system's discretization);
+/// it returns the pair `(xs, us)` of the closed loop, written into `xs`
+/// and `us`.
+fn call_rollout(
+    rollout: &Py<PyAny>,
+    (n, m): (usize, usize),
+    law: &ClosedLoop<'_>,
+    scheme: Option<Scheme>,
+    xs: &mut [f64],
+    us: &mut [f64],
+) -> ModelResult<bool> {
+    let steps = law.us.len().checked_div(m).unwrap_or(0);
+    Python::attach(|py| {
+        let array = |v: &[f64], shape: &[usize]| PyArray1::from_slice(py, v).reshape(shape);
+        let (lower, upper) = match law.bounds {
+            Some((lo, hi)) => (
+                PyArray1::from_slice(py, lo).into_any(),
+                PyArray1::from_slice(py, hi).into_any(),
+            ),
+            None => (py.None().into_bound(py), py.None().into_bound(py)),
+        };
+        let args = (
+            PyArray1::from_slice(py, law.x0),
+            array(law.xs, &[steps + 1, n])?,
+            array(law.us, &[steps, m])?,
+            array(law.feedforward, &[steps, m])?,
+            array(law.gains, &[steps, m, n])?,
+            law.alpha,
+            lower,
+            upper,
+        );
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("first", law.first)?;
+        if let Some(scheme) = scheme {
+            kwargs.set_item("dt", scheme.dt)?;
+            kwargs.set_item("integrator", scheme.integrator.name())?;
+            kwargs.set_item("nq", scheme.nq)?;
+        }
+        let r = rollout.bind(py).call(args, Some(&kwargs))?;
+        let (rx, ru): (Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{ROLLOUT} must return a pair (xs, us) of arrays, got {}",
+                type_name(&r)
+            ))
+        })?;
+        xs.copy_from_slice(&shaped(
+            &rx,
+            &format!("{ROLLOUT}[0] (the states)"),
+            &[steps + 1, n],
+        )?);
+        us.copy_from_slice(&shaped(
+            &ru,
+            &format!("{ROLLOUT}[1] (the controls)"),
+            &[steps, m],
+        )?);
+        Ok::<bool, PyErr>(true)
+    })
+    .map_err(ModelError::new)
+}
+
+impl Dynamics for WithRollout<dyn Dynamics + Send + Sync> {
+    fn state_dim(&self) -> usize {
+        self.model.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.model.control_dim()
+    }
+    fn step(&self, x: &[f64], u: &[f64], k: usize, x_next: &mut [f64]) -> ModelResult<()> {
+        self.model.step(x, u, k, x_next)
+    }
+    fn jacobians(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        self.model.jacobians(x, u, k, a, b)
+    }
+    fn jacobians_along(
+        &self,
+        first: usize,
+        xs: &[f64],
+        us: &[f64],
+        a: &mut [f64],
+        b: &mut [f64],
+    ) -> ModelResult<()> {
+        self.model.jacobians_along(first, xs, us, a, b)
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        self.model.second_derivatives(x, u, k, w, out)
+    }
+    fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let dims = (self.state_dim(), self.control_dim());
+        call_rollout(&self.rollout, dims, law, None, xs, us)
+    }
+}
+
+impl ContinuousDynamics for WithRollout<dyn ContinuousDynamics + Send + Sync> {
+    fn state_dim(&self) -> usize {
+        self.model.state_dim()
+    }
+    fn control_dim(&self) -> usize {
+        self.model.control_dim()
+    }
+    fn derivative(&self, x: &[f64], u: &[f64], xdot: &mut [f64]) -> ModelResult<()> {
+        self.model.derivative(x, u, xdot)
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]) -> ModelResult<()> {
+        self.model.jacobians(x, u, fx, fu)
+    }
+    fn jacobians_along(
+        &self,
+        xs: &[f64],
+        us: &[f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) -> ModelResult<()> {
+        self.model.jacobians_along(xs, us, fx, fu)
+    }
+    fn second_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        w: &[f64],
+        out: Hessians<'_>,
+    ) -> ModelResult<()> {
+        self.model.second_derivatives(x, u, w, out)
+    }
+    fn closed_loop_rollout(
+        &self,
+        scheme: Scheme,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let dims = (self.state_dim(), self.control_dim());
+        call_rollout(&self.rollout, dims, law, Some(scheme), xs, us)
     }
 }
 

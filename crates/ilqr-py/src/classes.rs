@@ -11,7 +11,7 @@ use pyo3::types::PyTuple;
 
 use crate::callables::{
     takes_index, Callback, Continuous, Discrete, PerKnot, PyCallable, PyCallableCost,
-    VectorizedJacobian, WithJacobian,
+    VectorizedJacobian, WithJacobian, WithRollout,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::stepped::{ContinuousModel, SharedStepped};
@@ -195,9 +195,12 @@ struct CallableArgs {
     vectorized: bool,
     f_takes_k: bool,
     jacobian_takes_k: bool,
+    rollout: Option<Py<PyAny>>,
 }
 
 impl CallableArgs {
+    // the constructor's keywords, one each
+    #[allow(clippy::too_many_arguments)]
     fn new(
         f: &Bound<'_, PyAny>,
         state_dim: &Bound<'_, PyAny>,
@@ -205,10 +208,21 @@ impl CallableArgs {
         jacobian: Option<&Bound<'_, PyAny>>,
         nq: Option<&Bound<'_, PyAny>>,
         vectorized: bool,
+        rollout: Option<&Bound<'_, PyAny>>,
         discrete: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
         let f_takes_k = takes_index(f);
+        let rollout = rollout.filter(|r| !r.is_none());
+        if let Some(r) = rollout {
+            check_callable(r, "rollout")?;
+            if f_takes_k && !discrete {
+                return Err(PyValueError::new_err(
+                    "rollout: time-dependent continuous dynamics f(x, u, k) are stepped knot \
+                     by knot (no rollout)",
+                ));
+            }
+        }
         if f_takes_k && vectorized && !discrete {
             return Err(PyValueError::new_err(
                 "vectorized: time-dependent continuous dynamics f(x, u, k) take a per-knot \
@@ -242,6 +256,7 @@ impl CallableArgs {
             vectorized,
             f_takes_k,
             jacobian_takes_k,
+            rollout: rollout.map(|r| r.clone().unbind()),
         })
     }
 
@@ -282,7 +297,8 @@ macro_rules! callable_dynamics_class {
         impl $class {
             #[new]
             #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, $($nq=None,)?
-                                vectorized=false))]
+                                vectorized=false, rollout=None))]
+            #[allow(clippy::too_many_arguments)]
             fn new(
                 f: &Bound<'_, PyAny>,
                 state_dim: &Bound<'_, PyAny>,
@@ -290,10 +306,12 @@ macro_rules! callable_dynamics_class {
                 jacobian: Option<&Bound<'_, PyAny>>,
                 $($nq: Option<&Bound<'_, PyAny>>,)?
                 vectorized: bool,
+                rollout: Option<&Bound<'_, PyAny>>,
             ) -> PyResult<Self> {
                 let nq: Option<&Bound<'_, PyAny>> = None $(.or($nq))?;
                 let args = CallableArgs::new(
-                    f, state_dim, control_dim, jacobian, nq, vectorized, <$kind>::DISCRETE,
+                    f, state_dim, control_dim, jacobian, nq, vectorized, rollout,
+                    <$kind>::DISCRETE,
                 )?;
                 let (py, n, m) = (f.py(), args.n, args.m);
                 let base = PyCallable::<$kind>::new(args.f.clone_ref(py), n, m, args.f_takes_k);
@@ -309,6 +327,11 @@ macro_rules! callable_dynamics_class {
                         jac: PerKnot { jac: j, takes_k: args.jacobian_takes_k },
                     }),
                     None => Arc::new(base),
+                };
+                // with a rollout callable, each closed-loop trial is one call
+                let inner: Arc<$object> = match args.rollout.as_ref() {
+                    Some(r) => Arc::new(WithRollout { model: inner, rollout: r.clone_ref(py) }),
+                    None => inner,
                 };
                 let stepped = <$kind>::stepped(
                     py,
@@ -333,6 +356,7 @@ macro_rules! callable_dynamics_class {
                     a.jacobian.as_ref().map(|j| j.clone_ref(py)),
                     $(a.$nq,)?
                     a.vectorized,
+                    a.rollout.as_ref().map(|r| r.clone_ref(py)),
                 );
                 Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
             }
@@ -370,6 +394,10 @@ callable_dynamics_class! {
     /// for the finite-difference second-order terms one more per linearisation,
     /// with the 2 (n + m) perturbed points of every knot as rows, instead of
     /// 2 (n + m) per knot.
+    /// With `rollout`, every line-search trial is one call `rollout(x0, xs, us,
+    /// feedforward, gains, alpha, lower, upper, *, first) -> (xs, us)` instead
+    /// of one call of `f` per knot, as for `ContinuousDynamics` (with
+    /// `x[k+1] = f(x[k], u[k])`, at step `first + k`).
     PyDiscreteDynamics = "DiscreteDynamics", Discrete, dyn Dynamics + Send + Sync
 }
 
@@ -387,6 +415,16 @@ callable_dynamics_class! {
     /// stage point, with arrays of one row; the finite-difference second-order
     /// terms of the Euler integrators once more per linearisation, with the
     /// 2 (n + m) perturbed points of every knot as rows.
+    /// With `rollout` (what `ilqr.jax` gives), every line-search trial is one
+    /// call `rollout(x0, xs, us, feedforward, gains, alpha, lower, upper, *,
+    /// first, dt, integrator, nq) -> (xs, us)` instead of one call of `f` per
+    /// knot: from `x0`, `u[k] = clamp(us[k] + alpha feedforward[k] + gains[k]
+    /// (x[k] - xs[k]))` onto `[lower, upper]` (None: unbounded; a value within
+    /// 4 eps of a finite bound is on it), then `x[k+1]` the integrator's step
+    /// (`integrator` "euler", "rk4" or "semi-implicit-euler" with `nq`
+    /// positions, time step `dt`); it returns the states (N + 1, n) and the
+    /// controls (N, m). `first` is the step index of `k = 0`. A NaN in its
+    /// result rejects the trial; it must agree with stepping `f`.
     PyContinuousDynamics = "ContinuousDynamics", Continuous,
     dyn ContinuousDynamics + Send + Sync, + nq
 }

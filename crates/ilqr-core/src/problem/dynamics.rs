@@ -14,6 +14,34 @@
 
 use crate::error::{ModelError, ModelResult};
 use crate::problem::finite_diff;
+use crate::problem::scheme::Scheme;
+
+/// The feedback law of a forward pass, for a model that rolls out a whole
+/// horizon in one call ([`Dynamics::closed_loop_rollout`]): from `x0`,
+/// `u[k] = clamp(ū[k] + α k[k] + K[k] (x[k] − x̄[k]))` (eq. 16 of Li &
+/// Todorov 2004 with the step α of the line search), then
+/// `x[k+1] = f(x[k], u[k], first + k)`, for k = 0 … N − 1. The clamp is
+/// the solver's: a value within 4 ε (relative) of a finite bound is put
+/// on it.
+#[derive(Debug, Clone, Copy)]
+pub struct ClosedLoop<'a> {
+    /// Index of the first step (a receding horizon's time; 0 otherwise).
+    pub first: usize,
+    /// Initial state, n.
+    pub x0: &'a [f64],
+    /// Nominal states x̄, (N + 1) · n.
+    pub xs: &'a [f64],
+    /// Nominal controls ū, N · m.
+    pub us: &'a [f64],
+    /// Feedforward terms k, N · m.
+    pub feedforward: &'a [f64],
+    /// Feedback gains K, N · m · n (each step's m × n, row-major).
+    pub gains: &'a [f64],
+    /// Step length α.
+    pub alpha: f64,
+    /// The control bounds `(lower, upper)`, m each, if any bound is finite.
+    pub bounds: Option<(&'a [f64], &'a [f64])>,
+}
 
 /// Second-derivative blocks of a scalar function of `(x, u)`, written by the
 /// derivative methods: `xx` (n × n), `ux` (m × n, entry `(i, j)` is
@@ -165,6 +193,44 @@ pub trait Dynamics {
             out,
         )
     }
+
+    /// Rolls out the closed loop `law` over the whole horizon in one call:
+    /// writes the states, (N + 1) · n from `law.x0`, into `xs` and the
+    /// controls applied, N · m, into `us`, and returns `true`; or returns
+    /// `false` (the default), and the solver steps the model knot by knot
+    /// with [`step`](Dynamics::step). For models whose every call costs a
+    /// fixed overhead (a JAX function's dispatch): one call per line-search
+    /// trial instead of N. It must agree with stepping the law through
+    /// `step`; a non-finite state or control ends the trial as there.
+    ///
+    /// ```
+    /// use ilqr_core::{ClosedLoop, Dynamics, ModelResult};
+    /// struct Shift; // x[k+1] = x[k] + u[k]
+    /// impl Dynamics for Shift {
+    ///     fn state_dim(&self) -> usize { 1 }
+    ///     fn control_dim(&self) -> usize { 1 }
+    ///     fn step(&self, x: &[f64], u: &[f64], _k: usize, next: &mut [f64]) -> ModelResult<()> {
+    ///         next[0] = x[0] + u[0];
+    ///         Ok(())
+    ///     }
+    /// }
+    /// let law = ClosedLoop {
+    ///     first: 0, x0: &[0.0], xs: &[0.0; 3], us: &[0.0; 2], feedforward: &[1.0; 2],
+    ///     gains: &[0.0; 2], alpha: 0.5, bounds: None,
+    /// };
+    /// let (mut xs, mut us) = ([0.0; 3], [0.0; 2]);
+    /// assert!(!Shift.closed_loop_rollout(&law, &mut xs, &mut us)?); // steps instead
+    /// # Ok::<(), ilqr_core::ModelError>(())
+    /// ```
+    fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let _ = (law, xs, us);
+        Ok(false)
+    }
 }
 
 /// A continuous-time system `ẋ = F(x, u)`, such as eq. (27)/(28) of the arm.
@@ -280,6 +346,21 @@ pub trait ContinuousDynamics {
             out,
         )
     }
+
+    /// [`Dynamics::closed_loop_rollout`] of the system discretized by
+    /// `scheme`: `true` if it rolled out `law` into `xs` and `us` in one
+    /// call, `false` (the default) to be stepped knot by knot by the
+    /// integrator.
+    fn closed_loop_rollout(
+        &self,
+        scheme: Scheme,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let _ = (scheme, law, xs, us);
+        Ok(false)
+    }
 }
 
 /// Second derivatives of `w · F(x, u)` for a continuous-time model whose
@@ -381,6 +462,9 @@ macro_rules! forward_dynamics {
             fn second_derivatives(&self, x: &[f64], u: &[f64], k: usize, w: &[f64], out: Hessians<'_>) -> ModelResult<()> {
                 (**self).second_derivatives(x, u, k, w, out)
             }
+            fn closed_loop_rollout(&self, law: &ClosedLoop<'_>, xs: &mut [f64], us: &mut [f64]) -> ModelResult<bool> {
+                (**self).closed_loop_rollout(law, xs, us)
+            }
         }
         impl<T: ContinuousDynamics + ?Sized> ContinuousDynamics for $ptr {
             fn state_dim(&self) -> usize { (**self).state_dim() }
@@ -396,6 +480,9 @@ macro_rules! forward_dynamics {
             }
             fn second_derivatives(&self, x: &[f64], u: &[f64], w: &[f64], out: Hessians<'_>) -> ModelResult<()> {
                 (**self).second_derivatives(x, u, w, out)
+            }
+            fn closed_loop_rollout(&self, scheme: Scheme, law: &ClosedLoop<'_>, xs: &mut [f64], us: &mut [f64]) -> ModelResult<bool> {
+                (**self).closed_loop_rollout(scheme, law, xs, us)
             }
         }
     )*};

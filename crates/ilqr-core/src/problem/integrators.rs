@@ -7,7 +7,8 @@
 
 use crate::error::{Error, ModelResult};
 use crate::linalg;
-use crate::problem::dynamics::{check_along, ContinuousDynamics, Dynamics, Hessians};
+use crate::problem::dynamics::{check_along, ClosedLoop, ContinuousDynamics, Dynamics, Hessians};
+use crate::problem::scheme::{Integrator, Scheme};
 use crate::scratch::with_scratch;
 
 fn check_dt(dt: f64) -> Result<(), Error> {
@@ -128,6 +129,19 @@ impl<F: ContinuousDynamics> Dynamics for Euler<F> {
             }
             self.system.second_derivatives(x, u, wd, out)
         })
+    }
+    fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let scheme = Scheme {
+            integrator: Integrator::Euler,
+            dt: self.dt,
+            nq: 0,
+        };
+        self.system.closed_loop_rollout(scheme, law, xs, us)
     }
 }
 
@@ -294,6 +308,19 @@ impl<F: ContinuousDynamics> Dynamics for Rk4<F> {
             Ok(())
         })
     }
+    fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let scheme = Scheme {
+            integrator: Integrator::Rk4,
+            dt: self.dt,
+            nq: 0,
+        };
+        self.system.closed_loop_rollout(scheme, law, xs, us)
+    }
 }
 
 /// Semi-implicit (symplectic) Euler for mechanical states
@@ -419,6 +446,19 @@ impl<F: ContinuousDynamics> Dynamics for SemiImplicitEuler<F> {
             self.system.second_derivatives(x, u, wd, out)
         })
     }
+    fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        let scheme = Scheme {
+            integrator: Integrator::SemiImplicitEuler,
+            dt: self.dt,
+            nq: self.nq,
+        };
+        self.system.closed_loop_rollout(scheme, law, xs, us)
+    }
 }
 
 impl<F> SemiImplicitEuler<F> {
@@ -445,50 +485,7 @@ impl<F> SemiImplicitEuler<F> {
     }
 }
 
-/// The choice of discretizer, for code that picks one at run time (the
-/// paper's problem builders, the Python bindings).
-///
-/// ```
-/// use ilqr_core::Integrator;
-/// assert_eq!(Integrator::default(), Integrator::Euler);
-/// assert_eq!("rk4".parse::<Integrator>().unwrap(), Integrator::Rk4);
-/// for i in Integrator::ALL {
-///     assert_eq!(i.name().parse::<Integrator>().unwrap(), i);
-/// }
-/// assert!("leapfrog".parse::<Integrator>().is_err());
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[non_exhaustive]
-pub enum Integrator {
-    /// Explicit Euler `x + dt F(x, u)`, the discretization of the paper's
-    /// problems (default).
-    #[default]
-    Euler,
-    /// Classic fourth-order Runge–Kutta.
-    Rk4,
-    /// Semi-implicit (symplectic) Euler on the mechanical state, as
-    /// Crocoddyl and MuJoCo integrate; extra states (activations) use
-    /// explicit Euler.
-    SemiImplicitEuler,
-}
-
 impl Integrator {
-    /// Every integrator, in a fixed order.
-    pub const ALL: [Integrator; 3] = [
-        Integrator::Euler,
-        Integrator::Rk4,
-        Integrator::SemiImplicitEuler,
-    ];
-
-    /// The integrator's name: `"euler"`, `"rk4"`, `"semi-implicit-euler"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Integrator::Euler => "euler",
-            Integrator::Rk4 => "rk4",
-            Integrator::SemiImplicitEuler => "semi-implicit-euler",
-        }
-    }
-
     /// Discretizes `system` with time step `dt`; `nq` is the number of
     /// positions (used by [`Integrator::SemiImplicitEuler`] only).
     ///
@@ -520,30 +517,6 @@ impl Integrator {
                 Discretized::SemiImplicitEuler(SemiImplicitEuler::new(system, dt, nq)?)
             }
         })
-    }
-}
-
-impl std::fmt::Display for Integrator {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Integrator {
-    type Err = Error;
-    /// Parses a name of [`Integrator::name`] (case-insensitive, `_` for `-`).
-    fn from_str(s: &str) -> Result<Self, Error> {
-        let key = s.to_ascii_lowercase().replace('_', "-");
-        Integrator::ALL
-            .into_iter()
-            .find(|i| i.name() == key)
-            .ok_or_else(|| Error::Invalid {
-                what: "integrator",
-                reason: format!(
-                    "unknown integrator {s:?}; expected one of {}",
-                    crate::error::quoted_list(Integrator::ALL.iter().map(|i| i.name()))
-                ),
-            })
     }
 }
 
@@ -652,5 +625,13 @@ impl<F: ContinuousDynamics> Dynamics for Discretized<F> {
         out: Hessians<'_>,
     ) -> ModelResult<()> {
         dispatch!(self, d => d.second_derivatives(x, u, k, w, out))
+    }
+    fn closed_loop_rollout(
+        &self,
+        law: &ClosedLoop<'_>,
+        xs: &mut [f64],
+        us: &mut [f64],
+    ) -> ModelResult<bool> {
+        dispatch!(self, d => d.closed_loop_rollout(law, xs, us))
     }
 }

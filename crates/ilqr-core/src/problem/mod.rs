@@ -1,7 +1,8 @@
 //! Problem definition: the system ([`dynamics`], discretised by
 //! [`integrators`], or [`linear`]), the [`cost`], control [`bounds`], and
 //! [`Problem`], which holds them together with the initial state and the
-//! horizon; [`parallel`] linearises on several threads.
+//! horizon; [`parallel`] linearises on several threads; [`scheme`] names the
+//! discretization.
 
 pub mod batched;
 pub mod bounds;
@@ -12,15 +13,17 @@ pub mod integrators;
 pub mod linear;
 pub mod noise;
 pub mod parallel;
+pub mod scheme;
 
 pub use batched::BatchedDifferences;
 pub use bounds::Bounds;
 pub use cost::{hessians_from_gradient, hessians_from_gradient_along, Cost, QuadraticCost};
-pub use dynamics::{state_second_derivatives, ContinuousDynamics, Dynamics, Hessians};
-pub use integrators::{Discretized, Euler, Integrator, Rk4, SemiImplicitEuler};
+pub use dynamics::{state_second_derivatives, ClosedLoop, ContinuousDynamics, Dynamics, Hessians};
+pub use integrators::{Discretized, Euler, Rk4, SemiImplicitEuler};
 pub use linear::LinearDynamics;
 pub use noise::{AdditiveNoise, Noise, SignalDependentNoise};
 pub use parallel::Parallel;
+pub use scheme::{Integrator, Scheme};
 
 use std::sync::Arc;
 

@@ -8,7 +8,7 @@ use crate::linalg;
 use crate::lq::{ExpectedReduction, Policy};
 use crate::options::Options;
 use crate::problem::bounds::clamp_controls_onto;
-use crate::problem::{Cost, Dynamics};
+use crate::problem::{ClosedLoop, Cost, Dynamics};
 use crate::solution::{NonFiniteAt, NonFiniteSource};
 use crate::workspace::{ControlBounds, Trajectory};
 
@@ -23,17 +23,22 @@ pub(crate) fn simulate<D: Dynamics, C: Cost>(
     us: &mut [f64],
     law: impl FnMut(usize, &[f64], &mut [f64]),
 ) -> ModelResult<f64> {
-    Ok(simulate_at(p, xs, us, law)?.unwrap_or(f64::INFINITY))
+    Ok(simulate_at(p, xs, us, Some(law))?.unwrap_or(f64::INFINITY))
 }
+
+/// A control law of [`simulate`] as a function pointer.
+type Law = fn(usize, &[f64], &mut [f64]);
 
 /// [`simulate`], with where it stopped: `Err` names the function and the
 /// knot of the first value that was NaN, +∞ or outside the model's domain
-/// (`Ok(+∞)` if only the sum overflowed).
+/// (`Ok(+∞)` if only the sum overflowed). Without a `law` the trajectory
+/// is already rolled out ([`crate::problem::Dynamics::closed_loop_rollout`]):
+/// only its cost is summed and its states checked.
 fn simulate_at<D: Dynamics, C: Cost>(
     p: &Counted<'_, D, C>,
     xs: &mut [f64],
     us: &mut [f64],
-    mut law: impl FnMut(usize, &[f64], &mut [f64]),
+    mut law: Option<impl FnMut(usize, &[f64], &mut [f64])>,
 ) -> ModelResult<Result<f64, NonFiniteAt>> {
     let (n, m) = (p.state_dim(), p.control_dim());
     let at = |source, knot| Ok(Err(NonFiniteAt { source, knot }));
@@ -44,14 +49,18 @@ fn simulate_at<D: Dynamics, C: Cost>(
         let (head, tail) = xs.split_at_mut((k + 1) * n);
         let x = &head[k * n..];
         let u = &mut us[k * m..(k + 1) * m];
-        law(k, x, u);
+        if let Some(law) = law.as_mut() {
+            law(k, x, u);
+        }
         match outside_domain(p.running(x, u, k))? {
             Some(l) if !bad(l) => cost += l,
             _ => return at(NonFiniteSource::RunningCost, k),
         }
-        if outside_domain(p.step(x, u, k, &mut tail[..n]))?.is_none()
-            || tail[..n].iter().any(|v| !v.is_finite())
-        {
+        let stepped = match law {
+            Some(_) => outside_domain(p.step(x, u, k, &mut tail[..n]))?.is_some(),
+            None => true,
+        };
+        if !stepped || tail[..n].iter().any(|v| !v.is_finite()) {
             return at(NonFiniteSource::Dynamics, k);
         }
     }
@@ -73,7 +82,7 @@ pub(crate) fn first_non_finite<D: Dynamics, C: Cost>(
     us: &mut [f64],
     xs: &mut [f64],
 ) -> ModelResult<Option<NonFiniteAt>> {
-    Ok(simulate_at(p, xs, us, |_, _, _| {})?.err())
+    Ok(simulate_at(p, xs, us, Some(|_: usize, _: &[f64], _: &mut [f64]| {}))?.err())
 }
 
 /// The open-loop rollout of the controls `us` into `xs` ([`simulate`] with
@@ -107,6 +116,22 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
         us_new,
     } = traj;
     let (gains, ff) = (&policy.gains, &policy.feedforward);
+    let law = ClosedLoop {
+        first: 0,
+        x0: p.x0,
+        xs,
+        us,
+        feedforward: ff,
+        gains,
+        alpha,
+        bounds: bounds
+            .bounded
+            .then_some((&bounds.lower[..], &bounds.upper[..])),
+    };
+    if p.closed_loop_rollout(&law, xs_new, us_new)? {
+        let rolled_out: Option<Law> = None;
+        return Ok(simulate_at(p, xs_new, us_new, rolled_out)?.unwrap_or(f64::INFINITY));
+    }
     simulate(p, xs_new, us_new, |k, x, u| {
         for i in 0..n {
             dx[i] = x[i] - xs[k * n + i];

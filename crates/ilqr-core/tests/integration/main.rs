@@ -10,6 +10,7 @@ mod common;
 mod architecture;
 mod baselines;
 mod batch;
+mod closed_loop;
 mod constrained;
 mod cost_derivatives;
 mod derivatives;
