@@ -258,6 +258,7 @@ class Cost:
         terminal_gradient: Callable[[_F], ArrayLike] | None = None,
         terminal_hessian: Callable[[_F], ArrayLike] | None = None,
         vectorized: bool = False,
+        total: Callable[[_F, _F, int], float] | None = None,
     ) -> Self: ...
     @property
     def vectorized(self) -> bool: ...

@@ -24,7 +24,8 @@ do (every method, :func:`ilqr.solve_many` with threads, :func:`ilqr.simulate`,
   integrator, knot after knot) is one compiled ``jax.lax.scan``, one call per
   trial (``rollout=`` of the underlying classes); ``f`` itself is called per
   knot only by open-loop rollouts (the initial controls', ``simulate``). A
-  cost's ``running`` and ``terminal`` are compiled and called per knot.
+  cost's ``running`` and ``terminal`` are compiled, and after such a trial
+  its whole cost is one call (``total=``, the running terms ``vmap``-ed).
 - The Jacobians of ``f`` are ``jax.jacfwd``, the cost's gradient and Hessian
   ``jax.grad`` / ``jax.hessian``, ``jax.vmap``-ed over the knots and jit-compiled:
   one call per linearisation for the whole trajectory (``vectorized=True`` of
@@ -50,7 +51,8 @@ faster than trajax's own jit-compiled iLQR, on the pendulum swing-up (N = 200)
 about 8x the built-in model (``benches/peers/TRAJAX.md``). Where the model is
 written with numpy operations, :mod:`ilqr.numba` runs it without Python calls;
 a quadratic objective is fastest as the built-in ``ilqr.QuadraticCost`` (an
-``ilqr.jax.Cost`` is called per knot of every rollout). Functions indexing
+``ilqr.jax.Cost`` gives a trial's cost in one call, ``total=`` of
+``ilqr.Cost``, but ``running`` is called per knot by open-loop rollouts). Functions indexing
 arrays by the step index need JAX arrays (``jnp.asarray(table)[k]``: ``k`` is
 traced); time-dependent dynamics ``f(x, u, k)`` are called per knot (no
 rollout).
@@ -408,6 +410,18 @@ class _CostFunctions:
         self._hessian = jax.jit(jax.vmap(jax.hessian(run, argnums=(0, 1))))
         self._terminal_gradient = jax.jit(jax.grad(end))
         self._terminal_hessian = jax.jit(jax.hessian(end))
+        # the whole trajectory's cost, the running terms vmap-ed over the knots
+        if self.time_indexed:
+
+            def total(xs: Any, us: Any, first: Any) -> Any:
+                ks = first + _jnp.arange(us.shape[0])
+                return _jnp.sum(jax.vmap(run)(xs[:-1], us, ks)) + end(xs[-1])
+        else:
+
+            def total(xs: Any, us: Any, first: Any) -> Any:
+                return _jnp.sum(jax.vmap(run)(xs[:-1], us)) + end(xs[-1])
+
+        self._total = jax.jit(total)
 
     # the running cost without, and with, the step index
     def running(self, x: np.ndarray, u: np.ndarray) -> float:
@@ -439,6 +453,9 @@ class _CostFunctions:
     def terminal(self, x: np.ndarray) -> float:
         return float(_array(self._terminal(x)))
 
+    def total(self, xs: np.ndarray, us: np.ndarray, first: int) -> float:
+        return float(_array(self._total(xs, us, first)))
+
     def terminal_gradient(self, x: np.ndarray) -> np.ndarray:
         return _array(self._terminal_gradient(x))
 
@@ -469,6 +486,7 @@ def Cost(running: Callable[..., Any], terminal: Callable[..., Any]) -> _ilqr.Cos
             terminal_gradient=fns.terminal_gradient,
             terminal_hessian=fns.terminal_hessian,
             vectorized=True,
+            total=fns.total,
         )
     return _ilqr.Cost(
         fns.running,
@@ -478,4 +496,5 @@ def Cost(running: Callable[..., Any], terminal: Callable[..., Any]) -> _ilqr.Cos
         terminal_gradient=fns.terminal_gradient,
         terminal_hessian=fns.terminal_hessian,
         vectorized=True,
+        total=fns.total,
     )

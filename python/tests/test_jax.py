@@ -147,7 +147,8 @@ def test_torque_arm_jacobians_equal_finite_differences():
 
 def test_cost_derivatives_equal_hand_written_ones():
     cost = ilqr.jax.Cost(tracking_running, tracking_terminal)
-    running, terminal, gradient, hessian, t_gradient, t_hessian, vectorized = cost.__reduce__()[1]
+    parts = cost.__reduce__()[1]
+    running, terminal, gradient, hessian, t_gradient, t_hessian, vectorized, total = parts
     assert vectorized and cost.time_indexed
     rng = np.random.default_rng(2)
     xs, us, ks = rng.normal(size=(N_TRACK, 2)), rng.normal(size=(N_TRACK, 1)), np.arange(N_TRACK)
@@ -165,6 +166,10 @@ def test_cost_derivatives_equal_hand_written_ones():
         0.05 * (Q_TRACK @ (xs[3] - X_REF[3]) ** 2 + R_TRACK * us[3, 0] ** 2), rel=1e-14
     )
     assert isinstance(terminal(x), float)
+    # the whole trajectory's cost in one call, from step `first` on
+    states = rng.normal(size=(11, 2))
+    expected = sum(running(states[k], us[k], 5 + k) for k in range(10)) + terminal(states[10])
+    assert total(states, us[:10], 5) == pytest.approx(expected, rel=1e-13)
 
 
 @pytest.mark.parametrize(
@@ -550,3 +555,42 @@ def test_a_rollout_callable_fails_as_other_callables_do():
     assert trials[:3] == [1.0, 0.5, 0.25]
     assert r.cost == pytest.approx(ref.cost, rel=1e-9)
     assert np.all(np.diff(r.cost_history) <= 0)
+
+
+def swing_up_running_np(x, u):
+    return 0.01 * 0.5 * 1e-5 * float(u @ u)
+
+
+def swing_up_terminal_np(x):
+    return 0.5 * float(x @ x)
+
+
+def test_a_rolled_out_trial_takes_its_cost_in_one_call():
+    # after a trial rolled out in one call, a cost with total= is one call too
+    calls = []
+
+    def total(xs, us, first):
+        calls.append(first)
+        run = sum(swing_up_running_np(x, u) for x, u in zip(xs[:-1], us))
+        return run + swing_up_terminal_np(xs[-1])
+
+    def solve(cost):
+        p = ilqr.problems.pendulum_swing_up(
+            dynamics=ilqr.jax.ContinuousDynamics(pendulum_xdot, 2, 1)
+        )
+        p.objective = cost
+        return ilqr.solve(p)
+
+    plain = solve(ilqr.Cost(swing_up_running_np, swing_up_terminal_np))
+    r = solve(ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=total))
+    assert_same_solve(r, plain, tol=1e-12)
+    assert len(calls) >= r.nit and set(calls) == {0}
+    # NaN: the knots are evaluated one by one instead (the same solve)
+    nan = solve(ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=lambda *a: np.nan))
+    assert_same_solve(nan, plain, tol=1e-12)
+    with pytest.raises(TypeError, match=r"cost total\(xs, us, first\) must return a real"):
+        solve(ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=lambda *a: "x"))
+    with pytest.raises(Boom, match="from the function"):
+        solve(ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=raise_boom))
+    with pytest.raises(TypeError, match="total: expected a callable"):
+        ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=1)

@@ -142,6 +142,16 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         bump(&self.cost_calls);
         self.cost.running(x, u, self.time + k)
     }
+    /// [`Cost::trajectory_cost`] at this problem's time, counting the
+    /// N + 1 terms of a total given.
+    pub(crate) fn trajectory_cost(&self, xs: &[f64], us: &[f64]) -> ModelResult<Option<f64>> {
+        let total = self.cost.trajectory_cost(self.time, xs, us)?;
+        if total.is_some() {
+            self.cost_calls
+                .set(self.cost_calls.get() + self.horizon + 1);
+        }
+        Ok(total)
+    }
     /// [`Cost::terminal`].
     pub(crate) fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
         bump(&self.cost_calls);

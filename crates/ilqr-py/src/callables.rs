@@ -836,6 +836,8 @@ pub(crate) struct PyCallableCost {
     pub terminal_gradient: Option<Py<PyAny>>,
     pub terminal_hessian: Option<Py<PyAny>>,
     pub vectorized: bool,
+    /// `total(xs, us, first) -> float`, a whole trajectory's cost in one call.
+    pub total: Option<Py<PyAny>>,
 }
 
 /// The values of a [`PyCallableCost`] alone: the core's finite-difference
@@ -958,6 +960,19 @@ impl PyCallableCost {
 }
 
 impl Cost for PyCallableCost {
+    fn trajectory_cost(&self, first: usize, xs: &[f64], us: &[f64]) -> ModelResult<Option<f64>> {
+        let Some(total) = &self.total else {
+            return Ok(None);
+        };
+        let (n, m) = (self.n, self.m);
+        let steps = us.len().checked_div(m).unwrap_or(0);
+        call_scalar("cost total(xs, us, first)", |py| {
+            let xa = PyArray1::from_slice(py, xs).reshape([steps + 1, n])?;
+            let ua = PyArray1::from_slice(py, us).reshape([steps, m])?;
+            total.bind(py).call1((xa, ua, first))
+        })
+        .map(Some)
+    }
     fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
         let what = format!("cost {}", self.running.name());
         call_scalar(&what, |py| self.running.at(py, x, u, k))

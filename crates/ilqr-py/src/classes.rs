@@ -764,7 +764,13 @@ impl PyQuadraticCost {
 ///   2 (n + m) perturbed points of every knot as rows (1 + 2 (n + m) rows
 ///   per knot, the knot first), whose differences are the Hessians.
 ///
-/// `running` is called once per step of a rollout, in either form.
+/// - `total(xs, us, first) -> float` (what `ilqr.jax.Cost` gives): the whole
+///   trajectory's cost, `xs` (N + 1, n), `us` (N, m), `first` the step of its
+///   first knot, in one call. The solver asks for it after a line-search
+///   trial rolled out in one call (the dynamics' `rollout`); NaN or inf
+///   makes it evaluate `running` knot by knot, to find where.
+///
+/// `running` is called once per step of a rollout otherwise, in either form.
 #[pyclass(frozen, name = "Cost", module = "ilqr._ilqr")]
 pub struct PyCost {
     running: Callback,
@@ -774,6 +780,7 @@ pub struct PyCost {
     terminal_gradient: Option<Py<PyAny>>,
     terminal_hessian: Option<Py<PyAny>>,
     vectorized: bool,
+    total: Option<Py<PyAny>>,
 }
 
 /// `obj` as an optional callable named `what`: None is None.
@@ -803,6 +810,7 @@ impl PyCost {
             terminal_gradient: self.terminal_gradient.as_ref().map(|g| g.clone_ref(py)),
             terminal_hessian: self.terminal_hessian.as_ref().map(|h| h.clone_ref(py)),
             vectorized: self.vectorized,
+            total: self.total.as_ref().map(|t| t.clone_ref(py)),
         }
     }
 }
@@ -811,7 +819,8 @@ impl PyCost {
 impl PyCost {
     #[new]
     #[pyo3(signature = (running, terminal, gradient=None, hessian=None, terminal_gradient=None,
-                        terminal_hessian=None, vectorized=false))]
+                        terminal_hessian=None, vectorized=false, total=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         running: &Bound<'_, PyAny>,
         terminal: &Bound<'_, PyAny>,
@@ -820,7 +829,9 @@ impl PyCost {
         terminal_gradient: Option<&Bound<'_, PyAny>>,
         terminal_hessian: Option<&Bound<'_, PyAny>>,
         vectorized: bool,
+        total: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let total = optional_callable(total, "total")?;
         check_callable(running, "running")?;
         check_callable(terminal, "terminal")?;
         let gradient = optional_callable(gradient, "gradient")?;
@@ -855,6 +866,7 @@ impl PyCost {
             terminal_gradient: terminal_gradient.map(Bound::unbind),
             terminal_hessian: terminal_hessian.map(Bound::unbind),
             vectorized,
+            total: total.map(Bound::unbind),
         })
     }
     /// Pickling: the class and its arguments as given; it pickles if the
@@ -871,6 +883,7 @@ impl PyCost {
             c.terminal_gradient.as_ref().map(|g| g.clone_ref(py)),
             c.terminal_hessian.as_ref().map(|h| h.clone_ref(py)),
             c.vectorized,
+            c.total.as_ref().map(|t| t.clone_ref(py)),
         );
         Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
     }

@@ -142,6 +142,25 @@ pub trait Cost {
     fn steps(&self) -> Option<usize> {
         None
     }
+
+    /// The total cost `Σ_k running(x[k], u[k], first + k) + terminal(x[N])`
+    /// of a whole trajectory (`xs` (N + 1) · n, `us` N · m) in one call, or
+    /// `None` (the default) to be summed knot by knot. The solver asks for
+    /// it after a closed loop rolled out in one call
+    /// ([`Dynamics::closed_loop_rollout`](crate::Dynamics::closed_loop_rollout)),
+    /// for models whose every call costs a fixed overhead (a JAX function);
+    /// a value that is NaN or +∞ makes it sum knot by knot, to find where.
+    ///
+    /// ```
+    /// use ilqr_core::{Cost, QuadraticCost};
+    /// let cost = QuadraticCost::diagonal(&[1.0], &[1.0], &[1.0], &[0.0], 0.1).unwrap();
+    /// assert_eq!(cost.trajectory_cost(0, &[1.0, 1.0], &[0.0])?, None);
+    /// # Ok::<(), ilqr_core::ModelError>(())
+    /// ```
+    fn trajectory_cost(&self, first: usize, xs: &[f64], us: &[f64]) -> ModelResult<Option<f64>> {
+        let _ = (first, xs, us);
+        Ok(None)
+    }
 }
 
 macro_rules! forward_cost {
@@ -180,6 +199,9 @@ macro_rules! forward_cost {
             }
             fn steps(&self) -> Option<usize> {
                 (**self).steps()
+            }
+            fn trajectory_cost(&self, first: usize, xs: &[f64], us: &[f64]) -> ModelResult<Option<f64>> {
+                (**self).trajectory_cost(first, xs, us)
             }
         }
     )*};

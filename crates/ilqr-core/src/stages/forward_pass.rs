@@ -44,6 +44,15 @@ fn simulate_at<D: Dynamics, C: Cost>(
     let at = |source, knot| Ok(Err(NonFiniteAt { source, knot }));
     let bad = |v: f64| v.is_nan() || v == f64::INFINITY;
     xs[..n].copy_from_slice(p.x0);
+    if law.is_none() && linalg::all_finite(xs) {
+        // rolled out in one call: its cost in one call too, if the cost
+        // gives one (a non-finite one is looked for knot by knot)
+        if let Some(total) = p.trajectory_cost(xs, us)? {
+            if !bad(total) {
+                return Ok(Ok(total));
+            }
+        }
+    }
     let mut cost = 0.0;
     for k in 0..p.horizon {
         let (head, tail) = xs.split_at_mut((k + 1) * n);

@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::common::{rel_err, Pendulum};
 use ilqr_core::{
-    Bounds, ClosedLoop, Dynamics, Euler, Hessians, Method, ModelResult, Mpc, MpcOptions, Options,
-    Problem, QuadraticCost, Solver, Status,
+    Bounds, ClosedLoop, Cost, Dynamics, Euler, Hessians, Method, ModelResult, Mpc, MpcOptions,
+    Options, Problem, QuadraticCost, Solver, Status,
 };
 
 /// `inner` with a closed-loop rollout written independently of the
@@ -203,4 +203,74 @@ fn a_receding_horizon_passes_its_time_to_the_rollout() {
         Pushed.step(&x, &u, t, &mut next).unwrap();
         x = next;
     }
+}
+
+/// A cost that sums a whole trajectory in one call
+/// ([`Cost::trajectory_cost`]), counting its calls.
+struct Totals {
+    inner: QuadraticCost,
+    totals: AtomicUsize,
+}
+
+impl Cost for Totals {
+    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+        self.inner.running(x, u, k)
+    }
+    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+        self.inner.terminal(x)
+    }
+    fn running_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        self.inner.running_derivatives(x, u, k, lx, lu, hess)
+    }
+    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
+        self.inner.terminal_derivatives(x, vx, vxx)
+    }
+    fn trajectory_cost(&self, first: usize, xs: &[f64], us: &[f64]) -> ModelResult<Option<f64>> {
+        self.totals.fetch_add(1, Ordering::Relaxed);
+        let mut total = 0.0;
+        for k in 0..us.len() {
+            total += self
+                .inner
+                .running(&xs[2 * k..2 * k + 2], &us[k..k + 1], first + k)?;
+        }
+        Ok(Some(total + self.inner.terminal(&xs[xs.len() - 2..])?))
+    }
+}
+
+#[test]
+fn a_rolled_out_trial_takes_its_cost_in_one_call() {
+    let stepped = Solver::new(swing(pendulum(), true))
+        .unwrap()
+        .solve(None, &Options::default())
+        .unwrap();
+    let p = swing(RollsOut::new(pendulum(), 0), true);
+    let cost = Totals {
+        inner: p.cost.clone(),
+        totals: AtomicUsize::new(0),
+    };
+    let p = Problem::new(p.dynamics, cost, p.x0.clone(), p.horizon)
+        .unwrap()
+        .with_bounds(Bounds::new(vec![-4.0], vec![4.0]).unwrap())
+        .unwrap();
+    let mut solver = Solver::new(p).unwrap();
+    let sol = solver.solve(None, &Options::default()).unwrap();
+    assert_eq!(sol.iterations, stepped.iterations);
+    assert!((sol.cost - stepped.cost).abs() <= 1e-12 * stepped.cost);
+    let problem = solver.problem();
+    let (rollouts, totals) = (
+        problem.dynamics.rollouts.load(Ordering::Relaxed),
+        problem.cost.totals.load(Ordering::Relaxed),
+    );
+    assert!(
+        totals > 0 && totals == rollouts,
+        "{totals} totals, {rollouts} rollouts"
+    );
 }
