@@ -151,8 +151,10 @@ pendulum, central differences of a vectorized `f` for the arm and the acrobot); 
 `inplace=True` of an `f(x, u, out)` writing into `out`, and that with its Jacobian
 written by hand, `jacobian(x, u, A, B)`, compiled too: the second-order terms
 are then central differences of it in Rust); ilqr.jax dynamics
-(`ilqr.jax.ContinuousDynamics` of the model in `jax.numpy`, Jacobians by `jax.jacfwd`);
-the same with the cost as `ilqr.jax.Cost`.
+(`ilqr.jax.ContinuousDynamics` of the model in `jax.numpy`, Jacobians by `jax.jacfwd`
+vmap-ed over the knots, each line-search trial's closed loop one jit-compiled `lax.scan`);
+the same with the cost as `ilqr.jax.Cost` (its derivatives vmap-ed, a trial's total cost
+one call).
 
 {table}"""
 
