@@ -406,10 +406,16 @@ class _CostFunctions:
         end = _scalar(terminal, "terminal(x)")
         self._running = jax.jit(run)
         self._terminal = jax.jit(end)
-        self._gradient = jax.jit(jax.vmap(jax.grad(run, argnums=(0, 1))))
-        self._hessian = jax.jit(jax.vmap(jax.hessian(run, argnums=(0, 1))))
-        self._terminal_gradient = jax.jit(jax.grad(end))
+        gradient, hessian = jax.grad(run, argnums=(0, 1)), jax.hessian(run, argnums=(0, 1))
+        self._hessian = jax.jit(jax.vmap(hessian))
         self._terminal_hessian = jax.jit(jax.hessian(end))
+        # the gradient and the Hessian in one call: the solver asks for the
+        # Hessians right after the gradients at the same points, which then
+        # come from this call's (one JAX dispatch instead of two)
+        self._both = jax.jit(jax.vmap(lambda *a: (gradient(*a), hessian(*a))))
+        self._terminal_both = jax.jit(lambda x: (jax.grad(end)(x), jax.hessian(end)(x)))
+        self._hessian_at: tuple[Any, ...] | None = None  # (points, Hessians)
+        self._terminal_hessian_at: tuple[Any, ...] | None = None
         # the whole trajectory's cost, the running terms vmap-ed over the knots
         if self.time_indexed:
 
@@ -427,13 +433,28 @@ class _CostFunctions:
     def running(self, x: np.ndarray, u: np.ndarray) -> float:
         return float(_array(self._running(x, u)))
 
-    def gradient(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        gx, gu = _rows(self._gradient, xs, us)
+    def _derivatives(self, *points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The gradients at ``points`` ((xs, us) or (xs, us, ks)), keeping the
+        Hessians for :meth:`_hessians` at the same points."""
+        gx, gu, hxx, _, hux, huu = _rows(self._both, *points)  # (gx, gu), ((xx, xu), (ux, uu))
+        self._hessian_at = (tuple(np.array(p) for p in points), (hxx, huu, hux))
         return gx, gu
 
-    def hessian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        hxx, _, hux, huu = _rows(self._hessian, xs, us)  # ((xx, xu), (ux, uu))
+    def _hessians(self, *points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        kept = self._hessian_at
+        if kept is not None and all(
+            np.array_equal(p, q) for p, q in zip(kept[0], points, strict=True)
+        ):
+            hessians: tuple[np.ndarray, np.ndarray, np.ndarray] = kept[1]
+            return hessians
+        hxx, _, hux, huu = _rows(self._hessian, *points)  # ((xx, xu), (ux, uu))
         return hxx, huu, hux
+
+    def gradient(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._derivatives(xs, us)
+
+    def hessian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._hessians(xs, us)
 
     def running_k(self, x: np.ndarray, u: np.ndarray, k: int) -> float:
         return float(_array(self._running(x, u, k)))
@@ -441,14 +462,12 @@ class _CostFunctions:
     def gradient_k(
         self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        gx, gu = _rows(self._gradient, xs, us, ks)
-        return gx, gu
+        return self._derivatives(xs, us, ks)
 
     def hessian_k(
         self, xs: np.ndarray, us: np.ndarray, ks: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        hxx, _, hux, huu = _rows(self._hessian, xs, us, ks)
-        return hxx, huu, hux
+        return self._hessians(xs, us, ks)
 
     def terminal(self, x: np.ndarray) -> float:
         return float(_array(self._terminal(x)))
@@ -457,9 +476,15 @@ class _CostFunctions:
         return float(_array(self._total(xs, us, first)))
 
     def terminal_gradient(self, x: np.ndarray) -> np.ndarray:
-        return _array(self._terminal_gradient(x))
+        g, h = self._terminal_both(x)
+        self._terminal_hessian_at = (np.array(x), _array(h))
+        return _array(g)
 
     def terminal_hessian(self, x: np.ndarray) -> np.ndarray:
+        kept = self._terminal_hessian_at
+        if kept is not None and np.array_equal(kept[0], x):
+            hessian: np.ndarray = kept[1]
+            return hessian
         return _array(self._terminal_hessian(x))
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:

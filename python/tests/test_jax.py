@@ -594,3 +594,36 @@ def test_a_rolled_out_trial_takes_its_cost_in_one_call():
         solve(ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=raise_boom))
     with pytest.raises(TypeError, match="total: expected a callable"):
         ilqr.Cost(swing_up_running_np, swing_up_terminal_np, total=1)
+
+
+def curved_running(x, u):
+    return jnp.sum(jnp.sin(x)) + x[0] ** 2 * jnp.dot(u, u)
+
+
+def curved_terminal(x):
+    return jnp.sum(jnp.cos(x) * x)
+
+
+def test_hessians_kept_from_the_gradient_call_are_those_of_the_same_points():
+    # the gradient call computes the Hessians too and keeps them for a Hessian
+    # call at the same points; at other points they are computed afresh
+    def parts():
+        p = ilqr.jax.Cost(curved_running, curved_terminal).__reduce__()[1]
+        return p[2], p[3], p[4], p[5]
+
+    rng = np.random.default_rng(3)
+    xs, us = rng.normal(size=(7, 2)), rng.normal(size=(7, 1))
+    xs2 = xs + 0.5
+    _, fresh_hessian, _, fresh_terminal_hessian = parts()
+    gradient, hessian, terminal_gradient, terminal_hessian = parts()
+    gradient(xs, us)
+    for a, b in zip(hessian(xs2, us), fresh_hessian(xs2, us), strict=True):
+        np.testing.assert_array_equal(a, b)
+    gradient(xs, us)
+    for a, b in zip(hessian(xs, us), fresh_hessian(xs, us), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-14, atol=1e-14)
+    terminal_gradient(xs[0])
+    np.testing.assert_array_equal(terminal_hessian(xs2[0]), fresh_terminal_hessian(xs2[0]))
+    np.testing.assert_allclose(
+        terminal_hessian(xs[0]), fresh_terminal_hessian(xs[0]), rtol=1e-14, atol=1e-14
+    )
