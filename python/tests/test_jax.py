@@ -627,3 +627,16 @@ def test_hessians_kept_from_the_gradient_call_are_those_of_the_same_points():
     np.testing.assert_allclose(
         terminal_hessian(xs[0]), fresh_terminal_hessian(xs[0]), rtol=1e-14, atol=1e-14
     )
+
+
+def test_the_readme_example_runs_and_solves_as_the_builtin_model():
+    import pathlib
+    import re
+
+    readme = (pathlib.Path(__file__).resolve().parents[2] / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    example = [b for b in blocks if "ilqr.jax.ContinuousDynamics(xdot" in b]
+    assert len(example) == 1, "README has no ilqr.jax example"
+    namespace: dict = {}
+    exec(compile("import ilqr\n" + example[0], "README.md", "exec"), namespace)  # noqa: S102
+    assert_same_solve(namespace["res"], ilqr.solve(ilqr.problems.pendulum_swing_up()))
