@@ -160,6 +160,29 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// Sensitivities ([`crate::sensitivity`]) asked of a solution whose
+    /// status is not converged: its trajectory is not a minimum, so the
+    /// implicit function theorem says nothing about it.
+    #[error("sensitivities need a converged solution, but its status is {status:?} ({message})")]
+    NotConverged {
+        /// The solution's status, by its name (`Status::name`; parse it
+        /// back with `str::parse`).
+        status: &'static str,
+        /// Its message (`Status::message`).
+        message: &'static str,
+    },
+    /// Sensitivities asked of a solution that is not a strict local
+    /// minimum: the Hessian `Q_uu` of the exact second-order expansion (the
+    /// cost's Hessians plus the costates times the dynamics' second
+    /// derivatives) in the free controls is not positive definite at a knot.
+    #[error(
+        "sensitivities need a strict local minimum, but Q_uu of the second-order expansion at \
+         knot {knot} is not positive definite in the free controls"
+    )]
+    NotMinimum {
+        /// The knot.
+        knot: usize,
+    },
     /// User code (dynamics or cost) returned an error; it is passed on unchanged.
     #[error("model evaluation failed: {0}")]
     Model(#[source] ModelError),

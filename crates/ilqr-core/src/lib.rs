@@ -59,6 +59,7 @@ pub mod mpc;
 pub mod options;
 pub mod problem;
 mod scratch;
+pub mod sensitivity;
 pub mod simulate;
 pub mod solution;
 mod solver;

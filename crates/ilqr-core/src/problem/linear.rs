@@ -88,6 +88,33 @@ impl LinearDynamics {
         self.steps
     }
 
+    /// The matrices `A[k]` (one n × n matrix, or [`steps`](Self::steps) of
+    /// them back to back), row-major.
+    ///
+    /// ```
+    /// use ilqr_core::LinearDynamics;
+    /// let sys = LinearDynamics::new(vec![1.0, 0.1, 0.0, 1.0], vec![0.0, 0.1], 2, 1).unwrap();
+    /// assert_eq!((sys.a(), sys.b(), sys.offset()), (&[1.0, 0.1, 0.0, 1.0][..], &[0.0, 0.1][..], None));
+    /// ```
+    pub fn a(&self) -> &[f64] {
+        &self.a
+    }
+
+    /// The matrices `B[k]` (n × m each), row-major.
+    pub fn b(&self) -> &[f64] {
+        &self.b
+    }
+
+    /// The offset `c` (n, or [`steps`](Self::steps) · n), if any.
+    pub fn offset(&self) -> Option<&[f64]> {
+        self.c.as_deref()
+    }
+
+    /// The index of the matrices that step `k` uses: `min(k, steps − 1)`.
+    pub(crate) fn matrix_index(&self, k: usize) -> usize {
+        k.min(self.steps - 1)
+    }
+
     fn at(&self, k: usize) -> (&[f64], &[f64]) {
         let (n, m) = (self.n, self.m);
         let k = k.min(self.steps - 1);

@@ -23,6 +23,7 @@ mod mpc;
 mod noise;
 mod pendulum;
 mod robustness;
+mod sensitivity;
 mod simulate;
 mod stationary;
 mod time_limit;
