@@ -49,6 +49,7 @@ pub mod params;
 pub mod pendulum;
 pub mod problems;
 pub mod reach;
+pub mod sensitivity;
 
 pub use arm::{ArmParams, ArmPosition, TorqueArm};
 pub use degroote::DeGrooteCurves;

@@ -18,4 +18,5 @@ mod muscle_chain;
 mod muscle_chain_dual;
 mod physics;
 mod reach;
+mod sensitivity;
 mod solve;
