@@ -47,6 +47,7 @@ from ._ilqr import (
 from ._mpc import MPC
 from ._problem import Problem, Rollout
 from ._result import MultiStartResult, OptimizeResult
+from ._sensitivity import jvp, vjp
 from ._simulate import Simulation, simulate
 from ._solve import METHODS, solve
 
@@ -66,6 +67,7 @@ __all__ = [
     "Simulation",
     "__version__",
     "build_profile",
+    "jvp",
     "models",
     "noise",
     "problems",
@@ -73,4 +75,5 @@ __all__ = [
     "simulate",
     "solve",
     "solve_many",
+    "vjp",
 ]

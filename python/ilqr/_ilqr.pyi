@@ -29,6 +29,8 @@ __all__ = [
     "SignalDependentNoise",
     "chain_reach",
     "HandCost",
+    "jvp",
+    "vjp",
     "MPC",
     "simulate_mpc",
     "simulate",
@@ -366,6 +368,18 @@ def solve(
 def check_problem(problem: Problem) -> None: ...
 def rollout(problem: Problem, u: ArrayLike) -> tuple[_F, float]: ...
 def total_cost(problem: Problem, x: ArrayLike, u: ArrayLike) -> float: ...
+def vjp(
+    problem: Problem,
+    x: ArrayLike,
+    u: ArrayLike,
+    status: str,
+    x_bar: ArrayLike | None = None,
+    u_bar: ArrayLike | None = None,
+    cost_bar: float = 0.0,
+) -> dict[str, NDArray[np.float64]]: ...
+def jvp(
+    problem: Problem, x: ArrayLike, u: ArrayLike, status: str, tangents: dict[str, Any]
+) -> dict[str, Any]: ...
 def solve_many(
     problems: list[Problem],
     jobs: list[tuple[int, ArrayLike | None]],

@@ -42,6 +42,7 @@ mod options;
 mod problem;
 mod reach;
 mod result;
+mod sensitivity;
 mod simulate;
 mod solve;
 mod stepped;
@@ -70,6 +71,8 @@ mod _ilqr {
     use crate::noise::{PyAdditiveNoise, PyNoise, PySignalDependentNoise};
     #[pymodule_export]
     use crate::reach::{chain_reach, PyHandCost};
+    #[pymodule_export]
+    use crate::sensitivity::{jvp, vjp};
     #[pymodule_export]
     use crate::simulate::simulate;
     #[pymodule_export]

@@ -90,9 +90,7 @@ use crate::lq::riccati::backward_pass_with;
 use crate::lq::rollout::rollout_into;
 use crate::lq::{Failure, Lq, Policy, ValueFunction, Workspace};
 use crate::problem::{Cost, Dynamics, Hessians, Problem};
-use crate::solution::Solution;
-#[cfg(doc)]
-use crate::solution::Status;
+use crate::solution::{Solution, Status};
 
 /// The linearisation and the exact second-order expansion (S2) of a
 /// problem at a converged solution, from which [`Sensitivity::vjp`] and
@@ -191,14 +189,10 @@ impl Sensitivity {
         problem: &Problem<D, C>,
         solution: &Solution,
     ) -> Result<Self, Error> {
-        if !solution.status.is_converged() {
-            return Err(Error::NotConverged {
-                status: solution.status.name(),
-                message: solution.status.message(),
-            });
-        }
         let (n, m, big_n) = (problem.state_dim(), problem.control_dim(), problem.horizon);
-        if (solution.n, solution.m, solution.horizon) != (n, m, big_n) {
+        if solution.status.is_converged()
+            && (solution.n, solution.m, solution.horizon) != (n, m, big_n)
+        {
             return Err(Error::Invalid {
                 what: "solution",
                 reason: format!(
@@ -208,21 +202,44 @@ impl Sensitivity {
                 ),
             });
         }
-        check_len("solution.states", &solution.states, (big_n + 1) * n)?;
-        check_len("solution.controls", &solution.controls, big_n * m)?;
-        check_finite("solution.states", &solution.states)?;
-        check_finite("solution.controls", &solution.controls)?;
-        if solution.states[..n] != problem.x0[..] {
+        Self::from_trajectory(
+            problem,
+            &solution.states,
+            &solution.controls,
+            solution.status,
+        )
+    }
+
+    /// [`Sensitivity::new`] from a solution's states ((N + 1) · n), controls
+    /// (N · m) and status, as a binding holds them.
+    pub fn from_trajectory<D: Dynamics, C: Cost>(
+        problem: &Problem<D, C>,
+        states: &[f64],
+        controls: &[f64],
+        status: Status,
+    ) -> Result<Self, Error> {
+        if !status.is_converged() {
+            return Err(Error::NotConverged {
+                status: status.name(),
+                message: status.message(),
+            });
+        }
+        let (n, m, big_n) = (problem.state_dim(), problem.control_dim(), problem.horizon);
+        check_len("solution.states", states, (big_n + 1) * n)?;
+        check_len("solution.controls", controls, big_n * m)?;
+        check_finite("solution.states", states)?;
+        check_finite("solution.controls", controls)?;
+        if states[..n] != problem.x0[..] {
             return Err(Error::Invalid {
                 what: "solution",
                 reason: format!(
                     "starts at x[0] = {:?}, but the problem's x0 is {:?}",
-                    &solution.states[..n],
+                    &states[..n],
                     problem.x0
                 ),
             });
         }
-        let (xs, us) = (&solution.states[..big_n * n], &solution.controls[..]);
+        let (xs, us) = (&states[..big_n * n], controls);
         let mut a = vec![0.0; big_n * n * n];
         let mut b = vec![0.0; big_n * n * m];
         problem
@@ -247,7 +264,7 @@ impl Sensitivity {
         )?;
         let mut costates = vec![0.0; (big_n + 1) * n];
         problem.cost.terminal_derivatives(
-            &solution.states[big_n * n..],
+            &states[big_n * n..],
             &mut costates[big_n * n..],
             &mut hxx[big_n * n * n..],
         )?;
@@ -321,8 +338,8 @@ impl Sensitivity {
             n,
             m,
             horizon: big_n,
-            states: solution.states.clone(),
-            controls: solution.controls.clone(),
+            states: states.to_vec(),
+            controls: controls.to_vec(),
             costates,
             a,
             b,

@@ -1,0 +1,207 @@
+//! `vjp` and `jvp`: the core's sensitivities ([`ilqr_core::sensitivity`])
+//! of a problem at a solve's result, with the problem's parameters by
+//! name: `x0`, the `QuadraticCost`'s `cost.Q`, `cost.R`, `cost.Qf`,
+//! `cost.x_target` (or `cost.x_ref`, `cost.u_ref`), the `LinearDynamics`'
+//! `dynamics.A`, `dynamics.B`, `dynamics.c`, and the parameter table of a
+//! built-in pendulum or torque arm (`dynamics.mass`, ...; by central
+//! differences of the model). Other parts contribute no parameters.
+
+use std::str::FromStr;
+
+use biomech_models::sensitivity::table_parameters;
+use biomech_models::{ArmParams, Integrator, Pendulum, PendulumParams, TorqueArm};
+use ilqr_core::sensitivity::{Parameters, Sensitivity};
+use ilqr_core::{Error, ModelError, Status};
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::classes::{PyLinearDynamics, PyQuadraticCost};
+use crate::convert::{optional_real, shaped, CoreResultExt};
+use crate::models::{PyPendulum, PyTorqueArm};
+use crate::problem::{convert, integrator_name, CoreProblem};
+
+/// A part of the problem with parameters, and the prefix of their names.
+type Part = (&'static str, Box<dyn Parameters + Send + Sync>);
+
+/// The parts of `problem` with parameters: its cost if a `QuadraticCost`,
+/// its dynamics if a `LinearDynamics` or a built-in pendulum or torque arm.
+fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
+    let mut parts: Vec<Part> = Vec::new();
+    let objective = problem.getattr("objective")?;
+    let dt = optional_real(Some(&problem.getattr("dt")?), "dt")?;
+    if let Ok(q) = objective.cast::<PyQuadraticCost>() {
+        let q = q.get();
+        parts.push(("cost", Box::new(q.build(q.dt.or(dt).unwrap_or(1.0))?)));
+    }
+    let dynamics = problem.getattr("dynamics")?;
+    if let Ok(d) = dynamics.cast::<PyLinearDynamics>() {
+        parts.push(("dynamics", Box::new((*d.get().inner).clone())));
+        return Ok(parts);
+    }
+    let integrator = || -> PyResult<(Integrator, f64)> {
+        let integrator = match integrator_name(&problem.getattr("integrator")?)? {
+            Some(name) => Integrator::from_str(&name).py()?,
+            None => Integrator::default(),
+        };
+        let dt = dt.ok_or_else(|| PyValueError::new_err("dt: continuous dynamics need dt"))?;
+        Ok((integrator, dt))
+    };
+    if let Ok(p) = dynamics.cast::<PyPendulum>() {
+        let (integrator, dt) = integrator()?;
+        let table = table_parameters(&PendulumParams::FIELDS, p.get().model.params(), move |p| {
+            let model = Pendulum::new(*p).map_err(ModelError::from)?;
+            integrator.discretize(model, dt, 1)
+        })
+        .py()?;
+        parts.push(("dynamics", Box::new(table)));
+    } else if let Ok(a) = dynamics.cast::<PyTorqueArm>() {
+        let (integrator, dt) = integrator()?;
+        let table = table_parameters(&ArmParams::FIELDS, a.get().model.params(), move |p| {
+            let model = TorqueArm::new(*p).map_err(ModelError::from)?;
+            integrator.discretize(model, dt, 2)
+        })
+        .py()?;
+        parts.push(("dynamics", Box::new(table)));
+    }
+    Ok(parts)
+}
+
+/// The sensitivity of the converted problem at the result's `x`, `u`, `status`.
+fn sensitivity(
+    core: &CoreProblem,
+    x: &Bound<'_, PyAny>,
+    u: &Bound<'_, PyAny>,
+    status: &str,
+) -> PyResult<Sensitivity> {
+    let (big_n, n, m) = (core.horizon, core.state_dim(), core.control_dim());
+    let status = Status::from_str(status).py()?;
+    let xs = shaped(x, "result.x", &[big_n + 1, n])?;
+    let us = shaped(u, "result.u", &[big_n, m])?;
+    Sensitivity::from_trajectory(core, &xs, &us, status).py()
+}
+
+/// An array of `values` in `shape`.
+fn array<'py>(py: Python<'py>, values: &[f64], shape: &[usize]) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_slice(py, values)
+        .reshape(shape.to_vec())?
+        .into_any())
+}
+
+/// The gradients of `⟨x_bar, x*⟩ + ⟨u_bar, u*⟩ + cost_bar J*` with
+/// respect to the problem's parameters at the result (`x`, `u`, `status`
+/// of `ilqr.solve`'s result), by name.
+#[pyfunction]
+#[pyo3(signature = (problem, x, u, status, x_bar=None, u_bar=None, cost_bar=0.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn vjp<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    x: &Bound<'py, PyAny>,
+    u: &Bound<'py, PyAny>,
+    status: &str,
+    x_bar: Option<&Bound<'py, PyAny>>,
+    u_bar: Option<&Bound<'py, PyAny>>,
+    cost_bar: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let core = convert(problem)?.core;
+    let (big_n, n, m) = (core.horizon, core.state_dim(), core.control_dim());
+    let sens = sensitivity(&core, x, u, status)?;
+    let x_bar = x_bar
+        .map(|v| shaped(v, "x_bar", &[big_n + 1, n]))
+        .transpose()?;
+    let u_bar = u_bar.map(|v| shaped(v, "u_bar", &[big_n, m])).transpose()?;
+    let parts = parts(problem)?;
+    let (adjoint, grads) = py
+        .detach(|| -> Result<_, Error> {
+            let adjoint = sens.vjp(x_bar.as_deref(), u_bar.as_deref(), cost_bar)?;
+            let grads = parts
+                .iter()
+                .map(|(_, p)| sens.gradient(p.as_ref(), &adjoint))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((adjoint, grads))
+        })
+        .py()?;
+    let out = PyDict::new(py);
+    out.set_item("x0", array(py, adjoint.x0(), &[n])?)?;
+    for ((prefix, part), grad) in parts.iter().zip(&grads) {
+        let mut at = 0;
+        for block in part.blocks() {
+            let size = block.size();
+            let name = format!("{prefix}.{}", block.name);
+            out.set_item(name, array(py, &grad[at..at + size], &block.shape)?)?;
+            at += size;
+        }
+    }
+    Ok(out)
+}
+
+/// The derivatives `{"x": dx*, "u": du*, "cost": dJ*}` of the result in the
+/// direction `tangents` (a dict of the parameters' names to changes of
+/// their shapes; the others are zero).
+#[pyfunction]
+pub fn jvp<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    x: &Bound<'py, PyAny>,
+    u: &Bound<'py, PyAny>,
+    status: &str,
+    tangents: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let core = convert(problem)?.core;
+    let (big_n, n, m) = (core.horizon, core.state_dim(), core.control_dim());
+    let sens = sensitivity(&core, x, u, status)?;
+    let parts = parts(problem)?;
+    let mut names = vec![("x0".to_string(), vec![n])];
+    let mut dps: Vec<Vec<f64>> = Vec::new();
+    for (prefix, part) in &parts {
+        let mut dp = Vec::new();
+        for block in part.blocks() {
+            let name = format!("{prefix}.{}", block.name);
+            match tangents.get_item(&name)? {
+                Some(v) => dp.extend(
+                    shaped(&v, "tangents", &block.shape)
+                        .map_err(|e| PyValueError::new_err(format!("tangents[{name:?}]: {e}")))?,
+                ),
+                None => dp.extend(std::iter::repeat_n(0.0, block.size())),
+            }
+            names.push((name, block.shape));
+        }
+        dps.push(dp);
+    }
+    for key in tangents.keys() {
+        let key: String = key
+            .extract()
+            .map_err(|_| PyTypeError::new_err("tangents: keys must be parameter names (str)"))?;
+        if !names.iter().any(|(name, _)| *name == key) {
+            return Err(PyValueError::new_err(format!(
+                "tangents: {key:?} is not a parameter of this problem; its parameters are {}",
+                names
+                    .iter()
+                    .map(|(name, _)| format!("{name:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
+    let dx0 = match tangents.get_item("x0")? {
+        Some(v) => shaped(&v, "tangents[\"x0\"]", &[n])?,
+        None => vec![0.0; n],
+    };
+    let t = py
+        .detach(|| -> Result<_, Error> {
+            let mut terms = sens.tangent_terms();
+            terms.dx0 = dx0;
+            for ((_, part), dp) in parts.iter().zip(&dps) {
+                part.jvp(&sens, dp, &mut terms)?;
+            }
+            sens.jvp(&terms)
+        })
+        .py()?;
+    let out = PyDict::new(py);
+    out.set_item("x", array(py, &t.dx, &[big_n + 1, n])?)?;
+    out.set_item("u", array(py, &t.du, &[big_n, m])?)?;
+    out.set_item("cost", t.cost)?;
+    Ok(out)
+}

@@ -1,0 +1,196 @@
+"""ilqr.vjp and ilqr.jvp against central differences of full re-solves: a random
+LQ problem (LinearDynamics with an offset, dense QuadraticCost weights) and the
+built-in pendulum (x0, the cost's weights and target, the model's parameters);
+the VJP and the JVP against each other; the errors."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import ilqr
+
+TIGHT = {"cost_tol": 1e-15, "grad_tol": 1e-13}
+
+
+def lq_parts() -> dict[str, Any]:
+    rng = np.random.default_rng(3)
+    n, m = 3, 2
+    a = 0.9 * np.eye(n) + 0.2 * rng.uniform(-1, 1, (n, n))
+    g = rng.uniform(-1, 1, (n, n))
+    return {
+        "x0": rng.uniform(-1, 1, n),
+        "cost.Q": g @ g.T * 0.5 + 0.2 * np.eye(n),
+        "cost.R": np.array([[0.3, 0.05], [0.05, 0.2]]),
+        "cost.Qf": np.diag([2.0, 1.0, 1.5]),
+        "cost.x_target": rng.uniform(-1, 1, n),
+        "dynamics.A": a,
+        "dynamics.B": rng.uniform(-1, 1, (n, m)),
+        "dynamics.c": rng.uniform(-0.2, 0.2, n),
+    }
+
+
+def lq_problem(p: dict[str, Any]) -> ilqr.Problem:
+    return ilqr.Problem(
+        ilqr.LinearDynamics(p["dynamics.A"], p["dynamics.B"], p["dynamics.c"]),
+        ilqr.QuadraticCost(
+            Q=p["cost.Q"], R=p["cost.R"], Qf=p["cost.Qf"], x_target=p["cost.x_target"], dt=0.1
+        ),
+        x0=p["x0"],
+        horizon=8,
+    )
+
+
+def pendulum_parts() -> dict[str, Any]:
+    return {
+        "x0": np.array([2.0, -0.5]),
+        "cost.R": np.array([[1e-3]]),
+        "cost.Qf": np.diag([2.0, 0.5]),
+        "cost.x_target": np.array([0.1, 0.0]),
+        "dynamics.mass": 1.0,
+        "dynamics.length": 1.0,
+        "dynamics.gravity": 9.8,
+        "dynamics.friction": 0.01,
+    }
+
+
+def pendulum_problem(p: dict[str, Any]) -> ilqr.Problem:
+    model = ilqr.models.Pendulum(
+        mass=p["dynamics.mass"],
+        length=p["dynamics.length"],
+        gravity=p["dynamics.gravity"],
+        friction=p["dynamics.friction"],
+    )
+    cost = ilqr.QuadraticCost(
+        Q=np.zeros((2, 2)), R=p["cost.R"], Qf=p["cost.Qf"], x_target=p["cost.x_target"]
+    )
+    return ilqr.Problem(model, cost, x0=p["x0"], horizon=80, dt=0.01)
+
+
+CASES = {"lq": (lq_parts, lq_problem), "pendulum": (pendulum_parts, pendulum_problem)}
+
+
+def solved(problem: ilqr.Problem, warm: Any = None) -> ilqr.OptimizeResult:
+    result = ilqr.solve(problem, u_init=warm, method="ddp", max_iter=1000, **TIGHT)
+    assert result.success, result.status
+    return result
+
+
+def directions(parts: dict[str, Any]) -> list[tuple[str, tuple[int, ...], dict[str, Any]]]:
+    """Unit changes of every parameter (symmetric ones of the weights)."""
+    out = []
+    for name, value in parts.items():
+        value = np.asarray(value, dtype=float)
+        for index in np.ndindex(value.shape):
+            d = np.zeros_like(value)
+            if name in ("cost.Q", "cost.R", "cost.Qf"):
+                i, j = index
+                d[i, j] += 0.5
+                d[j, i] += 0.5
+            else:
+                d[index] = 1.0
+            out.append((name, index, {name: d}))
+    return out
+
+
+def resolve_difference(
+    parts: dict[str, Any], make: Any, change: dict[str, Any], warm: Any
+) -> tuple[np.ndarray, np.ndarray, float]:
+    ((name, d),) = change.items()
+    size = np.max(np.abs(np.asarray(parts[name], dtype=float)))
+    h = 1e-5 * (size if size > 0 else 1.0)
+
+    def at(sign: float) -> ilqr.OptimizeResult:
+        p = dict(parts)
+        p[name] = np.asarray(parts[name], dtype=float) + sign * h * d
+        return solved(make(p), warm)
+
+    plus, minus = at(1.0), at(-1.0)
+    return (
+        (plus.x - minus.x) / (2 * h),
+        (plus.u - minus.u) / (2 * h),
+        (plus.cost - minus.cost) / (2 * h),
+    )
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_vjp_and_jvp_equal_differences_of_re_solves(case: str) -> None:
+    make_parts, make = CASES[case]
+    parts = make_parts()
+    problem = make(parts)
+    result = solved(problem)
+    rng = np.random.default_rng(5)
+    x_bar = rng.uniform(-1, 1, result.x.shape)
+    u_bar = rng.uniform(-1, 1, result.u.shape)
+    cost_bar = 0.4
+    grads = ilqr.vjp(problem, result, x_bar=x_bar, u_bar=u_bar, cost_bar=cost_bar)
+    for name in parts:
+        assert grads[name].shape == np.shape(parts[name]), name
+    for name, index, change in directions(parts):
+        dx, du, dcost = resolve_difference(parts, make, change, result.u)
+        d = ilqr.jvp(problem, result, change)
+        scale = max(np.max(np.abs(dx)), np.max(np.abs(du)), 1e-8)
+        err = max(np.max(np.abs(d["x"] - dx)), np.max(np.abs(d["u"] - du))) / scale
+        assert err < 1e-6, (name, index, err)
+        assert abs(d["cost"] - dcost) <= 1e-6 * max(abs(dcost), 1e-8), (name, index)
+        fd = float(np.sum(x_bar * dx) + np.sum(u_bar * du) + cost_bar * dcost)
+        assert abs(grads[name][index] - fd) <= 1e-6 * max(abs(fd), scale), (name, index)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_jvp_and_vjp_are_adjoint(case: str) -> None:
+    make_parts, make = CASES[case]
+    parts = make_parts()
+    problem = make(parts)
+    result = solved(problem)
+    rng = np.random.default_rng(6)
+    x_bar = rng.uniform(-1, 1, result.x.shape)
+    u_bar = rng.uniform(-1, 1, result.u.shape)
+    grads = ilqr.vjp(problem, result, x_bar, u_bar, cost_bar=-0.7)
+    tangents = {}
+    for name, value in parts.items():
+        t = rng.uniform(-1, 1, np.shape(value))
+        if name in ("cost.Q", "cost.R", "cost.Qf"):
+            t = 0.5 * (t + t.T)
+        tangents[name] = t
+    d = ilqr.jvp(problem, result, tangents)
+    lhs = np.sum(x_bar * d["x"]) + np.sum(u_bar * d["u"]) - 0.7 * d["cost"]
+    rhs = sum(float(np.sum(grads[name] * t)) for name, t in tangents.items())
+    # the pendulum's model parameters are differenced differently each way
+    tol = 1e-10 if case == "lq" else 1e-7
+    assert abs(lhs - rhs) <= tol * max(abs(lhs), 1.0)
+
+
+def test_the_gradients_are_named_by_the_problem() -> None:
+    problem = lq_problem(lq_parts())
+    result = solved(problem)
+    assert sorted(ilqr.vjp(problem, result)) == sorted(lq_parts())
+    pendulum = pendulum_problem(pendulum_parts())
+    names = set(ilqr.vjp(pendulum, solved(pendulum)))
+    assert {"x0", "cost.Q", "dynamics.mass", "dynamics.friction"} <= names
+    # no weights: zero gradients
+    zero = ilqr.vjp(problem, result)
+    assert all(np.all(g == 0.0) for g in zero.values())
+
+
+def test_a_result_that_has_not_converged_is_an_error() -> None:
+    problem = pendulum_problem(pendulum_parts())
+    result = ilqr.solve(problem, max_iter=1)
+    assert not result.success
+    with pytest.raises(ValueError, match="converged solution.*max_iterations"):
+        ilqr.vjp(problem, result, cost_bar=1.0)
+    with pytest.raises(ValueError, match="converged solution"):
+        ilqr.jvp(problem, result, {"x0": [1.0, 0.0]})
+
+
+def test_bad_arguments_are_named_errors() -> None:
+    problem = lq_problem(lq_parts())
+    result = solved(problem)
+    with pytest.raises(ValueError, match='"cost.W" is not a parameter.*"cost.Qf"'):
+        ilqr.jvp(problem, result, {"cost.W": 1.0})
+    with pytest.raises(ValueError, match="x_bar"):
+        ilqr.vjp(problem, result, x_bar=np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="tangents"):
+        ilqr.jvp(problem, result, {"x0": [1.0]})
