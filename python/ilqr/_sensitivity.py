@@ -31,9 +31,10 @@ def vjp(
     ``"cost.Qf"`` (full matrices, symmetric: the gradient with respect to
     symmetric changes) and ``"cost.x_target"`` (or ``"cost.x_ref"``,
     ``"cost.u_ref"`` with a tracking reference); for :class:`LinearDynamics`
-    ``"dynamics.A"``, ``"dynamics.B"``, ``"dynamics.c"``; for a pendulum or a
-    torque arm of :mod:`ilqr.models` its parameters (``"dynamics.mass"``, ...,
-    by central differences of the model). Other parts have no parameters here.
+    ``"dynamics.A"``, ``"dynamics.B"``, ``"dynamics.c"``; for a pendulum, a torque
+    arm or a muscle arm of :mod:`ilqr.models` its parameters (``"dynamics.mass"``,
+    ``"dynamics.moment_arms"``, ..., by central differences of the model). Other
+    parts have no parameters here.
 
     The derivatives are those of a strict local minimum whose controls on a bound
     stay there: a result whose status is not converged is a ``ValueError``, as is

@@ -194,3 +194,32 @@ def test_bad_arguments_are_named_errors() -> None:
         ilqr.vjp(problem, result, x_bar=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="tangents"):
         ilqr.jvp(problem, result, {"x0": [1.0]})
+
+
+def test_the_muscle_arm_by_its_parameter_tables() -> None:
+    # bounded controls (those on a bound held), ~100 model parameters by
+    # central differences of the model; one against DDP re-solves (a step of
+    # 3e-4 relative: smaller ones meet the re-solves' own precision)
+    problem = ilqr.problems.muscle_arm_reach()
+    result = solved(problem)
+    grads = ilqr.vjp(problem, result, cost_bar=1.0)
+    for name in ("x0", "cost.R", "dynamics.mass", "dynamics.moment_arms", "dynamics.t_act"):
+        assert name in grads, name
+    assert grads["dynamics.moment_arms"].shape == (6, 2, 3)
+    params = problem.dynamics.params
+    name, h = "specific_tension", 1e-2
+    d = ilqr.jvp(problem, result, {"dynamics." + name: 1.0})
+
+    def at(sign: float) -> ilqr.OptimizeResult:
+        changed = dict(params)
+        changed[name] = params[name] + sign * h
+        p = ilqr.problems.muscle_arm_reach()
+        p.dynamics = ilqr.models.MuscleArm(**changed)
+        return solved(p, result.u)
+
+    plus, minus = at(1.0), at(-1.0)
+    fd = (plus.u - minus.u) / (2 * h)
+    assert np.max(np.abs(d["u"] - fd)) < 1e-5 * np.max(np.abs(fd))
+    fd_cost = (plus.cost - minus.cost) / (2 * h)
+    assert abs(d["cost"] - fd_cost) < 1e-5 * abs(fd_cost)
+    assert abs(grads["dynamics." + name] - d["cost"]) < 1e-8 * abs(d["cost"])

@@ -10,6 +10,7 @@ use ilqr_core::sensitivity::{Block, FiniteDifferences};
 use ilqr_core::{Dynamics, Error, ModelError};
 
 use crate::params::Param;
+use crate::{ArmParams, MuscleParams, TensionParams};
 
 /// The parameters `fields` of the table `params`, of the dynamics that
 /// `build` makes from a table: one [`Block`] per field (its name and
@@ -66,5 +67,71 @@ where
             at += size;
         }
         build(&table)
+    })
+}
+
+/// The muscle arm's parameters: the fields of [`ArmParams::FIELDS`],
+/// [`MuscleParams::FIELDS`] and [`TensionParams::FIELDS`] (the names a
+/// `MuscleArm` takes, e.g. `mass`, `moment_arms`, `t_act`, `vmax`), as
+/// [`table_parameters`] makes those of one table, of the dynamics `build`
+/// makes from the arm's and the muscles' tables.
+///
+/// ```
+/// use biomech_models::sensitivity::muscle_arm_parameters;
+/// use biomech_models::{ArmParams, Integrator, MuscleArm, MuscleParams};
+/// use ilqr_core::sensitivity::Parameters;
+/// use ilqr_core::ModelError;
+/// let params = muscle_arm_parameters(&ArmParams::default(), &MuscleParams::default(), |a, m| {
+///     let model = MuscleArm::new(*a, *m).map_err(ModelError::from)?;
+///     Integrator::Euler.discretize(model, 0.01, 2)
+/// })?;
+/// let names: Vec<_> = params.blocks().into_iter().map(|b| b.name).collect();
+/// assert!(names.iter().any(|n| n == "moment_arms") && names.iter().any(|n| n == "vmax"));
+/// # Ok::<(), ilqr_core::Error>(())
+/// ```
+// the builder's type is an opaque closure: no alias can name it on stable Rust
+#[allow(clippy::type_complexity)]
+pub fn muscle_arm_parameters<D, B>(
+    arm: &ArmParams,
+    muscles: &MuscleParams,
+    build: B,
+) -> Result<FiniteDifferences<impl Fn(&[f64]) -> Result<D, Error>>, Error>
+where
+    D: Dynamics,
+    B: Fn(&ArmParams, &MuscleParams) -> Result<D, Error>,
+{
+    let mut blocks = Vec::new();
+    let mut values = Vec::new();
+    for f in &ArmParams::FIELDS {
+        blocks.push(Block::new(f.name(), f.shape()));
+        values.extend(f.get(arm));
+    }
+    for f in &MuscleParams::FIELDS {
+        blocks.push(Block::new(f.name(), f.shape()));
+        values.extend(f.get(muscles));
+    }
+    for f in &TensionParams::FIELDS {
+        blocks.push(Block::new(f.name(), f.shape()));
+        values.extend(f.get(&muscles.tension));
+    }
+    let (arm, muscles) = (*arm, *muscles);
+    FiniteDifferences::new(blocks, values, move |p: &[f64]| {
+        let (mut a, mut m) = (arm, muscles);
+        let mut at = 0;
+        let mut take = |size: usize| {
+            at += size;
+            &p[at - size..at]
+        };
+        for f in &ArmParams::FIELDS {
+            f.set(&mut a, take(f.size())).map_err(ModelError::from)?;
+        }
+        for f in &MuscleParams::FIELDS {
+            f.set(&mut m, take(f.size())).map_err(ModelError::from)?;
+        }
+        for f in &TensionParams::FIELDS {
+            f.set(&mut m.tension, take(f.size()))
+                .map_err(ModelError::from)?;
+        }
+        build(&a, &m)
     })
 }

@@ -2,14 +2,15 @@
 //! of a problem at a solve's result, with the problem's parameters by
 //! name: `x0`, the `QuadraticCost`'s `cost.Q`, `cost.R`, `cost.Qf`,
 //! `cost.x_target` (or `cost.x_ref`, `cost.u_ref`), the `LinearDynamics`'
-//! `dynamics.A`, `dynamics.B`, `dynamics.c`, and the parameter table of a
-//! built-in pendulum or torque arm (`dynamics.mass`, ...; by central
-//! differences of the model). Other parts contribute no parameters.
+//! `dynamics.A`, `dynamics.B`, `dynamics.c`, and the parameter tables of a
+//! built-in pendulum, torque arm or muscle arm (`dynamics.mass`,
+//! `dynamics.moment_arms`, ...; by central differences of the model). Other
+//! parts contribute no parameters.
 
 use std::str::FromStr;
 
-use biomech_models::sensitivity::table_parameters;
-use biomech_models::{ArmParams, Integrator, Pendulum, PendulumParams, TorqueArm};
+use biomech_models::sensitivity::{muscle_arm_parameters, table_parameters};
+use biomech_models::{ArmParams, Integrator, MuscleArm, Pendulum, PendulumParams, TorqueArm};
 use ilqr_core::sensitivity::{Parameters, Sensitivity};
 use ilqr_core::{Error, ModelError, Status};
 use numpy::{PyArray1, PyArrayMethods};
@@ -19,14 +20,15 @@ use pyo3::types::PyDict;
 
 use crate::classes::{PyLinearDynamics, PyQuadraticCost};
 use crate::convert::{optional_real, shaped, CoreResultExt};
-use crate::models::{PyPendulum, PyTorqueArm};
+use crate::models::{PyMuscleArm, PyPendulum, PyTorqueArm};
 use crate::problem::{convert, integrator_name, CoreProblem};
 
 /// A part of the problem with parameters, and the prefix of their names.
 type Part = (&'static str, Box<dyn Parameters + Send + Sync>);
 
 /// The parts of `problem` with parameters: its cost if a `QuadraticCost`,
-/// its dynamics if a `LinearDynamics` or a built-in pendulum or torque arm.
+/// its dynamics if a `LinearDynamics` or a built-in pendulum, torque arm or
+/// muscle arm.
 fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
     let mut parts: Vec<Part> = Vec::new();
     let objective = problem.getattr("objective")?;
@@ -63,6 +65,16 @@ fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
             integrator.discretize(model, dt, 2)
         })
         .py()?;
+        parts.push(("dynamics", Box::new(table)));
+    } else if let Ok(a) = dynamics.cast::<PyMuscleArm>() {
+        let (integrator, dt) = integrator()?;
+        let model = &a.get().model;
+        let table =
+            muscle_arm_parameters(model.arm_params(), model.muscle_params(), move |a, m| {
+                let model = MuscleArm::new(*a, *m).map_err(ModelError::from)?;
+                integrator.discretize(model, dt, 2)
+            })
+            .py()?;
         parts.push(("dynamics", Box::new(table)));
     }
     Ok(parts)
