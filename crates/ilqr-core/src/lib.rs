@@ -61,6 +61,7 @@ pub mod options;
 pub mod problem;
 mod random;
 mod scratch;
+pub mod sensitivity;
 pub mod simulate;
 pub mod solution;
 mod solver;

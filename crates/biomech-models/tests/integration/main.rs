@@ -19,4 +19,5 @@ mod muscle_chain;
 mod muscle_chain_dual;
 mod physics;
 mod reach;
+mod sensitivity;
 mod solve;
