@@ -79,7 +79,7 @@ import numpy as np
 from . import _ilqr
 from ._problem import Problem
 
-__all__ = ["ContinuousDynamics", "Cost", "DiscreteDynamics"]
+__all__ = ["ContinuousDynamics", "Cost", "DiscreteDynamics", "solve"]
 
 
 def _import_jax() -> tuple[Any, Any, ImportError | None]:
@@ -523,3 +523,76 @@ def Cost(running: Callable[..., Any], terminal: Callable[..., Any]) -> _ilqr.Cos
         vectorized=True,
         total=fns.total,
     )
+
+
+def solve(
+    build: Callable[[dict[str, np.ndarray]], Problem], params: dict[str, Any], **options: Any
+) -> tuple[Any, Any, Any]:
+    """The optimal movement as a differentiable JAX function of a problem's
+    parameters: ``build(values)`` makes an ``ilqr.Problem`` from a dict of
+    parameter values (numpy arrays) named as :func:`ilqr.vjp` names them
+    (``"x0"``, ``"cost.R"``, ``"dynamics.B"``, ``"dynamics.mass"``, ...), and
+    ``solve(build, params)`` returns ``(x, u, cost)`` of ``ilqr.solve`` of
+    ``build(params)`` (``options`` passed on) as JAX arrays, whose reverse-mode
+    derivatives (``jax.grad``, ``jax.vjp``) with respect to ``params`` are
+    :func:`ilqr.vjp`'s: one LQ solve of the expansion at the solution, by the
+    implicit function theorem (a ``jax.custom_vjp``).
+
+    The derivatives are those of a converged solution (its controls on a bound
+    held there): differentiating a solve that did not converge raises
+    ``ValueError``, as does a parameter name the problem does not have. The
+    solver runs in Rust on concrete values, so call it, and ``jax.grad`` of a
+    loss of it, outside ``jax.jit`` (under ``jit`` it raises TypeError).
+
+    >>> import jax, jax.numpy as jnp, numpy as np, ilqr, ilqr.jax
+    >>> def build(p):  # x[k+1] = x + u, cost ½ sum u^2 + ½ x_N^2: J* = x0^2 / 6
+    ...     cost = ilqr.QuadraticCost(Q=[0.0], R=[1.0], Qf=[1.0], dt=1.0)
+    ...     return ilqr.Problem(ilqr.LinearDynamics([[1.0]], [[1.0]]), cost,
+    ...                         x0=p["x0"], horizon=2)
+    >>> grad = jax.grad(lambda p: ilqr.jax.solve(build, p)[2])({"x0": jnp.array([3.0])})
+    >>> bool(np.isclose(grad["x0"][0], 1.0))  # dJ*/dx0 = x0 / 3
+    True
+    """
+    jax = _require_jax("solve")
+    from ._sensitivity import vjp
+    from ._solve import solve as solve_problem
+
+    if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
+        raise TypeError(
+            "params must be a dict of parameter names (as ilqr.vjp names them) to arrays, "
+            f"got {type(params).__name__}"
+        )
+    shapes = {k: np.shape(v) for k, v in params.items()}
+    kept: list[Any] = []  # the problem and result of the forward pass
+
+    def forward(values: dict[str, Any]) -> tuple[Any, Any, Any]:
+        if any(isinstance(v, _jax.core.Tracer) for v in values.values()):
+            raise TypeError(
+                "ilqr.jax.solve runs the solver in Rust on concrete values: call it (and "
+                "jax.grad of a loss of it) outside jax.jit"
+            )
+        problem = build({k: np.asarray(v, dtype=np.float64) for k, v in values.items()})
+        result = solve_problem(problem, **options)
+        kept[:] = [problem, result]
+        return (_jnp.asarray(result.x), _jnp.asarray(result.u), _jnp.asarray(result.cost))
+
+    run: Any = jax.custom_vjp(forward)
+
+    def run_forward(values: dict[str, Any]) -> tuple[tuple[Any, Any, Any], None]:
+        return forward(values), None
+
+    def run_backward(_: None, cotangents: tuple[Any, Any, Any]) -> tuple[dict[str, Any]]:
+        problem, result = kept
+        x_bar, u_bar, cost_bar = (np.asarray(c, dtype=np.float64) for c in cotangents)
+        grads = vjp(problem, result, x_bar=x_bar, u_bar=u_bar, cost_bar=float(cost_bar))
+        unknown = sorted(set(shapes) - set(grads))
+        if unknown:
+            raise ValueError(
+                f"params: the problem has no parameter {', '.join(map(repr, unknown))}; "
+                f"its parameters are {', '.join(map(repr, sorted(grads)))}"
+            )
+        return ({k: _jnp.reshape(_jnp.asarray(grads[k]), shapes[k]) for k in shapes},)
+
+    run.defvjp(run_forward, run_backward)
+    x, u, cost = run(params)
+    return x, u, cost

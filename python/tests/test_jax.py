@@ -640,3 +640,60 @@ def test_the_readme_example_runs_and_solves_as_the_builtin_model():
     namespace: dict = {}
     exec(compile("import ilqr\n" + example[0], "README.md", "exec"), namespace)  # noqa: S102
     assert_same_solve(namespace["res"], ilqr.solve(ilqr.problems.pendulum_swing_up()))
+
+
+# --- ilqr.jax.solve: jax.grad through the solve (ilqr.vjp as a custom_vjp) ----
+
+
+def lq_build(p):
+    """A double integrator to x_target from x0, its effort weight R a parameter."""
+    cost = ilqr.QuadraticCost(Q=[0.0, 0.0], R=p["cost.R"], Qf=[10.0, 1.0], x_target=[1.0, 0.0])
+    dynamics = ilqr.LinearDynamics([[1.0, 0.1], [0.0, 1.0]], [[0.0], [0.1]])
+    return ilqr.Problem(dynamics, cost, x0=p["x0"], horizon=20, dt=0.1)
+
+
+def test_jax_grad_through_the_solve_equals_differences_of_re_solves():
+    params = {"x0": jnp.array([0.2, -0.1]), "cost.R": jnp.array([0.05])}
+    weights = np.linspace(-1.0, 1.0, 21 * 2).reshape(21, 2)
+
+    def loss(p):
+        x, u, cost = ilqr.jax.solve(lq_build, p)
+        return jnp.sum(weights * x) + 3.0 * jnp.sum(u**2) + cost
+
+    grad = jax.grad(loss)(params)
+    assert set(grad) == set(params) and grad["cost.R"].shape == (1,)
+    # against central differences of full re-solves
+    for name, size in (("x0", 2), ("cost.R", 1)):
+        for i in range(size):
+            h = 1e-6 * max(1.0, abs(float(params[name][i])))
+            plus = {k: np.array(v) for k, v in params.items()}
+            minus = {k: np.array(v) for k, v in params.items()}
+            plus[name][i] += h
+            minus[name][i] -= h
+            fd = (float(loss(plus)) - float(loss(minus))) / (2 * h)
+            assert float(grad[name][i]) == pytest.approx(fd, rel=1e-6, abs=1e-9), (name, i)
+    # the forward values are the solve's
+    x, u, cost = ilqr.jax.solve(lq_build, params)
+    ref = ilqr.solve(lq_build({k: np.asarray(v) for k, v in params.items()}))
+    np.testing.assert_array_equal(np.asarray(x), ref.x)
+    assert float(cost) == ref.cost
+
+
+def test_jax_solve_fails_clearly():
+    params = {"x0": jnp.array([0.2, -0.1]), "cost.R": jnp.array([0.05])}
+    with pytest.raises(ValueError, match=r"no parameter 'dynamics.mass'.*'cost.R'"):
+        jax.grad(lambda p: ilqr.jax.solve(lq_build, p)[2])({**params, "dynamics.mass": 1.0})
+    with pytest.raises(TypeError, match="outside jax.jit"):
+        jax.jit(lambda p: ilqr.jax.solve(lq_build, p)[2])(params)
+    with pytest.raises(TypeError, match="params must be a dict"):
+        ilqr.jax.solve(lq_build, [1.0])
+    # a solve that did not converge cannot be differentiated
+    with pytest.raises(ValueError, match="converged"):
+        jax.grad(lambda p: ilqr.jax.solve(lq_build, p, max_iter=1, method="cgd")[2])(params)
+
+
+def test_the_docstring_examples_run():
+    import doctest
+
+    result = doctest.testmod(ilqr.jax)
+    assert result.attempted >= 4 and result.failed == 0
