@@ -92,8 +92,6 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         bump(&self.jacobian_calls);
         self.dynamics.jacobians(x, u, self.time + k, a, b)
     }
-    /// [`Dynamics::jacobians_along`] from the stages' knot 0 over the knots of `xs`
-    /// (`xs.len() / n` of them), counted as that many Jacobian evaluations.
     /// [`Dynamics::closed_loop_rollout`] at this problem's time (`law.first`
     /// is taken as 0), counting the N steps of a rollout done.
     pub(crate) fn closed_loop_rollout(
@@ -113,6 +111,8 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         }
         Ok(done)
     }
+    /// [`Dynamics::jacobians_along`] from the stages' knot 0 over the knots of `xs`
+    /// (`xs.len() / n` of them), counted as that many Jacobian evaluations.
     pub(crate) fn jacobians_along(
         &self,
         xs: &[f64],

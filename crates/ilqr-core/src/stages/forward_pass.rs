@@ -3,7 +3,7 @@
 //! [`line_search`] over it.
 
 use crate::counted::Counted;
-use crate::error::{outside_domain, ModelResult};
+use crate::error::{outside_domain, ModelError, ModelResult};
 use crate::linalg;
 use crate::lq::{ExpectedReduction, Policy};
 use crate::options::Options;
@@ -138,6 +138,9 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
             .then_some((&bounds.lower[..], &bounds.upper[..])),
     };
     if p.closed_loop_rollout(&law, xs_new, us_new)? {
+        if let Some((lower, upper)) = law.bounds {
+            check_within(lower, upper, us_new)?;
+        }
         let rolled_out: Option<Law> = None;
         return Ok(simulate_at(p, xs_new, us_new, rolled_out)?.unwrap_or(f64::INFINITY));
     }
@@ -153,6 +156,26 @@ pub(crate) fn forward_pass<D: Dynamics, C: Cost>(
             clamp_controls_onto(&bounds.lower, &bounds.upper, u);
         }
     })
+}
+
+/// That a rolled-out trial's finite controls (N · m) lie within the bounds
+/// (m each): a rollout that did not clamp them is a model error, never a
+/// solution outside its bounds (a NaN is left to the cost, which rejects
+/// the trial).
+fn check_within(lower: &[f64], upper: &[f64], us: &[f64]) -> ModelResult<()> {
+    let m = lower.len();
+    for (i, &v) in us.iter().enumerate() {
+        let (lo, hi) = (lower[i % m], upper[i % m]);
+        if v.is_finite() && !(lo <= v && v <= hi) {
+            return Err(ModelError::msg(format!(
+                "closed_loop_rollout: control {} at knot {} is {v}, outside its bounds \
+                 [{lo}, {hi}] (a rollout must clamp the law onto the bounds)",
+                i % m,
+                i / m
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Outcome of [`line_search`].

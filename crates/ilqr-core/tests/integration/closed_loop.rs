@@ -13,12 +13,14 @@ use ilqr_core::{
 };
 
 /// `inner` with a closed-loop rollout written independently of the
-/// solver's forward pass: `u = clamp(ū + α k + K (x − x̄))` with `f64::clamp`,
-/// stepped through `inner`; `nan_rollouts` rollouts first return NaN states.
+/// solver's forward pass: `u = clamp(ū + α k + K (x − x̄))` with `f64::clamp`
+/// (without it if `unclamped`), stepped through `inner`; `nan_rollouts`
+/// rollouts first return NaN states.
 struct RollsOut<D> {
     inner: D,
     rollouts: AtomicUsize,
     nan_rollouts: usize,
+    unclamped: bool,
 }
 
 impl<D> RollsOut<D> {
@@ -27,6 +29,7 @@ impl<D> RollsOut<D> {
             inner,
             rollouts: AtomicUsize::new(0),
             nan_rollouts,
+            unclamped: false,
         }
     }
 }
@@ -78,7 +81,7 @@ impl<D: Dynamics> Dynamics for RollsOut<D> {
                     .map(|j| law.gains[(k * m + i) * n + j] * (x[j] - law.xs[k * n + j]))
                     .sum();
                 let mut v = law.us[k * m + i] + law.alpha * law.feedforward[k * m + i] + feedback;
-                if let Some((lo, hi)) = law.bounds {
+                if let Some((lo, hi)) = law.bounds.filter(|_| !self.unclamped) {
                     v = v.clamp(lo[i], hi[i]);
                 }
                 us[k * m + i] = v;
@@ -273,4 +276,18 @@ fn a_rolled_out_trial_takes_its_cost_in_one_call() {
         totals > 0 && totals == rollouts,
         "{totals} totals, {rollouts} rollouts"
     );
+}
+
+#[test]
+fn a_rollout_that_ignores_the_bounds_is_an_error() {
+    // the swing with controls in [-4, 4] needs more at first: a rollout
+    // that does not clamp would return controls outside the bounds
+    let model = RollsOut {
+        unclamped: true,
+        ..RollsOut::new(pendulum(), 0)
+    };
+    let mut solver = Solver::new(swing(model, true)).unwrap();
+    let err = solver.solve(None, &Options::default()).unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("outside its bounds"), "{message}");
 }
