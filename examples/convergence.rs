@@ -6,20 +6,34 @@
 //! paper's default starts as the reference. Default options (but
 //! `max_iter` 3000) unless `--set name=value` changes one.
 //!
-//! `cargo run --release --example convergence [-- --set name=value ...]`
+//! `cargo run --release --example convergence [-- --set name=value ...] [--json]`
+//!
+//! `--json` prints one JSON object per solve instead, with its start and
+//! what a peer needs to rebuild the case (`benches/peers/convergence.py`).
 use biomech_models::reach::{ChainReach, Target};
 use biomech_models::{load, Model, MuscleArmReach, PendulumSwingUp, TorqueArmReach};
 use ilqr::bench_problems::{smooth_case, Rng};
 use ilqr::core::{Cost, Dynamics, Method, Options, Problem, Solution, Solver};
 use std::time::Instant;
 
-/// One row: iterations, status, cost and time of one solve.
+/// Whether `--json` asked for one JSON object per solve (with its start
+/// and what a peer needs to rebuild the case) instead of the table.
+static JSON: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn numbers(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| format!("{x:e}")).collect();
+    format!("[{}]", items.join(","))
+}
+
+/// One row: iterations, status, cost and time of one solve (`extra`: more
+/// JSON fields for `--json`, e.g. `"hand":[…]`).
 fn row<D: Dynamics, C: Cost>(
     case: &str,
     p: &Problem<D, C>,
     u0: &[f64],
     method: Method,
     opts: &Options,
+    extra: &str,
 ) -> Solution {
     let opts = Options { method, ..*opts };
     let t = Instant::now();
@@ -27,13 +41,24 @@ fn row<D: Dynamics, C: Cost>(
         .expect("problem")
         .solve(Some(u0), &opts)
         .expect("solve");
-    println!(
-        "| {case} | {method} | {} | {} | {:.10e} | {:.3} |",
-        sol.iterations,
-        sol.status.name(),
-        sol.cost,
-        t.elapsed().as_secs_f64() * 1e3
-    );
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    if JSON.load(std::sync::atomic::Ordering::Relaxed) {
+        println!(
+            "{{\"case\":\"{case}\",\"method\":\"{method}\",\"iterations\":{},\"status\":\"{}\",\"cost\":{:e},\"initial_cost\":{:e},\"ms\":{ms},\"u0\":{}{extra}}}",
+            sol.iterations,
+            sol.status.name(),
+            sol.cost,
+            sol.cost_history[0],
+            numbers(u0)
+        );
+    } else {
+        println!(
+            "| {case} | {method} | {} | {} | {:.10e} | {ms:.3} |",
+            sol.iterations,
+            sol.status.name(),
+            sol.cost,
+        );
+    }
     sol
 }
 
@@ -45,7 +70,9 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut it = args.iter();
     while let Some(a) = it.next() {
-        if a == "--set" {
+        if a == "--json" {
+            JSON.store(true, std::sync::atomic::Ordering::Relaxed);
+        } else if a == "--set" {
             let kv = it.next().expect("--set name=value");
             let (k, v) = kv.split_once('=').expect("name=value");
             opts.set(k, v.parse().expect("a number")).expect("option");
@@ -69,8 +96,11 @@ fn main() {
         return;
     }
     let methods = [Method::Ilqr, Method::Ddp];
-    println!("| case | method | iterations | status | cost | ms |");
-    println!("|---|---|---|---|---|---|");
+    let json = JSON.load(std::sync::atomic::Ordering::Relaxed);
+    if !json {
+        println!("| case | method | iterations | status | cost | ms |");
+        println!("|---|---|---|---|---|---|");
+    }
 
     // the paper's problems from their defaults, and re-solved from the optimum
     let pend = PendulumSwingUp::default();
@@ -88,6 +118,7 @@ fn main() {
             &pend.initial_controls(),
             method,
             &opts,
+            "",
         );
         row(
             "pendulum, from its optimum",
@@ -95,6 +126,7 @@ fn main() {
             &s.controls,
             method,
             &opts,
+            "",
         );
         let s = row(
             "torque arm, default start",
@@ -102,6 +134,7 @@ fn main() {
             &torque.initial_controls(),
             method,
             &opts,
+            "",
         );
         row(
             "torque arm, from its optimum",
@@ -109,6 +142,7 @@ fn main() {
             &s.controls,
             method,
             &opts,
+            "",
         );
         let s = row(
             "muscle arm, default start",
@@ -116,6 +150,7 @@ fn main() {
             &muscle.initial_controls(),
             method,
             &opts,
+            "",
         );
         row(
             "muscle arm, from its optimum",
@@ -123,6 +158,7 @@ fn main() {
             &s.controls,
             method,
             &opts,
+            "",
         );
     }
 
@@ -142,6 +178,7 @@ fn main() {
                 &u,
                 method,
                 &opts,
+                "",
             );
         }
         for (seed, sigma) in [(1, 0.003), (2, 0.01), (3, 0.03)] {
@@ -157,6 +194,7 @@ fn main() {
                 &u,
                 method,
                 &opts,
+                "",
             );
         }
     }
@@ -176,6 +214,7 @@ fn main() {
                 &setup.initial_controls(),
                 method,
                 &opts,
+                &format!(",\"hand\":{}", numbers(&hand)),
             );
         }
     }
@@ -186,8 +225,37 @@ fn main() {
         let t = Instant::now();
         for seed in 0..60u64 {
             let (p, u0) = smooth_case(seed);
-            let o = Options { method, ..opts };
-            let sol = Solver::new(&p).unwrap().solve(Some(&u0), &o).unwrap();
+            let sol = if json {
+                let [a, b, c, d] = p.dynamics.matrices();
+                let cost = &p.cost;
+                let extra = format!(
+                    ",\"seed\":{seed},\"n\":{},\"m\":{},\"horizon\":{},\"x0\":{},\"a\":{},\"b\":{},\"c\":{},\"d\":{},\"q\":{},\"r\":{},\"qf\":{},\"target\":{},\"dt\":{:e}",
+                    p.state_dim(),
+                    p.control_dim(),
+                    p.horizon,
+                    numbers(&p.x0),
+                    numbers(a),
+                    numbers(b),
+                    numbers(c),
+                    numbers(d),
+                    numbers(cost.q()),
+                    numbers(cost.r()),
+                    numbers(cost.qf()),
+                    numbers(cost.x_target()),
+                    cost.dt()
+                );
+                row(
+                    &format!("random smooth system {seed}"),
+                    &p,
+                    &u0,
+                    method,
+                    &opts,
+                    &extra,
+                )
+            } else {
+                let o = Options { method, ..opts };
+                Solver::new(&p).unwrap().solve(Some(&u0), &o).unwrap()
+            };
             if sol.status.is_converged() {
                 converged += 1;
                 iterations += sol.iterations;
@@ -195,6 +263,9 @@ fn main() {
             } else {
                 failures.push(format!("{seed}: {}", sol.status.name()));
             }
+        }
+        if json {
+            continue;
         }
         println!(
             "| 60 random smooth systems | {method} | mean {:.1}, max {worst} | {converged} of 60 converged | {} | {:.1} |",

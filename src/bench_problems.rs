@@ -140,6 +140,14 @@ pub struct Smooth {
     d: Vec<f64>,
 }
 
+impl Smooth {
+    /// `A` (n × n), `B` (n × m), `C` (m × n) and `D` (m × m), row-major:
+    /// for a peer to build the same system (`benches/peers/convergence.py`).
+    pub fn matrices(&self) -> [&[f64]; 4] {
+        [&self.a, &self.b, &self.c, &self.d]
+    }
+}
+
 impl Dynamics for Smooth {
     fn state_dim(&self) -> usize {
         self.n

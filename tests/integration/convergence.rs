@@ -47,8 +47,42 @@ impl<C: Cost> Cost for Scaled<C> {
         }
         Ok(())
     }
+    fn terminal_gauss_newton_hessian(&self, x: &[f64], vxx: &mut [f64]) -> ModelResult<bool> {
+        let has = self.inner.terminal_gauss_newton_hessian(x, vxx)?;
+        for v in vxx.iter_mut() {
+            *v *= self.factor;
+        }
+        Ok(has)
+    }
     fn steps(&self) -> Option<usize> {
         self.inner.steps()
+    }
+}
+
+/// A cost with its Gauss–Newton terminal Hessian hidden: ILQR then uses
+/// the exact one, as it did before issue 27.
+struct ExactHessian<C>(C);
+
+impl<C: Cost> Cost for ExactHessian<C> {
+    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
+        self.0.running(x, u, k)
+    }
+    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+        self.0.terminal(x)
+    }
+    fn running_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        k: usize,
+        lx: &mut [f64],
+        lu: &mut [f64],
+        hess: Hessians<'_>,
+    ) -> ModelResult<()> {
+        self.0.running_derivatives(x, u, k, lx, lu, hess)
+    }
+    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
+        self.0.terminal_derivatives(x, vx, vxx)
     }
 }
 
@@ -322,4 +356,47 @@ fn random_smooth_systems_converge() {
         );
     }
     assert!(failures.len() <= 1, "{failures:?}");
+}
+
+/// The 3-segment arm's hand reaches (`models/three_segment_arm.json`, from
+/// θ = (0.2, 0.5, 0)): ILQR with default options converges in at most 100
+/// iterations (issue 27's target; measured 44, 40 and 33 for these three
+/// targets) at a local minimum that DDP, started from it, cannot improve by
+/// more than 1e-9 of its cost. The hand cost's Gauss–Newton terminal
+/// Hessian is what does it: with the exact, indefinite one the same solves
+/// take more than 100 (measured 161, 195, 159).
+#[test]
+fn a_three_segment_hand_reach_converges_within_100_iterations() {
+    use biomech_models::reach::{ChainReach, Target};
+    let file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/three_segment_arm.json");
+    for hand in [[0.1, 0.5], [0.3, 0.4], [0.0, 0.6]] {
+        let model = biomech_models::load(&file).expect("model file");
+        let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(hand));
+        let p = setup.problem().expect("problem");
+        let u0 = setup.initial_controls();
+        let sol = default_solve(&p, &u0);
+        assert!(sol.iterations <= 100, "{hand:?}: {}", sol.iterations);
+        let ddp = Options {
+            method: ilqr::core::Method::Ddp,
+            ..Options::default()
+        };
+        let polished = solve(&p, Some(&sol.controls), &ddp).expect("solve runs");
+        assert!(
+            polished.cost >= sol.cost * (1.0 - 1e-9),
+            "{hand:?}: {:e} after {:e}",
+            polished.cost,
+            sol.cost
+        );
+        let exact = Problem::new(
+            p.dynamics.clone(),
+            ExactHessian(p.cost.clone()),
+            p.x0.clone(),
+            p.horizon,
+        )
+        .and_then(|q| q.with_bounds(p.bounds.clone().expect("muscle bounds")))
+        .expect("same problem");
+        let before = solve(&exact, Some(&u0), &Options::default()).expect("solve runs");
+        assert!(before.iterations > 100, "{hand:?}: {}", before.iterations);
+    }
 }

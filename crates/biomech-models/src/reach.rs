@@ -211,6 +211,29 @@ impl HandCost {
         }
         (p, phi)
     }
+
+    /// The hand position, its Jacobian `∂p/∂θ_j = Σ_{q ≥ j} l_q (−sin φ_q,
+    /// cos φ_q)` (row j) and the absolute segment angles at joint angles θ.
+    #[allow(clippy::type_complexity)]
+    fn hand_jacobian(
+        &self,
+        theta: &[f64],
+    ) -> (
+        [f64; 2],
+        [[f64; 2]; crate::chain::MAX_SEGMENTS],
+        [f64; crate::chain::MAX_SEGMENTS],
+    ) {
+        let k = self.lengths.len();
+        let (p, phi) = self.hand(theta);
+        let mut jac = [[0.0; 2]; crate::chain::MAX_SEGMENTS];
+        for j in 0..k {
+            for q in j..k {
+                jac[j][0] -= self.lengths[q] * phi[q].sin();
+                jac[j][1] += self.lengths[q] * phi[q].cos();
+            }
+        }
+        (p, jac, phi)
+    }
 }
 
 impl Cost for HandCost {
@@ -248,17 +271,9 @@ impl Cost for HandCost {
     }
     fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
         let (k, n) = (self.lengths.len(), self.n);
-        let (p, phi) = self.hand(&x[..k]);
+        let (p, jac, phi) = self.hand_jacobian(&x[..k]);
         let e = [p[0] - self.target[0], p[1] - self.target[1]];
-        // ∂p/∂θ_j = Σ_{q ≥ j} l_q (−sin φ_q, cos φ_q);
         // ∂²p/∂θ_a∂θ_b = −Σ_{q ≥ max(a, b)} l_q (cos φ_q, sin φ_q)
-        let mut jac = [[0.0; 2]; crate::chain::MAX_SEGMENTS];
-        for j in 0..k {
-            for q in j..k {
-                jac[j][0] -= self.lengths[q] * phi[q].sin();
-                jac[j][1] += self.lengths[q] * phi[q].cos();
-            }
-        }
         vx.fill(0.0);
         vxx.fill(0.0);
         let w = self.hand_weight;
@@ -276,6 +291,25 @@ impl Cost for HandCost {
             vxx[j * n + j] = self.velocity_weight;
         }
         Ok(())
+    }
+    /// The Gauss–Newton part of the terminal Hessian, `w_h JᵀJ` in the
+    /// angles (J the hand's Jacobian) and `w_v I` in the velocities: the
+    /// exact Hessian less the hand error times the hand's second
+    /// derivatives, positive semi-definite.
+    fn terminal_gauss_newton_hessian(&self, x: &[f64], vxx: &mut [f64]) -> ModelResult<bool> {
+        let (k, n) = (self.lengths.len(), self.n);
+        let (_, jac, _) = self.hand_jacobian(&x[..k]);
+        vxx.fill(0.0);
+        let w = self.hand_weight;
+        for a in 0..k {
+            for b in 0..k {
+                vxx[a * n + b] = w * (jac[a][0] * jac[b][0] + jac[a][1] * jac[b][1]);
+            }
+        }
+        for j in k..2 * k {
+            vxx[j * n + j] = self.velocity_weight;
+        }
+        Ok(true)
     }
 }
 
@@ -310,6 +344,12 @@ impl Cost for ReachCost {
         match self {
             ReachCost::Angles(c) => c.terminal_derivatives(x, vx, vxx),
             ReachCost::Hand(c) => c.terminal_derivatives(x, vx, vxx),
+        }
+    }
+    fn terminal_gauss_newton_hessian(&self, x: &[f64], vxx: &mut [f64]) -> ModelResult<bool> {
+        match self {
+            ReachCost::Angles(_) => Ok(false),
+            ReachCost::Hand(c) => c.terminal_gauss_newton_hessian(x, vxx),
         }
     }
 }

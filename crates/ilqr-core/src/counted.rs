@@ -198,6 +198,15 @@ impl<'p, D: Dynamics, C: Cost> Counted<'p, D, C> {
         bump(&self.cost_derivative_calls);
         self.cost.terminal_derivatives(x, vx, vxx)
     }
+    /// [`Cost::terminal_gauss_newton_hessian`] (not counted: a part of the
+    /// terminal derivatives' evaluation).
+    pub(crate) fn terminal_gauss_newton_hessian(
+        &self,
+        x: &[f64],
+        vxx: &mut [f64],
+    ) -> ModelResult<bool> {
+        self.cost.terminal_gauss_newton_hessian(x, vxx)
+    }
 }
 
 /// A noise model called at absolute steps: `time + k` for step `k`.

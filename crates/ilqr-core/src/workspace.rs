@@ -52,6 +52,14 @@ pub(crate) struct Linearization {
     pub lxx: Vec<f64>,
     pub luu: Vec<f64>,
     pub lux: Vec<f64>,
+    /// The cost's Gauss–Newton terminal Hessian (n × n), if it has one
+    /// ([`Cost::terminal_gauss_newton_hessian`]): the Gauss–Newton backward
+    /// pass uses it in place of the exact one in `lxx`.
+    ///
+    /// [`Cost::terminal_gauss_newton_hessian`]: crate::Cost::terminal_gauss_newton_hessian
+    pub terminal_gauss_newton: Vec<f64>,
+    /// Whether `terminal_gauss_newton` holds one (finite) for the nominal.
+    pub has_terminal_gauss_newton: bool,
     /// The solve's control scale (NaN until its first linearisation):
     /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale).
     pub control_scale: f64,
@@ -280,6 +288,8 @@ impl Workspace {
                 lxx: z((knots + 1) * n * n),
                 luu: z(knots * m * m),
                 lux: z(knots * m * n),
+                terminal_gauss_newton: z(n * n),
+                has_terminal_gauss_newton: false,
                 control_scale: f64::NAN,
             },
             policy: Policy::new(n, m, knots),

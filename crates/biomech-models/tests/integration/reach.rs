@@ -119,6 +119,92 @@ fn the_hand_cost_has_exact_derivatives() {
     }
 }
 
+/// The hand cost's Gauss–Newton terminal Hessian is `w_h JᵀJ` in the
+/// angles (J the hand position's Jacobian, here by central differences of
+/// the forward kinematics written out) and `w_v` on the velocities; it
+/// equals the exact Hessian where the hand is on its target.
+#[test]
+fn the_hand_cost_gauss_newton_hessian_is_jtj() {
+    let mut rng = Rng(7);
+    let model = load(models_dir().join("three_segment_arm.json")).unwrap();
+    let biomech_models::Model::Muscles(chain) = &model else {
+        panic!("muscle-driven")
+    };
+    let lengths: Vec<f64> = chain
+        .params()
+        .chain
+        .segments
+        .iter()
+        .map(|s| s.length)
+        .collect();
+    let hand = |theta: &[f64]| {
+        let (mut phi, mut p) = (0.0f64, [0.0f64; 2]);
+        for (l, a) in lengths.iter().zip(theta) {
+            phi += a;
+            p[0] += l * phi.cos();
+            p[1] += l * phi.sin();
+        }
+        p
+    };
+    let (w, wv) = (100.0, 0.3);
+    let on_target = hand(&[0.4, 0.9, -0.2]);
+    for target in [[0.1, 0.4], on_target] {
+        let setup = ChainReach {
+            terminal_velocity_weight: wv,
+            ..ChainReach::new(model.clone(), vec![0.3; 3], Target::Hand(target))
+        };
+        let problem = setup.problem().unwrap();
+        let n = problem.state_dim();
+        for trial in 0..10 {
+            let mut x: Vec<f64> = (0..n).map(|_| rng.uniform(-1.5, 1.5)).collect();
+            if target == on_target {
+                x[..3].copy_from_slice(&[0.4, 0.9, -0.2]);
+            }
+            let mut gn = vec![f64::NAN; n * n];
+            assert!(problem
+                .cost
+                .terminal_gauss_newton_hessian(&x, &mut gn)
+                .unwrap());
+            let step = 1e-6;
+            let jac: Vec<[f64; 2]> = (0..3)
+                .map(|j| {
+                    let (mut tp, mut tm) = (x[..3].to_vec(), x[..3].to_vec());
+                    tp[j] += step;
+                    tm[j] -= step;
+                    let (a, b) = (hand(&tp), hand(&tm));
+                    [(a[0] - b[0]) / (2.0 * step), (a[1] - b[1]) / (2.0 * step)]
+                })
+                .collect();
+            for i in 0..n {
+                for j in 0..n {
+                    let want = if i < 3 && j < 3 {
+                        w * (jac[i][0] * jac[j][0] + jac[i][1] * jac[j][1])
+                    } else if i == j && (3..6).contains(&i) {
+                        wv
+                    } else {
+                        0.0
+                    };
+                    assert!(
+                        (gn[i * n + j] - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                        "trial {trial} H[{i}, {j}]: {} vs {want}",
+                        gn[i * n + j]
+                    );
+                }
+            }
+            if target == on_target {
+                let (mut g, mut h) = (vec![0.0; n], vec![0.0; n * n]);
+                problem
+                    .cost
+                    .terminal_derivatives(&x, &mut g, &mut h)
+                    .unwrap();
+                for (a, b) in gn.iter().zip(&h) {
+                    assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+                }
+            }
+        }
+    }
+}
+
 /// A hand target far from the start: the hand Hessian is indefinite there
 /// and drives μ to its maximum in the first iteration, where the first-step
 /// test once ended the solve with `no_descent` at the initial controls

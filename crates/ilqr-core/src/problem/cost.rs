@@ -127,6 +127,51 @@ pub trait Cost {
         finite_diff::gradient_hessian(x, &[], |x, _| self.terminal(x), vx, &mut [], hess)
     }
 
+    /// A positive semi-definite approximation of the terminal cost's
+    /// Hessian for ILQR's Gauss–Newton expansion, written to `vxx`
+    /// (n × n), returning `true`; or `false` (the default, `vxx` untouched)
+    /// when the exact Hessian of
+    /// [`terminal_derivatives`](Cost::terminal_derivatives) serves.
+    ///
+    /// A least-squares term `½ |r(x)|²` has the exact Hessian
+    /// `JᵀJ + Σ rᵢ ∇²rᵢ`, indefinite away from `r = 0`; its Gauss–Newton
+    /// part `JᵀJ` (`J = ∂r/∂x`) is what this method gives. Where the exact
+    /// one is indefinite, ILQR must regularise `Q_uu` until it is positive
+    /// definite, and the large μ that takes makes every step small: a hand
+    /// target (`biomech_models::reach::HandCost`) is the case. The exact
+    /// Hessian stays the one of DDP's second-order expansion (and of ILQR's
+    /// once it switches to it near a minimum), of the sensitivities and of
+    /// the second-order optimality check.
+    ///
+    /// ```
+    /// use ilqr_core::{Cost, ModelResult, Hessians};
+    /// /// ½ (|x|² − 1)²: the residual r = |x|² − 1, J = 2xᵀ
+    /// struct Ring;
+    /// impl Cost for Ring {
+    ///     fn running(&self, _: &[f64], _: &[f64], _: usize) -> ModelResult<f64> { Ok(0.0) }
+    ///     fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
+    ///         let r = x[0] * x[0] + x[1] * x[1] - 1.0;
+    ///         Ok(0.5 * r * r)
+    ///     }
+    ///     fn terminal_gauss_newton_hessian(&self, x: &[f64], vxx: &mut [f64]) -> ModelResult<bool> {
+    ///         for i in 0..2 {
+    ///             for j in 0..2 {
+    ///                 vxx[i * 2 + j] = 4.0 * x[i] * x[j];
+    ///             }
+    ///         }
+    ///         Ok(true)
+    ///     }
+    /// }
+    /// let mut h = [0.0; 4];
+    /// assert!(Ring.terminal_gauss_newton_hessian(&[0.5, 0.0], &mut h)?);
+    /// assert_eq!(h, [1.0, 0.0, 0.0, 0.0]);
+    /// # Ok::<(), ilqr_core::ModelError>(())
+    /// ```
+    fn terminal_gauss_newton_hessian(&self, x: &[f64], vxx: &mut [f64]) -> ModelResult<bool> {
+        let _ = (x, vxx);
+        Ok(false)
+    }
+
     /// The number of steps a time-varying cost is defined for, e.g. a
     /// tracking reference's L ([`QuadraticCost::with_reference`]);
     /// [`Problem::validate`](crate::Problem::validate) checks that it equals
@@ -196,6 +241,9 @@ macro_rules! forward_cost {
             }
             fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
                 (**self).terminal_derivatives(x, vx, vxx)
+            }
+            fn terminal_gauss_newton_hessian(&self, x: &[f64], vxx: &mut [f64]) -> ModelResult<bool> {
+                (**self).terminal_gauss_newton_hessian(x, vxx)
             }
             fn steps(&self) -> Option<usize> {
                 (**self).steps()

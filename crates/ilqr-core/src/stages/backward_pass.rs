@@ -111,6 +111,13 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
     } else {
         None
     };
+    // the Gauss–Newton expansion takes the cost's Gauss–Newton terminal
+    // Hessian where it has one, swapped in for the pass and back after it
+    let swap = cfg.expansion == Expansion::GaussNewton && lin.has_terminal_gauss_newton;
+    let terminal = dims.horizon * dims.n * dims.n;
+    if swap {
+        lin.lxx[terminal..].swap_with_slice(&mut lin.terminal_gauss_newton);
+    }
     let lq = lin.lq(*dims, control_box);
     let noise_terms = (cfg.noise && noise.p > 0).then(|| NoiseTerms::new(*dims, noise));
     let second_terms = (cfg.expansion == Expansion::SecondOrder).then(|| SecondOrderTerms {
@@ -121,7 +128,11 @@ pub(crate) fn backward_pass<D: Dynamics, C: Cost>(
         out: second,
     });
     let mut terms = (noise_terms, second_terms);
-    backward_pass_with(&lq, cfg.mu, riccati, policy, value, &mut terms)
+    let result = backward_pass_with(&lq, cfg.mu, riccati, policy, value, &mut terms);
+    if swap {
+        lin.lxx[terminal..].swap_with_slice(&mut lin.terminal_gauss_newton);
+    }
+    result
 }
 
 /// What [`regularized_backward_pass`] found.
