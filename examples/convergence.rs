@@ -44,12 +44,13 @@ fn row<D: Dynamics, C: Cost>(
     let ms = t.elapsed().as_secs_f64() * 1e3;
     if JSON.load(std::sync::atomic::Ordering::Relaxed) {
         println!(
-            "{{\"case\":\"{case}\",\"method\":\"{method}\",\"iterations\":{},\"status\":\"{}\",\"cost\":{:e},\"initial_cost\":{:e},\"ms\":{ms},\"u0\":{}{extra}}}",
+            "{{\"case\":\"{case}\",\"method\":\"{method}\",\"iterations\":{},\"status\":\"{}\",\"cost\":{:e},\"initial_cost\":{:e},\"ms\":{ms},\"u0\":{},\"u\":{}{extra}}}",
             sol.iterations,
             sol.status.name(),
             sol.cost,
             sol.cost_history[0],
-            numbers(u0)
+            numbers(u0),
+            numbers(&sol.controls)
         );
     } else {
         println!(
@@ -199,22 +200,58 @@ fn main() {
         }
     }
 
-    // the 3-segment arm's hand reaches from (0.2, 0.5, 0)
-    let file =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/three_segment_arm.json");
-    for hand in [[-0.2, 0.4], [0.1, 0.5], [0.3, 0.4], [0.0, 0.6]] {
-        let model = load(&file).expect("model file");
+    // hand reaches: the 3-segment arm's from (0.2, 0.5, 0), the paper
+    // arm's far one (the README's example) from (0.2, 0.5)
+    let reaches: [(&str, &str, &[f64], [f64; 2]); 5] = [
+        (
+            "3-segment arm",
+            "models/three_segment_arm.json",
+            &[0.2, 0.5, 0.0],
+            [-0.2, 0.4],
+        ),
+        (
+            "3-segment arm",
+            "models/three_segment_arm.json",
+            &[0.2, 0.5, 0.0],
+            [0.1, 0.5],
+        ),
+        (
+            "3-segment arm",
+            "models/three_segment_arm.json",
+            &[0.2, 0.5, 0.0],
+            [0.3, 0.4],
+        ),
+        (
+            "3-segment arm",
+            "models/three_segment_arm.json",
+            &[0.2, 0.5, 0.0],
+            [0.0, 0.6],
+        ),
+        (
+            "paper arm",
+            "models/paper_arm.json",
+            &[0.2, 0.5],
+            [-0.2, 0.3],
+        ),
+    ];
+    for (name, path, theta0, hand) in reaches {
+        let model =
+            load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).expect("model file");
         assert!(matches!(model, Model::Muscles(_)));
-        let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(hand));
+        let setup = ChainReach::new(model, theta0.to_vec(), Target::Hand(hand));
         let p = setup.problem().expect("problem");
         for method in methods {
             row(
-                &format!("3-segment arm, hand to {hand:?}"),
+                &format!("{name}, hand to {hand:?}"),
                 &p,
                 &setup.initial_controls(),
                 method,
                 &opts,
-                &format!(",\"hand\":{}", numbers(&hand)),
+                &format!(
+                    ",\"hand\":{},\"model\":\"{path}\",\"theta0\":{}",
+                    numbers(&hand),
+                    numbers(theta0)
+                ),
             );
         }
     }

@@ -6,6 +6,7 @@
 #   benches/peers/run.sh --muscle [--starts R] [--no-single-shooting] [--no-write]
 #
 #   benches/peers/run.sh --trajax [--repeat R] [--no-numba] [--no-write]
+#   benches/peers/run.sh --convergence [--only CASE] [--no-write]
 #
 # The second form runs muscle.py instead: the muscle arm's iterations and minima
 # against IPOPT and Crocoddyl's box DDP (writes benches/peers/MUSCLE.md). The third
@@ -13,7 +14,9 @@
 # trajax's jit-compiled iLQR (writes benches/peers/TRAJAX.md), in an environment of
 # its own (TRAJAX_VENV, default benches/peers/.venv-trajax) with JAX, numba, trajax
 # (TRAJAX_SRC: a pip requirement or a path, default the GitHub repository) and this
-# ilqr, built in release.
+# ilqr, built in release. The fourth runs convergence.py: the convergence suite
+# (examples/convergence.rs) against IPOPT from the same starts (writes
+# benches/peers/CONVERGENCE.md).
 #
 # Environment: PYTHON (default python3.11, else python3), JOBS (cargo -j, default 2).
 set -euo pipefail
@@ -53,12 +56,17 @@ print("crocoddyl", crocoddyl.__version__, "pinocchio", pinocchio.__version__,
       "casadi", casadi.__version__, "fatrop:", casadi.has_nlpsol("fatrop"))'
 "$venv/bin/ruff" check "$here"
 
-(cd "$root" && cargo build --release -j"${JOBS:-2}" --example peer_timings --example muscle_convergence)
+(cd "$root" && cargo build --release -j"${JOBS:-2}" --example peer_timings --example muscle_convergence \
+    --example convergence)
 
 # Single-threaded peers, as ilqr is (MUMPS/BLAS/OpenMP).
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 if [[ "${1:-}" == "--muscle" ]]; then
     shift
     exec "$venv/bin/python" "$here/muscle.py" "$@"
+fi
+if [[ "${1:-}" == "--convergence" ]]; then
+    shift
+    exec "$venv/bin/python" "$here/convergence.py" "$@"
 fi
 exec "$venv/bin/python" "$here/peers.py" "$@"

@@ -56,7 +56,11 @@ def solve(
     predicted reduction, else repeats it regularised; default 0.9),
     ``mu_ratio_decrease`` (1, default: ILQR shrinks μ after an accepted step
     by the ratio of its actual to its predicted reduction, Nielsen's rule;
-    0: by Tassa's factor, as DDP does),
+    0: by Tassa's factor, as DDP does), ``gauss_newton_cost`` (0, default: the
+    exact Hessian of the cost; 1: ILQR's Gauss–Newton pass takes the cost's
+    Gauss–Newton terminal Hessian where it has one, the hand cost's
+    ``w_h JᵀJ``: fewer iterations on the 3-segment arm's hand reaches, but it
+    can be drawn to a saddle on a far reach — ``docs/errors.md``),
     ``alpha_factor``,
     ``alpha_min``, ``accept_ratio``, ``max_time`` (a wall-clock limit in
     seconds, default none: the solve stops after the first iteration that

@@ -59,33 +59,6 @@ impl<C: Cost> Cost for Scaled<C> {
     }
 }
 
-/// A cost with its Gauss–Newton terminal Hessian hidden: ILQR then uses
-/// the exact one, as it did before issue 27.
-struct ExactHessian<C>(C);
-
-impl<C: Cost> Cost for ExactHessian<C> {
-    fn running(&self, x: &[f64], u: &[f64], k: usize) -> ModelResult<f64> {
-        self.0.running(x, u, k)
-    }
-    fn terminal(&self, x: &[f64]) -> ModelResult<f64> {
-        self.0.terminal(x)
-    }
-    fn running_derivatives(
-        &self,
-        x: &[f64],
-        u: &[f64],
-        k: usize,
-        lx: &mut [f64],
-        lu: &mut [f64],
-        hess: Hessians<'_>,
-    ) -> ModelResult<()> {
-        self.0.running_derivatives(x, u, k, lx, lu, hess)
-    }
-    fn terminal_derivatives(&self, x: &[f64], vx: &mut [f64], vxx: &mut [f64]) -> ModelResult<()> {
-        self.0.terminal_derivatives(x, vx, vxx)
-    }
-}
-
 /// `p` with its cost multiplied by `factor`.
 fn scaled<D: Dynamics, C: Cost>(p: Problem<D, C>, factor: f64) -> Problem<D, Scaled<C>> {
     let bounds = p.bounds.clone();
@@ -359,23 +332,28 @@ fn random_smooth_systems_converge() {
 }
 
 /// The 3-segment arm's hand reaches (`models/three_segment_arm.json`, from
-/// θ = (0.2, 0.5, 0)): ILQR with default options converges in at most 100
-/// iterations (issue 27's target; measured 44, 40 and 33 for these three
-/// targets) at a local minimum that DDP, started from it, cannot improve by
-/// more than 1e-9 of its cost. The hand cost's Gauss–Newton terminal
-/// Hessian is what does it: with the exact, indefinite one the same solves
-/// take more than 100 (measured 161, 195, 159).
+/// θ = (0.2, 0.5, 0)) with `gauss_newton_cost = 1` (the hand cost's
+/// Gauss–Newton terminal Hessian in ILQR's Gauss–Newton pass) converge in at
+/// most 100 iterations (issue 27's target; measured 44, 40 and 33 for these
+/// three targets) at local minima that DDP, started from them, cannot
+/// improve by more than 1e-9 of their cost; with the exact Hessian (the
+/// default) the same solves take more than 100 (measured 154, 209, 142).
 #[test]
 fn a_three_segment_hand_reach_converges_within_100_iterations() {
     use biomech_models::reach::{ChainReach, Target};
     let file =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/three_segment_arm.json");
+    let gauss_newton = Options {
+        gauss_newton_cost: 1.0,
+        ..Options::default()
+    };
     for hand in [[0.1, 0.5], [0.3, 0.4], [0.0, 0.6]] {
         let model = biomech_models::load(&file).expect("model file");
         let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(hand));
         let p = setup.problem().expect("problem");
         let u0 = setup.initial_controls();
-        let sol = default_solve(&p, &u0);
+        let sol = solve(&p, Some(&u0), &gauss_newton).expect("solve runs");
+        assert!(sol.status.is_converged(), "{hand:?}: {:?}", sol.status);
         assert!(sol.iterations <= 100, "{hand:?}: {}", sol.iterations);
         let ddp = Options {
             method: ilqr::core::Method::Ddp,
@@ -388,15 +366,32 @@ fn a_three_segment_hand_reach_converges_within_100_iterations() {
             polished.cost,
             sol.cost
         );
-        let exact = Problem::new(
-            p.dynamics.clone(),
-            ExactHessian(p.cost.clone()),
-            p.x0.clone(),
-            p.horizon,
-        )
-        .and_then(|q| q.with_bounds(p.bounds.clone().expect("muscle bounds")))
-        .expect("same problem");
-        let before = solve(&exact, Some(&u0), &Options::default()).expect("solve runs");
-        assert!(before.iterations > 100, "{hand:?}: {}", before.iterations);
+        let exact = solve(&p, Some(&u0), &Options::default()).expect("solve runs");
+        assert!(exact.iterations > 100, "{hand:?}: {}", exact.iterations);
     }
+}
+
+/// The paper arm's hand reach to (−0.2, 0.3) (the README's example):
+/// with `gauss_newton_cost = 1` ILQR is drawn to a stationary point at
+/// about 3.66e-5 that is no minimum (DDP cannot leave it either) and says
+/// so (`no_descent`, never a converged status); with the exact Hessian
+/// (the default) it converges to the minimum near 4.25e-6.
+#[test]
+fn gauss_newton_on_a_far_reach_ends_at_a_saddle_and_says_so() {
+    use biomech_models::reach::{ChainReach, Target};
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/paper_arm.json");
+    let model = biomech_models::load(&file).expect("model file");
+    let setup = ChainReach::new(model, vec![0.2, 0.5], Target::Hand([-0.2, 0.3]));
+    let p = setup.problem().expect("problem");
+    let u0 = setup.initial_controls();
+    let exact = default_solve(&p, &u0);
+    assert!(exact.cost < 5e-6, "{:e}", exact.cost);
+    let opts = Options {
+        gauss_newton_cost: 1.0,
+        max_iter: 1000,
+        ..Options::default()
+    };
+    let gn = solve(&p, Some(&u0), &opts).expect("solve runs");
+    assert!(!gn.status.is_converged(), "{:?}", gn.status);
+    assert!(gn.cost > 3e-5, "{:e}", gn.cost);
 }

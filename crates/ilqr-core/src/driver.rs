@@ -431,6 +431,7 @@ pub(crate) fn run<D: Dynamics, C: Cost>(
         cx.ws.lin.control_scale = f64::NAN;
     }
     cx.gradient_reference = rule.reference();
+    cx.ws.lin.gauss_newton_wanted = cx.opts.gauss_newton_cost == 1.0;
     let started = Instant::now();
     let mut cost = method.start(cx, cost, warm.regularization)?;
     // the deterministic cost of the iterate (`cost` is the objective)

@@ -233,7 +233,12 @@ pub struct Options {
     /// second-order terms (DDP's expansion) for the rest of the solve, so
     /// that the last iterations converge like Newton's method instead of
     /// linearly like Gauss–Newton's (default 1e-5; 0 keeps Gauss–Newton
-    /// throughout). Costs the dynamics' second derivatives per iteration
+    /// throughout). An iteration whose second-order `Q_uu` is not positive
+    /// definite at the current μ (a saddle, a ridge: Newton's model is not
+    /// convex there) takes the Gauss–Newton pass instead, with its own
+    /// regularisation (since issue 27: the 3-segment arm's hand reach to
+    /// (−0.2, 0.4) 738 → 628 iterations, the paper arm's to (−0.2, 0.3)
+    /// 106 → 82; the paper's problems unchanged). Costs the dynamics' second derivatives per iteration
     /// from then on (finite differences of the Jacobians unless the model
     /// provides them).
     pub second_order_below: f64,
@@ -255,6 +260,21 @@ pub struct Options {
     /// 920, 260, 268 to 738, 161, 195, 159, leaving the paper's problems'
     /// default solves as they were; on DDP it measured worse.
     pub mu_ratio_decrease: f64,
+    /// ILQR (and iLQG) only: 1 makes the Gauss–Newton backward pass take the
+    /// cost's Gauss–Newton terminal Hessian where it gives one
+    /// ([`Cost::terminal_gauss_newton_hessian`]: the hand cost's `w_h JᵀJ`),
+    /// 0 (the default) the exact one. Measured on the convergence suite
+    /// (BENCHMARKS.md, "Convergence from any start"): 1 takes the 3-segment
+    /// arm's four hand reaches from 628, 154, 209, 142 iterations to 135,
+    /// 44, 40, 33, two of them to minima 3 % and 17 % above DDP's; but the
+    /// paper arm's reach to (−0.2, 0.3) then ends `no_descent` at a
+    /// stationary point at 3.66e-5 (a saddle: DDP cannot leave it either)
+    /// where the exact Hessian's solve converges in 82 iterations to
+    /// 4.25e-6. Blind to the hand term's negative curvature, Gauss–Newton
+    /// can be drawn to saddles on far reaches.
+    ///
+    /// [`Cost::terminal_gauss_newton_hessian`]: crate::Cost::terminal_gauss_newton_hessian
+    pub gauss_newton_cost: f64,
     /// Line search: first step 1, multiplied by `alpha_factor` (default 0.5)
     /// down to `alpha_min` (default 1e-4).
     pub alpha_factor: f64,
@@ -308,6 +328,7 @@ impl Default for Options {
             second_order_below: 1e-5,
             first_step_ratio: 0.9,
             mu_ratio_decrease: 1.0,
+            gauss_newton_cost: 0.0,
             alpha_factor: 0.5,
             alpha_min: 1e-4,
             accept_ratio: 1e-4,
@@ -389,6 +410,15 @@ impl Options {
                 ),
             );
         }
+        if !(self.gauss_newton_cost == 0.0 || self.gauss_newton_cost == 1.0) {
+            return bad(
+                "gauss_newton_cost",
+                format!(
+                    "must be 1 (the cost's Gauss-Newton terminal Hessian) or 0 (the exact one), got {}",
+                    self.gauss_newton_cost
+                ),
+            );
+        }
         if self.max_time.is_nan() || self.max_time <= 0.0 {
             return bad(
                 "max_time",
@@ -418,7 +448,7 @@ pub const NOISE_SAMPLE_SEED: u64 = 0x1_1C06;
 /// table [`Options::get`], [`Options::set`] and the bindings use.
 type Field = (&'static str, fn(&Options) -> f64, fn(&mut Options, f64));
 
-const FIELDS: [Field; 16] = [
+const FIELDS: [Field; 17] = [
     (
         "max_iter",
         |o| o.max_iter as f64,
@@ -449,6 +479,11 @@ const FIELDS: [Field; 16] = [
         "mu_ratio_decrease",
         |o| o.mu_ratio_decrease,
         |o, v| o.mu_ratio_decrease = v,
+    ),
+    (
+        "gauss_newton_cost",
+        |o| o.gauss_newton_cost,
+        |o, v| o.gauss_newton_cost = v,
     ),
     (
         "alpha_factor",

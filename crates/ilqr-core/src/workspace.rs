@@ -60,6 +60,8 @@ pub(crate) struct Linearization {
     pub terminal_gauss_newton: Vec<f64>,
     /// Whether `terminal_gauss_newton` holds one (finite) for the nominal.
     pub has_terminal_gauss_newton: bool,
+    /// Whether the solve asked for it (`Options::gauss_newton_cost`).
+    pub gauss_newton_wanted: bool,
     /// The solve's control scale (NaN until its first linearisation):
     /// [`control_cost_scale`](crate::stages::linearize::control_cost_scale).
     pub control_scale: f64,
@@ -290,6 +292,7 @@ impl Workspace {
                 lux: z(knots * m * n),
                 terminal_gauss_newton: z(n * n),
                 has_terminal_gauss_newton: false,
+                gauss_newton_wanted: false,
                 control_scale: f64::NAN,
             },
             policy: Policy::new(n, m, knots),

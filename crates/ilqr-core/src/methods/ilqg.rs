@@ -98,7 +98,7 @@ impl Ilqg {
     ) -> Result<bool, Error> {
         let fallback = BackwardConfig {
             mu: self.ilqr.reg.added(),
-            expansion: self.ilqr.current,
+            expansion: self.ilqr.used,
             use_bounds: true,
             noise: true,
         };

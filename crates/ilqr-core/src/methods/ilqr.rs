@@ -11,7 +11,10 @@ use crate::lq::ExpectedReduction;
 use crate::options::Options;
 use crate::problem::{Cost, Dynamics};
 use crate::solution::Status;
-use crate::stages::backward_pass::{regularized_backward_pass, Expansion, Regularized};
+use crate::stages::backward_pass::{
+    backward_pass, regularized_backward_pass, BackwardConfig, BackwardFailure, Expansion,
+    Regularized,
+};
 use crate::stages::forward_pass::{line_search, LineSearch, Merit, SearchParts};
 use crate::stages::regularization::Regularization;
 
@@ -25,6 +28,9 @@ pub(crate) struct Ilqr {
     expansion: Expansion,
     /// The expansion in use.
     pub(super) current: Expansion,
+    /// The expansion of the last backward pass that succeeded: `current`,
+    /// or Gauss–Newton where ILQR's second-order tail was not convex.
+    pub(super) used: Expansion,
     /// Whether the first step of the solve is still to be tested against
     /// `first_step_ratio`.
     test_first: bool,
@@ -40,6 +46,7 @@ impl Ilqr {
         Self {
             expansion,
             current: expansion,
+            used: expansion,
             test_first: false,
             reg: Regularization::from_options(&crate::Options::default()),
             stale: true,
@@ -83,7 +90,31 @@ impl Ilqr {
                 self.current = Expansion::SecondOrder;
             }
         }
-        let expected = regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.current, noise)?;
+        let expected = if self.current != self.expansion {
+            // ILQR's second-order tail, where Newton's model is convex at
+            // the current μ; elsewhere (a saddle, a ridge) Gauss–Newton's,
+            // which is, and whose regularisation the schedule keeps
+            let cfg = BackwardConfig {
+                mu: self.reg.added(),
+                expansion: Expansion::SecondOrder,
+                use_bounds: true,
+                noise,
+            };
+            match backward_pass(cx.p, cx.ws, cfg) {
+                Ok(e) => {
+                    self.used = Expansion::SecondOrder;
+                    Regularized::Done(e)
+                }
+                Err(BackwardFailure::Model(e)) => return Err(e.into()),
+                Err(_) => {
+                    self.used = Expansion::GaussNewton;
+                    regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.used, noise)?
+                }
+            }
+        } else {
+            self.used = self.current;
+            regularized_backward_pass(cx.p, cx.ws, &mut self.reg, self.current, noise)?
+        };
         let mut dir = Direction::at(self.gradient_norm);
         dir.regularization = self.reg.mu;
         match expected {
@@ -176,6 +207,7 @@ impl<D: Dynamics, C: Cost> Algorithm<D, C> for Ilqr {
             self.reg.mu = kept;
         }
         self.current = self.expansion;
+        self.used = self.expansion;
         // a fresh ILQR solve tests its first step (a warm start keeps μ)
         self.test_first = self.expansion == Expansion::GaussNewton && !keep_regularization;
         self.stale = true;

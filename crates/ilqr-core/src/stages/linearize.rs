@@ -50,9 +50,9 @@ pub(crate) fn linearize<D: Dynamics, C: Cost>(
         &mut lin.lx[knots * n..],
         &mut lin.lxx[knots * n * n..],
     )?;
-    // a non-finite approximation falls back on the exact Hessian
-    lin.has_terminal_gauss_newton = p
-        .terminal_gauss_newton_hessian(&xs[knots * n..], &mut lin.terminal_gauss_newton)?
+    // if the solve asked for it; a non-finite one falls back on the exact
+    lin.has_terminal_gauss_newton = lin.gauss_newton_wanted
+        && p.terminal_gauss_newton_hessian(&xs[knots * n..], &mut lin.terminal_gauss_newton)?
         && crate::linalg::all_finite(&lin.terminal_gauss_newton);
     if lin.control_scale.is_nan() {
         lin.control_scale = control_cost_scale(dims, lin);
