@@ -22,7 +22,8 @@ is reported as such and not solved.
   Euler), with the hand cost ``dt ½ r |u|²`` and ``½ w_h |p(θ_N) − p*|²``;
 * the random smooth systems: ``x' = A x + B tanh(C x + D u)`` from the
   matrices the example prints;
-* the pendulum and the torque arm: ``peers.py``'s models.
+* the pendulum and the torque arm have no IPOPT entry: ``peers.py``'s models of
+  them are its benchmark variants, not the paper's.
 """
 
 from __future__ import annotations
@@ -41,14 +42,10 @@ import numpy as np
 from peers import (
     ROOT,
     Problem,
-    casadi_costs,
     casadi_nlp,
-    casadi_step,
     cpu_model,
     git_state,
-    pendulum_problem,
     rel,
-    torque_arm_problem,
     versions,
 )
 
@@ -190,9 +187,9 @@ def smooth_problem(case: dict) -> Problem:
         horizon=case["horizon"],
         dt=case["dt"],
         x0=np.array(case["x0"]),
-        q=np.diag(case["q"]),
-        r=np.diag(case["r"]),
-        qf=np.diag(case["qf"]),
+        q=np.array(case["q"]).reshape(n, n),
+        r=np.array(case["r"]).reshape(m, m),
+        qf=np.array(case["qf"]).reshape(n, n),
         target=np.array(case["target"]),
         params={k: np.array(case[k]) for k in "abcd"},
     )
@@ -228,17 +225,6 @@ def build(case: dict):
         step = smooth_step(p)
         nlp, step, run, term = casadi_nlp(p, step)
         return nlp, step, run, term, p.x0, p.n, p.m, p.horizon, False
-    candidates = []
-    if name.startswith("pendulum"):
-        candidates = [pendulum_problem(True), pendulum_problem(False)]
-    elif name.startswith("torque arm"):
-        candidates = [torque_arm_problem()]
-    for p in candidates:
-        step = casadi_step(p)
-        run, term = casadi_costs(p)
-        if rel(total(step, run, term, p.x0, case["u0"], p.m), case["initial_cost"]) <= CHECK_TOL:
-            nlp = casadi_nlp(p, step)[0]
-            return nlp, step, run, term, p.x0, p.n, p.m, p.horizon, False
     return None
 
 
