@@ -119,6 +119,31 @@ fn the_hand_cost_has_exact_derivatives() {
     }
 }
 
+/// The segment lengths of a muscle-driven chain model, proximal first.
+fn segment_lengths(model: &biomech_models::Model) -> Vec<f64> {
+    let biomech_models::Model::Muscles(chain) = model else {
+        panic!("muscle-driven")
+    };
+    chain
+        .params()
+        .chain
+        .segments
+        .iter()
+        .map(|s| s.length)
+        .collect()
+}
+
+/// The hand position of a chain of `lengths` at joint angles `theta`.
+fn hand_at(lengths: &[f64], theta: &[f64]) -> [f64; 2] {
+    let (mut phi, mut p) = (0.0f64, [0.0f64; 2]);
+    for (l, a) in lengths.iter().zip(theta) {
+        phi += a;
+        p[0] += l * phi.cos();
+        p[1] += l * phi.sin();
+    }
+    p
+}
+
 /// The hand cost's Gauss–Newton terminal Hessian is `w_h JᵀJ` in the
 /// angles (J the hand position's Jacobian, here by central differences of
 /// the forward kinematics written out) and `w_v` on the velocities; it
@@ -127,25 +152,8 @@ fn the_hand_cost_has_exact_derivatives() {
 fn the_hand_cost_gauss_newton_hessian_is_jtj() {
     let mut rng = Rng(7);
     let model = load(models_dir().join("three_segment_arm.json")).unwrap();
-    let biomech_models::Model::Muscles(chain) = &model else {
-        panic!("muscle-driven")
-    };
-    let lengths: Vec<f64> = chain
-        .params()
-        .chain
-        .segments
-        .iter()
-        .map(|s| s.length)
-        .collect();
-    let hand = |theta: &[f64]| {
-        let (mut phi, mut p) = (0.0f64, [0.0f64; 2]);
-        for (l, a) in lengths.iter().zip(theta) {
-            phi += a;
-            p[0] += l * phi.cos();
-            p[1] += l * phi.sin();
-        }
-        p
-    };
+    let lengths = segment_lengths(&model);
+    let hand = |theta: &[f64]| hand_at(&lengths, theta);
     let (w, wv) = (100.0, 0.3);
     let on_target = hand(&[0.4, 0.9, -0.2]);
     for target in [[0.1, 0.4], on_target] {
@@ -212,22 +220,8 @@ fn the_hand_cost_gauss_newton_hessian_is_jtj() {
 #[test]
 fn a_far_hand_target_is_not_a_dead_end() {
     let model = load(models_dir().join("three_segment_arm.json")).unwrap();
-    let biomech_models::Model::Muscles(chain) = &model else {
-        panic!("muscle-driven")
-    };
-    let lengths: Vec<f64> = chain
-        .params()
-        .chain
-        .segments
-        .iter()
-        .map(|s| s.length)
-        .collect();
-    let (mut phi, mut p) = (0.0f64, [0.0f64; 2]);
-    for (l, a) in lengths.iter().zip([1.0, 1.5, 0.3]) {
-        phi += a;
-        p[0] += l * phi.cos();
-        p[1] += l * phi.sin();
-    }
+    let lengths = segment_lengths(&model);
+    let p = hand_at(&lengths, &[1.0, 1.5, 0.3]);
     let setup = ChainReach::new(model, vec![0.2, 0.5, 0.0], Target::Hand(p));
     let problem = setup.problem().unwrap();
     let sol = solve(
