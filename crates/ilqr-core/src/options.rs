@@ -238,9 +238,9 @@ pub struct Options {
     /// convex there) takes the Gauss–Newton pass instead, with its own
     /// regularisation (since issue 27: the 3-segment arm's hand reach to
     /// (−0.2, 0.4) 738 → 628 iterations, the paper arm's to (−0.2, 0.3)
-    /// 106 → 82; the paper's problems unchanged). Costs the dynamics' second derivatives per iteration
-    /// from then on (finite differences of the Jacobians unless the model
-    /// provides them).
+    /// 106 → 82; the paper's problems unchanged). Costs the dynamics'
+    /// second derivatives per iteration from then on (finite differences
+    /// of the Jacobians unless the model provides them).
     pub second_order_below: f64,
     /// ILQR only: the first step of a solve (not of a warm start) is taken
     /// only if its actual cost reduction is at least this fraction of the

@@ -138,10 +138,13 @@ pub trait Cost {
     /// part `JᵀJ` (`J = ∂r/∂x`) is what this method gives. Where the exact
     /// one is indefinite, ILQR must regularise `Q_uu` until it is positive
     /// definite, and the large μ that takes makes every step small: a hand
-    /// target (`biomech_models::reach::HandCost`) is the case. The exact
-    /// Hessian stays the one of DDP's second-order expansion (and of ILQR's
-    /// once it switches to it near a minimum), of the sensitivities and of
-    /// the second-order optimality check.
+    /// target (`biomech_models::reach::HandCost`) is the case. ILQR's
+    /// Gauss–Newton pass uses this approximation only with
+    /// [`Options::gauss_newton_cost`](crate::Options::gauss_newton_cost)
+    /// set to 1 (it cannot see negative curvature and can be drawn to a
+    /// saddle); the exact Hessian stays the one of DDP's second-order
+    /// expansion (and of ILQR's near a minimum), of the sensitivities and
+    /// of the second-order optimality check.
     ///
     /// ```
     /// use ilqr_core::{Cost, ModelResult, Hessians};
