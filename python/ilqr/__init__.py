@@ -47,7 +47,7 @@ from ._ilqr import (
 from ._mpc import MPC
 from ._problem import Problem, Rollout
 from ._result import MultiStartResult, OptimizeResult
-from ._sensitivity import jvp, vjp
+from ._sensitivity import jvp, parameters, vjp
 from ._simulate import Simulation, simulate
 from ._solve import METHODS, solve
 
@@ -71,6 +71,7 @@ __all__ = [
     "jvp",
     "models",
     "noise",
+    "parameters",
     "problems",
     "random_initial_controls",
     "simulate",

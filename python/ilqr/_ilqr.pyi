@@ -33,6 +33,7 @@ __all__ = [
     "chain_reach",
     "HandCost",
     "jvp",
+    "parameter_shapes",
     "vjp",
     "MPC",
     "simulate_mpc",
@@ -416,7 +417,9 @@ def vjp(
     x_bar: ArrayLike | None = None,
     u_bar: ArrayLike | None = None,
     cost_bar: float = 0.0,
+    params: list[str] | None = None,
 ) -> dict[str, NDArray[np.float64]]: ...
+def parameter_shapes(problem: Problem) -> list[tuple[str, list[int]]]: ...
 def jvp(
     problem: Problem, x: ArrayLike, u: ArrayLike, status: str, tangents: dict[str, Any]
 ) -> dict[str, Any]: ...

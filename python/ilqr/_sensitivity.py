@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ def vjp(
     x_bar: Any = None,
     u_bar: Any = None,
     cost_bar: float | None = None,
+    params: Sequence[str] | None = None,
 ) -> dict[str, np.ndarray]:
     """The gradient of ``sum(x_bar * result.x) + sum(u_bar * result.u) + cost_bar *
     result.cost`` with respect to the problem's parameters, at ``result`` (the
@@ -34,7 +36,11 @@ def vjp(
     ``"dynamics.A"``, ``"dynamics.B"``, ``"dynamics.c"``; for a pendulum, a torque
     arm or a muscle arm of :mod:`ilqr.models` its parameters (``"dynamics.mass"``,
     ``"dynamics.moment_arms"``, ..., by central differences of the model). Other
-    parts have no parameters here.
+    parts have no parameters here. ``params`` (a list of those names) limits the
+    result to them: a model's parameters by differences then cost only those
+    named (a fit of one mass need not difference the hundred entries of the
+    muscle arm's tables); a name the problem lacks is a ``ValueError`` listing
+    its parameters. :func:`parameters` lists the names.
 
     The derivatives are those of a strict local minimum whose controls on a bound
     stay there: a result whose status is not converged is a ``ValueError``, as is
@@ -58,7 +64,21 @@ def vjp(
         x_bar,
         u_bar,
         0.0 if cost_bar is None else float(cost_bar),
+        None if params is None else [str(p) for p in params],
     )
+
+
+def parameters(problem: Problem) -> dict[str, tuple[int, ...]]:
+    """The names of ``problem``'s parameters (those :func:`vjp` and :func:`jvp`
+    know) and their shapes.
+
+    >>> import ilqr
+    >>> problem = ilqr.problems.torque_arm_reach()
+    >>> shapes = ilqr.parameters(problem)
+    >>> shapes["x0"], shapes["cost.R"], shapes["dynamics.mass"]
+    ((4,), (2, 2), (2,))
+    """
+    return {name: tuple(shape) for name, shape in _ilqr.parameter_shapes(problem)}
 
 
 def jvp(problem: Problem, result: Any, tangents: dict[str, Any]) -> dict[str, Any]:

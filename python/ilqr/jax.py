@@ -554,7 +554,7 @@ def solve(
     True
     """
     jax = _require_jax("solve")
-    from ._sensitivity import vjp
+    from ._sensitivity import parameters, vjp
     from ._solve import solve as solve_problem
 
     if not isinstance(params, dict) or not all(isinstance(k, str) for k in params):
@@ -584,13 +584,16 @@ def solve(
     def run_backward(_: None, cotangents: tuple[Any, Any, Any]) -> tuple[dict[str, Any]]:
         problem, result = kept
         x_bar, u_bar, cost_bar = (np.asarray(c, dtype=np.float64) for c in cotangents)
-        grads = vjp(problem, result, x_bar=x_bar, u_bar=u_bar, cost_bar=float(cost_bar))
-        unknown = sorted(set(shapes) - set(grads))
+        names = parameters(problem)
+        unknown = sorted(set(shapes) - set(names))
         if unknown:
             raise ValueError(
                 f"params: the problem has no parameter {', '.join(map(repr, unknown))}; "
-                f"its parameters are {', '.join(map(repr, sorted(grads)))}"
+                f"its parameters are {', '.join(map(repr, sorted(names)))}"
             )
+        grads = vjp(
+            problem, result, x_bar=x_bar, u_bar=u_bar, cost_bar=float(cost_bar), params=list(shapes)
+        )
         return ({k: _jnp.reshape(_jnp.asarray(grads[k]), shapes[k]) for k in shapes},)
 
     run.defvjp(run_forward, run_backward)

@@ -173,6 +173,24 @@ def test_the_gradients_are_named_by_the_problem() -> None:
     # no weights: zero gradients
     zero = ilqr.vjp(problem, result)
     assert all(np.all(g == 0.0) for g in zero.values())
+    # ilqr.parameters lists the names and shapes vjp returns
+    full = ilqr.vjp(pendulum, solved(pendulum), cost_bar=1.0)
+    assert ilqr.parameters(pendulum) == {k: np.shape(v) for k, v in full.items()}
+
+
+def test_a_selection_of_parameters_is_the_same_gradient_for_less() -> None:
+    pendulum = pendulum_problem(pendulum_parts())
+    result = solved(pendulum)
+    x_bar = np.ones_like(result.x)
+    full = ilqr.vjp(pendulum, result, x_bar=x_bar, cost_bar=1.0)
+    for names in (["dynamics.length"], ["cost.R", "dynamics.friction", "x0"], []):
+        some = ilqr.vjp(pendulum, result, x_bar=x_bar, cost_bar=1.0, params=names)
+        assert sorted(some) == sorted(names)
+        for name in names:
+            # the differenced parameters are differenced alike either way
+            np.testing.assert_array_equal(some[name], full[name])
+    with pytest.raises(ValueError, match='params: "dynamics.lenght" is not a parameter.*"x0"'):
+        ilqr.vjp(pendulum, result, cost_bar=1.0, params=["dynamics.lenght"])
 
 
 def test_a_result_that_has_not_converged_is_an_error() -> None:

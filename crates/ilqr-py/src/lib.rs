@@ -75,7 +75,7 @@ mod _ilqr {
     #[pymodule_export]
     use crate::reach::{chain_reach, PyHandCost};
     #[pymodule_export]
-    use crate::sensitivity::{jvp, vjp};
+    use crate::sensitivity::{jvp, parameter_shapes, vjp};
     #[pymodule_export]
     use crate::simulate::simulate;
     #[pymodule_export]

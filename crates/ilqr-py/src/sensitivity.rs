@@ -11,8 +11,8 @@ use std::str::FromStr;
 
 use biomech_models::sensitivity::{muscle_arm_parameters, table_parameters};
 use biomech_models::{ArmParams, Integrator, MuscleArm, Pendulum, PendulumParams, TorqueArm};
-use ilqr_core::sensitivity::{Parameters, Sensitivity};
-use ilqr_core::{Error, ModelError, Status};
+use ilqr_core::sensitivity::{FiniteDifferences, Parameters, Sensitivity};
+use ilqr_core::{Dynamics, Error, ModelError, Status};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -26,20 +26,90 @@ use crate::problem::{convert, integrator_name, CoreProblem};
 /// A part of the problem with parameters, and the prefix of their names.
 type Part = (&'static str, Box<dyn Parameters + Send + Sync>);
 
+/// The parts of a problem with parameters, and the names and shapes of all
+/// its parameters (`x0` first).
+struct Parts {
+    parts: Vec<Part>,
+    names: Vec<(String, Vec<usize>)>,
+}
+
+impl Parts {
+    /// Adds `part` under `prefix`, its parameters named `prefix.block`.
+    fn push(&mut self, prefix: &'static str, part: Box<dyn Parameters + Send + Sync>) {
+        for block in part.blocks() {
+            self.names
+                .push((format!("{prefix}.{}", block.name), block.shape.clone()));
+        }
+        self.parts.push((prefix, part));
+    }
+
+    /// Adds the model parameters `table` (differenced) as `dynamics`, only
+    /// the blocks `select` names when it is given.
+    fn push_table<F, D>(
+        &mut self,
+        table: FiniteDifferences<F>,
+        select: Option<&[String]>,
+    ) -> PyResult<()>
+    where
+        F: Fn(&[f64]) -> Result<D, Error> + Send + Sync + 'static,
+        D: Dynamics + 'static,
+    {
+        let Some(select) = select else {
+            self.push("dynamics", Box::new(table));
+            return Ok(());
+        };
+        for block in table.blocks() {
+            self.names
+                .push((format!("dynamics.{}", block.name), block.shape.clone()));
+        }
+        let local: Vec<&str> = select
+            .iter()
+            .filter_map(|name| name.strip_prefix("dynamics."))
+            .filter(|name| table.blocks().iter().any(|b| b.name == *name))
+            .collect();
+        self.parts
+            .push(("dynamics", Box::new(table.only(&local).py()?)));
+        Ok(())
+    }
+
+    /// Checks that every name of `keys` is a parameter, naming the
+    /// parameters otherwise.
+    fn check(&self, what: &str, keys: &[String]) -> PyResult<()> {
+        match keys
+            .iter()
+            .find(|k| !self.names.iter().any(|(n, _)| n == *k))
+        {
+            None => Ok(()),
+            Some(key) => Err(PyValueError::new_err(format!(
+                "{what}: {key:?} is not a parameter of this problem; its parameters are {}",
+                self.names
+                    .iter()
+                    .map(|(name, _)| format!("{name:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))),
+        }
+    }
+}
+
 /// The parts of `problem` with parameters: its cost if a `QuadraticCost`,
 /// its dynamics if a `LinearDynamics` or a built-in pendulum, torque arm or
-/// muscle arm.
-fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
-    let mut parts: Vec<Part> = Vec::new();
+/// muscle arm; a model's table differenced in the blocks `select` names
+/// only, when it is given.
+fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyResult<Parts> {
+    let mut parts = Parts {
+        parts: Vec::new(),
+        names: vec![("x0".to_string(), vec![n])],
+    };
     let objective = problem.getattr("objective")?;
     let dt = optional_real(Some(&problem.getattr("dt")?), "dt")?;
     if let Ok(q) = objective.cast::<PyQuadraticCost>() {
         let q = q.get();
-        parts.push(("cost", Box::new(q.build(q.dt.or(dt).unwrap_or(1.0))?)));
+        parts.push("cost", Box::new(q.build(q.dt.or(dt).unwrap_or(1.0))?));
     }
     let dynamics = problem.getattr("dynamics")?;
     if let Ok(d) = dynamics.cast::<PyLinearDynamics>() {
-        parts.push(("dynamics", Box::new((*d.get().inner).clone())));
+        parts.push("dynamics", Box::new((*d.get().inner).clone()));
         return Ok(parts);
     }
     let integrator = || -> PyResult<(Integrator, f64)> {
@@ -57,7 +127,7 @@ fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
             integrator.discretize(model, dt, 1)
         })
         .py()?;
-        parts.push(("dynamics", Box::new(table)));
+        parts.push_table(table, select)?;
     } else if let Ok(a) = dynamics.cast::<PyTorqueArm>() {
         let (integrator, dt) = integrator()?;
         let table = table_parameters(&ArmParams::FIELDS, a.get().model.params(), move |p| {
@@ -65,7 +135,7 @@ fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
             integrator.discretize(model, dt, 2)
         })
         .py()?;
-        parts.push(("dynamics", Box::new(table)));
+        parts.push_table(table, select)?;
     } else if let Ok(a) = dynamics.cast::<PyMuscleArm>() {
         let (integrator, dt) = integrator()?;
         let model = &a.get().model;
@@ -75,7 +145,7 @@ fn parts(problem: &Bound<'_, PyAny>) -> PyResult<Vec<Part>> {
                 integrator.discretize(model, dt, 2)
             })
             .py()?;
-        parts.push(("dynamics", Box::new(table)));
+        parts.push_table(table, select)?;
     }
     Ok(parts)
 }
@@ -103,9 +173,10 @@ fn array<'py>(py: Python<'py>, values: &[f64], shape: &[usize]) -> PyResult<Boun
 
 /// The gradients of `⟨x_bar, x*⟩ + ⟨u_bar, u*⟩ + cost_bar J*` with
 /// respect to the problem's parameters at the result (`x`, `u`, `status`
-/// of `ilqr.solve`'s result), by name.
+/// of `ilqr.solve`'s result), by name; only those `params` names when it
+/// is given.
 #[pyfunction]
-#[pyo3(signature = (problem, x, u, status, x_bar=None, u_bar=None, cost_bar=0.0))]
+#[pyo3(signature = (problem, x, u, status, x_bar=None, u_bar=None, cost_bar=0.0, params=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn vjp<'py>(
     py: Python<'py>,
@@ -116,6 +187,7 @@ pub fn vjp<'py>(
     x_bar: Option<&Bound<'py, PyAny>>,
     u_bar: Option<&Bound<'py, PyAny>>,
     cost_bar: f64,
+    params: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let core = convert(problem)?.core;
     let (big_n, n, m) = (core.horizon, core.state_dim(), core.control_dim());
@@ -124,11 +196,16 @@ pub fn vjp<'py>(
         .map(|v| shaped(v, "x_bar", &[big_n + 1, n]))
         .transpose()?;
     let u_bar = u_bar.map(|v| shaped(v, "u_bar", &[big_n, m])).transpose()?;
-    let parts = parts(problem)?;
+    let parts = parts(problem, n, params.as_deref())?;
+    if let Some(params) = &params {
+        parts.check("params", params)?;
+    }
+    let wanted = |name: &str| params.as_ref().is_none_or(|p| p.iter().any(|q| q == name));
     let (adjoint, grads) = py
         .detach(|| -> Result<_, Error> {
             let adjoint = sens.vjp(x_bar.as_deref(), u_bar.as_deref(), cost_bar)?;
             let grads = parts
+                .parts
                 .iter()
                 .map(|(_, p)| sens.gradient(p.as_ref(), &adjoint))
                 .collect::<Result<Vec<_>, _>>()?;
@@ -136,13 +213,17 @@ pub fn vjp<'py>(
         })
         .py()?;
     let out = PyDict::new(py);
-    out.set_item("x0", array(py, adjoint.x0(), &[n])?)?;
-    for ((prefix, part), grad) in parts.iter().zip(&grads) {
+    if wanted("x0") {
+        out.set_item("x0", array(py, adjoint.x0(), &[n])?)?;
+    }
+    for ((prefix, part), grad) in parts.parts.iter().zip(&grads) {
         let mut at = 0;
         for block in part.blocks() {
             let size = block.size();
             let name = format!("{prefix}.{}", block.name);
-            out.set_item(name, array(py, &grad[at..at + size], &block.shape)?)?;
+            if wanted(&name) {
+                out.set_item(name, array(py, &grad[at..at + size], &block.shape)?)?;
+            }
             at += size;
         }
     }
@@ -164,10 +245,16 @@ pub fn jvp<'py>(
     let core = convert(problem)?.core;
     let (big_n, n, m) = (core.horizon, core.state_dim(), core.control_dim());
     let sens = sensitivity(&core, x, u, status)?;
-    let parts = parts(problem)?;
-    let mut names = vec![("x0".to_string(), vec![n])];
+    let keys = tangents
+        .keys()
+        .iter()
+        .map(|k| k.extract::<String>())
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|_| PyTypeError::new_err("tangents: keys must be parameter names (str)"))?;
+    let parts = parts(problem, n, None)?;
+    parts.check("tangents", &keys)?;
     let mut dps: Vec<Vec<f64>> = Vec::new();
-    for (prefix, part) in &parts {
+    for (prefix, part) in &parts.parts {
         let mut dp = Vec::new();
         for block in part.blocks() {
             let name = format!("{prefix}.{}", block.name);
@@ -178,24 +265,8 @@ pub fn jvp<'py>(
                 ),
                 None => dp.extend(std::iter::repeat_n(0.0, block.size())),
             }
-            names.push((name, block.shape));
         }
         dps.push(dp);
-    }
-    for key in tangents.keys() {
-        let key: String = key
-            .extract()
-            .map_err(|_| PyTypeError::new_err("tangents: keys must be parameter names (str)"))?;
-        if !names.iter().any(|(name, _)| *name == key) {
-            return Err(PyValueError::new_err(format!(
-                "tangents: {key:?} is not a parameter of this problem; its parameters are {}",
-                names
-                    .iter()
-                    .map(|(name, _)| format!("{name:?}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )));
-        }
     }
     let dx0 = match tangents.get_item("x0")? {
         Some(v) => shaped(&v, "tangents[\"x0\"]", &[n])?,
@@ -205,7 +276,7 @@ pub fn jvp<'py>(
         .detach(|| -> Result<_, Error> {
             let mut terms = sens.tangent_terms();
             terms.dx0 = dx0;
-            for ((_, part), dp) in parts.iter().zip(&dps) {
+            for ((_, part), dp) in parts.parts.iter().zip(&dps) {
                 part.jvp(&sens, dp, &mut terms)?;
             }
             sens.jvp(&terms)
@@ -216,4 +287,11 @@ pub fn jvp<'py>(
     out.set_item("u", array(py, &t.du, &[big_n, m])?)?;
     out.set_item("cost", t.cost)?;
     Ok(out)
+}
+
+/// The names and shapes of `problem`'s parameters, `x0` first.
+#[pyfunction]
+pub fn parameter_shapes(problem: &Bound<'_, PyAny>) -> PyResult<Vec<(String, Vec<usize>)>> {
+    let n = convert(problem)?.core.state_dim();
+    Ok(parts(problem, n, None)?.names)
 }

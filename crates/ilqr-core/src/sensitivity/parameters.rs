@@ -453,6 +453,77 @@ where
         &self.params
     }
 
+    /// The same dynamics as a function of the blocks `names` only, the
+    /// others held at their values: a VJP then builds 2 models per value of
+    /// those blocks rather than of all (a fit of one model parameter need
+    /// not difference a hundred). An unknown name is an error listing the
+    /// blocks.
+    ///
+    /// ```
+    /// use ilqr_core::sensitivity::{Block, FiniteDifferences, Parameters};
+    /// use ilqr_core::LinearDynamics;
+    /// let blocks = vec![Block::new("a", &[]), Block::new("b", &[])];
+    /// let build = |p: &[f64]| LinearDynamics::new(vec![p[0]], vec![p[1]], 1, 1);
+    /// let params = FiniteDifferences::new(blocks, vec![0.9, 1.0], build)?;
+    /// let b = params.only(&["b"])?;
+    /// assert_eq!(b.blocks(), [Block::new("b", &[])]);
+    /// assert_eq!(b.params(), [1.0]);
+    /// # Ok::<(), ilqr_core::Error>(())
+    /// ```
+    // the builder's type is an opaque closure: no alias can name it
+    #[allow(clippy::type_complexity)]
+    pub fn only(
+        self,
+        names: &[&str],
+    ) -> Result<FiniteDifferences<impl Fn(&[f64]) -> Result<D, Error>>, Error> {
+        let mut starts = Vec::with_capacity(self.blocks.len());
+        let mut at = 0;
+        for block in &self.blocks {
+            starts.push(at);
+            at += block.size();
+        }
+        if let Some(name) = names
+            .iter()
+            .find(|name| !self.blocks.iter().any(|b| b.name == **name))
+        {
+            return Err(Error::Invalid {
+                what: "names",
+                reason: format!(
+                    "{name:?} is not a parameter block; the blocks are {}",
+                    self.blocks
+                        .iter()
+                        .map(|b| format!("{:?}", b.name))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
+        }
+        // the kept blocks' ranges in the full vector, in the blocks' order
+        let kept: Vec<(Block, std::ops::Range<usize>)> = self
+            .blocks
+            .iter()
+            .zip(&starts)
+            .filter(|(b, _)| names.contains(&b.name.as_str()))
+            .map(|(b, &s)| (b.clone(), s..s + b.size()))
+            .collect();
+        let values = kept
+            .iter()
+            .flat_map(|(_, r)| self.params[r.clone()].iter().copied())
+            .collect();
+        let blocks = kept.iter().map(|(b, _)| b.clone()).collect();
+        let ranges: Vec<_> = kept.into_iter().map(|(_, r)| r).collect();
+        let (full, build) = (self.params, self.build);
+        FiniteDifferences::new(blocks, values, move |p: &[f64]| {
+            let mut all = full.clone();
+            let mut at = 0;
+            for r in &ranges {
+                all[r.clone()].copy_from_slice(&p[at..at + r.len()]);
+                at += r.len();
+            }
+            build(&all)
+        })
+    }
+
     /// `Σ_k [wᵀ f_k + λ_{k+1}ᵀ (A_k a_x + B_k a_u)]` for the dynamics at
     /// `p`, or with no adjoint `(c, q, r) += s (f_k, A_kᵀ λ, B_kᵀ λ)`.
     fn contract(

@@ -550,6 +550,22 @@ fn finite_differences_of_a_parametric_model_equal_the_exact_gradient() {
     );
     assert!(rel(&ta.dx, &te.dx) < 1e-8 && rel(&ta.du, &te.du) < 1e-8);
     assert!((ta.cost - te.cost).abs() < 1e-8 * te.cost.abs().max(1.0));
+    // the blocks B and c only: the same entries of the same gradient
+    let only = FiniteDifferences::new(
+        by_differences.blocks(),
+        by_differences.params().to_vec(),
+        build,
+    )
+    .unwrap()
+    .only(&["c", "B"])
+    .unwrap();
+    let names: Vec<_> = only.blocks().into_iter().map(|b| b.name).collect();
+    assert_eq!(names, ["B", "c"], "in the blocks' order");
+    assert_eq!(only.params(), &p[n * n..]);
+    let some = sens.gradient(&only, &adjoint).unwrap();
+    assert_eq!(some, sens.gradient(&by_differences, &adjoint).unwrap()[n * n..]);
+    let err = by_differences.only(&["A", "C"]).unwrap_err().to_string();
+    assert!(err.contains("\"C\"") && err.contains("\"A\", \"B\", \"c\""), "{err}");
 }
 
 #[test]
