@@ -22,6 +22,7 @@ SCRIPTS = {
     "fig_ilqg.py": ["fig_ilqg_endpoints.png"],
     "fig_models.py": ["fig_models_from_data.png"],
     "fig_mpc.py": ["fig_mpc_push.png"],
+    "fig_ioc.py": ["fig_ioc_muscle.png"],
 }
 
 
