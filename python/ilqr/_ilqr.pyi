@@ -95,14 +95,16 @@ class LinearDynamics:
 class DiscreteDynamics:
     def __new__(
         cls,
-        f: Callable[[_F, _F], ArrayLike] | Callable[[_F, _F, int], ArrayLike],
+        f: Callable[[_F, _F], ArrayLike]
+        | Callable[[_F, _F, int], ArrayLike]
+        | Callable[[_F, _F, _F], ArrayLike]
+        | Callable[[_F, _F, _F, int], ArrayLike],
         state_dim: int,
         control_dim: int,
-        jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]]
-        | Callable[[_F, _F, int], tuple[ArrayLike, ArrayLike]]
-        | None = None,
+        jacobian: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
         vectorized: bool = False,
         rollout: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
+        params: ArrayLike | None = None,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
@@ -110,20 +112,24 @@ class DiscreteDynamics:
     def control_dim(self) -> int: ...
     @property
     def vectorized(self) -> bool: ...
+    @property
+    def params(self) -> _F | None: ...
 
 @final
 class ContinuousDynamics:
     def __new__(
         cls,
-        f: Callable[[_F, _F], ArrayLike] | Callable[[_F, _F, int], ArrayLike],
+        f: Callable[[_F, _F], ArrayLike]
+        | Callable[[_F, _F, int], ArrayLike]
+        | Callable[[_F, _F, _F], ArrayLike]
+        | Callable[[_F, _F, _F, int], ArrayLike],
         state_dim: int,
         control_dim: int,
-        jacobian: Callable[[_F, _F], tuple[ArrayLike, ArrayLike]]
-        | Callable[[_F, _F, int], tuple[ArrayLike, ArrayLike]]
-        | None = None,
+        jacobian: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
         nq: int | None = None,
         vectorized: bool = False,
         rollout: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
+        params: ArrayLike | None = None,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
@@ -131,6 +137,8 @@ class ContinuousDynamics:
     def control_dim(self) -> int: ...
     @property
     def vectorized(self) -> bool: ...
+    @property
+    def params(self) -> _F | None: ...
 
 # The base classes of ilqr.numba's (not for direct use): each function is the
 # tuple ilqr.numba compiles.

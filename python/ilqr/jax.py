@@ -118,17 +118,18 @@ def _check_function(fn: Any, what: str) -> None:
         raise TypeError(f"{what} must be callable, got {type(fn).__name__}")
 
 
-def _takes_step(fn: Callable[..., Any]) -> bool:
+def _takes_step(fn: Callable[..., Any], fixed: int = 2) -> bool:
     """Whether ``fn`` takes the step index: the rule of ``ilqr.Cost`` (its
-    signature requires at least three positional arguments, i.e. positional
-    parameters without a default; an unreadable signature says no)."""
+    signature requires more than ``fixed`` positional arguments — ``x, u``, and
+    ``params`` for dynamics with parameters —, i.e. positional parameters
+    without a default; an unreadable signature says no)."""
     try:
         parameters = inspect.signature(fn).parameters.values()
     except (TypeError, ValueError):
         return False
     positional = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
     required = [p for p in parameters if p.kind in positional and p.default is p.empty]
-    return len(required) >= 3
+    return len(required) > fixed
 
 
 def _dim(value: Any, what: str) -> int:
@@ -158,9 +159,12 @@ def _array(a: Any) -> np.ndarray:
     return np.asarray(a, dtype=np.float64)
 
 
-def _rows(fn: Callable[..., Any], *arrays: np.ndarray) -> list[np.ndarray]:
-    """``fn`` of arrays of K rows (the vectorized derivatives), called with the
-    rows padded to the next power of two (repeating the last row) and its
+def _rows(
+    fn: Callable[..., Any], *arrays: np.ndarray, extra: tuple[Any, ...] = ()
+) -> list[np.ndarray]:
+    """``fn`` of arrays of K rows (the vectorized derivatives) and then the
+    arguments ``extra`` (not per row: the dynamics' parameters), called with
+    the rows padded to the next power of two (repeating the last row) and its
     results cut back to K rows: each compiled function is compiled once per
     shape, and the methods that differentiate growing sets of knots (``ode``:
     6, 12, 18, ... rows) would otherwise compile it hundreds of times in a
@@ -169,7 +173,7 @@ def _rows(fn: Callable[..., Any], *arrays: np.ndarray) -> list[np.ndarray]:
     padded = 1 << max(k - 1, 0).bit_length()
     if padded != k:
         arrays = tuple(np.concatenate([a, np.repeat(a[-1:], padded - k, axis=0)]) for a in arrays)
-    leaves = _jax.tree_util.tree_leaves(fn(*arrays))
+    leaves = _jax.tree_util.tree_leaves(fn(*arrays, *extra))
     return [_array(leaf)[:k] for leaf in leaves] if padded != k else [_array(a) for a in leaves]
 
 
@@ -237,32 +241,41 @@ class _DynamicsFunctions:
     that ``ilqr.ContinuousDynamics`` / ``ilqr.DiscreteDynamics`` call: ``f`` and
     the vectorized ``jacobian`` (all knots at once), or for a time-dependent
     ``f(x, u, k)`` ``f_k`` and the per-knot ``jacobian_k`` (the vectorized
-    Jacobian callable of the classes has no step index). Pickles as the user
-    function (compiled again when unpickled)."""
+    Jacobian callable of the classes has no step index). With ``params`` (the
+    number of parameters ``p``), ``f(x, u, params)`` and its Jacobians take
+    them as their third argument, and there is no rollout (the classes' rollout
+    takes no parameters). Pickles as the user function (compiled again when
+    unpickled)."""
 
-    def __init__(self, f: Callable[..., Any], n: int, m: int, what: str) -> None:
+    def __init__(
+        self, f: Callable[..., Any], n: int, m: int, what: str, p: int | None = None
+    ) -> None:
         jax = _require_jax(what)
-        self.user_f, self.n, self.m, self.what = f, n, m, what
-        self.time_indexed = _takes_step(f)
+        self.user_f, self.n, self.m, self.what, self.p = f, n, m, what, p
+        self.time_indexed = _takes_step(f, 2 if p is None else 3)
         self._f = jax.jit(f)
         self._rollout: Any = None  # compiled at the first line search
         jacobian = jax.jacfwd(f, argnums=(0, 1))
-        self._jacobian = jax.jit(jacobian if self.time_indexed else jax.vmap(jacobian))
+        rows = jax.vmap(jacobian, in_axes=(0, 0) if p is None else (0, 0, None))
+        self._jacobian = jax.jit(jacobian if self.time_indexed else rows)
         # the shape of f(x, u), abstractly (no compilation): a wrong one is an
         # error now, not a confusing Jacobian shape at the first solve
         args = [jax.ShapeDtypeStruct((n,), np.float64), jax.ShapeDtypeStruct((m,), np.float64)]
+        if p is not None:
+            args.append(jax.ShapeDtypeStruct((p,), np.float64))
         if self.time_indexed:
             args.append(jax.ShapeDtypeStruct((), np.int64))
         shape = tuple(jax.eval_shape(f, *args).shape)
         if shape != (n,):
-            call = "f(x, u, k)" if self.time_indexed else "f(x, u)"
+            call = "f(x, u, " + ("params, " if p is not None else "") + "k)"
+            call = call if self.time_indexed else call.replace(", k)", ")")
             raise ValueError(
                 f"ilqr.jax.{what}: {call} returns an array of shape {shape}, "
                 f"expected ({n},) (state_dim)"
             )
 
-    def f(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return _array(self._f(x, u))
+    def f(self, x: np.ndarray, u: np.ndarray, *params: np.ndarray) -> np.ndarray:
+        return _array(self._f(x, u, *params))
 
     def rollout(
         self,
@@ -296,8 +309,10 @@ class _DynamicsFunctions:
         )  # fmt: skip
         return _array(x), _array(u)
 
-    def jacobian(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, b = _rows(self._jacobian, xs, us)
+    def jacobian(
+        self, xs: np.ndarray, us: np.ndarray, *params: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        a, b = _rows(self._jacobian, xs, us, extra=params)
         return a, b
 
     def f_k(self, x: np.ndarray, u: np.ndarray, k: int) -> np.ndarray:
@@ -307,27 +322,45 @@ class _DynamicsFunctions:
         a, b = self._jacobian(x, u, k)
         return _array(a), _array(b)
 
+    # with parameters: the class reads the step index from these signatures
+    def f_pk(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, k: int) -> np.ndarray:
+        return _array(self._f(x, u, p, k))
+
+    def jacobian_pk(
+        self, x: np.ndarray, u: np.ndarray, p: np.ndarray, k: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._jacobian(x, u, p, k)
+        return _array(a), _array(b)
+
     def arguments(self) -> dict[str, Any]:
         """The arguments of the library's class after ``f, n, m``."""
+        if self.time_indexed and self.p is not None:
+            return dict(f=self.f_pk, jacobian=self.jacobian_pk, vectorized=False)
         if self.time_indexed:
             return dict(f=self.f_k, jacobian=self.jacobian_k, vectorized=False)
+        if self.p is not None:
+            return dict(f=self.f, jacobian=self.jacobian, vectorized=True)
         return dict(f=self.f, jacobian=self.jacobian, vectorized=True, rollout=self.rollout)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return (type(self), (self.user_f, self.n, self.m, self.what))
+        return (type(self), (self.user_f, self.n, self.m, self.what, self.p))
 
 
 def _dynamics_functions(
-    f: Callable[..., Any], state_dim: Any, control_dim: Any, what: str
+    f: Callable[..., Any], state_dim: Any, control_dim: Any, what: str, params: Any = None
 ) -> _DynamicsFunctions:
     _require_jax(what)
     _check_function(f, "f")
     n, m = _dim(state_dim, "state_dim"), _dim(control_dim, "control_dim")
-    if _takes_step(f):
+    # the number of parameters (the class checks their values)
+    p = None if params is None else int(np.size(params))
+    if _takes_step(f, 2 if p is None else 3):
         if what == "ContinuousDynamics":
+            call = "f(x, u, k)" if p is None else "f(x, u, params, k)"
+            plain = "f(x, u)" if p is None else "f(x, u, params)"
             raise TypeError(
-                "ilqr.jax.ContinuousDynamics: f takes a step index (f(x, u, k)); continuous "
-                "dynamics are f(x, u) (time-dependent dynamics: ilqr.jax.DiscreteDynamics"
+                f"ilqr.jax.ContinuousDynamics: f takes a step index ({call}); continuous "
+                f"dynamics are {plain} (time-dependent dynamics: ilqr.jax.DiscreteDynamics"
                 + ("" if _discrete_steps_supported() else ", with a newer ilqr")
                 + ")"
             )
@@ -337,7 +370,7 @@ def _dynamics_functions(
                 "version's ilqr.DiscreteDynamics does not support; write f(x, u) "
                 "(time-dependent costs running(x, u, k) are supported)"
             )
-    return _DynamicsFunctions(f, n, m, what)
+    return _DynamicsFunctions(f, n, m, what, p)
 
 
 _DISCRETE_STEPS: list[bool] = []
@@ -369,27 +402,40 @@ def _discrete_steps_supported() -> bool:
 
 
 def ContinuousDynamics(
-    f: Callable[..., Any], state_dim: int, control_dim: int, nq: int | None = None
+    f: Callable[..., Any],
+    state_dim: int,
+    control_dim: int,
+    nq: int | None = None,
+    params: Any = None,
 ) -> _ilqr.ContinuousDynamics:
     """Continuous dynamics ``xdot = f(x, u)`` written with ``jax.numpy``: an
     ``ilqr.ContinuousDynamics`` whose ``f`` is ``f`` jit-compiled and whose
     Jacobians ``(df/dx, df/du)`` are ``jax.jacfwd`` of it, vectorized over all
     knots; the problem's ``dt`` and ``integrator`` discretise it. ``nq`` (the
-    number of positions) is needed only by the semi-implicit Euler integrator."""
-    fns = _dynamics_functions(f, state_dim, control_dim, "ContinuousDynamics")
-    return _ilqr.ContinuousDynamics(state_dim=fns.n, control_dim=fns.m, nq=nq, **fns.arguments())
+    number of positions) is needed only by the semi-implicit Euler integrator.
+    With ``params`` (a 1-D array), ``f(x, u, params)`` takes them as its third
+    argument and ``ilqr.vjp`` differentiates with respect to them
+    (``"dynamics.params"``); a line-search trial is then stepped knot by knot
+    (no one-call rollout)."""
+    fns = _dynamics_functions(f, state_dim, control_dim, "ContinuousDynamics", params)
+    return _ilqr.ContinuousDynamics(
+        state_dim=fns.n, control_dim=fns.m, nq=nq, params=params, **fns.arguments()
+    )
 
 
 def DiscreteDynamics(
-    f: Callable[..., Any], state_dim: int, control_dim: int
+    f: Callable[..., Any], state_dim: int, control_dim: int, params: Any = None
 ) -> _ilqr.DiscreteDynamics:
     """Discrete dynamics ``x_next = f(x, u)`` written with ``jax.numpy``: an
     ``ilqr.DiscreteDynamics`` whose ``f`` is ``f`` jit-compiled and whose
     Jacobians ``(A, B)`` are ``jax.jacfwd`` of it, vectorized over all knots.
     A time-dependent ``f(x, u, k)`` gets the step index (where
-    ``ilqr.DiscreteDynamics`` supports it), its Jacobians one call per knot."""
-    fns = _dynamics_functions(f, state_dim, control_dim, "DiscreteDynamics")
-    return _ilqr.DiscreteDynamics(state_dim=fns.n, control_dim=fns.m, **fns.arguments())
+    ``ilqr.DiscreteDynamics`` supports it), its Jacobians one call per knot.
+    ``params`` as for :func:`ContinuousDynamics` (``f(x, u, params[, k])``)."""
+    fns = _dynamics_functions(f, state_dim, control_dim, "DiscreteDynamics", params)
+    return _ilqr.DiscreteDynamics(
+        state_dim=fns.n, control_dim=fns.m, params=params, **fns.arguments()
+    )
 
 
 class _CostFunctions:

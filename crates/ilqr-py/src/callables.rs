@@ -15,7 +15,7 @@ use ilqr_core::{
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{real, shaped, vector};
 use crate::stepped::{SharedStepped, StepContinuous};
@@ -753,6 +753,13 @@ impl Callback {
 /// read, a third parameter with a default (`lambda x, u, w=w: …`) or
 /// `*args` alone past two say no.
 pub(crate) fn takes_index(f: &Bound<'_, PyAny>) -> bool {
+    takes_index_after(f, 2)
+}
+
+/// Whether the callable `f` takes the step index after `fixed` positional
+/// arguments (`x, u`, and `params` when it has parameters): whether its
+/// signature requires more than `fixed`, as [`takes_index`] reads it.
+pub(crate) fn takes_index_after(f: &Bound<'_, PyAny>, fixed: usize) -> bool {
     let required = || -> PyResult<usize> {
         let py = f.py();
         let inspect = py.import("inspect")?;
@@ -773,7 +780,34 @@ pub(crate) fn takes_index(f: &Bound<'_, PyAny>) -> bool {
         }
         Ok(count)
     };
-    required().is_ok_and(|count| count >= 3)
+    required().is_ok_and(|count| count > fixed)
+}
+
+/// A callable of the dynamics' parameters: `f` called with the parameter
+/// vector `params` (a read-only array) as its third argument,
+/// `f(x, u, params, *rest)`, so that the adapters call it as they call any
+/// `f(x, u, *rest)`.
+#[pyclass(frozen, name = "_WithParams", module = "ilqr._ilqr")]
+pub(crate) struct WithParams {
+    f: Py<PyAny>,
+    params: Py<PyAny>,
+}
+
+impl WithParams {
+    /// `f` with `params` bound as its third argument.
+    pub(crate) fn new(f: Py<PyAny>, params: Py<PyAny>) -> Self {
+        Self { f, params }
+    }
+}
+
+#[pymethods]
+impl WithParams {
+    #[pyo3(signature = (*args))]
+    fn __call__(&self, py: Python<'_>, args: &Bound<'_, PyTuple>) -> PyResult<Py<PyAny>> {
+        let mut all: Vec<Bound<'_, PyAny>> = args.iter().collect();
+        all.insert(all.len().min(2), self.params.bind(py).clone());
+        self.f.call1(py, PyTuple::new(py, all)?)
+    }
 }
 
 /// A callable's result as a tuple (or list) of the parts `names`.

@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
 use crate::callables::{
-    takes_index, Callback, Continuous, Discrete, PerKnot, PyCallable, PyCallableCost,
-    VectorizedJacobian, WithJacobian, WithRollout,
+    takes_index_after, Callback, Continuous, Discrete, PerKnot, PyCallable, PyCallableCost,
+    VectorizedJacobian, WithJacobian, WithParams, WithRollout,
 };
 use crate::convert::{count, dense, fmt_shape, optional_real, vector, CoreResultExt, Dense};
 use crate::stepped::{ContinuousModel, SharedStepped};
@@ -185,7 +185,9 @@ impl PyLinearDynamics {
 /// arguments, checked: the dimensions, the number of positions `nq`
 /// (continuous only), `f`, `jacobian` and `vectorized` as given (for
 /// pickling), and whether `f` and a per-knot `jacobian` take the step index
-/// (`f(x, u, k)`, see [`takes_index`]).
+/// (`f(x, u, k)`, see [`takes_index`]); with a parameter vector `params`,
+/// the callables the model calls, `f` and `jacobian` with it bound as their
+/// third argument ([`WithParams`]).
 struct CallableArgs {
     n: usize,
     m: usize,
@@ -196,6 +198,11 @@ struct CallableArgs {
     f_takes_k: bool,
     jacobian_takes_k: bool,
     rollout: Option<Py<PyAny>>,
+    /// The parameter vector (a read-only float64 array), if any.
+    params: Option<Py<PyAny>>,
+    /// `f` and `jacobian` as the model calls them: with `params` bound.
+    model_f: Py<PyAny>,
+    model_jacobian: Option<Py<PyAny>>,
 }
 
 impl CallableArgs {
@@ -209,11 +216,41 @@ impl CallableArgs {
         nq: Option<&Bound<'_, PyAny>>,
         vectorized: bool,
         rollout: Option<&Bound<'_, PyAny>>,
+        params: Option<&Bound<'_, PyAny>>,
         discrete: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
-        let f_takes_k = takes_index(f);
+        let py = f.py();
+        let params = params.filter(|p| !p.is_none());
+        // x, u, and params when there are parameters, before a step index
+        let fixed = 2 + usize::from(params.is_some());
+        let f_takes_k = takes_index_after(f, fixed);
         let rollout = rollout.filter(|r| !r.is_none());
+        let params = match params {
+            None => None,
+            Some(p) => {
+                let values = vector(p, "params", None)?;
+                if values.is_empty() {
+                    return Err(PyValueError::new_err(
+                        "params: expected a 1-D array of at least one parameter, got an empty one",
+                    ));
+                }
+                if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "params: entry {i} is {v}, expected a finite number"
+                    )));
+                }
+                if rollout.is_some() {
+                    return Err(PyValueError::new_err(
+                        "rollout: dynamics with params are stepped by f(x, u, params); a rollout \
+                         callable takes no parameters",
+                    ));
+                }
+                let array = PyArray1::from_vec(py, values);
+                array.call_method1("setflags", (false,))?;
+                Some(array.into_any().unbind())
+            }
+        };
         if let Some(r) = rollout {
             check_callable(r, "rollout")?;
             if f_takes_k && !discrete {
@@ -246,7 +283,15 @@ impl CallableArgs {
             }
             None => {}
         }
-        let jacobian_takes_k = !vectorized && jacobian.is_some_and(takes_index);
+        let jacobian_takes_k = !vectorized && jacobian.is_some_and(|j| takes_index_after(j, fixed));
+        let bind = |c: &Bound<'_, PyAny>| -> PyResult<Py<PyAny>> {
+            Ok(match &params {
+                Some(p) => {
+                    Py::new(py, WithParams::new(c.clone().unbind(), p.clone_ref(py)))?.into_any()
+                }
+                None => c.clone().unbind(),
+            })
+        };
         Ok(Self {
             n,
             m,
@@ -257,7 +302,15 @@ impl CallableArgs {
             f_takes_k,
             jacobian_takes_k,
             rollout: rollout.map(|r| r.clone().unbind()),
+            model_f: bind(f)?,
+            model_jacobian: jacobian.map(bind).transpose()?,
+            params,
         })
+    }
+
+    /// The parameter vector, if the dynamics have one.
+    pub(crate) fn params(&self) -> Option<&Py<PyAny>> {
+        self.params.as_ref()
     }
 
     fn repr(&self, class: &str) -> String {
@@ -297,7 +350,7 @@ macro_rules! callable_dynamics_class {
         impl $class {
             #[new]
             #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, $($nq=None,)?
-                                vectorized=false, rollout=None))]
+                                vectorized=false, rollout=None, params=None))]
             #[allow(clippy::too_many_arguments)]
             fn new(
                 f: &Bound<'_, PyAny>,
@@ -307,17 +360,19 @@ macro_rules! callable_dynamics_class {
                 $($nq: Option<&Bound<'_, PyAny>>,)?
                 vectorized: bool,
                 rollout: Option<&Bound<'_, PyAny>>,
+                params: Option<&Bound<'_, PyAny>>,
             ) -> PyResult<Self> {
                 let nq: Option<&Bound<'_, PyAny>> = None $(.or($nq))?;
                 let args = CallableArgs::new(
-                    f, state_dim, control_dim, jacobian, nq, vectorized, rollout,
+                    f, state_dim, control_dim, jacobian, nq, vectorized, rollout, params,
                     <$kind>::DISCRETE,
                 )?;
                 let (py, n, m) = (f.py(), args.n, args.m);
-                let base = PyCallable::<$kind>::new(args.f.clone_ref(py), n, m, args.f_takes_k);
+                let base =
+                    PyCallable::<$kind>::new(args.model_f.clone_ref(py), n, m, args.f_takes_k);
                 // `base` alone, or with its Jacobian callable, per knot or
                 // vectorized
-                let inner: Arc<$object> = match args.jacobian.as_ref().map(|j| j.clone_ref(py)) {
+                let inner: Arc<$object> = match args.model_jacobian.as_ref().map(|j| j.clone_ref(py)) {
                     Some(j) if args.vectorized => Arc::new(WithJacobian {
                         jac: VectorizedJacobian::new(j, n, m),
                         base,
@@ -335,8 +390,8 @@ macro_rules! callable_dynamics_class {
                 };
                 let stepped = <$kind>::stepped(
                     py,
-                    &args.f,
-                    args.jacobian.as_ref(),
+                    &args.model_f,
+                    args.model_jacobian.as_ref(),
                     (n, m),
                     (args.f_takes_k, args.jacobian_takes_k),
                 );
@@ -357,8 +412,15 @@ macro_rules! callable_dynamics_class {
                     $(a.$nq,)?
                     a.vectorized,
                     a.rollout.as_ref().map(|r| r.clone_ref(py)),
+                    a.params.as_ref().map(|p| p.clone_ref(py)),
                 );
                 Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
+            }
+            /// The parameter vector passed to `f(x, u, params)` (read-only),
+            /// or None.
+            #[getter]
+            fn params(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+                self.args.params().map(|p| p.clone_ref(py))
             }
             /// State dimension n.
             #[getter]
@@ -385,6 +447,10 @@ macro_rules! callable_dynamics_class {
 callable_dynamics_class! {
     /// Discrete dynamics `x_next = f(x, u)` given by a Python callable, with an
     /// optional `jacobian(x, u) -> (A, B)` (finite differences otherwise).
+    /// With `params` (a 1-D array), `f(x, u, params)` and `jacobian(x, u,
+    /// params)` take it (read-only) as their third argument, before a step
+    /// index, and `ilqr.vjp`/`ilqr.jvp` differentiate with respect to it
+    /// (`"dynamics.params"`, by central differences of `f`).
     /// Time-dependent dynamics take the step index as a third argument,
     /// `f(x, u, k)` (and `jacobian(x, u, k)`): a callable whose signature
     /// requires three positional arguments is called so.
@@ -406,6 +472,8 @@ callable_dynamics_class! {
     /// optional `jacobian(x, u) -> (dF/dx, dF/du)` (finite differences
     /// otherwise); the problem's `dt` and `integrator` discretise it. `nq` (the
     /// number of positions) is needed only by the semi-implicit Euler integrator.
+    /// With `params` (a 1-D array), `f(x, u, params)` and `jacobian(x, u,
+    /// params)` take it as for `DiscreteDynamics`.
     /// Time-dependent dynamics take the step index as a third argument,
     /// `f(x, u, k)` (and `jacobian(x, u, k)`), constant within the step: each
     /// step is the integrator applied to `f(·, ·, k)`.

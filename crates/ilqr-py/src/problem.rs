@@ -356,6 +356,27 @@ fn check_two_by_two(lower: &[f64], upper: &[f64]) -> PyResult<()> {
     Ok(())
 }
 
+/// The core (discrete) dynamics of a problem's `dynamics`: as they are if
+/// discrete, else discretised by `integrator` (default explicit Euler) with
+/// the time step `dt`.
+pub(crate) fn core_dynamics(
+    dynamics: &Bound<'_, PyAny>,
+    dt: Option<f64>,
+    integrator: Option<&str>,
+) -> PyResult<Box<dyn Dynamics + Send + Sync>> {
+    Ok(match dynamics_kind(dynamics)? {
+        Kind::Discrete(d) => {
+            if let Some(i) = integrator {
+                return Err(PyValueError::new_err(format!(
+                    "integrator: discrete-time dynamics are not integrated, got integrator={i:?}"
+                )));
+            }
+            Box::new(d)
+        }
+        Kind::Continuous(c, nq) => discretize(c, nq, dt, integrator)?,
+    })
+}
+
 /// Builds the core problem from the problem's attributes.
 #[allow(clippy::too_many_arguments)]
 fn build(
@@ -373,17 +394,7 @@ fn build(
         .cast::<PyLinearDynamics>()
         .ok()
         .and_then(|d| d.get().time_varying_steps);
-    let dynamics: Box<dyn Dynamics + Send + Sync> = match dynamics_kind(dynamics)? {
-        Kind::Discrete(d) => {
-            if let Some(i) = integrator {
-                return Err(PyValueError::new_err(format!(
-                    "integrator: discrete-time dynamics are not integrated, got integrator={i:?}"
-                )));
-            }
-            Box::new(d)
-        }
-        Kind::Continuous(c, nq) => discretize(c, nq, dt, integrator)?,
-    };
+    let dynamics = core_dynamics(dynamics, dt, integrator)?;
     let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
     let (cost, reference_steps) = self::objective(objective, (n, m), dt)?;
     let x0 = vector(x0, "x0", Some(n))?;

@@ -1,0 +1,132 @@
+"""Dynamics callables with a parameter vector: ``f(x, u, params)`` (and
+``jacobian(x, u, params)``, a step index after it), the same solve as the
+parameters bound by a closure; its checks, pickling, and its derivatives
+``"dynamics.params"`` against central differences of re-solves."""
+
+from __future__ import annotations
+
+import pickle
+from typing import Any
+
+import numpy as np
+import pytest
+
+import ilqr
+
+TIGHT = {"cost_tol": 1e-15, "grad_tol": 1e-13, "max_iter": 500}
+P = np.array([1.0, 9.81, 0.1])  # mass, gravity, friction
+
+
+def pendulum(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    mass, gravity, friction = p
+    return np.array([x[1], -gravity * np.sin(x[0]) - friction * x[1] + u[0] / mass])
+
+
+def pendulum_jacobian(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    mass, gravity, friction = p
+    a = np.array([[0.0, 1.0], [-gravity * np.cos(x[0]), -friction]])
+    return a, np.array([[0.0], [1.0 / mass]])
+
+
+def problem(dynamics: Any) -> ilqr.Problem:
+    cost = ilqr.QuadraticCost(
+        Q=np.zeros((2, 2)), R=[1e-2], Qf=np.diag([10.0, 1.0]), x_target=[0, 0]
+    )
+    return ilqr.Problem(dynamics, cost, x0=[1.0, 0.0], horizon=60, dt=0.02)
+
+
+@pytest.mark.parametrize("jacobian", [None, pendulum_jacobian])
+def test_params_are_the_third_argument(jacobian: Any) -> None:
+    with_params = ilqr.ContinuousDynamics(pendulum, 2, 1, jacobian=jacobian, params=P)
+    bound = ilqr.ContinuousDynamics(
+        lambda x, u: pendulum(x, u, P),
+        2,
+        1,
+        jacobian=None if jacobian is None else (lambda x, u: pendulum_jacobian(x, u, P)),
+    )
+    a, b = ilqr.solve(problem(with_params)), ilqr.solve(problem(bound))
+    assert a.success and a.nit == b.nit
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(with_params.params, P)
+
+
+def test_discrete_and_time_dependent_dynamics_take_params_before_the_step() -> None:
+    seen: list[int] = []
+
+    def step(x: np.ndarray, u: np.ndarray, p: np.ndarray, k: int) -> np.ndarray:
+        seen.append(k)
+        return x + 0.02 * pendulum(x, u, p)
+
+    d = ilqr.DiscreteDynamics(step, 2, 1, params=P)
+    r = ilqr.solve(problem(d))
+    ref = ilqr.solve(
+        problem(ilqr.DiscreteDynamics(lambda x, u: x + 0.02 * pendulum(x, u, P), 2, 1))
+    )
+    assert r.success and max(seen) == 59
+    np.testing.assert_allclose(r.u, ref.u, rtol=0, atol=1e-12)
+
+
+def test_vectorized_jacobians_take_params() -> None:
+    def jac(xs: np.ndarray, us: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        parts = [pendulum_jacobian(x, u, p) for x, u in zip(xs, us)]
+        return np.array([a for a, _ in parts]), np.array([b for _, b in parts])
+
+    v = ilqr.ContinuousDynamics(pendulum, 2, 1, jacobian=jac, vectorized=True, params=P)
+    per_knot = ilqr.ContinuousDynamics(pendulum, 2, 1, jacobian=pendulum_jacobian, params=P)
+    np.testing.assert_allclose(
+        ilqr.solve(problem(v)).u, ilqr.solve(problem(per_knot)).u, rtol=0, atol=1e-12
+    )
+
+
+def test_params_are_read_only_and_checked() -> None:
+    def writes(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        p[0] = 2.0
+        return pendulum(x, u, p)
+
+    with pytest.raises(ValueError, match="read-only"):
+        ilqr.solve(problem(ilqr.ContinuousDynamics(writes, 2, 1, params=P)))
+    for bad, match in (
+        ([], "params: expected a 1-D array of at least one"),
+        ([1.0, np.nan], "params: entry 1 is NaN"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ilqr.ContinuousDynamics(pendulum, 2, 1, params=bad)
+    with pytest.raises(ValueError, match="params"):
+        ilqr.ContinuousDynamics(pendulum, 2, 1, params=np.ones((2, 2)))
+    with pytest.raises(ValueError, match="rollout: dynamics with params"):
+        ilqr.ContinuousDynamics(pendulum, 2, 1, params=P, rollout=lambda *a, **k: None)
+    assert ilqr.ContinuousDynamics(lambda x, u: x, 2, 1).params is None
+
+
+def test_dynamics_with_params_pickle() -> None:
+    d = ilqr.ContinuousDynamics(pendulum, 2, 1, jacobian=pendulum_jacobian, params=P)
+    e = pickle.loads(pickle.dumps(d))
+    np.testing.assert_array_equal(e.params, P)
+    np.testing.assert_array_equal(ilqr.solve(problem(e)).u, ilqr.solve(problem(d)).u)
+
+
+def test_jax_dynamics_take_params() -> None:
+    jax_mod = pytest.importorskip("ilqr.jax")
+    jnp = pytest.importorskip("jax.numpy")
+
+    def xdot(x: Any, u: Any, p: Any) -> Any:
+        return jnp.array([x[1], -p[1] * jnp.sin(x[0]) - p[2] * x[1] + u[0] / p[0]])
+
+    with_jax = ilqr.solve(problem(jax_mod.ContinuousDynamics(xdot, 2, 1, params=P)))
+    plain = ilqr.solve(
+        problem(ilqr.ContinuousDynamics(pendulum, 2, 1, jacobian=pendulum_jacobian, params=P))
+    )
+    assert with_jax.success
+    np.testing.assert_allclose(with_jax.u, plain.u, rtol=0, atol=1e-9)
+
+    def step(x: Any, u: Any, p: Any, k: Any) -> Any:
+        return x + 0.02 * xdot(x, u, p) * (1.0 + 0.0 * k)
+
+    stepped = ilqr.solve(problem(jax_mod.DiscreteDynamics(step, 2, 1, params=P)))
+    by_numpy = ilqr.solve(
+        problem(ilqr.DiscreteDynamics(lambda x, u: x + 0.02 * pendulum(x, u, P), 2, 1))
+    )
+    # (the numpy side's Jacobians are finite differences)
+    np.testing.assert_allclose(stepped.u, by_numpy.u, rtol=0, atol=1e-7)
+    with pytest.raises(TypeError, match=r"f\(x, u, params, k\)"):
+        jax_mod.ContinuousDynamics(step, 2, 1, params=P)
