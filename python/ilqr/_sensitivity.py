@@ -32,11 +32,26 @@ def vjp(
     ``"x0"``; for a :class:`QuadraticCost` ``"cost.Q"``, ``"cost.R"``,
     ``"cost.Qf"`` (full matrices, symmetric: the gradient with respect to
     symmetric changes) and ``"cost.x_target"`` (or ``"cost.x_ref"``,
-    ``"cost.u_ref"`` with a tracking reference); for :class:`LinearDynamics`
-    ``"dynamics.A"``, ``"dynamics.B"``, ``"dynamics.c"``; for a pendulum, a torque
-    arm or a muscle arm of :mod:`ilqr.models` its parameters (``"dynamics.mass"``,
-    ``"dynamics.moment_arms"``, ..., by central differences of the model). Other
-    parts have no parameters here. ``params`` (a list of those names) limits the
+    ``"cost.u_ref"`` with a tracking reference); for a :class:`HandCost`
+    ``"cost.target"``, ``"cost.hand_weight"``, ``"cost.terminal_velocity_weight"``,
+    ``"cost.r"`` and ``"cost.lengths"`` (exact; the cost's own copy of the
+    segment lengths: a segment's physical length moves the model's too, its total
+    derivative is ``"dynamics.length"`` plus ``"cost.lengths"``); for
+    :class:`LinearDynamics` ``"dynamics.A"``, ``"dynamics.B"``, ``"dynamics.c"``;
+    for a pendulum, a torque arm or a muscle arm of :mod:`ilqr.models` its
+    parameters (``"dynamics.mass"``, ``"dynamics.moment_arms"``, ...); for a chain
+    model from a model file (:func:`ilqr.models.from_file`, ``from_dict``) its
+    physical parameters named as the file names them: ``"dynamics.mass"``,
+    ``"dynamics.length"``, ``"dynamics.com"``, ``"dynamics.inertia"`` (one per
+    segment), ``"dynamics.viscosity"`` and, with muscles,
+    ``"dynamics.joint_range"``, ``"dynamics.max_force"`` (as the model holds it:
+    ``pcsa`` times ``specific_tension`` for a muscle given by its ``pcsa``),
+    ``"dynamics.length_at_min"``, ``"dynamics.length_at_max"``,
+    ``"dynamics.moment_arms"`` (muscles x joints x (a, b, c)),
+    ``"dynamics.t_act"``, ``"dynamics.t_deact"``, ``"dynamics.tension.af"``, ...
+    (or ``"dynamics.max_velocity"`` for De Groote's curves); the models'
+    parameters by central differences of the model. Python callables and compiled
+    models have no parameters here. ``params`` (a list of those names) limits the
     result to them: a model's parameters by differences then cost only those
     named (a fit of one mass need not difference the hundred entries of the
     muscle arm's tables); a name the problem lacks is a ``ValueError`` listing

@@ -1,10 +1,13 @@
 """ilqr.vjp and ilqr.jvp against central differences of full re-solves: a random
-LQ problem (LinearDynamics with an offset, dense QuadraticCost weights) and the
-built-in pendulum (x0, the cost's weights and target, the model's parameters);
-the VJP and the JVP against each other; the errors."""
+LQ problem (LinearDynamics with an offset, dense QuadraticCost weights), the
+built-in pendulum (x0, the cost's weights and target, the model's parameters)
+and a hand reach of a 2-segment chain from a model file (the HandCost's
+parameters, exact, and the chain's, by differences of the model); the VJP and
+the JVP against each other; the errors."""
 
 from __future__ import annotations
 
+import pathlib
 from typing import Any
 
 import numpy as np
@@ -13,6 +16,7 @@ import pytest
 import ilqr
 
 TIGHT = {"cost_tol": 1e-15, "grad_tol": 1e-13}
+MODELS = pathlib.Path(__file__).resolve().parents[2] / "models"
 
 
 def lq_parts() -> dict[str, Any]:
@@ -69,7 +73,56 @@ def pendulum_problem(p: dict[str, Any]) -> ilqr.Problem:
     return ilqr.Problem(model, cost, x0=p["x0"], horizon=80, dt=0.01)
 
 
-CASES = {"lq": (lq_parts, lq_problem), "pendulum": (pendulum_parts, pendulum_problem)}
+def chain_parts() -> dict[str, Any]:
+    # a reach the effort keeps from the target: every cost weight matters
+    return {
+        "x0": np.array([0.3, 1.2, 0.0, 0.0]),
+        "cost.target": np.array([0.15, 0.5]),
+        "cost.hand_weight": 100.0,
+        "cost.terminal_velocity_weight": 0.3,
+        "cost.r": 0.05,
+        "cost.lengths": np.array([0.3, 0.33]),
+        "dynamics.mass": np.array([1.9, 1.1]),
+        "dynamics.length": np.array([0.3, 0.33]),
+        "dynamics.com": np.array([0.16, 0.16]),
+        "dynamics.inertia": np.array([0.06, 0.045]),
+        "dynamics.viscosity": np.array([[0.05, 0.02], [0.02, 0.05]]),
+    }
+
+
+def chain_model(p: dict[str, Any]) -> ilqr.models.ChainModel:
+    fields = ("mass", "length", "com", "inertia")
+    return ilqr.models.from_dict(
+        {
+            "segments": [{f: float(p["dynamics." + f][i]) for f in fields} for i in range(2)],
+            "viscosity": np.asarray(p["dynamics.viscosity"]).tolist(),
+            "joint_range": [[-1.0, 3.0], [0.0, 3.0]],
+        }
+    )
+
+
+def chain_reach(p: dict[str, Any]) -> ilqr.Problem:
+    """``chain_reach`` of the parameters: its HandCost has the model's lengths."""
+    weights = {k: p["cost." + k] for k in ("hand_weight", "terminal_velocity_weight", "r")}
+    return ilqr.problems.chain_reach(
+        chain_model(p), p["x0"][:2], hand=p["cost.target"], horizon=60, integrator="rk4", **weights
+    )
+
+
+def chain_problem(p: dict[str, Any]) -> ilqr.Problem:
+    problem = chain_reach(p)
+    # the cost's own copy of the lengths, apart from the model's
+    weights = {k: p["cost." + k] for k in ("hand_weight", "terminal_velocity_weight", "r")}
+    problem.objective = ilqr.HandCost(p["cost.lengths"], p["cost.target"], 4, **weights)
+    problem.x0 = p["x0"]
+    return problem
+
+
+CASES = {
+    "lq": (lq_parts, lq_problem),
+    "pendulum": (pendulum_parts, pendulum_problem),
+    "chain": (chain_parts, chain_problem),
+}
 
 
 def solved(problem: ilqr.Problem, warm: Any = None) -> ilqr.OptimizeResult:
@@ -241,3 +294,53 @@ def test_the_muscle_arm_by_its_parameter_tables() -> None:
     fd_cost = (plus.cost - minus.cost) / (2 * h)
     assert abs(d["cost"] - fd_cost) < 1e-5 * abs(fd_cost)
     assert abs(grads["dynamics." + name] - d["cost"]) < 1e-8 * abs(d["cost"])
+
+
+def test_the_hand_reach_names_its_cost_and_chain_parameters() -> None:
+    problem = chain_problem(chain_parts())
+    shapes = {name: np.shape(v) for name, v in chain_parts().items()}
+    assert ilqr.parameters(problem) == shapes
+    # a muscle-driven chain from a file: its muscles' values as the model holds
+    # them (max_force, whether the file gives it or pcsa), arms at every joint
+    arm = ilqr.models.from_file(MODELS / "three_segment_arm.json")
+    reach = ilqr.problems.chain_reach(arm, [0.3, 1.2, 0.2], hand=[0.2, 0.5])
+    names = ilqr.parameters(reach)
+    assert names["cost.lengths"] == (3,) and names["cost.target"] == (2,)
+    assert names["dynamics.inertia"] == (3,) and names["dynamics.viscosity"] == (3, 3)
+    assert names["dynamics.joint_range"] == (3, 2)
+    assert names["dynamics.max_force"] == (8,) and names["dynamics.moment_arms"] == (8, 3, 3)
+    assert names["dynamics.t_act"] == () and names["dynamics.tension.vmax"] == ()
+    assert "dynamics.pcsa" not in names and "dynamics.specific_tension" not in names
+    # a selection differences only the blocks named, and equals the full gradient
+    result = solved(problem)
+    full = ilqr.vjp(problem, result, cost_bar=1.0)
+    some = ilqr.vjp(problem, result, cost_bar=1.0, params=["dynamics.inertia", "cost.lengths"])
+    assert sorted(some) == ["cost.lengths", "dynamics.inertia"]
+    for name in some:
+        np.testing.assert_array_equal(some[name], full[name])
+    with pytest.raises(ValueError, match='"dynamics.lenght" is not a parameter.*"cost.lengths"'):
+        ilqr.vjp(problem, result, cost_bar=1.0, params=["dynamics.lenght"])
+
+
+def test_a_segments_length_moves_the_dynamics_and_the_hand_cost() -> None:
+    # chain_reach's HandCost reads the model's lengths: the derivative of the
+    # optimal cost in a segment's physical length is dynamics.length + cost.lengths
+    parts = chain_parts()
+
+    def reach(length: float) -> ilqr.Problem:
+        p = dict(parts, **{"dynamics.length": np.array([length, 0.33])})
+        problem = chain_reach(p)
+        assert np.array_equal(problem.objective.lengths, [length, 0.33])
+        return problem
+
+    problem = reach(0.3)
+    result = solved(problem)
+    grads = ilqr.vjp(problem, result, cost_bar=1.0)
+    total = grads["dynamics.length"][0] + grads["cost.lengths"][0]
+    h = 1e-5
+    plus, minus = solved(reach(0.3 + h), result.u), solved(reach(0.3 - h), result.u)
+    fd = (plus.cost - minus.cost) / (2 * h)
+    assert abs(total - fd) <= 1e-6 * abs(fd), (total, fd)
+    # each part alone is not it
+    for name in ("dynamics.length", "cost.lengths"):
+        assert abs(grads[name][0] - fd) > 1e-2 * abs(fd), name

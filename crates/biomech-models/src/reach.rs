@@ -215,7 +215,7 @@ impl HandCost {
     /// The hand position, its Jacobian `∂p/∂θ_j = Σ_{q ≥ j} l_q (−sin φ_q,
     /// cos φ_q)` (row j) and the absolute segment angles at joint angles θ.
     #[allow(clippy::type_complexity)]
-    fn hand_jacobian(
+    pub(crate) fn hand_jacobian(
         &self,
         theta: &[f64],
     ) -> (

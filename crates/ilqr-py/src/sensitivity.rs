@@ -1,15 +1,20 @@
 //! `vjp` and `jvp`: the core's sensitivities ([`ilqr_core::sensitivity`])
 //! of a problem at a solve's result, with the problem's parameters by
 //! name: `x0`, the `QuadraticCost`'s `cost.Q`, `cost.R`, `cost.Qf`,
-//! `cost.x_target` (or `cost.x_ref`, `cost.u_ref`), the `LinearDynamics`'
-//! `dynamics.A`, `dynamics.B`, `dynamics.c`, and the parameter tables of a
-//! built-in pendulum, torque arm or muscle arm (`dynamics.mass`,
-//! `dynamics.moment_arms`, ...; by central differences of the model). Other
-//! parts contribute no parameters.
+//! `cost.x_target` (or `cost.x_ref`, `cost.u_ref`), the `HandCost`'s
+//! `cost.target`, `cost.hand_weight`, `cost.terminal_velocity_weight`,
+//! `cost.r`, `cost.lengths` (exact), the `LinearDynamics`' `dynamics.A`,
+//! `dynamics.B`, `dynamics.c`, the parameter tables of a built-in pendulum,
+//! torque arm or muscle arm (`dynamics.mass`, `dynamics.moment_arms`, ...)
+//! and the physical parameters of a chain model from a model file
+//! (`dynamics.mass`, `dynamics.inertia`, `dynamics.max_force`, ..., named as
+//! the file names them; `biomech_models::sensitivity::chain_parameters`),
+//! the models' by central differences of the model. Other parts (Python
+//! callables, compiled models) contribute no parameters.
 
 use std::str::FromStr;
 
-use biomech_models::sensitivity::{muscle_arm_parameters, table_parameters};
+use biomech_models::sensitivity::{chain_parameters, muscle_arm_parameters, table_parameters};
 use biomech_models::{ArmParams, Integrator, MuscleArm, Pendulum, PendulumParams, TorqueArm};
 use ilqr_core::sensitivity::{FiniteDifferences, Parameters, Sensitivity};
 use ilqr_core::{Dynamics, Error, ModelError, Status};
@@ -20,8 +25,9 @@ use pyo3::types::PyDict;
 
 use crate::classes::{PyLinearDynamics, PyQuadraticCost};
 use crate::convert::{optional_real, shaped, CoreResultExt};
-use crate::models::{PyMuscleArm, PyPendulum, PyTorqueArm};
+use crate::models::{PyChainModel, PyMuscleArm, PyPendulum, PyTorqueArm};
 use crate::problem::{convert, integrator_name, CoreProblem};
+use crate::reach::PyHandCost;
 
 /// A part of the problem with parameters, and the prefix of their names.
 type Part = (&'static str, Box<dyn Parameters + Send + Sync>);
@@ -92,10 +98,11 @@ impl Parts {
     }
 }
 
-/// The parts of `problem` with parameters: its cost if a `QuadraticCost`,
-/// its dynamics if a `LinearDynamics` or a built-in pendulum, torque arm or
-/// muscle arm; a model's table differenced in the blocks `select` names
-/// only, when it is given.
+/// The parts of `problem` with parameters: its cost if a `QuadraticCost` or
+/// a `HandCost`, its dynamics if a `LinearDynamics`, a built-in pendulum,
+/// torque arm or muscle arm, or a chain model from a model file; a model's
+/// parameters differenced in the blocks `select` names only, when it is
+/// given.
 fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyResult<Parts> {
     let mut parts = Parts {
         parts: Vec::new(),
@@ -106,6 +113,10 @@ fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyR
     if let Ok(q) = objective.cast::<PyQuadraticCost>() {
         let q = q.get();
         parts.push("cost", Box::new(q.build(q.dt.or(dt).unwrap_or(1.0))?));
+    } else if let Ok(h) = objective.cast::<PyHandCost>() {
+        // the running weight the problem's conversion gives it
+        let h = h.get();
+        parts.push("cost", Box::new(h.build(h.dt.or(dt).unwrap_or(1.0))?));
     }
     let dynamics = problem.getattr("dynamics")?;
     if let Ok(d) = dynamics.cast::<PyLinearDynamics>() {
@@ -145,6 +156,13 @@ fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyR
                 integrator.discretize(model, dt, 2)
             })
             .py()?;
+        parts.push_table(table, select)?;
+    } else if let Ok(c) = dynamics.cast::<PyChainModel>() {
+        let (integrator, dt) = integrator()?;
+        let model = &c.get().model;
+        // discretised as the problem's conversion does: nq = the joints
+        let joints = model.joints();
+        let table = chain_parameters(model, move |m| integrator.discretize(m, dt, joints)).py()?;
         parts.push_table(table, select)?;
     }
     Ok(parts)

@@ -8,6 +8,7 @@ mod common;
 
 mod builders;
 mod chain;
+mod chain_sensitivity;
 mod check_values;
 mod degroote;
 mod dual_numbers;

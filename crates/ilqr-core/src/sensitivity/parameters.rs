@@ -396,9 +396,11 @@ impl Parameters for LinearDynamics {
 
 /// The parameters of dynamics built from a parameter vector `p` by
 /// `build` (a model's parameter table, say), with partial derivatives by
-/// central differences: `build(p ± h e_j)` with `h = ε^(1/3) max(1, |p_j|)`,
+/// central differences: `build(p ± h e_j)` with `h = ε^(1/3) max(1, |p_j|)`
+/// (or `ε^(1/3)` times the scales of [`FiniteDifferences::with_scales`]),
 /// each evaluated at every knot (`step` and `jacobians`). A VJP builds 2 P
-/// models and evaluates each at the N knots; a JVP 2.
+/// models and evaluates each at the N knots; a JVP 2, `build(p ± t dp)`
+/// with the step `t` that moves no `p_j` by more than its own `h`.
 ///
 /// `build(params)` must be the problem's dynamics.
 ///
@@ -420,6 +422,8 @@ impl Parameters for LinearDynamics {
 pub struct FiniteDifferences<F> {
     blocks: Vec<Block>,
     params: Vec<f64>,
+    /// Each parameter's scale: its step is `ε^(1/3)` times it.
+    scales: Vec<f64>,
     build: F,
 }
 
@@ -428,6 +432,7 @@ impl<F> std::fmt::Debug for FiniteDifferences<F> {
         f.debug_struct("FiniteDifferences")
             .field("blocks", &self.blocks)
             .field("params", &self.params)
+            .field("scales", &self.scales)
             .finish()
     }
 }
@@ -441,11 +446,45 @@ where
     /// dynamics `build(params)`.
     pub fn new(blocks: Vec<Block>, params: Vec<f64>, build: F) -> Result<Self, Error> {
         check_vector("params", &blocks, &params)?;
+        let scales = params.iter().map(|p| p.abs().max(1.0)).collect();
         Ok(Self {
             blocks,
             params,
+            scales,
             build,
         })
+    }
+
+    /// The same with the parameters' scales `scales` (one per parameter,
+    /// positive and finite) in place of `max(1, |p_j|)`: parameter j's step
+    /// is `ε^(1/3) scales[j]`. For parameters much smaller than 1 (a
+    /// moment of inertia of 0.003 kg m², a moment arm of 2 cm), whose
+    /// default step is a large part of their value, their sizes.
+    ///
+    /// ```
+    /// use ilqr_core::sensitivity::{Block, FiniteDifferences};
+    /// use ilqr_core::LinearDynamics;
+    /// let build = |p: &[f64]| LinearDynamics::new(vec![1.0], vec![p[0]], 1, 1);
+    /// let params = FiniteDifferences::new(vec![Block::new("b", &[])], vec![0.003], build)?;
+    /// let params = params.with_scales(vec![0.003])?;
+    /// assert_eq!(params.scales(), [0.003]);
+    /// # Ok::<(), ilqr_core::Error>(())
+    /// ```
+    pub fn with_scales(mut self, scales: Vec<f64>) -> Result<Self, Error> {
+        check_len("scales", &scales, self.params.len())?;
+        if let Some(i) = scales.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(Error::Invalid {
+                what: "scales",
+                reason: format!("must be positive and finite, got {} at {i}", scales[i]),
+            });
+        }
+        self.scales = scales;
+        Ok(self)
+    }
+
+    /// The parameters' scales (their steps are `ε^(1/3)` times these).
+    pub fn scales(&self) -> &[f64] {
+        &self.scales
     }
 
     /// The parameter values.
@@ -510,10 +549,14 @@ where
             .iter()
             .flat_map(|(_, r)| self.params[r.clone()].iter().copied())
             .collect();
+        let scales = kept
+            .iter()
+            .flat_map(|(_, r)| self.scales[r.clone()].iter().copied())
+            .collect();
         let blocks = kept.iter().map(|(b, _)| b.clone()).collect();
         let ranges: Vec<_> = kept.into_iter().map(|(_, r)| r).collect();
         let (full, build) = (self.params, self.build);
-        FiniteDifferences::new(blocks, values, move |p: &[f64]| {
+        let only = FiniteDifferences::new(blocks, values, move |p: &[f64]| {
             let mut all = full.clone();
             let mut at = 0;
             for r in &ranges {
@@ -521,7 +564,8 @@ where
                 at += r.len();
             }
             build(&all)
-        })
+        })?;
+        only.with_scales(scales)
     }
 
     /// `Σ_k [wᵀ f_k + λ_{k+1}ᵀ (A_k a_x + B_k a_u)]` for the dynamics at
@@ -592,7 +636,7 @@ where
         check_len("grad", grad, self.params.len())?;
         let mut p = self.params.clone();
         for j in 0..p.len() {
-            let h = step_scale() * self.params[j].abs().max(1.0);
+            let h = step_scale() * self.scales[j];
             p[j] = self.params[j] + h;
             let plus = self.contract(&p, at, Some(adjoint), 0.0, None)?;
             p[j] = self.params[j] - h;
@@ -605,12 +649,17 @@ where
 
     fn jvp(&self, at: &Sensitivity, dp: &[f64], terms: &mut TangentTerms) -> Result<(), Error> {
         check_vector("dp", &self.blocks, dp)?;
-        let norm = dp.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+        // the step along dp moves no parameter by more than the VJP's step
+        // for it, ε^(1/3) times its scale: a tangent of a small parameter
+        // is not differenced at the scale of the largest
+        let norm = dp
+            .iter()
+            .zip(&self.scales)
+            .fold(0.0f64, |s, (d, scale)| s.max(d.abs() / scale));
         if norm == 0.0 {
             return Ok(());
         }
-        let size = self.params.iter().fold(1.0f64, |s, v| s.max(v.abs()));
-        let h = step_scale() * size / norm;
+        let h = step_scale() / norm;
         let shifted = |s: f64| -> Vec<f64> {
             self.params
                 .iter()

@@ -563,9 +563,15 @@ fn finite_differences_of_a_parametric_model_equal_the_exact_gradient() {
     assert_eq!(names, ["B", "c"], "in the blocks' order");
     assert_eq!(only.params(), &p[n * n..]);
     let some = sens.gradient(&only, &adjoint).unwrap();
-    assert_eq!(some, sens.gradient(&by_differences, &adjoint).unwrap()[n * n..]);
+    assert_eq!(
+        some,
+        sens.gradient(&by_differences, &adjoint).unwrap()[n * n..]
+    );
     let err = by_differences.only(&["A", "C"]).unwrap_err().to_string();
-    assert!(err.contains("\"C\"") && err.contains("\"A\", \"B\", \"c\""), "{err}");
+    assert!(
+        err.contains("\"C\"") && err.contains("\"A\", \"B\", \"c\""),
+        "{err}"
+    );
 }
 
 #[test]
