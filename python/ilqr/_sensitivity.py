@@ -49,9 +49,12 @@ def vjp(
     ``"dynamics.length_at_min"``, ``"dynamics.length_at_max"``,
     ``"dynamics.moment_arms"`` (muscles x joints x (a, b, c)),
     ``"dynamics.t_act"``, ``"dynamics.t_deact"``, ``"dynamics.tension.af"``, ...
-    (or ``"dynamics.max_velocity"`` for De Groote's curves); the models'
-    parameters by central differences of the model. Python callables and compiled
-    models have no parameters here. ``params`` (a list of those names) limits the
+    (or ``"dynamics.max_velocity"`` for De Groote's curves); for
+    :class:`DiscreteDynamics` or :class:`ContinuousDynamics` (and ``ilqr.jax``'s)
+    given ``params``, ``"dynamics.params"``, the vector passed to
+    ``f(x, u, params)``; the models' and the callables' parameters by central
+    differences of the dynamics rebuilt with perturbed values. Cost callables and
+    compiled models have no parameters here. ``params`` (a list of those names) limits the
     result to them: a model's parameters by differences then cost only those
     named (a fit of one mass need not difference the hundred entries of the
     muscle arm's tables); a name the problem lacks is a ``ValueError`` listing

@@ -130,3 +130,34 @@ def test_jax_dynamics_take_params() -> None:
     np.testing.assert_allclose(stepped.u, by_numpy.u, rtol=0, atol=1e-7)
     with pytest.raises(TypeError, match=r"f\(x, u, params, k\)"):
         jax_mod.ContinuousDynamics(step, 2, 1, params=P)
+
+
+@pytest.mark.parametrize("jacobian", [None, pendulum_jacobian])
+def test_the_gradient_of_params_equals_differences_of_re_solves(jacobian: Any) -> None:
+    def at(p: np.ndarray) -> ilqr.Problem:
+        return problem(ilqr.ContinuousDynamics(pendulum, 2, 1, jacobian=jacobian, params=p))
+
+    base = at(P)
+    result = ilqr.solve(base, **TIGHT)
+    assert result.success
+    assert ilqr.parameters(base)["dynamics.params"] == (3,)
+    rng = np.random.default_rng(3)
+    x_bar, u_bar = rng.normal(size=result.x.shape), rng.normal(size=result.u.shape)
+    grad = ilqr.vjp(base, result, x_bar=x_bar, u_bar=u_bar, cost_bar=0.7)["dynamics.params"]
+    for j in range(3):
+        h = 1e-4 * P[j]
+        dp = np.zeros(3)
+        dp[j] = h
+        # from the default start: a re-solve warm-started at the optimum stops by
+        # its decrement test, its cost within 1e-15 but its controls 1e-7 off
+        plus = ilqr.solve(at(P + dp), **TIGHT)
+        minus = ilqr.solve(at(P - dp), **TIGHT)
+        loss = [np.sum(x_bar * r.x) + np.sum(u_bar * r.u) + 0.7 * r.cost for r in (plus, minus)]
+        fd = (loss[0] - loss[1]) / (2 * h)
+        # (without a jacobian the Jacobians and second derivatives are differences too)
+        tol = 1e-6 if jacobian is not None else 1e-5
+        assert abs(grad[j] - fd) <= tol * max(abs(fd), 1.0), (j, grad[j], fd)
+        # the JVP of the same direction agrees with the VJP
+        d = ilqr.jvp(base, result, {"dynamics.params": dp / h})
+        lhs = np.sum(x_bar * d["x"]) + np.sum(u_bar * d["u"]) + 0.7 * d["cost"]
+        assert abs(lhs - grad[j]) <= 1e-7 * max(abs(lhs), 1.0)

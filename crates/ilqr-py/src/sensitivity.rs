@@ -9,24 +9,26 @@
 //! and the physical parameters of a chain model from a model file
 //! (`dynamics.mass`, `dynamics.inertia`, `dynamics.max_force`, ..., named as
 //! the file names them; `biomech_models::sensitivity::chain_parameters`),
-//! the models' by central differences of the model. Other parts (Python
+//! and the `params` of `DiscreteDynamics`/`ContinuousDynamics` callables
+//! (`dynamics.params`, `f(x, u, params)`), the models' and the callables'
+//! by central differences of the rebuilt dynamics. Other parts (cost
 //! callables, compiled models) contribute no parameters.
 
 use std::str::FromStr;
 
 use biomech_models::sensitivity::{chain_parameters, muscle_arm_parameters, table_parameters};
 use biomech_models::{ArmParams, Integrator, MuscleArm, Pendulum, PendulumParams, TorqueArm};
-use ilqr_core::sensitivity::{FiniteDifferences, Parameters, Sensitivity};
+use ilqr_core::sensitivity::{Block, FiniteDifferences, Parameters, Sensitivity};
 use ilqr_core::{Dynamics, Error, ModelError, Status};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
-use crate::classes::{PyLinearDynamics, PyQuadraticCost};
-use crate::convert::{optional_real, shaped, CoreResultExt};
+use crate::classes::{PyContinuousDynamics, PyDiscreteDynamics, PyLinearDynamics, PyQuadraticCost};
+use crate::convert::{optional_real, shaped, vector, CoreResultExt};
 use crate::models::{PyChainModel, PyMuscleArm, PyPendulum, PyTorqueArm};
-use crate::problem::{convert, integrator_name, CoreProblem};
+use crate::problem::{convert, core_dynamics, integrator_name, CoreProblem};
 use crate::reach::PyHandCost;
 
 /// A part of the problem with parameters, and the prefix of their names.
@@ -164,8 +166,58 @@ fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyR
         let joints = model.joints();
         let table = chain_parameters(model, move |m| integrator.discretize(m, dt, joints)).py()?;
         parts.push_table(table, select)?;
+    } else if let Some(values) = callable_params(&dynamics)? {
+        let table = callable_parameters(problem, &dynamics, values, dt)?;
+        parts.push_table(table, select)?;
     }
     Ok(parts)
+}
+
+/// The parameter vector of callable dynamics (`DiscreteDynamics` or
+/// `ContinuousDynamics` with `params`), if they have one.
+fn callable_params(dynamics: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
+    let callable = dynamics.cast::<PyDiscreteDynamics>().is_ok()
+        || dynamics.cast::<PyContinuousDynamics>().is_ok();
+    if !callable {
+        return Ok(None);
+    }
+    let params = dynamics.getattr("params")?;
+    if params.is_none() {
+        return Ok(None);
+    }
+    Ok(Some(vector(&params, "dynamics.params", None)?))
+}
+
+/// The parameters `values` of callable dynamics, `dynamics.params`, by
+/// central differences of the dynamics rebuilt with perturbed values (the
+/// class called with the arguments it pickles with, the parameters
+/// replaced) and discretised as the problem's conversion does.
+// the builder's type is an opaque closure: no alias can name it
+#[allow(clippy::type_complexity)]
+fn callable_parameters(
+    problem: &Bound<'_, PyAny>,
+    dynamics: &Bound<'_, PyAny>,
+    values: Vec<f64>,
+    dt: Option<f64>,
+) -> PyResult<FiniteDifferences<impl Fn(&[f64]) -> Result<Box<dyn Dynamics + Send + Sync>, Error>>>
+{
+    let integrator = integrator_name(&problem.getattr("integrator")?)?;
+    let (class, args): (Py<PyAny>, Vec<Py<PyAny>>) =
+        dynamics.call_method0("__reduce__")?.extract()?;
+    let blocks = vec![Block::new("params", &[values.len()])];
+    FiniteDifferences::new(blocks, values, move |p: &[f64]| {
+        Python::attach(|py| -> PyResult<Box<dyn Dynamics + Send + Sync>> {
+            let mut args: Vec<Bound<'_, PyAny>> = args.iter().map(|a| a.bind(py).clone()).collect();
+            if let Some(last) = args.last_mut() {
+                // params are the classes' last argument
+                *last = PyArray1::from_slice(py, p).into_any();
+            }
+            let rebuilt = class.bind(py).call1(PyTuple::new(py, args)?)?;
+            core_dynamics(&rebuilt, dt, integrator.as_deref())
+        })
+        .map_err(|e| Error::Model(ModelError::new(e)))
+    })
+    .py()
 }
 
 /// The sensitivity of the converted problem at the result's `x`, `u`, `status`.
