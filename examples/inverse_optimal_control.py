@@ -29,10 +29,16 @@ block of an experiment) bring it to 0.6 %.
 - ``torque``: the torque arm's reach to (1, 1.5), one trial, with an effort
   weight of 0.1, terminal velocity weights of 0.1 (position weights 1: the
   scale) and a forearm mass of 1.0 kg.
+- ``chain``: the 3-segment arm of ``models/three_segment_arm.json`` (8
+  muscles; ``ilqr.problems.chain_reach``) reaching its hand from rest at (0.2,
+  0.5, 0) rad to (-0.1, 0.5) m, 10 trials, with the hand cost's effort weight
+  of 30, terminal velocity weight of 1 (its hand weight, 100, the scale) and a
+  forearm mass of 1.0 kg (the derivatives: the hand cost's exact, the model
+  file's by differences).
 
 ``fit(case)`` returns what ``examples/figures/fig_ioc.py`` draws.
 
-    python examples/inverse_optimal_control.py [--case muscle|torque|all] [--seeds S]
+    python examples/inverse_optimal_control.py [--case muscle|torque|chain|all] [--seeds S]
 
 ``--seeds S`` repeats the fit for S noise draws and prints how many recover
 every value to within 2 %.
@@ -41,9 +47,12 @@ every value to within 2 %.
 from __future__ import annotations
 
 import argparse
+import copy
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -176,7 +185,53 @@ TORQUE = Case(
     trials=1,
 )
 
-CASES = {"muscle": MUSCLE, "torque": TORQUE}
+#: The 3-segment arm's model file, read once
+CHAIN_FILE = Path(__file__).resolve().parents[1] / "models" / "three_segment_arm.json"
+CHAIN_SPEC = json.loads(CHAIN_FILE.read_text())
+
+
+def _chain_problem(v: np.ndarray) -> ilqr.Problem:
+    effort, velocity, mass = v
+    spec = copy.deepcopy(CHAIN_SPEC)
+    spec["segments"][1]["mass"] = float(mass)
+    return ilqr.problems.chain_reach(
+        ilqr.models.from_dict(spec),
+        [0.2, 0.5, 0.0],
+        hand=[-0.1, 0.5],
+        r=float(effort),
+        terminal_velocity_weight=float(velocity),
+    )
+
+
+def _chain_grad(g: dict[str, np.ndarray], v: np.ndarray) -> np.ndarray:
+    return np.array(
+        [float(g["cost.r"]), float(g["cost.terminal_velocity_weight"]), g["dynamics.mass"][1]]
+    )
+
+
+def _chain_tangent(i: int, v: np.ndarray) -> dict[str, Any]:
+    return [
+        {"cost.r": v[0]},
+        {"cost.terminal_velocity_weight": v[1]},
+        {"dynamics.mass": [0.0, v[2], 0.0]},
+    ][i]
+
+
+CHAIN = Case(
+    title="3-segment arm (8 muscles), hand to (-0.1, 0.5) m, 10 trials",
+    names=("effort weight", "velocity weight", "forearm mass (kg)"),
+    truth=np.array([30.0, 1.0, 1.0]),
+    start=np.array([15.0, 1.6, 1.2]),
+    bounds=[(3.0, 300.0), (0.1, 10.0), (0.6, 1.5)],
+    problem=_chain_problem,
+    grad=_chain_grad,
+    tangent=_chain_tangent,
+    params=["cost.r", "cost.terminal_velocity_weight", "dynamics.mass"],
+    trials=10,
+    joints=3,
+)
+
+CASES = {"muscle": MUSCLE, "torque": TORQUE, "chain": CHAIN}
 
 
 def cramer_rao(case: Case, noise: float = NOISE) -> np.ndarray:
@@ -202,7 +257,9 @@ def fit(case: Case, noise: float = NOISE, seed: int = 0) -> Fit:
 
     Every solve starts from the problem's default initial controls, as the
     recording's did: it finds the same local minimum (the muscle arm's reach
-    has others), and it ends as precisely. (A solve warm-started from the last
+    has others), and it ends as precisely; one that does not converge (ILQR
+    ``stalled`` at a trial point of the 3-segment arm's fit) is repeated by
+    DDP. (A solve warm-started from the last
     one stops as soon as its model's decrement says the cost is within 1e-12
     of the minimum, which leaves the angles 5e-5 rad from it here: enough to
     stall L-BFGS-B's line search short of the fit.)"""
@@ -216,6 +273,9 @@ def fit(case: Case, noise: float = NOISE, seed: int = 0) -> Fit:
     def solve(problem: ilqr.Problem) -> Any:
         result = ilqr.solve(problem)
         stats["solves"] += 1
+        if not result.success:  # ILQR stalled: DDP's exact expansion, from the same start
+            result = ilqr.solve(problem, method="ddp")
+            stats["solves"] += 1
         if not result.success:
             raise RuntimeError(f"the reach did not converge: {result.status}")
         return result

@@ -1,6 +1,7 @@
-"""examples/inverse_optimal_control.py's muscle case: L-BFGS-B on ilqr.vjp's
-gradients recovers three cost weights and the forearm's mass from 10 noisy
-recorded trials of the muscle arm's reach."""
+"""examples/inverse_optimal_control.py: L-BFGS-B on ilqr.vjp's gradients
+recovers the muscle arm's three cost weights and forearm mass, and the
+3-segment arm's hand-cost weights and forearm mass, from 10 noisy recorded
+trials of a reach."""
 
 from __future__ import annotations
 
@@ -26,9 +27,10 @@ def load_example() -> types.ModuleType:
     return module
 
 
-def test_the_muscle_arm_weights_and_mass_are_recovered_within_2_percent() -> None:
+@pytest.mark.parametrize("name", ["muscle", "chain"])
+def test_the_weights_and_mass_are_recovered_within_2_percent(name: str) -> None:
     ioc = load_example()
-    case = ioc.MUSCLE
+    case = ioc.CASES[name]
     # the start is 15-50 % off every value
     assert np.all(np.abs(case.start / case.truth - 1) > 0.1)
     fit = ioc.fit(case, seed=0)
