@@ -1,7 +1,7 @@
 """ilqr.vjp and ilqr.jvp against central differences of full re-solves: a random
 LQ problem (LinearDynamics with an offset, dense QuadraticCost weights), the
-built-in pendulum (x0, the cost's weights and target, the model's parameters)
-and a hand reach of a 2-segment chain from a model file (the HandCost's
+built-in pendulum and torque arm (x0, the cost's weights and target, the
+model's parameters) and a hand reach of a 2-segment chain from a model file (the HandCost's
 parameters, exact, and the chain's, by differences of the model); the VJP and
 the JVP against each other; the errors."""
 
@@ -118,10 +118,34 @@ def chain_problem(p: dict[str, Any]) -> ilqr.Problem:
     return problem
 
 
+def torque_arm_parts() -> dict[str, Any]:
+    # the paper's reach with an effort weight that keeps it from the target
+    return {
+        "x0": np.array([0.2, 0.5, 0.0, 0.0]),
+        "cost.R": 0.1 * np.eye(2),
+        "cost.Qf": np.diag([1.0, 1.0, 0.1, 0.1]),
+        "cost.x_target": np.array([1.0, 1.5, 0.0, 0.0]),
+        "dynamics.mass": np.array([1.4, 1.0]),
+        "dynamics.length": np.array([0.3, 0.33]),
+        "dynamics.com": np.array([0.11, 0.16]),
+        "dynamics.inertia": np.array([0.025, 0.045]),
+        "dynamics.friction": np.array([[0.05, 0.025], [0.025, 0.05]]),
+    }
+
+
+def torque_arm_problem(p: dict[str, Any]) -> ilqr.Problem:
+    fields = ("mass", "length", "com", "inertia", "friction")
+    model = ilqr.models.TorqueArm(**{f: p["dynamics." + f] for f in fields})
+    return ilqr.problems.torque_arm_reach(
+        dynamics=model, x0=p["x0"], R=p["cost.R"], Qf=p["cost.Qf"], target=p["cost.x_target"]
+    )
+
+
 CASES = {
     "lq": (lq_parts, lq_problem),
     "pendulum": (pendulum_parts, pendulum_problem),
     "chain": (chain_parts, chain_problem),
+    "torque_arm": (torque_arm_parts, torque_arm_problem),
 }
 
 
