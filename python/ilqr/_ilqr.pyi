@@ -105,6 +105,7 @@ class DiscreteDynamics:
         vectorized: bool = False,
         rollout: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
         params: ArrayLike | None = None,
+        param_derivatives: Any = None,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
@@ -114,6 +115,8 @@ class DiscreteDynamics:
     def vectorized(self) -> bool: ...
     @property
     def params(self) -> _F | None: ...
+    @property
+    def param_derivatives(self) -> Any: ...
 
 @final
 class ContinuousDynamics:
@@ -130,6 +133,7 @@ class ContinuousDynamics:
         vectorized: bool = False,
         rollout: Callable[..., tuple[ArrayLike, ArrayLike]] | None = None,
         params: ArrayLike | None = None,
+        param_derivatives: Any = None,
     ) -> Self: ...
     @property
     def state_dim(self) -> int: ...
@@ -139,6 +143,8 @@ class ContinuousDynamics:
     def vectorized(self) -> bool: ...
     @property
     def params(self) -> _F | None: ...
+    @property
+    def param_derivatives(self) -> Any: ...
 
 # The base classes of ilqr.numba's (not for direct use): each function is the
 # tuple ilqr.numba compiles.

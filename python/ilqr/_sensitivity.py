@@ -53,7 +53,8 @@ def vjp(
     :class:`DiscreteDynamics` or :class:`ContinuousDynamics` (and ``ilqr.jax``'s)
     given ``params``, ``"dynamics.params"``, the vector passed to
     ``f(x, u, params)``; the models' and the callables' parameters by central
-    differences of the dynamics rebuilt with perturbed values. Cost callables and
+    differences of the dynamics rebuilt with perturbed values (exactly for
+    ``ilqr.jax``'s dynamics, or callables given ``param_derivatives``). Cost callables and
     compiled models have no parameters here. ``params`` (a list of those names) limits the
     result to them: a model's parameters by differences then cost only those
     named (a fit of one mass need not difference the hundred entries of the

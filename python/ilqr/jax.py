@@ -184,6 +184,101 @@ _RK4_C = (0.0, 0.5, 0.5, 1.0)
 _RK4_W = (1.0 / 6.0, 2.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0)
 
 
+def _step(f: Callable[..., Any], x: Any, u: Any, dt: Any, integrator: str, nq: int) -> Any:
+    """One step of ``f`` (``f(x, u)``) as the core's integrator named
+    ``integrator`` takes it (``"discrete"``: ``f`` itself), traceable."""
+    jnp = _jnp
+    if integrator == "discrete":
+        return f(x, u)
+    if integrator == "euler":
+        return x + dt * f(x, u)
+    if integrator == "rk4":
+        nxt, stage = x, x
+        for i in range(4):
+            kk = f(stage, u)
+            nxt = nxt + dt * _RK4_W[i] * kk
+            if i < 3:
+                stage = x + _RK4_C[i + 1] * dt * kk
+        return nxt
+    if integrator == "semi-implicit-euler":
+        xd = f(x, u)
+        rest = x[nq:] + dt * xd[nq:]
+        return jnp.concatenate([x[:nq] + dt * rest[:nq], rest])
+    raise ValueError(f"integrator: unknown {integrator!r}")
+
+
+class _ParamDerivatives:
+    """The exact derivatives of a JAX ``f(x, u, params[, k])``'s discretised
+    step ``F`` with respect to its parameters, contracted as the sensitivities
+    need them (``param_derivatives=`` of the library's classes; the Rust side
+    calls :meth:`vjp` and :meth:`jvp` with every knot at once):
+
+    - ``vjp``: ``sum_k w[k] . d_p F_k + lam[k] . d_p (dF_k/dx ax[k] + dF_k/du au[k])``;
+    - ``jvp``: for the tangent ``dp``, ``c[k] = d_p F_k dp`` and
+      ``(q[k], r[k]) = d_p (dF_k/d(x, u)^T lam[k]) dp``.
+
+    ``lam`` and ``w`` are the costates and the adjoint's weights of the knot
+    after each step. Pickles as the user function."""
+
+    def __init__(self, f: Callable[..., Any], time_indexed: bool) -> None:
+        jax = _require_jax("ContinuousDynamics")
+        self.user_f, self.time_indexed = f, time_indexed
+        statics = ("integrator", "nq")
+
+        def stepper(p: Any, k: Any, dt: Any, integrator: str, nq: int) -> Any:
+            def fk(x: Any, u: Any) -> Any:
+                return f(x, u, p, k) if time_indexed else f(x, u, p)
+
+            return lambda x, u: _step(fk, x, u, dt, integrator, nq)
+
+        def vjp(p: Any, xs: Any, us: Any, ks: Any, lam: Any, w: Any, ax: Any, au: Any,
+                dt: Any, *, integrator: str, nq: int) -> Any:  # fmt: skip
+            def total(p: Any) -> Any:
+                def knot(x: Any, u: Any, k: Any, lk: Any, wk: Any, a: Any, b: Any) -> Any:
+                    y, dy = jax.jvp(stepper(p, k, dt, integrator, nq), (x, u), (a, b))
+                    return wk @ y + lk @ dy
+
+                return _jnp.sum(jax.vmap(knot)(xs, us, ks, lam, w, ax, au))
+
+            return jax.grad(total)(p)
+
+        def jvp(p: Any, dp: Any, xs: Any, us: Any, ks: Any, lam: Any, dt: Any,
+                *, integrator: str, nq: int) -> Any:  # fmt: skip
+            def knot(x: Any, u: Any, k: Any, lk: Any) -> Any:
+                def parts(p: Any) -> Any:
+                    y, pullback = jax.vjp(stepper(p, k, dt, integrator, nq), x, u)
+                    q, r = pullback(lk)
+                    return y, q, r
+
+                return jax.jvp(parts, (p,), (dp,))[1]
+
+            return jax.vmap(knot)(xs, us, ks, lam)
+
+        self._vjp = jax.jit(vjp, static_argnames=statics)
+        self._jvp = jax.jit(jvp, static_argnames=statics)
+
+    def vjp(
+        self, xs: np.ndarray, us: np.ndarray, lam: np.ndarray, w: np.ndarray,
+        ax: np.ndarray, au: np.ndarray, params: np.ndarray, *,
+        dt: float, integrator: str, nq: int,
+    ) -> np.ndarray:  # fmt: skip
+        ks = np.arange(len(us))
+        return _array(
+            self._vjp(params, xs, us, ks, lam, w, ax, au, dt, integrator=integrator, nq=nq)
+        )
+
+    def jvp(
+        self, xs: np.ndarray, us: np.ndarray, lam: np.ndarray, params: np.ndarray,
+        dp: np.ndarray, *, dt: float, integrator: str, nq: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        ks = np.arange(len(us))
+        c, q, r = self._jvp(params, dp, xs, us, ks, lam, dt, integrator=integrator, nq=nq)
+        return _array(c), _array(q), _array(r)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return (type(self), (self.user_f, self.time_indexed))
+
+
 def _closed_loop(f: Callable[..., Any]) -> Callable[..., Any]:
     """The closed-loop rollout of a line-search trial as one traceable
     function of the nominal (xs, us), the policy (feedforward, gains), the
@@ -200,23 +295,7 @@ def _closed_loop(f: Callable[..., Any]) -> Callable[..., Any]:
         return jnp.where(on_lo, lo, jnp.where(on_hi, hi, v))
 
     def step(x: Any, u: Any, dt: Any, integrator: str, nq: int) -> Any:
-        if integrator == "discrete":
-            return f(x, u)
-        if integrator == "euler":
-            return x + dt * f(x, u)
-        if integrator == "rk4":
-            nxt, stage = x, x
-            for i in range(4):
-                kk = f(stage, u)
-                nxt = nxt + dt * _RK4_W[i] * kk
-                if i < 3:
-                    stage = x + _RK4_C[i + 1] * dt * kk
-            return nxt
-        if integrator == "semi-implicit-euler":
-            xd = f(x, u)
-            rest = x[nq:] + dt * xd[nq:]
-            return jnp.concatenate([x[:nq] + dt * rest[:nq], rest])
-        raise ValueError(f"integrator: unknown {integrator!r}")
+        return _step(f, x, u, dt, integrator, nq)
 
     def rollout(
         x0: Any, xs: Any, us: Any, ff: Any, gains: Any, alpha: Any, lo: Any, hi: Any, dt: Any,
@@ -334,12 +413,16 @@ class _DynamicsFunctions:
 
     def arguments(self) -> dict[str, Any]:
         """The arguments of the library's class after ``f, n, m``."""
-        if self.time_indexed and self.p is not None:
-            return dict(f=self.f_pk, jacobian=self.jacobian_pk, vectorized=False)
+        if self.p is not None:
+            exact = _ParamDerivatives(self.user_f, self.time_indexed)
+            if self.time_indexed:
+                return dict(
+                    f=self.f_pk, jacobian=self.jacobian_pk, vectorized=False,
+                    param_derivatives=exact,
+                )  # fmt: skip
+            return dict(f=self.f, jacobian=self.jacobian, vectorized=True, param_derivatives=exact)
         if self.time_indexed:
             return dict(f=self.f_k, jacobian=self.jacobian_k, vectorized=False)
-        if self.p is not None:
-            return dict(f=self.f, jacobian=self.jacobian, vectorized=True)
         return dict(f=self.f, jacobian=self.jacobian, vectorized=True, rollout=self.rollout)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:

@@ -161,3 +161,73 @@ def test_the_gradient_of_params_equals_differences_of_re_solves(jacobian: Any) -
         d = ilqr.jvp(base, result, {"dynamics.params": dp / h})
         lhs = np.sum(x_bar * d["x"]) + np.sum(u_bar * d["u"]) + 0.7 * d["cost"]
         assert abs(lhs - grad[j]) <= 1e-7 * max(abs(lhs), 1.0)
+
+
+def jax_pendulum(x: Any, u: Any, p: Any) -> Any:
+    """``pendulum`` in ``jax.numpy`` (module level: it pickles)."""
+    import jax.numpy as jnp
+
+    return jnp.array([x[1], -p[1] * jnp.sin(x[0]) - p[2] * x[1] + u[0] / p[0]])
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4", "semi-implicit-euler"])
+def test_jax_params_have_exact_derivatives_equal_to_differences(integrator: str) -> None:
+    jax_mod = pytest.importorskip("ilqr.jax")
+    exact = jax_mod.ContinuousDynamics(jax_pendulum, 2, 1, nq=1, params=P)
+    assert exact.param_derivatives is not None
+    differenced = ilqr.ContinuousDynamics(
+        pendulum, 2, 1, jacobian=pendulum_jacobian, nq=1, params=P
+    )
+    assert differenced.param_derivatives is None
+    pj, pn = problem(exact), problem(differenced)
+    pj.integrator = pn.integrator = integrator
+    result = ilqr.solve(pn, **TIGHT)
+    rng = np.random.default_rng(0)
+    x_bar, u_bar = rng.normal(size=result.x.shape), rng.normal(size=result.u.shape)
+    gj, gn = (
+        ilqr.vjp(p, result, x_bar=x_bar, u_bar=u_bar, cost_bar=0.5)["dynamics.params"]
+        for p in (pj, pn)
+    )
+    np.testing.assert_allclose(gj, gn, rtol=1e-7)
+    tangent = {"dynamics.params": [0.3, -0.2, 0.5]}
+    dj, dn = ilqr.jvp(pj, result, tangent), ilqr.jvp(pn, result, tangent)
+    scale = np.abs(dn["x"]).max()
+    assert np.abs(dj["x"] - dn["x"]).max() <= 1e-7 * scale
+    assert abs(dj["cost"] - dn["cost"]) <= 1e-7 * abs(dn["cost"])
+    # it pickles as the user function
+    again = pickle.loads(pickle.dumps(exact))
+    assert again.param_derivatives is not None
+
+
+def test_time_dependent_jax_params_have_exact_derivatives() -> None:
+    jax_mod = pytest.importorskip("ilqr.jax")
+    jnp = pytest.importorskip("jax.numpy")
+
+    def step(x: Any, u: Any, p: Any, k: Any) -> Any:
+        drive = 1.0 + 0.01 * k  # the step index matters
+        xd = jnp.array([x[1], -p[1] * jnp.sin(x[0]) - p[2] * x[1] + drive * u[0] / p[0]])
+        return x + 0.02 * xd
+
+    def step_np(x: np.ndarray, u: np.ndarray, p: np.ndarray, k: int) -> np.ndarray:
+        mass, gravity, friction = p
+        drive = 1.0 + 0.01 * k
+        xd = np.array([x[1], -gravity * np.sin(x[0]) - friction * x[1] + drive * u[0] / mass])
+        return x + 0.02 * xd
+
+    pj = problem(jax_mod.DiscreteDynamics(step, 2, 1, params=P))
+    pn = problem(ilqr.DiscreteDynamics(step_np, 2, 1, params=P))
+    pj.dt = pn.dt = None
+    result = ilqr.solve(pj, **TIGHT)
+    assert result.success
+    gj, gn = (ilqr.vjp(p, result, cost_bar=1.0)["dynamics.params"] for p in (pj, pn))
+    np.testing.assert_allclose(gj, gn, rtol=1e-6)
+
+
+def test_param_derivatives_are_checked() -> None:
+    class Half:
+        def vjp(self, *args: Any, **kw: Any) -> None: ...
+
+    with pytest.raises(ValueError, match="param_derivatives: given without params"):
+        ilqr.ContinuousDynamics(pendulum, 2, 1, param_derivatives=Half())
+    with pytest.raises(TypeError, match="param_derivatives: expected an object with vjp and jvp"):
+        ilqr.ContinuousDynamics(pendulum, 2, 1, params=P, param_derivatives=Half())

@@ -456,7 +456,7 @@ def test_jax_dynamics_roll_out_each_trial_in_one_call():
     # open-loop rollouts, not by the line search
     calls = {"f": 0, "rollout": 0}
     dynamics = ilqr.jax.ContinuousDynamics(pendulum_xdot, 2, 1)
-    f, _, _, jacobian, _, vectorized, rollout, _ = dynamics.__reduce__()[1]
+    f, _, _, jacobian, _, vectorized, rollout, _, _ = dynamics.__reduce__()[1]
     assert rollout is not None
 
     def counted_f(x, u):

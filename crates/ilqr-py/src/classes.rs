@@ -200,6 +200,9 @@ struct CallableArgs {
     rollout: Option<Py<PyAny>>,
     /// The parameter vector (a read-only float64 array), if any.
     params: Option<Py<PyAny>>,
+    /// The parameters' exact derivatives (`vjp` and `jvp` of the discretised
+    /// step, what `ilqr.jax` gives), if given.
+    param_derivatives: Option<Py<PyAny>>,
     /// `f` and `jacobian` as the model calls them: with `params` bound.
     model_f: Py<PyAny>,
     model_jacobian: Option<Py<PyAny>>,
@@ -216,12 +219,30 @@ impl CallableArgs {
         nq: Option<&Bound<'_, PyAny>>,
         vectorized: bool,
         rollout: Option<&Bound<'_, PyAny>>,
-        params: Option<&Bound<'_, PyAny>>,
+        (params, param_derivatives): (Option<&Bound<'_, PyAny>>, Option<&Bound<'_, PyAny>>),
         discrete: bool,
     ) -> PyResult<Self> {
         check_callable(f, "f")?;
         let py = f.py();
         let params = params.filter(|p| !p.is_none());
+        let param_derivatives = param_derivatives.filter(|d| !d.is_none());
+        if let Some(d) = param_derivatives {
+            if params.is_none() {
+                return Err(PyValueError::new_err(
+                    "param_derivatives: given without params (the derivatives are with respect \
+                     to them)",
+                ));
+            }
+            for method in ["vjp", "jvp"] {
+                if !d.getattr(method).is_ok_and(|m| m.is_callable()) {
+                    return Err(PyTypeError::new_err(format!(
+                        "param_derivatives: expected an object with vjp and jvp methods (as \
+                         ilqr.jax gives), got {} without {method}",
+                        type_name(d)
+                    )));
+                }
+            }
+        }
         // x, u, and params when there are parameters, before a step index
         let fixed = 2 + usize::from(params.is_some());
         let f_takes_k = takes_index_after(f, fixed);
@@ -305,12 +326,18 @@ impl CallableArgs {
             model_f: bind(f)?,
             model_jacobian: jacobian.map(bind).transpose()?,
             params,
+            param_derivatives: param_derivatives.map(|d| d.clone().unbind()),
         })
     }
 
     /// The parameter vector, if the dynamics have one.
     pub(crate) fn params(&self) -> Option<&Py<PyAny>> {
         self.params.as_ref()
+    }
+
+    /// The parameters' exact derivatives, if given.
+    pub(crate) fn param_derivatives(&self) -> Option<&Py<PyAny>> {
+        self.param_derivatives.as_ref()
     }
 
     fn repr(&self, class: &str) -> String {
@@ -350,7 +377,8 @@ macro_rules! callable_dynamics_class {
         impl $class {
             #[new]
             #[pyo3(signature = (f, state_dim, control_dim, jacobian=None, $($nq=None,)?
-                                vectorized=false, rollout=None, params=None))]
+                                vectorized=false, rollout=None, params=None,
+                                param_derivatives=None))]
             #[allow(clippy::too_many_arguments)]
             fn new(
                 f: &Bound<'_, PyAny>,
@@ -361,11 +389,12 @@ macro_rules! callable_dynamics_class {
                 vectorized: bool,
                 rollout: Option<&Bound<'_, PyAny>>,
                 params: Option<&Bound<'_, PyAny>>,
+                param_derivatives: Option<&Bound<'_, PyAny>>,
             ) -> PyResult<Self> {
                 let nq: Option<&Bound<'_, PyAny>> = None $(.or($nq))?;
                 let args = CallableArgs::new(
-                    f, state_dim, control_dim, jacobian, nq, vectorized, rollout, params,
-                    <$kind>::DISCRETE,
+                    f, state_dim, control_dim, jacobian, nq, vectorized, rollout,
+                    (params, param_derivatives), <$kind>::DISCRETE,
                 )?;
                 let (py, n, m) = (f.py(), args.n, args.m);
                 let base =
@@ -412,7 +441,9 @@ macro_rules! callable_dynamics_class {
                     $(a.$nq,)?
                     a.vectorized,
                     a.rollout.as_ref().map(|r| r.clone_ref(py)),
+                    // the sensitivities rebuild the dynamics with other params: second to last
                     a.params.as_ref().map(|p| p.clone_ref(py)),
+                    a.param_derivatives.as_ref().map(|d| d.clone_ref(py)),
                 );
                 Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
             }
@@ -421,6 +452,11 @@ macro_rules! callable_dynamics_class {
             #[getter]
             fn params(&self, py: Python<'_>) -> Option<Py<PyAny>> {
                 self.args.params().map(|p| p.clone_ref(py))
+            }
+            /// The parameters' exact derivatives (`param_derivatives`), or None.
+            #[getter]
+            fn param_derivatives(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+                self.args.param_derivatives().map(|d| d.clone_ref(py))
             }
             /// State dimension n.
             #[getter]
@@ -450,7 +486,11 @@ callable_dynamics_class! {
     /// With `params` (a 1-D array), `f(x, u, params)` and `jacobian(x, u,
     /// params)` take it (read-only) as their third argument, before a step
     /// index, and `ilqr.vjp`/`ilqr.jvp` differentiate with respect to it
-    /// (`"dynamics.params"`, by central differences of `f`).
+    /// (`"dynamics.params"`, by central differences of `f`, or exactly by
+    /// `param_derivatives`: an object whose `vjp(xs, us, lam, w, ax, au,
+    /// params, *, dt, integrator, nq)` and `jvp(xs, us, lam, params, dp, *,
+    /// dt, integrator, nq)` give the discretised step's parameter derivatives
+    /// as `ilqr.jax`'s do).
     /// Time-dependent dynamics take the step index as a third argument,
     /// `f(x, u, k)` (and `jacobian(x, u, k)`): a callable whose signature
     /// requires three positional arguments is called so.

@@ -167,8 +167,14 @@ fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyR
         let table = chain_parameters(model, move |m| integrator.discretize(m, dt, joints)).py()?;
         parts.push_table(table, select)?;
     } else if let Some(values) = callable_params(&dynamics)? {
-        let table = callable_parameters(problem, &dynamics, values, dt)?;
-        parts.push_table(table, select)?;
+        let exact = dynamics.getattr("param_derivatives")?;
+        if exact.is_none() {
+            let table = callable_parameters(problem, &dynamics, values, dt)?;
+            parts.push_table(table, select)?;
+        } else {
+            let part = ExactCallable::new(problem, &dynamics, exact.unbind(), values, dt)?;
+            parts.push("dynamics", Box::new(part));
+        }
     }
     Ok(parts)
 }
@@ -186,6 +192,150 @@ fn callable_params(dynamics: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
         return Ok(None);
     }
     Ok(Some(vector(&params, "dynamics.params", None)?))
+}
+
+/// The parameters `params` of callable dynamics given with their exact
+/// derivatives (`param_derivatives`, an object with `vjp` and `jvp` methods
+/// of the discretised step, as `ilqr.jax` gives), called with every knot at
+/// once and the problem's time step, integrator and number of positions.
+struct ExactCallable {
+    derivatives: Py<PyAny>,
+    params: Vec<f64>,
+    dt: f64,
+    integrator: String,
+    nq: usize,
+}
+
+impl ExactCallable {
+    fn new(
+        problem: &Bound<'_, PyAny>,
+        dynamics: &Bound<'_, PyAny>,
+        derivatives: Py<PyAny>,
+        params: Vec<f64>,
+        dt: Option<f64>,
+    ) -> PyResult<Self> {
+        let (integrator, nq) = if dynamics.cast::<PyDiscreteDynamics>().is_ok() {
+            ("discrete".to_string(), 0)
+        } else {
+            let name = match integrator_name(&problem.getattr("integrator")?)? {
+                Some(name) => name,
+                None => Integrator::default().name().to_string(),
+            };
+            let nq = dynamics
+                .cast::<PyContinuousDynamics>()?
+                .get()
+                .nq()
+                .unwrap_or(0);
+            (Integrator::from_str(&name).py()?.name().to_string(), nq)
+        };
+        let dt = match (integrator.as_str(), dt) {
+            ("discrete", _) => dt.unwrap_or(1.0),
+            (_, Some(dt)) => dt,
+            (_, None) => return Err(PyValueError::new_err("dt: continuous dynamics need dt")),
+        };
+        Ok(Self {
+            derivatives,
+            params,
+            dt,
+            integrator,
+            nq,
+        })
+    }
+
+    /// The knots' states, controls and the costates after each step, as
+    /// (N, n), (N, m), (N, n) arrays.
+    fn knots<'py>(
+        py: Python<'py>,
+        at: &Sensitivity,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let (n, m, big_n) = (at.state_dim(), at.control_dim(), at.horizon());
+        let (mut xs, mut us, mut lam) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..big_n {
+            xs.extend_from_slice(at.x(k));
+            us.extend_from_slice(at.u(k));
+            lam.extend_from_slice(at.costate(k + 1));
+        }
+        Ok((
+            array(py, &xs, &[big_n, n])?,
+            array(py, &us, &[big_n, m])?,
+            array(py, &lam, &[big_n, n])?,
+        ))
+    }
+
+    fn kwargs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let kw = PyDict::new(py);
+        kw.set_item("dt", self.dt)?;
+        kw.set_item("integrator", &self.integrator)?;
+        kw.set_item("nq", self.nq)?;
+        Ok(kw)
+    }
+}
+
+impl Parameters for ExactCallable {
+    fn blocks(&self) -> Vec<Block> {
+        vec![Block::new("params", &[self.params.len()])]
+    }
+
+    fn vjp(
+        &self,
+        at: &Sensitivity,
+        adjoint: &ilqr_core::sensitivity::Adjoint,
+        grad: &mut [f64],
+    ) -> Result<(), Error> {
+        let (n, m, big_n) = (at.state_dim(), at.control_dim(), at.horizon());
+        Python::attach(|py| -> PyResult<()> {
+            let (xs, us, lam) = Self::knots(py, at)?;
+            let w = array(py, &adjoint.costates[n..(big_n + 1) * n], &[big_n, n])?;
+            let ax = array(py, &adjoint.dx[..big_n * n], &[big_n, n])?;
+            let au = array(py, &adjoint.du, &[big_n, m])?;
+            let p = PyArray1::from_slice(py, &self.params);
+            let r = self.derivatives.bind(py).call_method(
+                "vjp",
+                (xs, us, lam, w, ax, au, p),
+                Some(&self.kwargs(py)?),
+            )?;
+            let g = vector(&r, "param_derivatives.vjp", Some(self.params.len()))?;
+            for (a, b) in grad.iter_mut().zip(g) {
+                *a += b;
+            }
+            Ok(())
+        })
+        .map_err(|e| Error::Model(ModelError::new(e)))
+    }
+
+    fn jvp(
+        &self,
+        at: &Sensitivity,
+        dp: &[f64],
+        terms: &mut ilqr_core::sensitivity::TangentTerms,
+    ) -> Result<(), Error> {
+        let (n, m, big_n) = (at.state_dim(), at.control_dim(), at.horizon());
+        Python::attach(|py| -> PyResult<()> {
+            let (xs, us, lam) = Self::knots(py, at)?;
+            let p = PyArray1::from_slice(py, &self.params);
+            let d = PyArray1::from_slice(py, dp);
+            let r = self.derivatives.bind(py).call_method(
+                "jvp",
+                (xs, us, lam, p, d),
+                Some(&self.kwargs(py)?),
+            )?;
+            let (c, q, u): (Bound<'_, PyAny>, Bound<'_, PyAny>, Bound<'_, PyAny>) = r.extract()?;
+            let c = shaped(&c, "param_derivatives.jvp: c", &[big_n, n])?;
+            let q = shaped(&q, "param_derivatives.jvp: q", &[big_n, n])?;
+            let u = shaped(&u, "param_derivatives.jvp: r", &[big_n, m])?;
+            for (t, v) in terms.c.iter_mut().zip(&c) {
+                *t += v;
+            }
+            for (t, v) in terms.q.iter_mut().zip(&q) {
+                *t += v;
+            }
+            for (t, v) in terms.r.iter_mut().zip(&u) {
+                *t += v;
+            }
+            Ok(())
+        })
+        .map_err(|e| Error::Model(ModelError::new(e)))
+    }
 }
 
 /// The parameters `values` of callable dynamics, `dynamics.params`, by
@@ -208,9 +358,10 @@ fn callable_parameters(
     FiniteDifferences::new(blocks, values, move |p: &[f64]| {
         Python::attach(|py| -> PyResult<Box<dyn Dynamics + Send + Sync>> {
             let mut args: Vec<Bound<'_, PyAny>> = args.iter().map(|a| a.bind(py).clone()).collect();
-            if let Some(last) = args.last_mut() {
-                // params are the classes' last argument
-                *last = PyArray1::from_slice(py, p).into_any();
+            // params are the classes' argument before param_derivatives, the last
+            let at = args.len().saturating_sub(2);
+            if let Some(params) = args.get_mut(at) {
+                *params = PyArray1::from_slice(py, p).into_any();
             }
             let rebuilt = class.bind(py).call1(PyTuple::new(py, args)?)?;
             core_dynamics(&rebuilt, dt, integrator.as_deref())
