@@ -320,6 +320,72 @@ def test_the_muscle_arm_by_its_parameter_tables() -> None:
     assert abs(grads["dynamics." + name] - d["cost"]) < 1e-8 * abs(d["cost"])
 
 
+def muscle_parts() -> dict[str, Any]:
+    # the reach of examples/inverse_optimal_control.py: effort 3, to (1.3, 1.0)
+    table = ilqr.models.MuscleArm().params
+    return {
+        "x0": np.array([0.2, 0.5] + [0.0] * 8),
+        "cost.R": 3.0 * np.eye(6),
+        "cost.Qf": np.diag([1.0, 1.0, 0.03, 0.03] + [0.0] * 6),
+        "cost.x_target": np.array([1.3, 1.0] + [0.0] * 8),
+        **{f"dynamics.{k}": np.asarray(table[k], dtype=float) for k in MUSCLE_FIELDS},
+    }
+
+
+MUSCLE_FIELDS = ("mass", "inertia", "pcsa", "t_act", "t_deact")
+
+
+def muscle_problem(p: dict[str, Any]) -> ilqr.Problem:
+    table = ilqr.models.MuscleArm().params
+    table.update({k: p["dynamics." + k] for k in MUSCLE_FIELDS})
+    return ilqr.problems.muscle_arm_reach(
+        dynamics=ilqr.models.MuscleArm(**table),
+        x0=p["x0"],
+        R=p["cost.R"],
+        Qf=p["cost.Qf"],
+        target=p["cost.x_target"],
+    )
+
+
+# (parameter, index, tolerance): the directions in which the muscle arm's optimum
+# is differentiable. Not: x0's velocities (7.6e-3, 2.5e-4: a changed start
+# changes which muscles the first steps use) and R's entries on a muscle held
+# at 0 (a cross term releases it one way and not the other: no derivative).
+MUSCLE_DIRECTIONS = [
+    ("x0", (0,), 1e-6),
+    ("x0", (1,), 1e-6),
+    ("cost.R", (0, 0), 1e-6),
+    ("cost.R", (2, 2), 1e-6),
+    ("cost.R", (0, 2), 1e-6),
+    ("cost.Qf", (1, 1), 1e-6),
+    ("cost.Qf", (2, 2), 1e-6),
+    ("cost.x_target", (0,), 1e-6),
+    ("dynamics.mass", (1,), 1e-6),
+    ("dynamics.inertia", (0,), 1e-6),
+    ("dynamics.t_act", (), 1e-6),
+    ("dynamics.t_deact", (), 1e-5),
+    ("dynamics.pcsa", (2,), 1e-5),
+]
+
+
+def test_the_muscle_arm_reach_against_re_solves() -> None:
+    parts = muscle_parts()
+    problem = muscle_problem(parts)
+    result = solved(problem)
+    for name, index, tol in MUSCLE_DIRECTIONS:
+        d = np.zeros_like(np.asarray(parts[name], dtype=float))
+        d[index] = 1.0
+        if name in ("cost.R", "cost.Qf") and index[0] != index[1]:
+            d[index[::-1]] = 1.0
+            d *= 0.5
+        dx, du, dcost = resolve_difference(parts, muscle_problem, {name: d}, result.u)
+        t = ilqr.jvp(problem, result, {name: d})
+        scale = max(np.max(np.abs(dx)), np.max(np.abs(du)))
+        err = max(np.max(np.abs(t["x"] - dx)), np.max(np.abs(t["u"] - du))) / scale
+        assert err < tol, (name, index, err)
+        assert abs(t["cost"] - dcost) <= tol * abs(dcost), (name, index)
+
+
 def test_the_hand_reach_names_its_cost_and_chain_parameters() -> None:
     problem = chain_problem(chain_parts())
     shapes = {name: np.shape(v) for name, v in chain_parts().items()}
