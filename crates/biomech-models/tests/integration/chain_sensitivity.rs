@@ -105,11 +105,14 @@ impl Reach {
     }
 }
 
+/// How a parameter moves a reach: sets its value.
+type Setter = Box<dyn Fn(&mut Reach, f64)>;
+
 /// A parameter the tests move: its name, and how it moves a reach.
 struct Param {
     name: String,
     value: f64,
-    set: Box<dyn Fn(&mut Reach, f64)>,
+    set: Setter,
     /// Its index in the hand cost's vector, or in the chain's.
     index: Index,
 }
@@ -172,11 +175,11 @@ fn torque_params(reach: &Reach) -> Vec<Param> {
         }
     }
     let viscosity = reach.file.viscosity.clone().unwrap();
-    for i in 0..k {
-        for j in 0..k {
+    for (i, row) in viscosity.iter().enumerate().take(k) {
+        for (j, &value) in row.iter().enumerate().take(k) {
             out.push(Param {
                 name: format!("viscosity[{i}, {j}]"),
-                value: viscosity[i][j],
+                value,
                 set: Box::new(move |r, v| r.file.viscosity.as_mut().unwrap()[i][j] = v),
                 index: Index::Chain(at),
             });
@@ -386,7 +389,7 @@ fn the_hand_costs_jvp_and_vjp_are_exactly_adjoint() {
     assert!(problem.cost.jvp(&sens, &dp[1..], &mut terms).is_err());
     assert!(problem
         .cost
-        .vjp(&sens, &adjoint, &mut vec![0.0; 3])
+        .vjp(&sens, &adjoint, &mut [0.0; 3])
         .is_err());
     let mut bad = dp.clone();
     bad[2] = f64::NAN;
@@ -562,7 +565,7 @@ fn the_rebuilt_chain_is_the_files() {
     assert_eq!(values[start("max_force")], 20.0 * 31.8);
     assert_eq!(values[start("tension.af")], 0.6);
     // muscle 1's polynomial at joint 0, padded with a zero
-    let poly = start("moment_arms.polynomial") + (2 + 0) * 3;
+    let poly = start("moment_arms.polynomial") + 2 * 3; // muscle 1, joint 0
     assert_eq!(values[poly..poly + 3], [0.02, 0.004, 0.0]);
     let mut rng = Rng(23);
     let (n, m) = model.dims();
@@ -605,7 +608,7 @@ fn the_rebuilt_chain_is_the_files() {
     // a polynomial's higher coefficient made non-zero: the longer
     // polynomial (the muscle's lengths held at the values its geometry gave)
     let mut changed = values.clone();
-    changed[start("moment_arms.polynomial") + (2 + 0) * 3 + 2] = 1e-4; // muscle 1, joint 0, p_2
+    changed[start("moment_arms.polynomial") + 2 * 3 + 2] = 1e-4; // muscle 1, joint 0, p_2
     let mut longer = file.clone();
     let f = &mut longer.muscles[1];
     f.moment_arms[0].polynomial = Some(vec![0.02, 0.004, 1e-4]);
