@@ -387,10 +387,7 @@ fn the_hand_costs_jvp_and_vjp_are_exactly_adjoint() {
     );
     // a wrong number of values is an error, not a panic
     assert!(problem.cost.jvp(&sens, &dp[1..], &mut terms).is_err());
-    assert!(problem
-        .cost
-        .vjp(&sens, &adjoint, &mut [0.0; 3])
-        .is_err());
+    assert!(problem.cost.vjp(&sens, &adjoint, &mut [0.0; 3]).is_err());
     let mut bad = dp.clone();
     bad[2] = f64::NAN;
     assert!(problem.cost.jvp(&sens, &bad, &mut terms).is_err());
