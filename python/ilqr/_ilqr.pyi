@@ -20,6 +20,7 @@ __all__ = [
     "CompiledCost",
     "CompiledDiscreteDynamics",
     "Constraint",
+    "HandConstraint",
     "LinearConstraint",
     "StateBounds",
     "paper_problem",
@@ -194,6 +195,24 @@ class CompiledCost:
     def time_indexed(self) -> bool: ...
 
 _Knots = str | tuple[int, int]
+
+@final
+class HandConstraint:
+    def __new__(
+        cls,
+        lengths: ArrayLike,
+        state_dim: int,
+        *,
+        at: ArrayLike | None = None,
+        half_plane: tuple[ArrayLike, float] | None = None,
+        outside: tuple[ArrayLike, float] | None = None,
+        inside: tuple[ArrayLike, float] | None = None,
+        knots: _Knots | None = None,
+    ) -> Self: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def state_dim(self) -> int: ...
 
 @final
 class StateBounds:
@@ -388,6 +407,8 @@ class ChainModel:
     def control_dim(self) -> int: ...
     @property
     def joints(self) -> int: ...
+    @property
+    def lengths(self) -> list[float]: ...
     @property
     def muscles(self) -> list[str]: ...
     @property

@@ -12,6 +12,13 @@ A problem takes a list of them, ``ilqr.Problem(..., constraints=[...])``:
 - :class:`Constraint` ``(fn, dim, kind="ineq", stage="path",
   jacobian=None)``: a Python callable, ``fn(x, u)`` on the path or ``fn(x)``
   at the end (``stage="terminal"``), ``<= 0`` or ``= 0``.
+- :func:`hand` ``(model, at=None, half_plane=None, outside=None,
+  inside=None, knots=None)`` (a :class:`HandConstraint`): the hand of an arm
+  or a model-file chain at a point ``at=(x, y)`` (an equality, at the end by
+  default), in the half-plane ``half_plane=((nx, ny), b)`` (``n . p <= b``),
+  outside a circle ``outside=((cx, cy), r)`` (an obstacle) or inside one
+  ``inside=((cx, cy), r)`` (on the whole path by default), exact Jacobians;
+  violations are distances in m.
 
 ``knots`` is ``"path"`` (every knot 0 … N − 1), ``"terminal"`` (the final
 state) or a pair ``(start, end)`` of knots ``start <= k < end``.
@@ -47,9 +54,16 @@ from typing import Any
 
 import numpy as np
 
-from ._ilqr import Constraint, LinearConstraint, StateBounds
+from ._ilqr import Constraint, HandConstraint, LinearConstraint, StateBounds
 
-__all__ = ["Constraint", "LinearConstraint", "StateBounds", "terminal_state"]
+__all__ = [
+    "Constraint",
+    "HandConstraint",
+    "LinearConstraint",
+    "StateBounds",
+    "hand",
+    "terminal_state",
+]
 
 
 def terminal_state(target: Any, indices: Any = None) -> LinearConstraint:
@@ -71,3 +85,37 @@ def terminal_state(target: Any, indices: Any = None) -> LinearConstraint:
         raise ValueError(f"indices: each must be in 0 .. {n - 1}, got {rows.tolist()}")
     c = np.eye(n)[rows]
     return LinearConstraint(c, None, -target[rows], kind="eq", knots="terminal")
+
+
+def hand(model: Any, **region: Any) -> HandConstraint:
+    """The hand of ``model`` (an arm of :mod:`ilqr.models` — ``MuscleArm``,
+    ``TorqueArm`` —, a model-file chain, or a problem whose dynamics is one) in
+    one region: ``at=(x, y)``, ``half_plane=((nx, ny), b)``, ``outside=((cx,
+    cy), r)`` or ``inside=((cx, cy), r)``, with ``knots`` (``"terminal"`` for
+    ``at``, ``"path"`` for the regions by default): a :class:`HandConstraint`
+    of the model's segment lengths and state dimension.
+
+    >>> import ilqr
+    >>> from ilqr.constraints import hand
+    >>> problem = ilqr.problems.torque_arm_reach()
+    >>> problem.constraints = [hand(problem, at=(-0.1, 0.45))]  # the hand on a point
+    >>> res = ilqr.solve(problem)
+    >>> res.success, bool(res.constraint_violation <= 1e-8)
+    (True, True)
+    """
+    dynamics = getattr(model, "dynamics", model)
+    lengths = getattr(dynamics, "lengths", None)
+    if lengths is None:
+        params = getattr(dynamics, "params", None)
+        if not isinstance(params, dict) or "length" not in params:
+            raise TypeError(
+                "model: expected an arm of ilqr.models (MuscleArm, TorqueArm), a model-file "
+                f"chain or a problem of one, got {type(dynamics).__name__}"
+            )
+        lengths = params["length"]
+    return HandConstraint(np.asarray(lengths, dtype=float), dynamics.state_dim, **region)
+
+
+def _hand_constraint(lengths: Any, state_dim: int, region: dict[str, Any]) -> HandConstraint:
+    """Unpickles a :class:`HandConstraint` (its region and knots as keywords)."""
+    return HandConstraint(lengths, state_dim, **region)

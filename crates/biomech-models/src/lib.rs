@@ -42,6 +42,7 @@ pub mod chain;
 pub mod degroote;
 pub mod error;
 mod fastmath;
+pub mod hand;
 pub mod model_file;
 pub mod muscle;
 pub mod muscle_chain;

@@ -294,6 +294,15 @@ impl Model {
             Model::Muscles(m) => m.segments(),
         }
     }
+    /// The segment lengths (m), proximal first: what the hand's position
+    /// `p(θ) = Σ_q l_q (cos φ_q, sin φ_q)` reads.
+    pub fn lengths(&self) -> Vec<f64> {
+        let segments = match self {
+            Model::Torques(c) => &c.params().segments,
+            Model::Muscles(c) => &c.params().chain.segments,
+        };
+        segments.iter().map(|s| s.length).collect()
+    }
 }
 
 impl ContinuousDynamics for Model {

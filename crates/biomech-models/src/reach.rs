@@ -132,33 +132,12 @@ impl HandCost {
         dt: f64,
         state_dim: usize,
     ) -> Result<Self, BiomechError> {
-        let k = lengths.len();
-        if k == 0 || k > crate::chain::MAX_SEGMENTS {
-            return Err(BiomechError::InvalidParameter {
-                what: "lengths",
-                reason: format!(
-                    "a chain has 1 to {} segments, got {k}",
-                    crate::chain::MAX_SEGMENTS
-                ),
-            });
-        }
-        for &l in &lengths {
-            crate::error::positive("lengths", l)?;
-        }
+        check_chain(&lengths, state_dim)?;
         finite("target", &target)?;
         crate::error::positive("hand_weight", hand_weight)?;
         non_negative("terminal_velocity_weight", terminal_velocity_weight)?;
         crate::error::positive("r", r)?;
         crate::error::positive("dt", dt)?;
-        if state_dim < 2 * k {
-            return Err(BiomechError::InvalidParameter {
-                what: "state_dim",
-                reason: format!(
-                    "must be at least {} (the angles and velocities of {k} joints), got {state_dim}",
-                    2 * k
-                ),
-            });
-        }
         Ok(Self {
             lengths,
             target,
@@ -201,15 +180,7 @@ impl HandCost {
 
     /// The hand position and the absolute segment angles at joint angles θ.
     fn hand(&self, theta: &[f64]) -> ([f64; 2], [f64; crate::chain::MAX_SEGMENTS]) {
-        let mut phi = [0.0; crate::chain::MAX_SEGMENTS];
-        let (mut acc, mut p) = (0.0, [0.0, 0.0]);
-        for (q, l) in self.lengths.iter().enumerate() {
-            acc += theta[q];
-            phi[q] = acc;
-            p[0] += l * acc.cos();
-            p[1] += l * acc.sin();
-        }
-        (p, phi)
+        hand_position(&self.lengths, theta)
     }
 
     /// The hand position, its Jacobian `∂p/∂θ_j = Σ_{q ≥ j} l_q (−sin φ_q,
@@ -223,17 +194,79 @@ impl HandCost {
         [[f64; 2]; crate::chain::MAX_SEGMENTS],
         [f64; crate::chain::MAX_SEGMENTS],
     ) {
-        let k = self.lengths.len();
-        let (p, phi) = self.hand(theta);
-        let mut jac = [[0.0; 2]; crate::chain::MAX_SEGMENTS];
-        for j in 0..k {
-            for q in j..k {
-                jac[j][0] -= self.lengths[q] * phi[q].sin();
-                jac[j][1] += self.lengths[q] * phi[q].cos();
-            }
-        }
-        (p, jac, phi)
+        hand_jacobian(&self.lengths, theta)
     }
+}
+
+/// Checks a chain's segment `lengths` (1 to
+/// [`MAX_SEGMENTS`](crate::chain::MAX_SEGMENTS), each positive and finite)
+/// and that states of dimension `state_dim` hold its angles and velocities.
+pub(crate) fn check_chain(lengths: &[f64], state_dim: usize) -> Result<(), BiomechError> {
+    let k = lengths.len();
+    if k == 0 || k > crate::chain::MAX_SEGMENTS {
+        return Err(BiomechError::InvalidParameter {
+            what: "lengths",
+            reason: format!(
+                "a chain has 1 to {} segments, got {k}",
+                crate::chain::MAX_SEGMENTS
+            ),
+        });
+    }
+    for &l in lengths {
+        crate::error::positive("lengths", l)?;
+    }
+    if state_dim < 2 * k {
+        return Err(BiomechError::InvalidParameter {
+            what: "state_dim",
+            reason: format!(
+                "must be at least {} (the angles and velocities of {k} joints), got {state_dim}",
+                2 * k
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The hand position `p(θ) = Σ_q l_q (cos φ_q, sin φ_q)` of a chain of
+/// segments `lengths` at joint angles θ, and the absolute segment angles
+/// `φ_q = θ_1 + … + θ_q`.
+pub(crate) fn hand_position(
+    lengths: &[f64],
+    theta: &[f64],
+) -> ([f64; 2], [f64; crate::chain::MAX_SEGMENTS]) {
+    let mut phi = [0.0; crate::chain::MAX_SEGMENTS];
+    let (mut acc, mut p) = (0.0, [0.0, 0.0]);
+    for (q, l) in lengths.iter().enumerate() {
+        acc += theta[q];
+        phi[q] = acc;
+        p[0] += l * acc.cos();
+        p[1] += l * acc.sin();
+    }
+    (p, phi)
+}
+
+/// The hand position, its Jacobian `∂p/∂θ_j = Σ_{q ≥ j} l_q (−sin φ_q,
+/// cos φ_q)` (row j) and the absolute segment angles of a chain of segments
+/// `lengths` at joint angles θ.
+#[allow(clippy::type_complexity)]
+pub(crate) fn hand_jacobian(
+    lengths: &[f64],
+    theta: &[f64],
+) -> (
+    [f64; 2],
+    [[f64; 2]; crate::chain::MAX_SEGMENTS],
+    [f64; crate::chain::MAX_SEGMENTS],
+) {
+    let k = lengths.len();
+    let (p, phi) = hand_position(lengths, theta);
+    let mut jac = [[0.0; 2]; crate::chain::MAX_SEGMENTS];
+    for j in 0..k {
+        for q in j..k {
+            jac[j][0] -= lengths[q] * phi[q].sin();
+            jac[j][1] += lengths[q] * phi[q].cos();
+        }
+    }
+    (p, jac, phi)
 }
 
 impl Cost for HandCost {
@@ -422,14 +455,8 @@ impl ChainReach {
             Target::Hand(p) => {
                 finite("target", p)?;
                 crate::error::positive("hand_weight", self.hand_weight)?;
-                let lengths = match &self.model {
-                    Model::Torques(c) => c.params().segments.iter().map(|s| s.length).collect(),
-                    Model::Muscles(c) => {
-                        c.params().chain.segments.iter().map(|s| s.length).collect()
-                    }
-                };
                 ReachCost::Hand(HandCost::new(
-                    lengths,
+                    self.model.lengths(),
                     *p,
                     self.hand_weight,
                     self.terminal_velocity_weight,

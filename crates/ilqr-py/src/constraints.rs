@@ -6,6 +6,7 @@
 
 use std::sync::Arc;
 
+use biomech_models::hand::{HandConstraint, HandRegion};
 use ilqr_core::constrained::{
     AlOptions, ConstrainedSolution, Constraint, ConstraintKind, Knots, Linear, StateBounds,
 };
@@ -17,6 +18,8 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use crate::classes::{check_callable, dim};
 use crate::convert::{count, dense, real, shaped, vector, CoreResultExt};
+use crate::models::bio_err;
+use crate::reach::point;
 use crate::type_name;
 
 /// `"eq"` or `"ineq"`.
@@ -126,6 +129,139 @@ impl PyStateBounds {
             "StateBounds(n={}, dim={}, knots={:?})",
             self.lower.len(),
             self.inner.dim(),
+            self.knots
+        )
+    }
+}
+
+/// The hand of a planar chain of segments `lengths` (m, proximal first; the
+/// first `len(lengths)` states are its joint angles, as in the arms and the
+/// model-file chains) in one region, at `knots`: `at=(x, y)` (an equality),
+/// `half_plane=((nx, ny), b)` (`n · p <= b`: a table under the hand is
+/// `((0, -1), -height)`), `outside=((cx, cy), r)` (an obstacle) or
+/// `inside=((cx, cy), r)` (a workspace). `knots` defaults to `"terminal"`
+/// for `at` and to `"path"` for the regions. Violations are distances in m;
+/// exact Jacobians.
+#[pyclass(frozen, name = "HandConstraint", module = "ilqr._ilqr")]
+pub struct PyHandConstraint {
+    pub(crate) inner: Arc<HandConstraint>,
+    /// The keyword of the region and its arguments, as given (for pickling).
+    region: (&'static str, Py<PyAny>),
+    knots: Knots,
+}
+
+#[pymethods]
+impl PyHandConstraint {
+    #[new]
+    #[pyo3(signature = (lengths, state_dim, *, at=None, half_plane=None, outside=None,
+                        inside=None, knots=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        lengths: &Bound<'_, PyAny>,
+        state_dim: &Bound<'_, PyAny>,
+        at: Option<&Bound<'_, PyAny>>,
+        half_plane: Option<&Bound<'_, PyAny>>,
+        outside: Option<&Bound<'_, PyAny>>,
+        inside: Option<&Bound<'_, PyAny>>,
+        knots: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let lengths = vector(lengths, "lengths", None)?;
+        let n = dim(state_dim, "state_dim")?;
+        let given: Vec<(&'static str, &Bound<'_, PyAny>)> = [
+            ("at", at),
+            ("half_plane", half_plane),
+            ("outside", outside),
+            ("inside", inside),
+        ]
+        .into_iter()
+        .filter_map(|(name, v)| v.filter(|v| !v.is_none()).map(|v| (name, v)))
+        .collect();
+        let [(name, value)] = given[..] else {
+            return Err(PyTypeError::new_err(format!(
+                "HandConstraint: give exactly one of at, half_plane, outside, inside; got {}",
+                if given.is_empty() {
+                    "none".to_string()
+                } else {
+                    given.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                }
+            )));
+        };
+        let pair = |what: &str| -> PyResult<(Bound<'_, PyAny>, Bound<'_, PyAny>)> {
+            value.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "{what}: expected a pair ({}), got {}",
+                    if what == "half_plane" {
+                        "normal, offset"
+                    } else {
+                        "center, radius"
+                    },
+                    type_name(value)
+                ))
+            })
+        };
+        let region = match name {
+            "at" => HandRegion::At(point(value, "at")?),
+            "half_plane" => {
+                let (normal, offset) = pair(name)?;
+                HandRegion::HalfPlane {
+                    normal: point(&normal, "half_plane: normal")?,
+                    offset: real(&offset, "half_plane: offset")?,
+                }
+            }
+            _ => {
+                let (center, radius) = pair(name)?;
+                let (center, radius) = (point(&center, "center")?, real(&radius, "radius")?);
+                if name == "outside" {
+                    HandRegion::Outside { center, radius }
+                } else {
+                    HandRegion::Inside { center, radius }
+                }
+            }
+        };
+        let k = match knots {
+            Some(k) if !k.is_none() => self::knots(k)?,
+            _ if name == "at" => Knots::Terminal,
+            _ => Knots::Path,
+        };
+        let inner = HandConstraint::new(lengths, region, k, n).map_err(bio_err)?;
+        Ok(Self {
+            inner: Arc::new(inner),
+            region: (name, value.clone().unbind()),
+            knots: k,
+        })
+    }
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let (py, s) = (slf.py(), slf.get());
+        let kwargs = PyDict::new(py);
+        kwargs.set_item(s.region.0, s.region.1.bind(py))?;
+        kwargs.set_item("knots", knots_object(py, s.knots)?)?;
+        let args = (
+            PyArray1::from_slice(py, s.inner.lengths()),
+            s.inner.state_dim(),
+            kwargs,
+        );
+        // rebuilt by ilqr.constraints' keyword-taking helper
+        let rebuild = py.import("ilqr.constraints")?.getattr("_hand_constraint")?;
+        Ok((rebuild, args.into_pyobject(py)?))
+    }
+    /// The number of components: 2 for `at`, 1 for a region.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    /// The state dimension it is for.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.inner.state_dim()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "HandConstraint(lengths={:?}, state_dim={}, {}, knots={:?})",
+            self.inner.lengths(),
+            self.inner.state_dim(),
+            self.region.0,
             self.knots
         )
     }
@@ -443,10 +579,19 @@ pub(crate) fn core_constraints(
             out.push(l.inner.clone());
         } else if let Ok(c) = item.cast::<PyConstraint>() {
             out.push(c.get().inner.clone());
+        } else if let Ok(h) = item.cast::<PyHandConstraint>() {
+            let h = h.get();
+            if h.inner.state_dim() != n {
+                return Err(mismatch(format!(
+                    "the hand constraint is for n = {}",
+                    h.inner.state_dim()
+                )));
+            }
+            out.push(h.inner.clone());
         } else {
             return Err(PyTypeError::new_err(format!(
-                "{what}: expected StateBounds, LinearConstraint or Constraint from \
-                 ilqr.constraints, got {}",
+                "{what}: expected StateBounds, LinearConstraint, HandConstraint or Constraint \
+                 from ilqr.constraints, got {}",
                 type_name(&item)
             )));
         }

@@ -65,7 +65,7 @@ mod _ilqr {
     #[pymodule_export]
     use crate::compiled::{PyCompiledContinuous, PyCompiledCost, PyCompiledDiscrete};
     #[pymodule_export]
-    use crate::constraints::{PyConstraint, PyLinearConstraint, PyStateBounds};
+    use crate::constraints::{PyConstraint, PyHandConstraint, PyLinearConstraint, PyStateBounds};
     #[pymodule_export]
     use crate::models::{paper_problem, PyChainModel, PyMuscleArm, PyPendulum, PyTorqueArm};
     #[pymodule_export]

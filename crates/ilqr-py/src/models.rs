@@ -412,6 +412,11 @@ impl PyChainModel {
     fn joints(&self) -> usize {
         self.model.joints()
     }
+    /// The segment lengths (m), proximal first.
+    #[getter]
+    fn lengths(&self) -> Vec<f64> {
+        self.model.lengths()
+    }
     /// The muscles' names, in state and control order (empty: torque-driven).
     #[getter]
     fn muscles(&self) -> Vec<String> {

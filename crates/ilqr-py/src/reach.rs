@@ -67,7 +67,7 @@ fn real_or(obj: Option<&Bound<'_, PyAny>>, what: &str, default: f64) -> PyResult
 }
 
 /// A 2-vector of finite numbers.
-fn point(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 2]> {
+pub(crate) fn point(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 2]> {
     let v = vector(obj, what, Some(2))?;
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!(

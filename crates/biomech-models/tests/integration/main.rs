@@ -13,6 +13,7 @@ mod check_values;
 mod degroote;
 mod dual_numbers;
 mod fuzz;
+mod hand_constraints;
 mod ilqg;
 mod jacobians;
 mod model_file;
