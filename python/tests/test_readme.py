@@ -62,3 +62,16 @@ def test_readme_numba_example_runs():
     builtin = ilqr.solve(fast)
     assert res.success and res.nit == builtin.nit
     assert abs(res.u - builtin.u).max() < 1e-9
+
+
+def test_readme_constraints_example_runs():
+    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
+    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
+    examples = [b for b in blocks if "ilqr.constraints" in b]
+    assert examples, "README has no example of ilqr.constraints"
+    namespace: dict = {}
+    exec(compile(examples[0], "README.md", "exec"), namespace)  # noqa: S102
+    res, np = namespace["res"], namespace["np"]
+    assert res.success and res.constraint_violation <= 1e-8
+    assert res.outer_iterations > 1
+    assert res.x[:, :2].min() >= -1e-8 and np.abs(res.x[-1, :4] - [1.0, 1.5, 0, 0]).max() <= 1e-8
