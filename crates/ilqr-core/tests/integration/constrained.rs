@@ -17,16 +17,16 @@ use crate::common::{self, random_lq, row_major, Rng};
 
 /// A linear constraint `C x_k + D u_k + e` at the knots `at` (None: the
 /// final state), in plain matrices for the dense reference.
-struct Rows {
-    c: DMatrix<f64>,
-    d: Option<DMatrix<f64>>,
-    e: DVector<f64>,
-    kind: ConstraintKind,
-    at: Option<(usize, usize)>,
+pub(crate) struct Rows {
+    pub(crate) c: DMatrix<f64>,
+    pub(crate) d: Option<DMatrix<f64>>,
+    pub(crate) e: DVector<f64>,
+    pub(crate) kind: ConstraintKind,
+    pub(crate) at: Option<(usize, usize)>,
 }
 
 impl Rows {
-    fn constraint(&self, n: usize) -> Arc<dyn Constraint> {
+    pub(crate) fn constraint(&self, n: usize) -> Arc<dyn Constraint> {
         let knots = match self.at {
             Some((a, b)) => Knots::Range(a, b),
             None => Knots::Terminal,
@@ -48,7 +48,7 @@ impl Rows {
 
 /// The constraints' rows in the controls, `E u + f` (equalities first,
 /// then inequalities), from the condensed map `x = h + G u`.
-fn stacked(lq: &common::Lq, rows: &[Rows]) -> (DMatrix<f64>, DVector<f64>, usize) {
+pub(crate) fn stacked(lq: &common::Lq, rows: &[Rows]) -> (DMatrix<f64>, DVector<f64>, usize) {
     let c = lq.condense();
     let (n, m, big_n) = (lq.n, lq.m, lq.horizon);
     let mut e_rows: Vec<(bool, DVector<f64>, f64)> = Vec::new();
@@ -91,7 +91,7 @@ fn stacked(lq: &common::Lq, rows: &[Rows]) -> (DMatrix<f64>, DVector<f64>, usize
 /// The QP `min ½ uᵀ H u + gᵀ u` s.t. `E_eq u + f_eq = 0`, `E_in u + f_in ≤ 0`
 /// by enumerating the active sets of the (few) inequalities: the KKT point
 /// with every inequality feasible and every active multiplier ≥ 0.
-fn qp_reference(lq: &common::Lq, rows: &[Rows]) -> Vec<f64> {
+pub(crate) fn qp_reference(lq: &common::Lq, rows: &[Rows]) -> Vec<f64> {
     let c = lq.condense();
     let (e, f, equalities) = stacked(lq, rows);
     let inequalities = e.nrows() - equalities;
@@ -137,7 +137,7 @@ fn qp_reference(lq: &common::Lq, rows: &[Rows]) -> Vec<f64> {
 /// Random linear constraints that a random control sequence satisfies
 /// (equalities exactly, inequalities with some slack), so that the set is
 /// feasible; the unconstrained optimum violates some of them.
-fn random_rows(rng: &mut Rng, lq: &common::Lq, inequalities: bool) -> Vec<Rows> {
+pub(crate) fn random_rows(rng: &mut Rng, lq: &common::Lq, inequalities: bool) -> Vec<Rows> {
     let (n, m, big_n) = (lq.n, lq.m, lq.horizon);
     let u = DVector::from_vec(rng.vec(big_n * m, -0.3, 0.3));
     let c = lq.condense();

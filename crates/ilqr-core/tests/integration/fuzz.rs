@@ -776,5 +776,7 @@ fn ode_with_finite_difference_derivatives_is_not_slow() {
     );
 }
 
+/// Constrained LQ problems, feasible or not (`fuzz/constrained.rs`).
+mod constrained;
 /// Receding-horizon control with bad measurements (`fuzz/mpc.rs`).
 mod mpc;
