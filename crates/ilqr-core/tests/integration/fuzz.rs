@@ -13,7 +13,9 @@
 //! the one-by-one solutions, and its converged starts agree on a convex
 //! problem's optimum; iLQG with control-multiplicative noise converges to
 //! the closed form's controls and gains; a receding-horizon controller's
-//! every step is its window's optimum (and claims convergence only there).
+//! every step is its window's optimum (and claims convergence only there); a
+//! constrained solve claims convergence only where the KKT conditions hold,
+//! never on infeasible constraints (`fuzz/constrained.rs`).
 //!
 //! `FUZZ_CASES` sets the cases per property, each solved by every method
 //! (default 150, what `scripts/test` runs in about 15 s; CI runs 2 000 through
