@@ -28,7 +28,7 @@ python="${PYTHON:-$(command -v python3.11 || command -v python3)}"
 
 # pip's default pairing crocoddyl 3.2.1 + pin/libpinocchio 4.1.0 silently returns wrong
 # forward dynamics for models with gravity: pin 4.0.0 explicitly.
-packages=(crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 casadi numpy ruff)
+packages=(crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 casadi numpy ruff "maturin>=1.9.4,<2")
 
 if [[ "${1:-}" == "--trajax" ]]; then
     shift
@@ -64,6 +64,14 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 if [[ "${1:-}" == "--muscle" ]]; then
     shift
     exec "$venv/bin/python" "$here/muscle.py" "$@"
+fi
+if [[ "${1:-}" == "--constrained" ]]; then
+    shift
+    # this ilqr in the peers' environment, built in release (its own target directory)
+    CARGO_BUILD_JOBS="${JOBS:-2}" CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target-py}" \
+        "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+        --no-build-isolation "$root"
+    exec "$venv/bin/python" "$here/constrained.py" "$@"
 fi
 if [[ "${1:-}" == "--convergence" ]]; then
     shift

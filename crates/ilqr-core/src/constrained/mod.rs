@@ -6,8 +6,8 @@
 //! constraints' penalties ([`augmented`]), warm-started from the previous
 //! controls, then updates the multipliers `λ ← μ` (`λ + ρ c` for an
 //! equality, `max(0, λ + ρ g)` for an inequality) and, where the violation
-//! did not fall to a quarter of the previous one, multiplies the penalty
-//! weight ρ by `penalty_factor`. It ends converged when the inner solve
+//! is above `constraint_tol` and did not fall to a quarter of the previous
+//! one, multiplies the penalty weight ρ by `penalty_factor`. It ends converged when the inner solve
 //! converged and the largest violation is at most `constraint_tol`
 //! (absolute, in the constraints' units); [`Status::Infeasible`] when the
 //! violation stays above it after `max_outer` outer iterations or with ρ at
@@ -280,7 +280,11 @@ pub fn solve_with_observer<D: Dynamics, C: Cost>(
             break;
         }
         multipliers.lambda.clone_from(&next);
-        if worst > 0.25 * previous {
+        // a larger penalty only where the constraints do not hold yet: once
+        // they do, it would only make the inner problems stiffer (the muscle
+        // arm's hand at rest: violation 1e-14, inner solves stalling at ρ
+        // grown tenfold per outer iteration) while the multipliers converge
+        if worst > al.constraint_tol && worst > 0.25 * previous {
             for r in &mut multipliers.rho {
                 *r = (*r * al.penalty_factor).min(al.penalty_max);
             }

@@ -1,0 +1,203 @@
+"""Constrained muscle-arm reaches against IPOPT (issue 28's benchmark set, its
+muscle-arm part). Run through ``run.sh --constrained``; writes
+``benches/peers/CONSTRAINED.md``.
+
+Two problems of the paper's muscle arm (``muscle.py``'s CasADi model, checked
+against ilqr's cost at the start to 1e-9), from the default start (u = 0.1):
+
+* **hand on the target, at rest**: no terminal cost (effort ``dt ½ r |u|²``
+  alone, r = 1e-4), the hand at the hand of θ* = (1, 1.5) rad and the joint
+  velocities zero at the end as equalities, the activations in [0, 1] as state
+  bounds on the whole path;
+* **joints in [0, π]**: the paper's cost, the joint angles inside [0, π] (the
+  span the muscle-length map is defined on; the free optimum bends the elbow
+  to −0.90 rad) on the whole path and at the end.
+
+ilqr: ``ilqr.solve`` with ``ilqr.constraints`` (the augmented Lagrangian
+around ILQR, ``constraint_tol`` 1e-8), the median of 5 timed solves after one
+untimed. IPOPT (CasADi, multiple shooting, exact Hessian, ``tol`` 1e-10,
+``constr_viol_tol`` 1e-10, MUMPS, one thread) from the same controls and
+their rollout. Both are judged by the largest violation of the constraints
+at the rollout of their controls.
+"""
+
+from __future__ import annotations
+
+import datetime
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from muscle import PROBLEM, STEP
+from peers import casadi_costs, cpu_model, git_state, rel, versions
+
+import ilqr
+from ilqr.constraints import StateBounds, hand, terminal_state
+
+HERE = Path(__file__).resolve().parent
+IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-10, "constr_viol_tol": 1e-10, "max_iter": 3000}
+LENGTHS = np.array(ilqr.models.MuscleArm().params["length"])
+N, NX, NU = PROBLEM.horizon, PROBLEM.n, PROBLEM.m
+
+
+def hand_of(theta):
+    """The hand (m) of joint angles ``theta``, numpy or CasADi."""
+    lib = ca if isinstance(theta, (ca.SX, ca.MX)) else np
+    p1, p12 = theta[0], theta[0] + theta[1]
+    return [
+        LENGTHS[0] * lib.cos(p1) + LENGTHS[1] * lib.cos(p12),
+        LENGTHS[0] * lib.sin(p1) + LENGTHS[1] * lib.sin(p12),
+    ]
+
+
+GOAL = np.array(hand_of(np.array([1.0, 1.5])))
+
+
+def cases() -> dict:
+    """Each case: its ilqr problem, its IPOPT pieces and its violation."""
+    inf = np.inf
+    at_rest = ilqr.problems.muscle_arm_reach(Qf=np.zeros((NX, NX)))
+    at_rest.constraints = [
+        hand(at_rest, at=GOAL),
+        terminal_state(np.zeros(NX), indices=[2, 3]),
+        StateBounds([-inf] * 4 + [0.0] * 6, [inf] * 4 + [1.0] * 6),
+    ]
+    in_range = ilqr.problems.muscle_arm_reach()
+    in_range.constraints = [
+        StateBounds([0.0, 0.0] + [-inf] * 8, [np.pi, np.pi] + [inf] * 8),
+        StateBounds([0.0, 0.0] + [-inf] * 8, [np.pi, np.pi] + [inf] * 8, knots="terminal"),
+    ]
+
+    def rest_violation(xs: np.ndarray) -> float:
+        end = np.abs(np.array(hand_of(xs[-1, :2])) - GOAL).max()
+        speed = np.abs(xs[-1, 2:4]).max()
+        act = max(0.0, -xs[:-1, 4:].min(), xs[:-1, 4:].max() - 1.0)
+        return max(end, speed, act)
+
+    def range_violation(xs: np.ndarray) -> float:
+        return max(0.0, -xs[:, :2].min(), xs[:, :2].max() - np.pi)
+
+    return {
+        "hand on the target, at rest (no terminal cost)": (at_rest, "rest", rest_violation),
+        "joints in [0, π] (the paper's cost)": (in_range, "range", range_violation),
+    }
+
+
+def rollout(us: np.ndarray) -> np.ndarray:
+    xs = [np.asarray(PROBLEM.x0, dtype=float)]
+    for u in us:
+        xs.append(np.array(STEP(xs[-1], u)).ravel())
+    return np.array(xs)
+
+
+def solve_ilqr(problem: ilqr.Problem, violation) -> dict:
+    ilqr.solve(problem)
+    times, res = [], None
+    for _ in range(5):
+        t0 = time.perf_counter()
+        res = ilqr.solve(problem)
+        times.append(time.perf_counter() - t0)
+    return {
+        "status": res.status,
+        "outer": res.outer_iterations,
+        "iterations": res.nit,
+        "cost": res.cost,
+        "violation": violation(rollout(res.u)),
+        "reported": res.constraint_violation,
+        "ms": 1e3 * statistics.median(times),
+    }
+
+
+def solve_ipopt(kind: str, violation, u0: np.ndarray) -> dict:
+    running, terminal = casadi_costs(PROBLEM)
+    xs = [ca.SX.sym(f"x{i}", NX) for i in range(N + 1)]
+    us = [ca.SX.sym(f"u{i}", NU) for i in range(N)]
+    w, g, cost = [], [xs[0] - ca.DM(PROBLEM.x0)], 0
+    for i in range(N):
+        w += [xs[i], us[i]]
+        cost += running(xs[i], us[i])
+        g.append(xs[i + 1] - STEP(xs[i], us[i]))
+    w.append(xs[N])
+    ng = NX * (N + 1)
+    if kind == "rest":
+        g += [ca.vertcat(*hand_of(xs[N][:2])) - ca.DM(GOAL), xs[N][2:4]]
+        ng += 4
+    else:
+        cost += terminal(xs[N])
+    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+    start = rollout(u0)
+    w0 = np.concatenate([np.concatenate([start[i], u0[i]]) for i in range(N)] + [start[N]])
+    lo_x, hi_x = np.full(NX, -np.inf), np.full(NX, np.inf)
+    if kind == "rest":
+        lo_x[4:], hi_x[4:] = 0.0, 1.0
+    else:
+        lo_x[:2], hi_x[:2] = 0.0, np.pi
+    lbx = np.concatenate([np.concatenate([lo_x, np.zeros(NU)])] * N + [lo_x])
+    ubx = np.concatenate([np.concatenate([hi_x, np.ones(NU)])] * N + [hi_x])
+    if kind == "rest":
+        # the state bounds on the path only, as ilqr's knots="path"
+        lbx[-NX:], ubx[-NX:] = -np.inf, np.inf
+    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
+    t0 = time.perf_counter()
+    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    seconds = time.perf_counter() - t0
+    st = solver.stats()
+    sol = np.array(out["x"]).ravel()
+    controls = np.array([sol[i * (NX + NU) + NX : (i + 1) * (NX + NU)] for i in range(N)])
+    controls = np.clip(controls, 0.0, 1.0)  # IPOPT's bounds hold to its tolerance
+    xs_roll = rollout(controls)
+    total = sum(float(running(xs_roll[k], controls[k])) for k in range(N))
+    if kind != "rest":
+        total += float(terminal(xs_roll[N]))
+    return {
+        "status": str(st["return_status"]),
+        "iterations": st["iter_count"],
+        "cost": total,
+        "violation": violation(xs_roll),
+        "ms": seconds * 1e3,
+    }
+
+
+def main() -> int:
+    u0 = np.full((N, NU), 0.1)
+    lines = [
+        "# Constrained muscle-arm reaches against IPOPT",
+        "",
+        f"{datetime.date.today()} · {git_state()} · {cpu_model()} · {versions()}",
+        "",
+        "Written by `benches/peers/constrained.py` (`run.sh --constrained`); see its docstring.",
+        "",
+        "| problem | solver | status | outer | iterations | cost | violation | time |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, (problem, kind, violation) in cases().items():
+        # the CasADi model against ilqr's: the cost of the start's rollout
+        running, terminal = casadi_costs(PROBLEM)
+        start = rollout(u0)
+        theirs = sum(float(running(start[k], u0[k])) for k in range(N))
+        if kind != "rest":
+            theirs += float(terminal(start[N]))
+        check = rel(problem.rollout(u0).cost, theirs)
+        if check > 1e-9:
+            lines.append(f"| {name} | the models differ: {check:.1e} | | | | | | |")
+            continue
+        a = solve_ilqr(problem, violation)
+        b = solve_ipopt(kind, violation, u0)
+        lines.append(
+            f"| {name} | ilqr (ILQR inside) | {a['status']} | {a['outer']} | {a['iterations']} "
+            f"| {a['cost']:.8e} | {a['violation']:.1e} | {a['ms']:.1f} ms |"
+        )
+        lines.append(
+            f"| | IPOPT | {b['status']} | – | {b['iterations']} | {b['cost']:.8e} "
+            f"| {b['violation']:.1e} | {b['ms']:.1f} ms |"
+        )
+        print(lines[-2], lines[-1], sep="\n", flush=True)
+    (HERE / "CONSTRAINED.md").write_text("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
