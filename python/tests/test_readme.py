@@ -1,15 +1,24 @@
-"""The README's Python example runs as written."""
+"""The README's Python examples run as written."""
 
 import pathlib
 import re
 
+README = pathlib.Path(__file__).resolve().parents[2] / "README.md"
+
+
+def run_block(needle: str | None, prelude: str = "") -> dict:
+    """Runs the README's first Python block that contains ``needle`` (None:
+    the first block), after ``prelude``; returns its namespace."""
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    found = [b for b in blocks if needle is None or needle in b]
+    assert found, f"README has no Python example{'' if needle is None else ' of ' + needle}"
+    namespace: dict = {}
+    exec(compile(prelude + found[0], "README.md", "exec"), namespace)  # noqa: S102
+    return namespace
+
 
 def test_readme_python_example_runs():
-    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
-    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
-    assert blocks, "README has no Python example"
-    namespace: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), namespace)  # noqa: S102
+    namespace = run_block(None)
     res = namespace["res"]
     assert res.success
     assert res.x.shape == (51, 10) and res.u.shape == (50, 6) and res.K.shape == (50, 6, 10)
@@ -17,24 +26,14 @@ def test_readme_python_example_runs():
 
 
 def test_readme_mpc_example_runs():
-    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
-    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
-    mpc = [b for b in blocks if "ilqr.MPC" in b]
-    assert mpc, "README has no MPC example"
-    namespace: dict = {}
-    exec(compile("import numpy as np\nimport ilqr\n" + mpc[0], "README.md", "exec"), namespace)  # noqa: S102
+    namespace = run_block("ilqr.MPC", prelude="import numpy as np\nimport ilqr\n")
     sim = namespace["sim"]
     assert sim.cost[0] < 2e-3  # the open loop costs 4.4e-3 after this push
     assert namespace["u"].shape == (6,)
 
 
 def test_readme_cost_example_runs():
-    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
-    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
-    costs = [b for b in blocks if "ilqr.Cost(" in b]
-    assert costs, "README has no example of ilqr.Cost"
-    namespace: dict = {}
-    exec(compile(costs[0], "README.md", "exec"), namespace)  # noqa: S102
+    namespace = run_block("ilqr.Cost(")
     res, ilqr = namespace["res"], namespace["ilqr"]
     assert res.success and namespace["cost"].vectorized and namespace["cost"].time_indexed
     # the same problem with finite differences of the values reaches the same optimum
@@ -49,12 +48,7 @@ def test_readme_numba_example_runs():
     import pytest
 
     pytest.importorskip("numba", reason="numba is not installed (pip install ilqr[numba])")
-    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
-    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
-    compiled = [b for b in blocks if "ilqr.numba" in b]
-    assert compiled, "README has no example of ilqr.numba"
-    namespace: dict = {}
-    exec(compile(compiled[0], "README.md", "exec"), namespace)  # noqa: S102
+    namespace = run_block("ilqr.numba")
     res, ilqr = namespace["res"], namespace["ilqr"]
     fast = namespace["fast"]
     # the same problem with the built-in pendulum: the same solve
@@ -65,12 +59,7 @@ def test_readme_numba_example_runs():
 
 
 def test_readme_constraints_example_runs():
-    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
-    blocks = re.findall(r"```python\n(.*?)```", readme.read_text(), flags=re.S)
-    examples = [b for b in blocks if "ilqr.constraints" in b]
-    assert examples, "README has no example of ilqr.constraints"
-    namespace: dict = {}
-    exec(compile(examples[0], "README.md", "exec"), namespace)  # noqa: S102
+    namespace = run_block("ilqr.constraints")
     res, np = namespace["res"], namespace["np"]
     assert res.success and res.constraint_violation <= 1e-8
     assert res.outer_iterations > 1

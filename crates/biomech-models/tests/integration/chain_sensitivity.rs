@@ -11,6 +11,7 @@ use ilqr_core::sensitivity::{Parameters, Sensitivity};
 use ilqr_core::{solve, Bounds, ContinuousDynamics, Dynamics, Method, Options, Problem, Solution};
 
 use crate::common::Rng;
+use crate::sensitivity::options;
 
 /// A 2-segment torque chain (the paper's arm's numbers, coupled viscosity).
 const TWO_SEGMENTS: &str = r#"{
@@ -27,17 +28,6 @@ const THREE_SEGMENTS: &str = r#"{
   "viscosity": [[0.05, 0.02, 0.0], [0.02, 0.05, 0.01], [0.0, 0.01, 0.03]],
   "joint_range": [[-1.0, 3.0], [0.0, 3.0], [-1.2, 1.2]]}"#;
 
-/// Tight tolerances and DDP (Newton's convergence): the re-solves'
-/// differences need solutions exact to rounding.
-fn options() -> Options {
-    Options {
-        method: Method::Ddp,
-        cost_tol: 1e-15,
-        grad_tol: 1e-13,
-        max_iter: 1000,
-        ..Options::default()
-    }
-}
 
 /// A reach's settings: the model file, the hand cost's parameters, the
 /// discretisation.

@@ -24,7 +24,8 @@ fn setup() -> PendulumSwingUp {
 
 /// Tight tolerances, and DDP (Newton's convergence, where ILQR's is
 /// linear): the re-solves' differences need solutions exact to rounding.
-fn options() -> Options {
+/// (The chain's sensitivity tests share it.)
+pub(crate) fn options() -> Options {
     Options {
         method: Method::Ddp,
         cost_tol: 1e-15,
