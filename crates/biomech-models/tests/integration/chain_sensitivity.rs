@@ -28,7 +28,6 @@ const THREE_SEGMENTS: &str = r#"{
   "viscosity": [[0.05, 0.02, 0.0], [0.02, 0.05, 0.01], [0.0, 0.01, 0.03]],
   "joint_range": [[-1.0, 3.0], [0.0, 3.0], [-1.2, 1.2]]}"#;
 
-
 /// A reach's settings: the model file, the hand cost's parameters, the
 /// discretisation.
 #[derive(Clone)]
