@@ -8,7 +8,7 @@ use biomech_models::reach::HandCost;
 use biomech_models::sensitivity::{chain_model, chain_parameters};
 use biomech_models::{Integrator, Model, ModelFile};
 use ilqr_core::sensitivity::{Parameters, Sensitivity};
-use ilqr_core::{solve, Bounds, ContinuousDynamics, Dynamics, Method, Options, Problem, Solution};
+use ilqr_core::{solve, Bounds, ContinuousDynamics, Dynamics, Problem, Solution};
 
 use crate::common::Rng;
 use crate::sensitivity::options;

@@ -69,7 +69,7 @@ fn case(
     (tol, rho, factor): (f64, f64, f64),
 ) -> Result<(), TestCaseError> {
     let mut rng = Rng::new(seed);
-    let lq = random_lq(&mut rng, n, m, horizon, seed % 3 == 0);
+    let lq = random_lq(&mut rng, n, m, horizon, seed.is_multiple_of(3));
     let mut rows = random_rows(&mut rng, &lq, inequalities);
     if infeasible {
         // x_N[0] = v (the first rows' equality) and x_N[0] >= v + 0.1
