@@ -13,6 +13,13 @@ against ilqr's cost at the start to 1e-9), from the default start (u = 0.1):
   span the muscle-length map is defined on; the free optimum bends the elbow
   to −0.90 rad) on the whole path and at the end.
 
+And ALTRO's cart-pole swing-up (Howell, Jackson & Manchester 2019): cart mass
+1, pole mass 0.2, length 0.5, g = 9.81, N = 101 knots over 5 s (100 RK4
+steps), |u| <= 3, from rest at (0, 0, 0, 0) to (0, π, 0, 0) as a terminal
+equality, Q = 1e-2 I dt, R = 1e-1 I dt, Qf = 100 I; u = 0 as the start. ALTRO
+reports 41 iterations under 10 ms. ilqr's model is the same function compiled
+by ``ilqr.numba`` (its Jacobians differenced in Rust), by ILQR and by DDP.
+
 ilqr: ``ilqr.solve`` with ``ilqr.constraints`` (the augmented Lagrangian
 around ILQR, ``constraint_tol`` 1e-8), the median of 5 timed solves after one
 untimed. IPOPT (CasADi, multiple shooting, exact Hessian, ``tol`` 1e-10,
@@ -161,6 +168,142 @@ def solve_ipopt(kind: str, violation, u0: np.ndarray) -> dict:
     }
 
 
+# --------------------------------------------------------------------------
+# ALTRO's cart-pole
+
+CART, POLE, LENGTH, GRAVITY = 1.0, 0.2, 0.5, 9.81
+CP_STEPS, CP_T = 100, 5.0
+CP_DT = CP_T / CP_STEPS
+UPRIGHT = np.array([0.0, np.pi, 0.0, 0.0])
+
+
+def cartpole_xdot(x, u):
+    """The cart-pole's ẋ (numpy or CasADi arguments)."""
+    lib = ca if isinstance(x, (ca.SX, ca.MX)) else np
+    th, qd, thd = x[1], x[2], x[3]
+    s, c = lib.sin(th), lib.cos(th)
+    den = CART + POLE * s * s
+    qdd = (u[0] + POLE * s * (LENGTH * thd * thd + GRAVITY * c)) / den
+    thdd = (-u[0] * c - POLE * LENGTH * thd * thd * c * s - (CART + POLE) * GRAVITY * s) / (
+        LENGTH * den
+    )
+    if lib is ca:
+        return ca.vertcat(qd, thd, qdd, thdd)
+    return np.array([qd, thd, qdd, thdd])
+
+
+def cartpole_problem() -> ilqr.Problem:
+    import ilqr.numba
+
+    dynamics = ilqr.numba.ContinuousDynamics(cartpole_xdot_numpy, state_dim=4, control_dim=1)
+    cost = ilqr.QuadraticCost(
+        Q=1e-2 * np.eye(4), R=1e-1 * np.eye(1), Qf=100 * np.eye(4), x_target=UPRIGHT
+    )
+    p = ilqr.Problem(
+        dynamics,
+        cost,
+        x0=np.zeros(4),
+        horizon=CP_STEPS,
+        dt=CP_DT,
+        integrator="rk4",
+        bounds=([-3.0], [3.0]),
+        initial_control=0.0,
+    )
+    p.constraints = [terminal_state(UPRIGHT)]
+    return p
+
+
+def cartpole_xdot_numpy(x, u):
+    """``cartpole_xdot`` in the numpy operations numba compiles."""
+    th, qd, thd = x[1], x[2], x[3]
+    s, c = np.sin(th), np.cos(th)
+    den = CART + POLE * s * s
+    qdd = (u[0] + POLE * s * (LENGTH * thd * thd + GRAVITY * c)) / den
+    thdd = (-u[0] * c - POLE * LENGTH * thd * thd * c * s - (CART + POLE) * GRAVITY * s) / (
+        LENGTH * den
+    )
+    return np.array([qd, thd, qdd, thdd])
+
+
+def cartpole_rk4() -> ca.Function:
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    k1 = cartpole_xdot(x, u)
+    k2 = cartpole_xdot(x + 0.5 * CP_DT * k1, u)
+    k3 = cartpole_xdot(x + 0.5 * CP_DT * k2, u)
+    k4 = cartpole_xdot(x + CP_DT * k3, u)
+    return ca.Function("F", [x, u], [x + CP_DT / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+
+
+def cartpole_ipopt() -> dict:
+    step = cartpole_rk4()
+    n, m, steps = 4, 1, CP_STEPS
+    xs = [ca.SX.sym(f"x{i}", n) for i in range(steps + 1)]
+    us = [ca.SX.sym(f"u{i}", m) for i in range(steps)]
+    w, g, cost = [], [xs[0]], 0
+    target = ca.DM(UPRIGHT)
+    for i in range(steps):
+        w += [xs[i], us[i]]
+        d = xs[i] - target
+        cost += CP_DT * 0.5 * (1e-2 * ca.dot(d, d) + 1e-1 * ca.dot(us[i], us[i]))
+        g.append(xs[i + 1] - step(xs[i], us[i]))
+    w.append(xs[steps])
+    d = xs[steps] - target
+    cost += 0.5 * 100 * ca.dot(d, d)
+    g.append(xs[steps] - target)
+    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+    w0 = np.zeros((n + m) * steps + n)  # u = 0: its rollout stays at rest
+    lbx = np.concatenate(
+        [np.concatenate([np.full(n, -np.inf), [-3.0]])] * steps + [np.full(n, -np.inf)]
+    )
+    ubx = -lbx
+    ng = n * (steps + 2)
+    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
+    t0 = time.perf_counter()
+    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    seconds = time.perf_counter() - t0
+    st = solver.stats()
+    sol = np.array(out["x"]).ravel()
+    controls = np.clip([sol[i * (n + m) + n] for i in range(steps)], -3.0, 3.0)
+    x = np.zeros(n)
+    total = 0.0
+    for u in controls:
+        d = x - UPRIGHT
+        total += CP_DT * 0.5 * (1e-2 * d @ d + 1e-1 * u * u)
+        x = np.array(step(x, [u])).ravel()
+    total += 50.0 * (x - UPRIGHT) @ (x - UPRIGHT)
+    return {
+        "status": str(st["return_status"]),
+        "iterations": st["iter_count"],
+        "cost": total,
+        "violation": np.abs(x - UPRIGHT).max(),
+        "ms": seconds * 1e3,
+    }
+
+
+def cartpole_rows() -> list[str]:
+    rows = []
+    for method in ("ilqr", "ddp"):
+        p = cartpole_problem()
+        ilqr.solve(p, method=method)
+        times, res = [], None
+        for _ in range(5):
+            t0 = time.perf_counter()
+            res = ilqr.solve(p, method=method)
+            times.append(time.perf_counter() - t0)
+        rows.append(
+            f"| cart-pole swing-up (ALTRO's) | ilqr ({method.upper()} inside) | {res.status} "
+            f"| {res.outer_iterations} | {res.nit} | {res.cost:.8e} "
+            f"| {np.abs(res.x[-1] - UPRIGHT).max():.1e} | {1e3 * statistics.median(times):.1f} ms |"
+        )
+    b = cartpole_ipopt()
+    rows.append(
+        f"| | IPOPT | {b['status']} | – | {b['iterations']} | {b['cost']:.8e} "
+        f"| {b['violation']:.1e} | {b['ms']:.1f} ms |"
+    )
+    rows.append("| | ALTRO (published) | | | 41 | | | < 10 ms |")
+    return rows
+
+
 def main() -> int:
     u0 = np.full((N, NU), 0.1)
     lines = [
@@ -195,6 +338,9 @@ def main() -> int:
             f"| {b['violation']:.1e} | {b['ms']:.1f} ms |"
         )
         print(lines[-2], lines[-1], sep="\n", flush=True)
+    for row in cartpole_rows():
+        lines.append(row)
+        print(row, flush=True)
     (HERE / "CONSTRAINED.md").write_text("\n".join(lines) + "\n")
     return 0
 

@@ -28,7 +28,7 @@ python="${PYTHON:-$(command -v python3.11 || command -v python3)}"
 
 # pip's default pairing crocoddyl 3.2.1 + pin/libpinocchio 4.1.0 silently returns wrong
 # forward dynamics for models with gravity: pin 4.0.0 explicitly.
-packages=(crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 casadi numpy ruff "maturin>=1.9.4,<2")
+packages=(crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 casadi numpy ruff "maturin>=1.9.4,<2" "numba>=0.60")
 
 if [[ "${1:-}" == "--trajax" ]]; then
     shift
