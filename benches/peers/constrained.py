@@ -13,6 +13,12 @@ against ilqr's cost at the start to 1e-9), from the default start (u = 0.1):
   span the muscle-length map is defined on; the free optimum bends the elbow
   to −0.90 rad) on the whole path and at the end.
 
+The 3-segment arm of ``models/three_segment_arm.json`` (8 muscles, the hand
+cost, r = 0.01) reaching its hand to (−0.2, 0.4) m from rest at (0.2, 0.5, 0)
+rad with its joints inside the file's ranges on the whole path and at the end
+(free, it takes the shoulder to −0.22 rad and the wrist to −1.53); its CasADi
+model is ``convergence.py``'s, checked against ilqr's start cost to 1e-9.
+
 And ALTRO's cart-pole swing-up (Howell, Jackson & Manchester 2019): cart mass
 1, pole mass 0.2, length 0.5, g = 9.81, N = 101 knots over 5 s (100 RK4
 steps), |u| <= 3, from rest at (0, 0, 0, 0) to (0, π, 0, 0) as a terminal
@@ -31,6 +37,7 @@ at the rollout of their controls.
 from __future__ import annotations
 
 import datetime
+import json
 import statistics
 import sys
 import time
@@ -39,7 +46,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 from muscle import PROBLEM, STEP
-from peers import casadi_costs, cpu_model, git_state, rel, versions
+from peers import ROOT, casadi_costs, cpu_model, git_state, rel, versions
 
 import ilqr
 from ilqr.constraints import StateBounds, hand, terminal_state
@@ -100,7 +107,10 @@ def rollout(us: np.ndarray) -> np.ndarray:
     return np.array(xs)
 
 
-def solve_ilqr(problem: ilqr.Problem, violation) -> dict:
+def solve_ilqr(problem: ilqr.Problem, violation, roll=None) -> dict:
+    """ilqr's solve of ``problem``: the median of 5 timed solves; the violation
+    at the rollout (``roll``, default the muscle arm's) of its controls."""
+    roll = roll or rollout
     ilqr.solve(problem)
     times, res = [], None
     for _ in range(5):
@@ -112,7 +122,7 @@ def solve_ilqr(problem: ilqr.Problem, violation) -> dict:
         "outer": res.outer_iterations,
         "iterations": res.nit,
         "cost": res.cost,
-        "violation": violation(rollout(res.u)),
+        "violation": violation(roll(res.u)),
         "reported": res.constraint_violation,
         "ms": 1e3 * statistics.median(times),
     }
@@ -304,6 +314,95 @@ def cartpole_rows() -> list[str]:
     return rows
 
 
+# --------------------------------------------------------------------------
+# The 3-segment arm with its joint ranges
+
+THREE = ROOT / "models" / "three_segment_arm.json"
+THREE_HAND, THREE_R, THREE_THETA0 = (-0.2, 0.4), 0.01, [0.2, 0.5, 0.0]
+
+
+def three_problem() -> tuple[ilqr.Problem, np.ndarray, np.ndarray]:
+    model = ilqr.models.from_file(THREE)
+    p = ilqr.problems.chain_reach(model, THREE_THETA0, hand=THREE_HAND, r=THREE_R)
+    spec = json.loads(THREE.read_text())
+    lo = np.array([r[0] for r in spec["joint_range"]])
+    hi = np.array([r[1] for r in spec["joint_range"]])
+    n = p.state_dim
+    lower = np.concatenate([lo, np.full(n - 3, -np.inf)])
+    upper = np.concatenate([hi, np.full(n - 3, np.inf)])
+    p.constraints = [StateBounds(lower, upper), StateBounds(lower, upper, knots="terminal")]
+    return p, lo, hi
+
+
+def three_rows() -> list[str]:
+    from convergence import chain_step
+
+    p, lo, hi = three_problem()
+    dt, steps = p.dt, p.horizon
+    step, lengths, n, m = chain_step(THREE, dt)
+    x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
+    phi, px, py = 0, 0, 0
+    for j in range(3):
+        phi = phi + x[j]
+        px, py = px + lengths[j] * ca.cos(phi), py + lengths[j] * ca.sin(phi)
+    run = ca.Function("l", [x, u], [dt * 0.5 * THREE_R * ca.dot(u, u)])
+    term = ca.Function(
+        "phi", [x], [0.5 * 100.0 * ((px - THREE_HAND[0]) ** 2 + (py - THREE_HAND[1]) ** 2)]
+    )
+    x0 = np.zeros(n)
+    x0[:3] = THREE_THETA0
+    u0 = np.full((steps, m), 0.1)
+
+    def roll(us):
+        xs = [x0]
+        for uk in us:
+            xs.append(np.array(step(xs[-1], uk)).ravel())
+        return np.array(xs)
+
+    def total(us):
+        xs = roll(us)
+        return sum(float(run(xs[k], us[k])) for k in range(steps)) + float(term(xs[-1]))
+
+    def violation(xs):
+        return max(0.0, (lo - xs[:, :3]).max(), (xs[:, :3] - hi).max())
+
+    check = rel(p.rollout(u0).cost, total(u0))
+    if check > 1e-9:
+        return [f"| 3-segment arm | the models differ: {check:.1e} | | | | | | |"]
+    a = solve_ilqr(p, violation, roll)
+    xs = [ca.SX.sym(f"x{i}", n) for i in range(steps + 1)]
+    us = [ca.SX.sym(f"u{i}", m) for i in range(steps)]
+    w, g, cost = [], [xs[0] - ca.DM(x0)], 0
+    for i in range(steps):
+        w += [xs[i], us[i]]
+        cost += run(xs[i], us[i])
+        g.append(xs[i + 1] - step(xs[i], us[i]))
+    w.append(xs[steps])
+    cost += term(xs[steps])
+    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+    start = roll(u0)
+    w0 = np.concatenate([np.concatenate([start[i], u0[i]]) for i in range(steps)] + [start[steps]])
+    lo_x = np.concatenate([lo, np.full(n - 3, -np.inf)])
+    hi_x = np.concatenate([hi, np.full(n - 3, np.inf)])
+    lbx = np.concatenate([np.concatenate([lo_x, np.zeros(m)])] * steps + [lo_x])
+    ubx = np.concatenate([np.concatenate([hi_x, np.ones(m)])] * steps + [hi_x])
+    ng = n * (steps + 1)
+    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
+    t0 = time.perf_counter()
+    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    seconds = time.perf_counter() - t0
+    st = solver.stats()
+    sol = np.array(out["x"]).ravel()
+    controls = np.clip([sol[i * (n + m) + n : (i + 1) * (n + m)] for i in range(steps)], 0.0, 1.0)
+    name = "3-segment arm (8 muscles): hand to (−0.2, 0.4) m, r = 0.01, joints in their ranges"
+    return [
+        f"| {name} | ilqr (ILQR inside) | {a['status']} | {a['outer']} | {a['iterations']} "
+        f"| {a['cost']:.8e} | {a['violation']:.1e} | {a['ms']:.1f} ms |",
+        f"| | IPOPT | {st['return_status']} | – | {st['iter_count']} | {total(controls):.8e} "
+        f"| {violation(roll(controls)):.1e} | {seconds * 1e3:.1f} ms |",
+    ]
+
+
 def main() -> int:
     u0 = np.full((N, NU), 0.1)
     lines = [
@@ -338,7 +437,7 @@ def main() -> int:
             f"| {b['violation']:.1e} | {b['ms']:.1f} ms |"
         )
         print(lines[-2], lines[-1], sep="\n", flush=True)
-    for row in cartpole_rows():
+    for row in three_rows() + cartpole_rows():
         lines.append(row)
         print(row, flush=True)
     (HERE / "CONSTRAINED.md").write_text("\n".join(lines) + "\n")
