@@ -45,6 +45,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from convergence import chain_step, generic_nlp
 from muscle import PROBLEM, STEP
 from peers import ROOT, casadi_costs, cpu_model, git_state, rel, versions
 
@@ -128,23 +129,47 @@ def solve_ilqr(problem: ilqr.Problem, violation, roll=None) -> dict:
     }
 
 
+def ipopt(
+    nlp: dict, w0: np.ndarray, bounds: tuple[np.ndarray, np.ndarray], shape: tuple[int, int, int]
+) -> tuple[dict, np.ndarray]:
+    """IPOPT on the multiple-shooting ``nlp`` (``convergence.generic_nlp``'s, its
+    constraints all equalities) from ``w0`` within ``bounds`` (lbx, ubx): its
+    stats (status, iterations, time) and its controls (steps, m), clipped to
+    their bounds (IPOPT's hold to its tolerance)."""
+    n, m, steps = shape
+    lbx, ubx = bounds
+    ng = nlp["g"].shape[0]
+    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
+    t0 = time.perf_counter()
+    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    seconds = time.perf_counter() - t0
+    st = solver.stats()
+    sol = np.array(out["x"]).ravel()
+    controls = np.array([sol[i * (n + m) + n : (i + 1) * (n + m)] for i in range(steps)])
+    lo_u, hi_u = lbx[n : n + m], ubx[n : n + m]
+    stats = {
+        "status": str(st["return_status"]),
+        "iterations": st["iter_count"],
+        "ms": seconds * 1e3,
+    }
+    return stats, np.clip(controls, lo_u, hi_u)
+
+
+def with_terminal(nlp: dict, n: int, g) -> dict:
+    """``nlp`` with the equalities ``g(x_N) = 0`` on its final state."""
+    return {**nlp, "g": ca.vertcat(nlp["g"], g(nlp["x"][-n:]))}
+
+
 def solve_ipopt(kind: str, violation, u0: np.ndarray) -> dict:
     running, terminal = casadi_costs(PROBLEM)
-    xs = [ca.SX.sym(f"x{i}", NX) for i in range(N + 1)]
-    us = [ca.SX.sym(f"u{i}", NU) for i in range(N)]
-    w, g, cost = [], [xs[0] - ca.DM(PROBLEM.x0)], 0
-    for i in range(N):
-        w += [xs[i], us[i]]
-        cost += running(xs[i], us[i])
-        g.append(xs[i + 1] - STEP(xs[i], us[i]))
-    w.append(xs[N])
-    ng = NX * (N + 1)
     if kind == "rest":
-        g += [ca.vertcat(*hand_of(xs[N][:2])) - ca.DM(GOAL), xs[N][2:4]]
-        ng += 4
+        none = ca.Function("phi", [ca.SX.sym("x", NX)], [0])
+        nlp = generic_nlp(STEP, running, none, PROBLEM.x0, NX, NU, N)
+        nlp = with_terminal(
+            nlp, NX, lambda x: ca.vertcat(ca.vertcat(*hand_of(x[:2])) - ca.DM(GOAL), x[2:4])
+        )
     else:
-        cost += terminal(xs[N])
-    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+        nlp = generic_nlp(STEP, running, terminal, PROBLEM.x0, NX, NU, N)
     start = rollout(u0)
     w0 = np.concatenate([np.concatenate([start[i], u0[i]]) for i in range(N)] + [start[N]])
     lo_x, hi_x = np.full(NX, -np.inf), np.full(NX, np.inf)
@@ -157,25 +182,12 @@ def solve_ipopt(kind: str, violation, u0: np.ndarray) -> dict:
     if kind == "rest":
         # the state bounds on the path only, as ilqr's knots="path"
         lbx[-NX:], ubx[-NX:] = -np.inf, np.inf
-    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
-    t0 = time.perf_counter()
-    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
-    seconds = time.perf_counter() - t0
-    st = solver.stats()
-    sol = np.array(out["x"]).ravel()
-    controls = np.array([sol[i * (NX + NU) + NX : (i + 1) * (NX + NU)] for i in range(N)])
-    controls = np.clip(controls, 0.0, 1.0)  # IPOPT's bounds hold to its tolerance
+    stats, controls = ipopt(nlp, w0, (lbx, ubx), (NX, NU, N))
     xs_roll = rollout(controls)
     total = sum(float(running(xs_roll[k], controls[k])) for k in range(N))
     if kind != "rest":
         total += float(terminal(xs_roll[N]))
-    return {
-        "status": str(st["return_status"]),
-        "iterations": st["iter_count"],
-        "cost": total,
-        "violation": violation(xs_roll),
-        "ms": seconds * 1e3,
-    }
+    return {**stats, "cost": total, "violation": violation(xs_roll)}
 
 
 # --------------------------------------------------------------------------
@@ -188,18 +200,15 @@ UPRIGHT = np.array([0.0, np.pi, 0.0, 0.0])
 
 
 def cartpole_xdot(x, u):
-    """The cart-pole's ẋ (numpy or CasADi arguments)."""
-    lib = ca if isinstance(x, (ca.SX, ca.MX)) else np
+    """The cart-pole's ẋ in CasADi (``cartpole_xdot_numpy`` for numba)."""
     th, qd, thd = x[1], x[2], x[3]
-    s, c = lib.sin(th), lib.cos(th)
+    s, c = ca.sin(th), ca.cos(th)
     den = CART + POLE * s * s
     qdd = (u[0] + POLE * s * (LENGTH * thd * thd + GRAVITY * c)) / den
     thdd = (-u[0] * c - POLE * LENGTH * thd * thd * c * s - (CART + POLE) * GRAVITY * s) / (
         LENGTH * den
     )
-    if lib is ca:
-        return ca.vertcat(qd, thd, qdd, thdd)
-    return np.array([qd, thd, qdd, thdd])
+    return ca.vertcat(qd, thd, qdd, thdd)
 
 
 def cartpole_problem() -> ilqr.Problem:
@@ -247,47 +256,22 @@ def cartpole_rk4() -> ca.Function:
 def cartpole_ipopt() -> dict:
     step = cartpole_rk4()
     n, m, steps = 4, 1, CP_STEPS
-    xs = [ca.SX.sym(f"x{i}", n) for i in range(steps + 1)]
-    us = [ca.SX.sym(f"u{i}", m) for i in range(steps)]
-    w, g, cost = [], [xs[0]], 0
-    target = ca.DM(UPRIGHT)
-    for i in range(steps):
-        w += [xs[i], us[i]]
-        d = xs[i] - target
-        cost += CP_DT * 0.5 * (1e-2 * ca.dot(d, d) + 1e-1 * ca.dot(us[i], us[i]))
-        g.append(xs[i + 1] - step(xs[i], us[i]))
-    w.append(xs[steps])
-    d = xs[steps] - target
-    cost += 0.5 * 100 * ca.dot(d, d)
-    g.append(xs[steps] - target)
-    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+    x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
+    d = x - ca.DM(UPRIGHT)
+    run = ca.Function("l", [x, u], [CP_DT * 0.5 * (1e-2 * ca.dot(d, d) + 1e-1 * ca.dot(u, u))])
+    term = ca.Function("phi", [x], [0.5 * 100 * ca.dot(d, d)])
+    nlp = generic_nlp(step, run, term, np.zeros(n), n, m, steps)
+    nlp = with_terminal(nlp, n, lambda xn: xn - ca.DM(UPRIGHT))
     w0 = np.zeros((n + m) * steps + n)  # u = 0: its rollout stays at rest
-    lbx = np.concatenate(
-        [np.concatenate([np.full(n, -np.inf), [-3.0]])] * steps + [np.full(n, -np.inf)]
-    )
-    ubx = -lbx
-    ng = n * (steps + 2)
-    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
-    t0 = time.perf_counter()
-    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
-    seconds = time.perf_counter() - t0
-    st = solver.stats()
-    sol = np.array(out["x"]).ravel()
-    controls = np.clip([sol[i * (n + m) + n] for i in range(steps)], -3.0, 3.0)
-    x = np.zeros(n)
-    total = 0.0
-    for u in controls:
-        d = x - UPRIGHT
-        total += CP_DT * 0.5 * (1e-2 * d @ d + 1e-1 * u * u)
-        x = np.array(step(x, [u])).ravel()
-    total += 50.0 * (x - UPRIGHT) @ (x - UPRIGHT)
-    return {
-        "status": str(st["return_status"]),
-        "iterations": st["iter_count"],
-        "cost": total,
-        "violation": np.abs(x - UPRIGHT).max(),
-        "ms": seconds * 1e3,
-    }
+    free = np.full(n, np.inf)
+    lbx = np.concatenate([np.concatenate([-free, [-3.0]])] * steps + [-free])
+    stats, controls = ipopt(nlp, w0, (lbx, -lbx), (n, m, steps))
+    xk, total = np.zeros(n), 0.0
+    for uk in controls:
+        total += float(run(xk, uk))
+        xk = np.array(step(xk, uk)).ravel()
+    total += float(term(xk))
+    return {**stats, "cost": total, "violation": np.abs(xk - UPRIGHT).max()}
 
 
 def cartpole_rows() -> list[str]:
@@ -335,7 +319,6 @@ def three_problem() -> tuple[ilqr.Problem, np.ndarray, np.ndarray]:
 
 
 def three_rows() -> list[str]:
-    from convergence import chain_step
 
     p, lo, hi = three_problem()
     dt, steps = p.dt, p.horizon
@@ -370,36 +353,20 @@ def three_rows() -> list[str]:
     if check > 1e-9:
         return [f"| 3-segment arm | the models differ: {check:.1e} | | | | | | |"]
     a = solve_ilqr(p, violation, roll)
-    xs = [ca.SX.sym(f"x{i}", n) for i in range(steps + 1)]
-    us = [ca.SX.sym(f"u{i}", m) for i in range(steps)]
-    w, g, cost = [], [xs[0] - ca.DM(x0)], 0
-    for i in range(steps):
-        w += [xs[i], us[i]]
-        cost += run(xs[i], us[i])
-        g.append(xs[i + 1] - step(xs[i], us[i]))
-    w.append(xs[steps])
-    cost += term(xs[steps])
-    nlp = {"x": ca.vertcat(*w), "f": cost, "g": ca.vertcat(*g)}
+    nlp = generic_nlp(step, run, term, x0, n, m, steps)
     start = roll(u0)
     w0 = np.concatenate([np.concatenate([start[i], u0[i]]) for i in range(steps)] + [start[steps]])
     lo_x = np.concatenate([lo, np.full(n - 3, -np.inf)])
     hi_x = np.concatenate([hi, np.full(n - 3, np.inf)])
     lbx = np.concatenate([np.concatenate([lo_x, np.zeros(m)])] * steps + [lo_x])
     ubx = np.concatenate([np.concatenate([hi_x, np.ones(m)])] * steps + [hi_x])
-    ng = n * (steps + 1)
-    solver = ca.nlpsol("S", "ipopt", nlp, {"expand": True, "print_time": False, "ipopt": IPOPT})
-    t0 = time.perf_counter()
-    out = solver(x0=w0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
-    seconds = time.perf_counter() - t0
-    st = solver.stats()
-    sol = np.array(out["x"]).ravel()
-    controls = np.clip([sol[i * (n + m) + n : (i + 1) * (n + m)] for i in range(steps)], 0.0, 1.0)
+    b, controls = ipopt(nlp, w0, (lbx, ubx), (n, m, steps))
     name = "3-segment arm (8 muscles): hand to (−0.2, 0.4) m, r = 0.01, joints in their ranges"
     return [
         f"| {name} | ilqr (ILQR inside) | {a['status']} | {a['outer']} | {a['iterations']} "
         f"| {a['cost']:.8e} | {a['violation']:.1e} | {a['ms']:.1f} ms |",
-        f"| | IPOPT | {st['return_status']} | – | {st['iter_count']} | {total(controls):.8e} "
-        f"| {violation(roll(controls)):.1e} | {seconds * 1e3:.1f} ms |",
+        f"| | IPOPT | {b['status']} | – | {b['iterations']} | {total(controls):.8e} "
+        f"| {violation(roll(controls)):.1e} | {b['ms']:.1f} ms |",
     ]
 
 
