@@ -172,7 +172,21 @@ fn parts(problem: &Bound<'_, PyAny>, n: usize, select: Option<&[String]>) -> PyR
             let table = callable_parameters(problem, &dynamics, values, dt)?;
             parts.push_table(table, select)?;
         } else {
-            let part = ExactCallable::new(problem, &dynamics, exact.unbind(), values, dt)?;
+            // the step the derivatives differentiate: discrete, or the problem's integrator
+            let (integrator, dt, nq) = match dynamics.cast::<PyContinuousDynamics>() {
+                Ok(c) => {
+                    let (integrator, dt) = integrator()?;
+                    (integrator.name().to_string(), dt, c.get().nq().unwrap_or(0))
+                }
+                Err(_) => ("discrete".to_string(), dt.unwrap_or(1.0), 0),
+            };
+            let part = ExactCallable {
+                derivatives: exact.unbind(),
+                params: values,
+                dt,
+                integrator,
+                nq,
+            };
             parts.push("dynamics", Box::new(part));
         }
     }
@@ -197,7 +211,8 @@ fn callable_params(dynamics: &Bound<'_, PyAny>) -> PyResult<Option<Vec<f64>>> {
 /// The parameters `params` of callable dynamics given with their exact
 /// derivatives (`param_derivatives`, an object with `vjp` and `jvp` methods
 /// of the discretised step, as `ilqr.jax` gives), called with every knot at
-/// once and the problem's time step, integrator and number of positions.
+/// once and the problem's time step, integrator (`"discrete"` for discrete
+/// dynamics) and number of positions.
 struct ExactCallable {
     derivatives: Py<PyAny>,
     params: Vec<f64>,
@@ -207,41 +222,6 @@ struct ExactCallable {
 }
 
 impl ExactCallable {
-    fn new(
-        problem: &Bound<'_, PyAny>,
-        dynamics: &Bound<'_, PyAny>,
-        derivatives: Py<PyAny>,
-        params: Vec<f64>,
-        dt: Option<f64>,
-    ) -> PyResult<Self> {
-        let (integrator, nq) = if dynamics.cast::<PyDiscreteDynamics>().is_ok() {
-            ("discrete".to_string(), 0)
-        } else {
-            let name = match integrator_name(&problem.getattr("integrator")?)? {
-                Some(name) => name,
-                None => Integrator::default().name().to_string(),
-            };
-            let nq = dynamics
-                .cast::<PyContinuousDynamics>()?
-                .get()
-                .nq()
-                .unwrap_or(0);
-            (Integrator::from_str(&name).py()?.name().to_string(), nq)
-        };
-        let dt = match (integrator.as_str(), dt) {
-            ("discrete", _) => dt.unwrap_or(1.0),
-            (_, Some(dt)) => dt,
-            (_, None) => return Err(PyValueError::new_err("dt: continuous dynamics need dt")),
-        };
-        Ok(Self {
-            derivatives,
-            params,
-            dt,
-            integrator,
-            nq,
-        })
-    }
-
     /// The knots' states, controls and the costates after each step, as
     /// (N, n), (N, m), (N, n) arrays.
     fn knots<'py>(
