@@ -11,11 +11,11 @@
 //! status only with the violation within the tolerance, the KKT conditions
 //! holding with the multipliers it returns (stationarity `H u + g + Eᵀ μ = 0`
 //! in the condensed controls to 1e-5 relative, `μ ≥ 0` on the inequalities)
-//! and, on a feasible problem, at the dense QP reference's optimal cost to
-//! first order in the violation allowed (`|ΔJ| ≤ 2 |μ|₁ · violation`: the
-//! solution is the KKT point of constraints shifted by at most the
-//! tolerance, which on an ill-conditioned random row moves the controls by
-//! 1e-5 relative at a violation of 4e-9); never a converged status on an
+//! and, on a feasible problem, at the dense QP reference's optimal cost
+//! within the duality bound (`|ΔJ| ≤ 2 (Σ |μ_i r_i| + |μ|₁ · violation)`: the solution
+//! is the KKT point of rows shifted by at most the tolerance and their
+//! slack, which on an ill-conditioned random row moves the controls by 1e-5
+//! relative at a violation of 4e-9); never a converged status on an
 //! infeasible one. Half of `FUZZ_CASES` problems (each is several outer solves).
 
 use std::sync::Arc;
@@ -149,15 +149,28 @@ fn case(
             mu.rows(equalities, mu.len() - equalities).min() >= 0.0,
             || format!("{method}: a negative inequality multiplier"),
         )?;
-        // the optimal cost, to first order in the violation allowed: the library's
-        // solution is the KKT point of constraints shifted by at most `tol`
+        // Σ |μ_i r_i| over every row: the violation's share of the duality gap
+        // and the complementarity gap (an inequality met with slack while its
+        // multiplier has not decayed)
+        let rows_at = &e * &u + &f;
+        let dual_gap: f64 = mu
+            .iter()
+            .zip(rows_at.iter())
+            .map(|(a, b)| (a * b).abs())
+            .sum();
+        // the optimal cost within the duality bound: with stationarity exact,
+        // J(u) − J* ≤ −μᵀ r(u) ≤ Σ |μ_i r_i|, and J* − J(u) ≤ |μ|₁ · violation
+        // to first order (the solution is the KKT point of rows shifted by at
+        // most the tolerance and the slack)
         if let Some(reference) = &reference {
             let ref_cost = problem.rollout(reference).unwrap().cost;
-            let allowed = 2.0 * mu.abs().sum() * recomputed + 1e-9 * (1.0 + ref_cost.abs());
+            let allowed =
+                2.0 * (dual_gap + mu.abs().sum() * recomputed) + 1e-9 * (1.0 + ref_cost.abs());
             let gap = (sol.solution.cost - ref_cost).abs();
             check(gap <= allowed, || {
                 format!(
-                    "{method}: {status:?} at cost {}, the QP's optimum {ref_cost} ({gap:e} > {allowed:e})",
+                    "{method}: {status:?} at cost {}, the QP's optimum {ref_cost} \
+                     ({gap:e} > {allowed:e})",
                     sol.solution.cost
                 )
             })?;
